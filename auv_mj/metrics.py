@@ -1,0 +1,386 @@
+"""Performance metrics of one closed-loop run, in the sense of the paper's Tables 2 and 3.
+
+Everything here is pure numpy, vectorised over whole arrays, and returns plain Python
+values (``float``, ``int``, ``bool``, ``None``) so that the result goes straight into a
+JSON summary. A quantity that cannot be computed (no samples, a non-finite value in a
+diverged run, a settling time that never happens) is ``None``, never NaN or inf.
+
+Definitions (Elhaki & Shojaei 2020, Section 4; project digest §12 and "Project decisions"),
+for each DOF ``i`` with tracking error ``e_i(t) = q_i(t) - q_d,i(t)`` over ``[t_0, T_f]``:
+
+=========================  ===================================================================
+key                        definition (units of the DOF: m or rad; times in s)
+=========================  ===================================================================
+``overshoot``              peak ``max_t |e_i(t)|`` (the paper's "Overshoot", MATLAB ``Peak``)
+``peak_time``              first time at which ``|e_i|`` reaches its peak
+``settling_time``          first sample time after which ``|e_i| <= 0.05`` for good (the
+                           paper's "0.05 criteria", absolute); ``None`` = never settled
+``settling_time_5pct``     the same with the band ``0.05 * overshoot``
+``rms``                    true RMS ``sqrt((1/T) int e^2 dt)``, ``T = T_f - t_0``
+``ise``                    ``int e^2 dt`` (trapezoid)
+``rms_paper``              ``sqrt(2 ISE)``, the figure comparable with the paper's RMS column
+``e_f``                    ``max |e_i|`` over the last ``final_window`` s (whole run if shorter)
+``iae``, ``itae``          ``int |e| dt``, ``int t |e| dt`` (trapezoid)
+``envelope_inside``        ``lower < e < upper`` (strict) at every sample
+``envelope_first_violation``  first sample time with ``e`` outside, ``None`` if never
+``envelope_min_margin``    ``min_t min(upper - e, e - lower) / ((upper - lower) / 2)``:
+                           1 at the centre of the band, 0 on a bound, negative outside
+=========================  ===================================================================
+
+A non-finite error sample (a diverged run) counts as outside every band and envelope,
+and makes the peak, integrals and margin of its DOF ``None``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from auv_mj.results import ACTUATOR_NAMES, DOF_NAMES, RunResult
+from controllers.base import PerformanceSpec
+
+#: Absolute settling band of the paper's "0.05 criteria" (m for x, y, z; rad for angles).
+SETTLE_BAND = 0.05
+#: Length of the final window of ``e_f`` (s).
+FINAL_WINDOW = 5.0
+#: Tolerance on the start of the final window, so ``t = T_f - 5`` is included despite
+#: round-off in ``t = k dt`` (s).
+_WINDOW_TOL = 1e-9
+
+
+def _num(x: Any) -> float | None:
+    """A plain ``float``, or ``None`` when ``x`` is None, NaN or infinite."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def envelope_bounds(spec: PerformanceSpec, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Prescribed envelope ``(-alpha eta(t), beta eta(t))`` of eq. (2) at times ``t``.
+
+    Parameters
+    ----------
+    spec : PerformanceSpec
+        ``eta0``, ``eta_inf`` (m or rad), ``rate`` (1/s), ``alpha``, ``beta`` (-), each (6,).
+    t : ndarray (N,)
+        Times, s.
+
+    Returns
+    -------
+    lower, upper : ndarray (N, 6)
+        ``-alpha eta(t)`` and ``beta eta(t)`` with
+        ``eta(t) = (eta0 - eta_inf) exp(-rate t) + eta_inf``, in the units of the DOF.
+    """
+    t = np.asarray(t, dtype=float).reshape(-1, 1)
+    eta0 = np.asarray(spec.eta0, dtype=float)
+    eta_inf = np.asarray(spec.eta_inf, dtype=float)
+    eta = (eta0 - eta_inf) * np.exp(-np.asarray(spec.rate, dtype=float) * t) + eta_inf
+    return -np.asarray(spec.alpha, dtype=float) * eta, np.asarray(spec.beta, dtype=float) * eta
+
+
+def _settling_times(t: np.ndarray, abs_e: np.ndarray, band: np.ndarray) -> list[float | None]:
+    """First sample time after which ``abs_e <= band`` for good, per column.
+
+    ``t`` (N,), ``abs_e`` (N, m), ``band`` (m,) or scalar. ``None`` when the last sample
+    is outside the band (never settled); ``t[0]`` when no sample is outside.
+    """
+    n = abs_e.shape[0]
+    outside = ~(abs_e <= band)  # NaN counts as outside
+    any_out = outside.any(axis=0)
+    last_out = n - 1 - np.argmax(outside[::-1], axis=0)
+    out: list[float | None] = []
+    for j in range(abs_e.shape[1]):
+        if not any_out[j]:
+            out.append(float(t[0]))
+        elif last_out[j] >= n - 1:
+            out.append(None)
+        else:
+            out.append(float(t[last_out[j] + 1]))
+    return out
+
+
+def _trapz_cols(y: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Trapezoid integral of each column of ``y`` (N, m) over ``t`` (N,); zeros if N < 2."""
+    if y.shape[0] < 2:
+        return np.zeros(y.shape[1:])
+    return np.trapezoid(y, t, axis=0)
+
+
+def _empty_dof() -> dict[str, float | bool | None]:
+    return {
+        "overshoot": None, "peak_time": None, "settling_time": None,
+        "settling_time_5pct": None, "rms": None, "ise": None, "rms_paper": None,
+        "e_f": None, "iae": None, "itae": None, "envelope_inside": None,
+        "envelope_first_violation": None, "envelope_min_margin": None,
+    }
+
+
+def dof_metrics(
+    t: np.ndarray, e: np.ndarray, lower: np.ndarray, upper: np.ndarray, *,
+    final_window: float = FINAL_WINDOW, settle_band: float = SETTLE_BAND,
+) -> dict[str, dict[str, float | bool | None]]:
+    """Per-DOF tracking metrics of one run (see the module docstring for definitions).
+
+    Parameters
+    ----------
+    t : ndarray (N,)
+        Sample times, s, increasing.
+    e : ndarray (N, 6)
+        Tracking error ``q - q_d``, m and rad.
+    lower, upper : ndarray (N, 6)
+        Envelope bounds on ``e`` at the same times, m and rad.
+    final_window : float
+        Length of the window of ``e_f``, s. A run shorter than it uses all its samples.
+    settle_band : float
+        Absolute band of ``settling_time``, m or rad.
+
+    Returns
+    -------
+    dict
+        ``{dof: {metric: value}}`` for ``dof`` in :data:`~auv_mj.results.DOF_NAMES`. Values
+        are ``float``, ``bool`` or ``None``; ``None`` marks "never settled", "never violated"
+        (``envelope_first_violation``) or a value that is not finite. With no samples every
+        value is ``None``.
+    """
+    t = np.asarray(t, dtype=float)
+    shape = (t.shape[0], len(DOF_NAMES))
+    e = np.asarray(e, dtype=float)
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
+    for name, arr in (("e", e), ("lower", lower), ("upper", upper)):
+        if arr.shape != shape:
+            raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    n = shape[0]
+    if n == 0:
+        return {name: _empty_dof() for name in DOF_NAMES}
+
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        return _dof_metrics(t, e, lower, upper, final_window, settle_band)
+
+
+def _dof_metrics(
+    t: np.ndarray, e: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+    final_window: float, settle_band: float,
+) -> dict[str, dict[str, float | bool | None]]:
+    m = e.shape[1]
+    abs_e = np.abs(e)
+    finite = np.isfinite(abs_e)
+    all_nan = ~finite.any(axis=0)
+    # Peak: a non-finite sample is an unbounded error, so it wins the argmax.
+    abs_for_peak = np.where(np.isnan(abs_e), np.inf, abs_e)
+    i_peak = np.argmax(abs_for_peak, axis=0)
+    peak = abs_for_peak[i_peak, np.arange(m)]
+    peak_time = t[i_peak]
+
+    settle = _settling_times(t, abs_e, settle_band)
+    settle_5 = _settling_times(t, abs_e, 0.05 * peak)
+
+    e2 = e * e
+    ise = _trapz_cols(e2, t)
+    duration = t[-1] - t[0]
+    rms = np.sqrt(ise / duration) if duration > 0 else abs_e[0]
+    rms_paper = np.sqrt(2.0 * ise)
+    iae = _trapz_cols(abs_e, t)
+    itae = _trapz_cols(t[:, None] * abs_e, t)
+
+    in_final = t >= t[-1] - final_window - _WINDOW_TOL
+    e_f = np.max(np.where(np.isnan(abs_e[in_final]), np.inf, abs_e[in_final]), axis=0)
+
+    inside = (lower < e) & (e < upper)  # NaN anywhere -> outside
+    all_inside = inside.all(axis=0)
+    i_first = np.argmax(~inside, axis=0)
+    margin = np.minimum(upper - e, e - lower) / (0.5 * (upper - lower))
+    margin = np.where(np.isnan(margin), -np.inf, margin)
+    min_margin = margin.min(axis=0)
+
+    out: dict[str, dict[str, float | bool | None]] = {}
+    for j, name in enumerate(DOF_NAMES):
+        if all_nan[j]:
+            out[name] = _empty_dof()
+            out[name]["envelope_inside"] = False
+            out[name]["envelope_first_violation"] = float(t[0])
+            continue
+        out[name] = {
+            "overshoot": _num(peak[j]),
+            "peak_time": _num(peak_time[j]),
+            "settling_time": settle[j],
+            "settling_time_5pct": settle_5[j],
+            "rms": _num(rms[j]),
+            "ise": _num(ise[j]),
+            "rms_paper": _num(rms_paper[j]),
+            "e_f": _num(e_f[j]),
+            "iae": _num(iae[j]),
+            "itae": _num(itae[j]),
+            "envelope_inside": bool(all_inside[j]),
+            "envelope_first_violation": None if all_inside[j] else float(t[i_first[j]]),
+            "envelope_min_margin": _num(min_margin[j]),
+        }
+    return out
+
+
+def saturation_fraction(
+    tau_cmd: np.ndarray, u_min: np.ndarray, u_max: np.ndarray, *, gain: float = 1.0,
+) -> dict[str, float | None]:
+    """Fraction of steps at which the command lies outside the actuator limits.
+
+    Parameters
+    ----------
+    tau_cmd : ndarray (N, 6)
+        Commanded generalized thrust before saturation, N and N m.
+    u_min, u_max : ndarray (6,) or scalar
+        Limits ``B_m``, ``B_M`` of the applied thrust, N and N m.
+    gain : float
+        Actuator gain ``l``; the applied thrust is ``sat(l tau)``, so ``l tau`` is compared.
+
+    Returns
+    -------
+    dict
+        ``{actuator: fraction}`` for each name of :data:`~auv_mj.results.ACTUATOR_NAMES`
+        plus ``"any"`` (fraction of steps with at least one actuator outside), each in
+        [0, 1]; ``None`` for every key when there are no steps. A non-finite command counts
+        as saturated.
+    """
+    tau = gain * np.asarray(tau_cmd, dtype=float).reshape(-1, len(ACTUATOR_NAMES))
+    keys = (*ACTUATOR_NAMES, "any")
+    if tau.shape[0] == 0:
+        return dict.fromkeys(keys)
+    lo = np.broadcast_to(np.asarray(u_min, dtype=float), (len(ACTUATOR_NAMES),))
+    hi = np.broadcast_to(np.asarray(u_max, dtype=float), (len(ACTUATOR_NAMES),))
+    sat = ~((tau >= lo) & (tau <= hi))
+    frac = sat.mean(axis=0)
+    out: dict[str, float | None] = {k: float(v) for k, v in zip(ACTUATOR_NAMES, frac, strict=True)}
+    out["any"] = float(sat.any(axis=1).mean())
+    return out
+
+
+def max_abs_command(tau_cmd: np.ndarray) -> dict[str, float | None]:
+    """Largest ``|tau|`` commanded on each channel and overall.
+
+    Parameters
+    ----------
+    tau_cmd : ndarray (N, 6)
+        Commanded generalized thrust, N and N m.
+
+    Returns
+    -------
+    dict
+        ``{actuator: max |tau|}`` for each name of :data:`~auv_mj.results.ACTUATOR_NAMES`
+        plus ``"overall"``, N or N m. ``None`` when there are no steps or the maximum is
+        not finite (a diverged command).
+    """
+    tau = np.abs(np.asarray(tau_cmd, dtype=float).reshape(-1, len(ACTUATOR_NAMES)))
+    keys = (*ACTUATOR_NAMES, "overall")
+    if tau.shape[0] == 0:
+        return dict.fromkeys(keys)
+    tau = np.where(np.isnan(tau), np.inf, tau)
+    col = tau.max(axis=0)
+    out = {k: _num(v) for k, v in zip(ACTUATOR_NAMES, col, strict=True)}
+    out["overall"] = _num(col.max())
+    return out
+
+
+def control_energy(t: np.ndarray, u: np.ndarray) -> float | None:
+    """Control effort ``int ||u(t)||^2 dt`` (trapezoid).
+
+    Parameters
+    ----------
+    t : ndarray (N,)
+        Times, s.
+    u : ndarray (N, 6)
+        Applied generalized thrust, N and N m (mixed units: the sum is N^2 s + (N m)^2 s).
+
+    Returns
+    -------
+    float or None
+        The integral; 0 for fewer than two samples, ``None`` if not finite.
+    """
+    t = np.asarray(t, dtype=float)
+    u = np.asarray(u, dtype=float)
+    if t.shape[0] < 2:
+        return 0.0
+    return _num(np.trapezoid(np.sum(u * u, axis=-1), t))
+
+
+def run_metrics(
+    result: RunResult, spec: PerformanceSpec | None, u_min: np.ndarray, u_max: np.ndarray,
+    *, gain: float = 1.0, final_window: float = FINAL_WINDOW,
+    settle_band: float = SETTLE_BAND,
+) -> dict[str, Any]:
+    """Summary entry of one run, ready for JSON.
+
+    Only the ``n`` valid rows of ``result.arrays`` are used, so a diverged (short) run is
+    handled; a run shorter than ``final_window`` takes ``e_f`` over all its samples (and
+    ``"final_window_complete"`` is False).
+
+    Parameters
+    ----------
+    result : RunResult
+        The run.
+    spec : PerformanceSpec or None
+        Envelope the error is checked against; the bounds are recomputed from it at the
+        logged times. ``None`` uses the bounds logged in ``result.arrays``.
+    u_min, u_max : ndarray (6,)
+        Actuator limits of the applied thrust, N and N m.
+    gain : float
+        Actuator gain ``l`` (see :func:`saturation_fraction`).
+    final_window, settle_band
+        As in :func:`dof_metrics`.
+
+    Returns
+    -------
+    dict
+        ``{"controller": label, "controller_name", "status", "reason", "steps",
+        "wall_time_s", "time_final", "final_window_s", "final_window_complete",
+        "metrics": {dof: {...}}, "saturation_fraction", "max_abs_command",
+        "control_energy"}``, plain Python values only (no NaN).
+    """
+    a = result.arrays
+    n = int(a.n)
+    t = a.t[:n]
+    e = a.error
+    if spec is not None:
+        lower, upper = envelope_bounds(spec, t)
+    else:
+        lower, upper = a.lower[:n], a.upper[:n]
+    duration = float(t[-1] - t[0]) if n else 0.0
+    return {
+        "controller": result.label,
+        "controller_name": result.controller,
+        "status": result.status,
+        "reason": result.reason,
+        "steps": n,
+        "wall_time_s": _num(result.wall_time_s),
+        "time_final": _num(t[-1]) if n else None,
+        "final_window_s": float(final_window),
+        "final_window_complete": bool(duration >= final_window - _WINDOW_TOL),
+        "metrics": dof_metrics(
+            t, e, lower, upper, final_window=final_window, settle_band=settle_band,
+        ),
+        "saturation_fraction": saturation_fraction(a.tau_cmd[:n], u_min, u_max, gain=gain),
+        "max_abs_command": max_abs_command(a.tau_cmd[:n]),
+        "control_energy": control_energy(t, a.u_applied[:n]),
+    }
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Convert numpy scalars/arrays, tuples and non-finite floats into plain JSON values.
+
+    NaN and +-inf become ``None``; mappings keep their (string) keys; arrays become lists.
+    """
+    if isinstance(obj, Mapping):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray):
+        return [to_jsonable(v) for v in obj.tolist()]
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return _num(obj)
+    return obj
