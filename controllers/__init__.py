@@ -1,0 +1,25 @@
+"""Controllers for auv-mj.
+
+A controller sees only time, the *measured* pose and the reference (DESIGN §6). This
+package imports numpy and the standard library only: never mujoco, never ``auv_mj``.
+"""
+
+from controllers.base import (
+    Controller,
+    ControllerParameterError,
+    PerformanceSpec,
+    ReferenceSample,
+    Task,
+    available_controllers,
+    make_controller,
+)
+
+__all__ = [
+    "Controller",
+    "ControllerParameterError",
+    "PerformanceSpec",
+    "ReferenceSample",
+    "Task",
+    "available_controllers",
+    "make_controller",
+]

@@ -1,0 +1,211 @@
+"""Three-layer sigmoid network with projection-type adaptive laws, eqs. (26), (28)-(29).
+
+Structure (digest §8.2)::
+
+    x_hat = [1, x_1 .. x_Ni]                   in R^(Ni+1)  (bias first)
+    s     = F_hat^T x_hat                      in R^Nh      F_hat (Ni+1, Nh)
+    sigma = [1, sigmoid(s_1) .. sigmoid(s_Nh)] in R^(Nh+1)  (hidden bias first)
+    y     = S_hat^T sigma                      in R^No      S_hat (Nh+1, No)
+    sigma' = [0_(Nh,1), diag(sigmoid'(s))]^T   in R^(Nh+1, Nh),  sigmoid' = sigmoid (1 - sigmoid)
+
+Robustifying gain (eq. 26)::
+
+    h_bar = (||sigma' F_hat^T x_hat|| + ||sigma||)^2 + ||x_hat||^2 ||S_hat^T sigma'||_F^2
+
+Weight laws (eqs. 28-29) with the error signal ``z`` (here ``z2_hat``)::
+
+    xi_s = Gamma_s (sigma - sigma' F_hat^T x_hat) z^T - delta_s Gamma_s S_hat
+    xi_f = Gamma_f x_hat z^T S_hat^T sigma' - delta_f Gamma_f F_hat
+    W_hat' = Proj_W(xi)
+
+``Proj`` is the projection onto the Frobenius ball ``||W||_F <= r`` (digest §8.5; the gains
+are scalar multiples of I, so the projection reduces to removing the outward normal
+component on the boundary), followed by the discrete-time safeguard: after the Euler step,
+``W <- r W / ||W||_F`` if the step left the ball.
+
+``sigma'`` is never formed as a matrix: only its diagonal ``sigmoid'(s)`` is stored.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def sigmoid(s: np.ndarray) -> np.ndarray:
+    """Logistic function ``1 / (1 + e^-s)``, overflow-free."""
+    s = np.asarray(s, dtype=float)
+    return 0.5 * (1.0 + np.tanh(0.5 * s))
+
+
+def sigmoid_prime(s: np.ndarray) -> np.ndarray:
+    """Derivative ``sigmoid(s) (1 - sigmoid(s))``."""
+    g = sigmoid(s)
+    return g * (1.0 - g)
+
+
+def project_frobenius(w: np.ndarray, xi: np.ndarray, radius: float) -> np.ndarray:
+    """Projection of the update direction ``xi`` for the ball ``||w||_F <= radius``.
+
+    Returns ``xi`` unchanged inside the ball or when ``<w, xi>_F <= 0``; otherwise
+    ``xi - (<w, xi>_F / ||w||_F^2) w`` (the outward normal component removed). Works in
+    place on ``xi`` and returns it.
+    """
+    norm2 = float(np.vdot(w, w))
+    if norm2 >= radius * radius:
+        inner = float(np.vdot(w, xi))
+        if inner > 0.0:
+            xi -= (inner / norm2) * w
+    return xi
+
+
+def rescale_into_ball(w: np.ndarray, radius: float) -> float:
+    """Discrete-time safeguard: scale ``w`` in place back onto the ball if it left it.
+
+    Returns the Frobenius norm of ``w`` after the rescale.
+    """
+    norm = math.sqrt(float(np.vdot(w, w)))
+    if norm > radius:
+        w *= radius / norm
+        return radius
+    return norm
+
+
+class SigmoidNetwork:
+    """The paper's NN approximator ``S_hat^T sigma(F_hat^T x_hat)`` with its adaptive laws.
+
+    Parameters
+    ----------
+    n_inputs : int
+        ``Ni`` (30 in the paper), not counting the bias.
+    n_hidden : int
+        ``Nh`` (5), not counting the hidden bias.
+    n_outputs : int
+        ``No`` (6).
+    Gamma_s, Gamma_f : float
+        Adaptation gains (scalar multiples of I), eqs. (28)-(29).
+    delta_s, delta_f : float
+        Leakage (sigma-modification) constants.
+    S_radius, F_radius : float
+        Frobenius radii of the constraint balls.
+
+    Attributes
+    ----------
+    x_hat : ndarray (Ni+1,)
+        Input buffer; ``x_hat[0] = 1`` is the bias, the caller writes ``x_hat[1:]``.
+    S_hat : ndarray (Nh+1, No)
+    F_hat : ndarray (Ni+1, Nh)
+    s, sigma, dsigma : ndarray
+        ``F_hat^T x_hat`` (Nh,), ``sigma`` (Nh+1,), ``sigmoid'(s)`` (Nh,).
+    output : ndarray (No,)
+        ``S_hat^T sigma`` after :meth:`forward`.
+    h_bar : float
+        Eq. (26), after :meth:`forward`.
+    S_norm, F_norm : float
+        Frobenius norms of the weights (after :meth:`reset` / :meth:`update`).
+    """
+
+    def __init__(
+        self,
+        n_inputs: int = 30,
+        n_hidden: int = 5,
+        n_outputs: int = 6,
+        *,
+        Gamma_s: float = 1.5,
+        Gamma_f: float = 1.0,
+        delta_s: float = 0.6,
+        delta_f: float = 0.7,
+        S_radius: float = 100.0,
+        F_radius: float = 10.0,
+    ):
+        self.n_inputs, self.n_hidden, self.n_outputs = n_inputs, n_hidden, n_outputs
+        self.Gamma_s, self.Gamma_f = float(Gamma_s), float(Gamma_f)
+        self.delta_s, self.delta_f = float(delta_s), float(delta_f)
+        self.S_radius, self.F_radius = float(S_radius), float(F_radius)
+        self.x_hat = np.zeros(n_inputs + 1)
+        self.S_hat = np.zeros((n_hidden + 1, n_outputs))
+        self.F_hat = np.zeros((n_inputs + 1, n_hidden))
+        self.s = np.zeros(n_hidden)
+        self.sigma = np.zeros(n_hidden + 1)
+        self.dsigma = np.zeros(n_hidden)
+        self.output = np.zeros(n_outputs)
+        self.h_bar = 0.0
+        self.S_norm = 0.0
+        self.F_norm = 0.0
+        # work buffers
+        self._ds_s = np.zeros(n_hidden)  # sigmoid'(s) * s = the nonzero part of sigma' F^T x
+        self._Sz = np.zeros(n_hidden + 1)
+        self._w = np.zeros(n_hidden)
+        self._xi_s = np.zeros_like(self.S_hat)
+        self._xi_f = np.zeros_like(self.F_hat)
+        self._a = np.zeros(n_hidden + 1)
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero weights (``S_hat(0) = F_hat(0) = 0``, as printed) and the input buffer."""
+        self.S_hat.fill(0.0)
+        self.F_hat.fill(0.0)
+        self.x_hat.fill(0.0)
+        self.x_hat[0] = 1.0
+        self.S_norm = self.F_norm = 0.0
+        self.forward()
+
+    def forward(self) -> np.ndarray:
+        """Evaluate ``s``, ``sigma``, ``sigmoid'``, the output and ``h_bar`` for ``x_hat``."""
+        s, g, dg = self.s, self.sigma, self.dsigma
+        np.dot(self.x_hat, self.F_hat, out=s)  # F_hat^T x_hat
+        gh = g[1:]
+        np.multiply(s, 0.5, out=gh)
+        np.tanh(gh, out=gh)
+        gh += 1.0
+        gh *= 0.5  # sigmoid(s)
+        g[0] = 1.0
+        np.subtract(1.0, gh, out=dg)
+        dg *= gh  # sigmoid'(s)
+        np.dot(g, self.S_hat, out=self.output)  # S_hat^T sigma
+        # eq. (26): ||sigma' F^T x|| = ||sigmoid'(s) * s||;
+        # ||S^T sigma'||_F^2 = sum_ij S[1+i, j]^2 sigmoid'(s_i)^2
+        np.multiply(dg, s, out=self._ds_s)
+        n1 = math.sqrt(float(np.dot(self._ds_s, self._ds_s)))
+        n2 = math.sqrt(float(np.dot(g, g)))
+        xx = float(np.dot(self.x_hat, self.x_hat))
+        sf2 = float(np.dot(dg * dg, np.einsum("ij,ij->i", self.S_hat[1:], self.S_hat[1:])))
+        self.h_bar = (n1 + n2) ** 2 + xx * sf2
+        return self.output
+
+    def update(self, z: np.ndarray, dt: float) -> None:
+        """One Euler step of eqs. (28)-(29) with projection, using the last :meth:`forward`.
+
+        Parameters
+        ----------
+        z : ndarray (No,)
+            Error signal (``z2_hat``, m/s and rad/s).
+        dt : float
+            Step (s).
+        """
+        g, dg = self.sigma, self.dsigma
+        # eq. (28): xi_s = Gamma_s [(sigma - sigma' F^T x) z^T - delta_s S_hat]
+        a = self._a
+        a[0] = g[0]
+        np.subtract(g[1:], self._ds_s, out=a[1:])
+        xi_s = self._xi_s
+        np.multiply(a[:, None], z[None, :], out=xi_s)
+        xi_s -= self.delta_s * self.S_hat
+        xi_s *= self.Gamma_s
+        # eq. (29): xi_f = Gamma_f [x z^T S^T sigma' - delta_f F_hat]
+        # z^T S^T sigma' = (S z)^T sigma' -> w_j = (S z)[1 + j] sigmoid'(s_j)
+        np.dot(self.S_hat, z, out=self._Sz)
+        np.multiply(self._Sz[1:], dg, out=self._w)
+        xi_f = self._xi_f
+        np.multiply(self.x_hat[:, None], self._w[None, :], out=xi_f)
+        xi_f -= self.delta_f * self.F_hat
+        xi_f *= self.Gamma_f
+        project_frobenius(self.S_hat, xi_s, self.S_radius)
+        project_frobenius(self.F_hat, xi_f, self.F_radius)
+        xi_s *= dt
+        xi_f *= dt
+        self.S_hat += xi_s
+        self.F_hat += xi_f
+        self.S_norm = rescale_into_ball(self.S_hat, self.S_radius)
+        self.F_norm = rescale_into_ball(self.F_hat, self.F_radius)
