@@ -41,6 +41,7 @@ import numpy as np
 
 from auv_mj.results import ACTUATOR_NAMES, DOF_NAMES, RunResult
 from controllers.base import PerformanceSpec
+from controllers.performance import envelope_bounds as _performance_envelope
 
 #: Absolute settling band of the paper's "0.05 criteria" (m for x, y, z; rad for angles).
 SETTLE_BAND = 0.05
@@ -62,6 +63,9 @@ def _num(x: Any) -> float | None:
 def envelope_bounds(spec: PerformanceSpec, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Prescribed envelope ``(-alpha eta(t), beta eta(t))`` of eq. (2) at times ``t``.
 
+    Delegates to :func:`controllers.performance.envelope_bounds` (the same math the PPC
+    controllers use), always returning 2-D arrays.
+
     Parameters
     ----------
     spec : PerformanceSpec
@@ -75,11 +79,8 @@ def envelope_bounds(spec: PerformanceSpec, t: np.ndarray) -> tuple[np.ndarray, n
         ``-alpha eta(t)`` and ``beta eta(t)`` with
         ``eta(t) = (eta0 - eta_inf) exp(-rate t) + eta_inf``, in the units of the DOF.
     """
-    t = np.asarray(t, dtype=float).reshape(-1, 1)
-    eta0 = np.asarray(spec.eta0, dtype=float)
-    eta_inf = np.asarray(spec.eta_inf, dtype=float)
-    eta = (eta0 - eta_inf) * np.exp(-np.asarray(spec.rate, dtype=float) * t) + eta_inf
-    return -np.asarray(spec.alpha, dtype=float) * eta, np.asarray(spec.beta, dtype=float) * eta
+    lower, upper = _performance_envelope(spec, np.atleast_1d(np.asarray(t, dtype=float)))
+    return lower, upper
 
 
 def _settling_times(t: np.ndarray, abs_e: np.ndarray, band: np.ndarray) -> list[float | None]:
