@@ -1,0 +1,106 @@
+"""Preallocated time series of one closed-loop run and its outcome.
+
+Every array has one row per physics step ``k`` at time ``t[k] = k dt``; rows ``[0, n)``
+are valid, where ``n`` is :attr:`RunArrays.n` (less than the capacity when a run stops
+early). Units: m, rad, s, N, N m; ``q`` in the NED world frame (angles unwrapped), ``nu``
+in the FRD body frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+#: Names of the six degrees of freedom, in the order of ``q`` (and of the metrics keys).
+DOF_NAMES: tuple[str, ...] = ("x", "y", "z", "phi", "theta", "psi")
+#: Names of the six generalized thrust channels, in the order of ``tau``.
+ACTUATOR_NAMES: tuple[str, ...] = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+
+
+@dataclass
+class RunArrays:
+    """Columns written by the loop, one row per physics step.
+
+    Attributes
+    ----------
+    t : (N,) time, s.
+    q : (N, 6) true pose (NED, m and rad, unwrapped).
+    nu : (N, 6) true body velocity (m/s, rad/s).
+    q_meas : (N, 6) measured pose (with noise).
+    q_ref : (N, 6) desired pose q_d.
+    tau_cmd : (N, 6) commanded generalized thrust (before saturation).
+    u_applied : (N, 6) thrust applied by MuJoCo's actuators (after saturation).
+    lower, upper : (N, 6) prescribed envelope bounds on the error ``q - q_ref``.
+    nu_hat : (N, 6) or None, the controller's velocity estimate.
+    telemetry : name -> (N, ...) array, the controller's other telemetry.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    nu: np.ndarray
+    q_meas: np.ndarray
+    q_ref: np.ndarray
+    tau_cmd: np.ndarray
+    u_applied: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    nu_hat: np.ndarray | None = None
+    telemetry: dict[str, np.ndarray] = field(default_factory=dict)
+    n: int = 0
+
+    @classmethod
+    def allocate(
+        cls, steps: int, telemetry_shapes: dict[str, tuple[int, ...]] | None = None,
+        with_nu_hat: bool = False,
+    ) -> RunArrays:
+        """Allocate arrays for ``steps`` rows, filled with NaN (unwritten rows stay NaN)."""
+
+        def six() -> np.ndarray:
+            return np.full((steps, 6), np.nan)
+
+        tel = {
+            k: np.full((steps, *shape), np.nan) for k, shape in (telemetry_shapes or {}).items()
+        }
+        return cls(
+            t=np.full(steps, np.nan), q=six(), nu=six(), q_meas=six(), q_ref=six(),
+            tau_cmd=six(), u_applied=six(), lower=six(), upper=six(),
+            nu_hat=six() if with_nu_hat else None, telemetry=tel,
+        )
+
+    @property
+    def error(self) -> np.ndarray:
+        """True tracking error ``q - q_ref`` of the valid rows, (n, 6)."""
+        return self.q[: self.n] - self.q_ref[: self.n]
+
+    def trimmed(self) -> dict[str, np.ndarray]:
+        """The valid rows of every column, by the names used in the ``.npz`` files."""
+        n = self.n
+        out = {
+            "t": self.t[:n], "q": self.q[:n], "nu": self.nu[:n], "q_meas": self.q_meas[:n],
+            "q_ref": self.q_ref[:n], "tau_cmd": self.tau_cmd[:n],
+            "u_applied": self.u_applied[:n], "envelope_lower": self.lower[:n],
+            "envelope_upper": self.upper[:n],
+        }
+        if self.nu_hat is not None:
+            out["nu_hat"] = self.nu_hat[:n]
+        for k, v in self.telemetry.items():
+            out[f"telemetry_{k}"] = v[:n]
+        return out
+
+
+Status = Literal["ok", "diverged"]
+
+
+@dataclass
+class RunResult:
+    """Outcome of one (scenario, controller) run."""
+
+    label: str
+    controller: str
+    arrays: RunArrays
+    status: Status = "ok"
+    reason: str = ""
+    wall_time_s: float = 0.0
+    metrics: dict = field(default_factory=dict)
