@@ -1,0 +1,863 @@
+"""Scenario files: YAML -> a validated, typed :class:`Scenario` (pydantic v2).
+
+One file is one experiment (DESIGN §7). The file is read with ``yaml.safe_load`` and
+validated once; every model forbids unknown keys, and every problem is reported as a
+:class:`ScenarioError` naming the file, the dotted key and what was expected::
+
+    scenarios/x.yaml: simulation.dt: expected a number, got 'fast'
+
+Value rules (YAML 1.1 pitfalls, ``notes/rerun.md`` §6):
+
+- A number written ``1e-3`` is a *string* under YAML 1.1. Every numeric field accepts a
+  string holding a plain decimal number (``"1e-3"``, ``" 2.5 "``) and converts it to float
+  explicitly (:func:`parse_number`); anything else (``"fast"``, ``"nan"``) is an error.
+  Booleans are never numbers (YAML reads ``off``/``no`` as False). Strings of that form
+  inside ``controllers[*].params`` are converted the same way.
+- ``012`` loads as the integer 10 (octal) before validation can see it: write ``12``.
+- Angles (pose angles, constant-reference angles, phases) take radians as plain numbers,
+  or strings with a unit suffix: ``"45deg"``, ``"0.5rad"`` (:func:`parse_angle`). Internally
+  everything is radians.
+
+Units: m, rad, s, N, N m; frequencies named ``omega``/``frequency`` are angular (rad/s),
+except ``sensors.rate`` (Hz). Omitted sections: ``disturbances`` and ``sensors`` mean none,
+``performance`` means the paper's envelope, ``vehicle.hydrodynamics`` and
+``vehicle.actuators`` mean the MJCF's values (``None``).
+
+Use :func:`load_scenario` (files, with ``--set`` overrides) or :func:`scenario_from_dict`.
+``python -m auv_mj.scenario FILE...`` validates files standalone.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+import types
+import typing
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+import numpy as np
+import yaml
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from auv_mj.reference import (
+    PAPER_LINEAR_DAMPING,
+    PAPER_MASS_MATRIX,
+    PAPER_REFERENCE_INITIAL,
+    PAPER_REFERENCE_INPUT,
+    PHYSICAL_RESTORING,
+    Reference,
+    build_reference,
+)
+from controllers.base import PerformanceSpec, available_controllers
+
+#: Repository root; vehicles named in ``vehicle.model`` are looked up in ``<root>/models``.
+REPO_ROOT = Path(__file__).resolve().parents[1]
+MODELS_DIR = REPO_ROOT / "models"
+#: Relative tolerance of "control_period is an integer multiple of dt".
+PERIOD_RTOL = 1e-9
+
+
+# ---------------------------------------------------------------------------------------
+# Errors
+
+
+class ScenarioError(Exception):
+    """A scenario file (or dict, or ``--set`` override) is invalid.
+
+    Attributes
+    ----------
+    file : str
+        The scenario file (or ``"<dict>"``).
+    key : str
+        Dotted key of the first problem (``simulation.dt``, ``controllers.1.name``), or
+        ``"--set"`` for a malformed override, ``"line N"`` for a YAML syntax error.
+    expected : str
+        What was expected there (the message of the first problem).
+    errors : list of (key, message)
+        Every problem found; ``str()`` prints one ``"<file>: <key>: <message>"`` line each.
+    line : int or None
+        1-based line of a YAML syntax error.
+    """
+
+    def __init__(
+        self, file: str | Path, key: str, expected: str,
+        errors: Sequence[tuple[str, str]] | None = None, line: int | None = None,
+    ) -> None:
+        self.file = str(file)
+        self.key = key
+        self.expected = expected
+        self.errors = list(errors) if errors else [(key, expected)]
+        self.line = line
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        return "\n".join(f"{self.file}: {k}: {m}" for k, m in self.errors)
+
+
+class _KeyedValueError(ValueError):
+    """Raised by a model validator to point at a sub-key of the model being validated."""
+
+    def __init__(self, sub_key: Sequence[str | int], message: str) -> None:
+        self.sub_key = tuple(sub_key)
+        super().__init__(message)
+
+
+# ---------------------------------------------------------------------------------------
+# Value parsing: numbers, angles, vectors
+
+_NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
+_NUMBER_RE = re.compile(rf"^\s*({_NUMBER})\s*$")
+_ANGLE_RE = re.compile(rf"^\s*({_NUMBER})\s*(deg|rad)?\s*$")
+
+
+def parse_number(value: Any) -> float:
+    """A finite float from a number or a numeric string (``"1e-3"`` -> 0.001).
+
+    YAML 1.1 loads ``1e-3`` as a string; it is accepted here on purpose. Booleans, other
+    strings and non-finite values raise ``ValueError``.
+    """
+    if isinstance(value, bool):
+        raise ValueError(
+            f"expected a number, got the boolean {value!r} (YAML reads yes/no/on/off as booleans)"
+        )
+    if isinstance(value, int | float | np.integer | np.floating):
+        out = float(value)
+    elif isinstance(value, str) and (m := _NUMBER_RE.match(value)):
+        out = float(m.group(1))
+    else:
+        raise ValueError(f"expected a number, got {value!r}")
+    if not math.isfinite(out):
+        raise ValueError(f"expected a finite number, got {value!r}")
+    return out
+
+
+def parse_angle(value: Any) -> float:
+    """An angle in radians from a number (radians) or ``"45deg"`` / ``"0.5rad"``."""
+    if isinstance(value, str):
+        m = _ANGLE_RE.match(value)
+        if not m:
+            raise ValueError(
+                f"expected an angle (a number in rad, or a string like '45deg' or '0.5rad'), "
+                f"got {value!r}"
+            )
+        number = float(m.group(1))
+        return math.radians(number) if m.group(2) == "deg" else number
+    try:
+        return parse_number(value)
+    except ValueError:
+        raise ValueError(
+            f"expected an angle (a number in rad, or a string like '45deg'), got {value!r}"
+        ) from None
+
+
+def _as_list(n: int, broadcast: bool = False) -> Callable[[Any], Any]:
+    """Before-validator: ``value`` must be a list of ``n`` items (a scalar broadcasts)."""
+
+    def check(value: Any) -> Any:
+        if isinstance(value, np.ndarray):
+            value = value.tolist()
+        if isinstance(value, list | tuple):
+            if len(value) != n:
+                raise ValueError(f"expected {n} values, got {len(value)}")
+            return tuple(value)
+        if broadcast and not isinstance(value, dict | str | bool):
+            return (value,) * n
+        if broadcast and isinstance(value, str) and _NUMBER_RE.match(value):
+            return (value,) * n
+        what = "a number or a list of" if broadcast else "a list of"
+        raise ValueError(f"expected {what} {n} values, got {value!r}")
+
+    return check
+
+
+Float = Annotated[float, BeforeValidator(parse_number)]
+PosFloat = Annotated[float, BeforeValidator(parse_number), Field(gt=0)]
+NonNegFloat = Annotated[float, BeforeValidator(parse_number), Field(ge=0)]
+Angle = Annotated[float, BeforeValidator(parse_angle)]
+
+Vec2 = Annotated[tuple[Float, Float], BeforeValidator(_as_list(2))]
+Vec3 = Annotated[tuple[Float, Float, Float], BeforeValidator(_as_list(3))]
+Angles3 = Annotated[tuple[Angle, Angle, Angle], BeforeValidator(_as_list(3))]
+Vec6 = Annotated[tuple[Float, Float, Float, Float, Float, Float], BeforeValidator(_as_list(6))]
+PosVec6 = Annotated[
+    tuple[PosFloat, PosFloat, PosFloat, PosFloat, PosFloat, PosFloat],
+    BeforeValidator(_as_list(6)),
+]
+NonNegVec6 = Annotated[
+    tuple[NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat],
+    BeforeValidator(_as_list(6)),
+]
+#: ``[x, y, z, phi, theta, psi]``: m for positions, angles as :func:`parse_angle`.
+Pose = Annotated[tuple[Float, Float, Float, Angle, Angle, Angle], BeforeValidator(_as_list(6))]
+
+
+def parse_int(value: Any) -> int:
+    """An integer from an int, an integral float or a numeric string; never a boolean."""
+    if isinstance(value, bool):
+        raise ValueError(
+            f"expected an integer, got the boolean {value!r} (YAML reads yes/no/on/off as booleans)"
+        )
+    if isinstance(value, int | np.integer):
+        return int(value)
+    number = parse_number(value)
+    if number != int(number):
+        raise ValueError(f"expected an integer, got {value!r}")
+    return int(number)
+
+
+Int = Annotated[int, BeforeValidator(parse_int)]
+
+
+def _numeric_strings_to_float(value: Any) -> Any:
+    """Convert ``"1e-3"``-like strings (YAML 1.1) to floats, recursively."""
+    if isinstance(value, str) and _NUMBER_RE.match(value):
+        return float(value)
+    if isinstance(value, dict):
+        return {k: _numeric_strings_to_float(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_numeric_strings_to_float(v) for v in value]
+    return value
+
+
+# ---------------------------------------------------------------------------------------
+# Models
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class Hydrodynamics(_Model):
+    """Overrides of the MJCF's hydrodynamic coefficients (each ``None`` = keep the MJCF's)."""
+
+    mass_matrix: PosVec6 | None = None
+    """Diagonal of the total ``M = M_RB + M_A`` (kg, kg m^2)."""
+    linear_damping: NonNegVec6 | None = None
+    """Diagonal of ``D``."""
+    unmodeled: Vec3 | None = None
+    """``[a, b, c]`` of ``H_i(x) = a x + b x|x| + c x^3`` (enters with +, as printed)."""
+    restoring: Vec2 | None = None
+    """``[c1, c2]``: ``g4 = -c1 sin(phi) cos(theta)``, ``g5 = -c2 sin(theta)`` as printed."""
+
+
+class Actuators(_Model):
+    """Actuator overrides; ``None`` fields keep the MJCF's values."""
+
+    limits: Vec2 | None = None
+    """``[B_m, B_M]`` (N, N m), the same on all six channels."""
+    gain: PosFloat | None = None
+    """Actuator gain ``l`` in ``u_a = sat(l tau)``."""
+    time_constant: NonNegFloat | None = None
+    """First-order thruster lag (s); 0 means none."""
+
+    @model_validator(mode="after")
+    def _limits_ordered(self) -> Actuators:
+        if self.limits is not None and not self.limits[0] < self.limits[1]:
+            raise _KeyedValueError(
+                ("limits",), f"expected lower < upper, got {list(self.limits)}"
+            )
+        return self
+
+
+class Vehicle(_Model):
+    model: str = Field(min_length=1)
+    """A model name in ``models/`` (``models/<name>.xml``) or a path relative to the file."""
+    hydrodynamics: Hydrodynamics | None = None
+    actuators: Actuators | None = None
+
+
+class Bounds(_Model):
+    """Divergence limits: the run stops as ``diverged`` beyond them."""
+
+    position: PosFloat = 1000.0
+    """Largest |x|, |y|, |z| (m)."""
+    velocity: PosFloat = 100.0
+    """Largest |nu_i| (m/s or rad/s)."""
+
+
+class Simulation(_Model):
+    duration: PosFloat
+    """Simulated time (s)."""
+    dt: PosFloat
+    """Physics step (s)."""
+    control_period: PosFloat | None = None
+    """Seconds between controller calls; an integer multiple of ``dt`` (default ``dt``)."""
+    seed: Int = Field(default=0, ge=0)
+    """Seed of every random stream of the run (sensor noise, ...)."""
+    bounds: Bounds = Field(default_factory=Bounds)
+
+    @model_validator(mode="after")
+    def _period_multiple_of_dt(self) -> Simulation:
+        if self.control_period is None:
+            self.control_period = self.dt
+        ratio = self.control_period / self.dt
+        n = round(ratio)
+        if n < 1 or abs(ratio - n) > PERIOD_RTOL * ratio:
+            raise _KeyedValueError(
+                ("control_period",),
+                f"expected an integer multiple of dt = {self.dt:g} s, "
+                f"got {self.control_period:g} s ({ratio:.6g} dt)",
+            )
+        if self.duration < self.dt:
+            raise _KeyedValueError(
+                ("duration",), f"expected at least one step dt = {self.dt:g} s"
+            )
+        return self
+
+    @property
+    def control_every(self) -> int:
+        """Physics steps per control period."""
+        return round(self.control_period / self.dt)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of physics steps: ``floor(duration / dt)`` (to within 1e-9)."""
+        return int(math.floor(self.duration / self.dt * (1 + PERIOD_RTOL)))
+
+
+class Initial(_Model):
+    pose: Pose
+    """``q(0)`` (m, rad; angles may be written ``"45deg"``)."""
+    velocity: Vec6 = (0.0,) * 6
+    """``nu(0)``, body frame (m/s, rad/s)."""
+
+
+class ConstantReferenceSpec(_Model):
+    type: Literal["constant"]
+    pose: Pose
+
+
+class HelixReferenceSpec(_Model):
+    """``x = cx + R cos(wt)``, ``y = cy + R sin(wt)``, ``z = cz - A sin(w_z t)``, angles 0."""
+
+    type: Literal["helix"]
+    center: Vec3
+    radius: NonNegFloat
+    omega: Float
+    depth_amplitude: Float = 0.0
+    depth_omega: Float = 0.0
+
+
+class LissajousReferenceSpec(_Model):
+    """``x_i = c_i + a_i sin(w_i t + phi_i)`` for x, y, z (w in rad/s); angles 0."""
+
+    type: Literal["lissajous"]
+    center: Vec3
+    amplitude: Vec3
+    frequency: Vec3
+    phase: Angles3 = (0.0, 0.0, 0.0)
+
+
+class VehicleReferenceSpec(_Model):
+    """Virtual reference AUV (digest §3), integrated by RK4 at the physics step.
+
+    ``restoring`` defaults to ``[-1, -5]``: the physical restoring sign in the printed
+    convention (``g4 = -c1 sin(phi) cos(theta)``). The printed ``[1, 5]`` capsizes the
+    reference vehicle (digest §2.4), so it is not the default here even though the plant
+    ``elhaki2020`` uses it.
+    """
+
+    type: Literal["vehicle"]
+    input: Vec6 = PAPER_REFERENCE_INPUT
+    """``tau_d`` (N, N m), constant."""
+    initial: Pose = PAPER_REFERENCE_INITIAL
+    """``q_d(0)``."""
+    initial_velocity: Vec6 = (0.0,) * 6
+    """``nu_d(0)``."""
+    mass_matrix: PosVec6 = PAPER_MASS_MATRIX
+    linear_damping: NonNegVec6 = PAPER_LINEAR_DAMPING
+    restoring: Vec2 = PHYSICAL_RESTORING
+
+
+ReferenceSpec = Annotated[
+    Union[  # noqa: UP007 (a discriminated union reads better spelled out)
+        ConstantReferenceSpec, HelixReferenceSpec, LissajousReferenceSpec, VehicleReferenceSpec
+    ],
+    Field(discriminator="type"),
+]
+
+
+class KinematicDisturbance(_Model):
+    """``delta_k(t) = amplitude sin(frequency t + pi/k)``, k = 1..6 (paper §4)."""
+
+    amplitude: Float
+    frequency: Float
+    """rad/s."""
+
+
+class Wave(_Model):
+    """One term ``amplitude sin(frequency t + phase)`` of the wrench disturbance, all DOF."""
+
+    amplitude: Float
+    frequency: Float
+    """rad/s."""
+    phase: Angle = 0.0
+
+
+class DynamicDisturbance(_Model):
+    """``Delta_k = coulomb sign(nu_k) + sum_j A_j sin(w_j t + phase_j)`` (paper §4)."""
+
+    coulomb: NonNegFloat = 0.0
+    waves: list[Wave] = Field(default_factory=list)
+
+
+class Disturbances(_Model):
+    """``None`` parts are absent."""
+
+    kinematic: KinematicDisturbance | None = None
+    dynamic: DynamicDisturbance | None = None
+
+
+class Sensors(_Model):
+    pose_noise_std: Annotated[NonNegVec6, BeforeValidator(_as_list(6, broadcast=True))] = (
+        (0.0,) * 6
+    )
+    """Std of the Gaussian noise on the measured pose (m, rad): a scalar or 6 values."""
+    rate: PosFloat | None = None
+    """Measurement rate (Hz), sample-and-hold; ``None`` = a new sample every control step."""
+
+
+_PAPER = PerformanceSpec.paper()
+
+
+def _paper(name: str) -> tuple[float, ...]:
+    return tuple(float(v) for v in getattr(_PAPER, name))
+
+
+class Performance(_Model):
+    """``-alpha eta(t) < e(t) < beta eta(t)``, ``eta = (eta0 - eta_inf) e^(-rate t) + eta_inf``.
+
+    Each key defaults to the paper's value.
+    """
+
+    eta0: PosVec6 = _paper("eta0")
+    eta_inf: PosVec6 = _paper("eta_inf")
+    rate: NonNegVec6 = _paper("rate")
+    alpha: PosVec6 = _paper("alpha")
+    beta: PosVec6 = _paper("beta")
+
+
+class ControllerEntry(_Model):
+    name: str = Field(min_length=1)
+    """Registry name (``ppc_nn``, ``nppofc``, ``pid``, ...)."""
+    label: str | None = Field(default=None, min_length=1)
+    """Unique name of this entry in results (default: ``name``)."""
+    params: dict[str, Any] = Field(default_factory=dict)
+    """Keyword parameters of the controller (checked by the controller)."""
+
+    @field_validator("name")
+    @classmethod
+    def _known(cls, name: str) -> str:
+        known = available_controllers()
+        if name not in known:
+            raise ValueError(
+                f"unknown controller {name!r}; expected one of: {', '.join(known)}"
+            )
+        return name
+
+    @field_validator("params", mode="before")
+    @classmethod
+    def _numbers(cls, value: Any) -> Any:
+        return _numeric_strings_to_float(value) if isinstance(value, dict) else value
+
+    @model_validator(mode="after")
+    def _default_label(self) -> ControllerEntry:
+        if self.label is None:
+            self.label = self.name
+        return self
+
+
+class Scenario(_Model):
+    """A validated scenario. Build with :func:`load_scenario` or :func:`scenario_from_dict`.
+
+    The fields mirror the YAML keys; the methods and properties below are what the runner
+    needs (numpy arrays, radians, resolved paths).
+    """
+
+    name: str | None = None
+    """Scenario name (default: the file's stem)."""
+    description: str = ""
+    vehicle: Vehicle
+    simulation: Simulation
+    initial: Initial
+    reference: ReferenceSpec
+    disturbances: Disturbances = Field(default_factory=Disturbances)
+    sensors: Sensors = Field(default_factory=Sensors)
+    performance: Performance = Field(default_factory=Performance)
+    controllers: list[ControllerEntry] = Field(min_length=1)
+
+    _source: Path = PrivateAttr(default=Path("<dict>"))
+    _model_path: Path | None = PrivateAttr(default=None)
+
+    @field_validator("controllers")
+    @classmethod
+    def _unique_labels(cls, entries: list[ControllerEntry]) -> list[ControllerEntry]:
+        seen: dict[str, int] = {}
+        for i, entry in enumerate(entries):
+            if entry.label in seen:
+                raise _KeyedValueError(
+                    (i, "label"),
+                    f"duplicate label {entry.label!r} (also controllers.{seen[entry.label]}); "
+                    "expected a unique `label` per entry",
+                )
+            seen[entry.label] = i
+        return entries
+
+    # -- paths ------------------------------------------------------------------------
+    @property
+    def source(self) -> Path:
+        """The scenario file (``Path("<dict>")`` for :func:`scenario_from_dict`)."""
+        return self._source
+
+    @property
+    def model_path(self) -> Path:
+        """Absolute path of the vehicle's MJCF file (checked to exist)."""
+        assert self._model_path is not None, "model path is resolved by load_scenario"
+        return self._model_path
+
+    # -- typed accessors --------------------------------------------------------------
+    @property
+    def initial_pose(self) -> np.ndarray:
+        """``q(0)`` (6,), m and rad."""
+        return np.array(self.initial.pose, dtype=float)
+
+    @property
+    def initial_velocity(self) -> np.ndarray:
+        """``nu(0)`` (6,), body frame, m/s and rad/s."""
+        return np.array(self.initial.velocity, dtype=float)
+
+    def noise_std(self) -> np.ndarray:
+        """Std of the pose-measurement noise (6,), m and rad."""
+        return np.array(self.sensors.pose_noise_std, dtype=float)
+
+    def performance_spec(self) -> PerformanceSpec:
+        """The prescribed envelope every controller is checked against."""
+        p = self.performance
+        return PerformanceSpec(
+            eta0=np.array(p.eta0), eta_inf=np.array(p.eta_inf), rate=np.array(p.rate),
+            alpha=np.array(p.alpha), beta=np.array(p.beta),
+        )
+
+    def actuator_limits(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(u_min, u_max)`` (6,) each from ``vehicle.actuators.limits``, or None (MJCF's)."""
+        act = self.vehicle.actuators
+        if act is None or act.limits is None:
+            return None
+        return np.full(6, act.limits[0]), np.full(6, act.limits[1])
+
+    def time_grid(self) -> np.ndarray:
+        """``t[k] = k dt`` for ``k = 0..n_steps`` (s), ``n_steps + 1`` points."""
+        return np.arange(self.simulation.n_steps + 1) * self.simulation.dt
+
+    def make_reference(self) -> Reference:
+        """A new :class:`auv_mj.reference.Reference` for ``reference``."""
+        return build_reference(self.reference)
+
+    def reference_table(
+        self, t: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q_d, dq_d, ddq_d)``, each (N, 6), on ``t`` (default :meth:`time_grid`)."""
+        return self.make_reference().tabulate(self.time_grid() if t is None else t)
+
+    def controller_labels(self) -> list[str]:
+        return [c.label for c in self.controllers]
+
+
+def parse_reference(data: Any) -> Any:
+    """Validate a ``reference`` mapping alone (used by :func:`auv_mj.reference.build_reference`)."""
+    from pydantic import TypeAdapter
+
+    try:
+        return TypeAdapter(ReferenceSpec).validate_python(data)
+    except ValidationError as exc:
+        raise _to_scenario_error(exc, "<reference>", prefix=("reference",)) from None
+
+
+# ---------------------------------------------------------------------------------------
+# Error translation
+
+
+def _unwrap(tp: Any) -> Any:
+    while True:
+        origin = typing.get_origin(tp)
+        if origin is Annotated:
+            tp = typing.get_args(tp)[0]
+            continue
+        if origin in (Union, types.UnionType):
+            args = [a for a in typing.get_args(tp) if a is not type(None)]
+            if len(args) == 1:
+                tp = args[0]
+                continue
+        return tp
+
+
+def _walk(loc: Sequence[str | int]) -> tuple[list[str], Any]:
+    """Dotted-key parts for a pydantic ``loc`` (tags of unions dropped) and the final type."""
+    tp: Any = Scenario
+    parts: list[str] = []
+    for comp in loc:
+        tp = _unwrap(tp) if tp is not None else None
+        if isinstance(tp, type) and issubclass(tp, BaseModel) and comp in tp.model_fields:
+            tp = tp.model_fields[comp].annotation
+        elif typing.get_origin(tp) in (list, tuple) and isinstance(comp, int):
+            args = typing.get_args(tp)
+            tp = args[0] if typing.get_origin(tp) is list or args[-1] is Ellipsis else (
+                args[comp] if comp < len(args) else None)
+        elif typing.get_origin(tp) in (Union, types.UnionType) and isinstance(comp, str):
+            match = [a for a in typing.get_args(tp) if isinstance(a, type)
+                     and issubclass(a, BaseModel) and "type" in a.model_fields
+                     and typing.get_args(a.model_fields["type"].annotation) == (comp,)]
+            if match:
+                tp = match[0]
+                continue  # a discriminator tag: not part of the user's key
+            tp = None
+        else:
+            tp = None
+        parts.append(str(comp))
+    return parts, (_unwrap(tp) if tp is not None else None)
+
+
+def _message(err: dict[str, Any], known: list[str] | None) -> str:
+    kind = err["type"]
+    if kind == "missing":
+        return "required key is missing"
+    if kind == "extra_forbidden":
+        if known:
+            return f"unknown key; expected one of: {', '.join(known)}"
+        return "unknown key"
+    if kind == "value_error":
+        return str(err["ctx"]["error"])
+    if kind == "union_tag_invalid":
+        return (f"expected one of {err['ctx']['expected_tags']}, "
+                f"got {_short(err['ctx']['tag'])}")
+    if kind == "union_tag_not_found":
+        return "required key `type` is missing"
+    msg = err["msg"]
+    if "input" in err:
+        msg = f"{msg}, got {_short(err['input'])}"
+    return msg
+
+
+def _short(value: Any, width: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+def _to_scenario_error(
+    exc: ValidationError, file: str | Path, prefix: Sequence[str | int] = (),
+) -> ScenarioError:
+    errors: list[tuple[str, str]] = []
+    for err in exc.errors():
+        loc = tuple(prefix) + tuple(err["loc"])
+        ctx_error = err.get("ctx", {}).get("error")
+        if isinstance(ctx_error, _KeyedValueError):
+            loc = loc + ctx_error.sub_key
+        if err["type"] in ("union_tag_invalid", "union_tag_not_found"):
+            loc = loc + ("type",)
+        parts, _ = _walk(loc)
+        known = None
+        if err["type"] == "extra_forbidden":
+            _, parent = _walk(loc[:-1])
+            if isinstance(parent, type) and issubclass(parent, BaseModel):
+                known = list(parent.model_fields)
+        key = ".".join(parts) or "<top level>"
+        errors.append((key, _message(err, known)))
+    first_key, first_msg = errors[0]
+    return ScenarioError(file, first_key, first_msg, errors)
+
+
+# ---------------------------------------------------------------------------------------
+# Loading
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(path, "<file>", "file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(path, "<file>", f"cannot read the file: {exc}") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = mark.line + 1 if mark is not None else None
+        problem = getattr(exc, "problem", None) or str(exc)
+        where = f" (line {line}, column {mark.column + 1})" if mark is not None else ""
+        key = f"line {line}" if line is not None else "<yaml>"
+        raise ScenarioError(
+            path, key, f"invalid YAML: {problem}{where}", line=line
+        ) from None
+
+
+def _apply_override(data: dict[str, Any], text: str, file: str | Path) -> None:
+    """Apply one ``dotted.key=value`` override in place (``value`` read as YAML)."""
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    parts = key.split(".")
+    if not sep or not key or any(not p.strip() for p in parts):
+        raise ScenarioError(
+            file, "--set", f"expected dotted.key=value (e.g. simulation.duration=5), got {text!r}"
+        )
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(file, "--set", f"{key}: value is not valid YAML: {exc}") from None
+    node: Any = data
+    for depth, part in enumerate(parts):
+        last = depth == len(parts) - 1
+        where = ".".join(parts[: depth + 1])
+        if isinstance(node, dict):
+            if last:
+                node[part] = value
+            else:
+                node = node.setdefault(part, {})
+        elif isinstance(node, list):
+            if not re.fullmatch(r"-?\d+", part) or not -len(node) <= int(part) < len(node):
+                raise ScenarioError(
+                    file, "--set",
+                    f"{where}: expected a list index in 0..{len(node) - 1}, got {part!r}",
+                )
+            if last:
+                node[int(part)] = value
+            else:
+                node = node[int(part)]
+        else:
+            raise ScenarioError(
+                file, "--set",
+                f"{where}: cannot set a key inside {'.'.join(parts[:depth])!r}, "
+                f"which holds {node!r}, not a mapping or list",
+            )
+
+
+def _resolve_model(value: str, base: Path, file: str | Path) -> Path:
+    tried: list[Path] = []
+    if not any(sep in value for sep in ("/", "\\")) and not value.endswith(".xml"):
+        tried.append(MODELS_DIR / f"{value}.xml")
+    p = Path(value).expanduser()
+    tried.append(p if p.is_absolute() else base.resolve() / p)
+    for candidate in tried:
+        if candidate.is_file():
+            return candidate.resolve()
+    names = ", ".join(str(c) for c in tried)
+    raise ScenarioError(
+        file, "vehicle.model",
+        f"model {value!r} not found; expected an MJCF file, tried: {names}",
+    )
+
+
+def scenario_from_dict(
+    data: Any, source: str | Path = "<dict>", overrides: Sequence[str] = (),
+    base_dir: Path | None = None,
+) -> Scenario:
+    """Validate a raw mapping (as loaded from YAML) into a :class:`Scenario`.
+
+    ``overrides`` are applied first (see :func:`load_scenario`). A relative
+    ``vehicle.model`` path is resolved against ``base_dir`` (default: the directory of
+    ``source`` when it is a file, else the current directory).
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError(
+            source, "<top level>",
+            f"expected a mapping of scenario sections, got {type(data).__name__}",
+        )
+    data = _deep_copy(data)
+    for text in overrides:
+        _apply_override(data, text, source)
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise _to_scenario_error(exc, source) from None
+    src = Path(source)
+    if base_dir is None:
+        base_dir = src.parent if src.is_file() else Path.cwd()
+    scenario._source = src
+    scenario._model_path = _resolve_model(scenario.vehicle.model, base_dir, source)
+    if scenario.name is None:
+        scenario.name = src.stem if src.is_file() else "scenario"
+    return scenario
+
+
+def _deep_copy(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _deep_copy(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_deep_copy(v) for v in value]
+    return value
+
+
+def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
+    """Read, override, validate a scenario file; resolve its vehicle model.
+
+    Parameters
+    ----------
+    path : scenario YAML file.
+    overrides : ``"dotted.key=value"`` strings (the CLI's ``--set``), applied to the raw
+        mapping before validation; ``value`` is parsed with ``yaml.safe_load`` (so ``5`` is
+        a number, ``[1, 2]`` a list); list items are addressed by index
+        (``controllers.0.params.k3=2``); missing mappings on the way are created.
+
+    Raises
+    ------
+    ScenarioError
+        For a missing or unreadable file, a YAML syntax error (with its line), a malformed
+        override (key ``--set``), any schema violation, or a missing model file.
+    """
+    path = Path(path)
+    data = _read_yaml(path)
+    return scenario_from_dict(data, source=path, overrides=overrides, base_dir=path.parent)
+
+
+def list_scenarios(directory: str | Path) -> list[tuple[str, str, Path]]:
+    """``(name, description, path)`` of every ``*.yaml``/``*.yml`` file, sorted by name.
+
+    Files are only read, not validated; an unreadable file is listed with its error as the
+    description.
+    """
+    out: list[tuple[str, str, Path]] = []
+    paths: Iterable[Path] = sorted(
+        p for p in Path(directory).iterdir() if p.suffix in (".yaml", ".yml") and p.is_file()
+    )
+    for p in paths:
+        try:
+            data = _read_yaml(p)
+        except ScenarioError as exc:
+            out.append((p.stem, f"(invalid: {exc.expected})", p))
+            continue
+        if not isinstance(data, dict):
+            out.append((p.stem, "(invalid: not a mapping)", p))
+            continue
+        name = data.get("name") or p.stem
+        out.append((str(name), str(data.get("description") or "").strip(), p))
+    return sorted(out, key=lambda row: row[0])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Validate scenario files: ``python -m auv_mj.scenario FILE...``; exit status 1 on error."""
+    status = 0
+    for arg in sys.argv[1:] if argv is None else argv:
+        try:
+            sc = load_scenario(arg)
+        except ScenarioError as exc:
+            print(exc, file=sys.stderr)
+            status = 1
+        else:
+            print(f"{arg}: ok ({sc.name}: {len(sc.controllers)} controller(s), "
+                  f"{sc.simulation.n_steps} steps)")
+    return status
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
