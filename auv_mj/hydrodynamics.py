@@ -1,0 +1,107 @@
+"""The hydrodynamic terms of eq. (1) that MuJoCo does not apply by itself.
+
+Target (Fossen's form, the paper's eq. 1), body frame, ``nu = (v, w)``::
+
+    M nu_dot + C(nu) nu + D nu + g(q) = u_a + H(nu) + Delta,   M = M_RB + M_A
+
+How each term is carried (DESIGN §4; every piece is exact, none is lagged):
+
+* rotational inertia (rigid + added) and its gyroscopic term ``w x (M2 w)``: MuJoCo's
+  rigid body (``diaginertia`` = the rotational diagonal of ``M``);
+* translational rigid mass ``m`` (one scalar): MuJoCo's rigid body;
+* velocity terms of the translational added mass ``M_A = diag(M_lin) - m I``: MuJoCo's
+  ellipsoid fluid model, whose virtual masses ``geom_fluid[6:9]`` are set to
+  ``M_A / density`` (Kirchhoff: ``(M_A v) x w`` on the force, ``(M_A v) x v`` on the torque);
+* acceleration term ``-M_A v_dot``: the world-frame block ``R M_A Rᵀ`` is added to the
+  mass matrix ``d.M`` after ``mj_step1`` and refactored (:meth:`Hydrodynamics.inject_added_mass`);
+* the frame term this leaves out: MuJoCo integrates ``(m I + M_A)(v_dot + w x v)`` where
+  Fossen has ``M_lin v_dot + w x (M_lin v)``; with the fluid's ``(M_A v) x w`` the remainder
+  is ``+M_A (w x v)``, applied as a body force (derivation in :meth:`Hydrodynamics.body_wrench`);
+* ``-D nu``, ``+H(nu)``, ``-g(q)`` and ``Delta``: custom body-frame generalized forces,
+  written to ``d.qfrc_applied`` (world force, body torque for a free joint).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from auv_mj.vehicle import Vehicle
+
+
+class Hydrodynamics:
+    """Custom hydrodynamic terms of one vehicle; per-step work is scalar Python.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Its ``model.geom_fluid`` virtual masses are overwritten here (never call
+        ``mj_setConst`` afterwards: it would recompute them from the geom size).
+    """
+
+    def __init__(self, vehicle: Vehicle) -> None:
+        m = vehicle.model
+        c = vehicle.coefficients
+        ma = vehicle.added_mass_linear
+        if np.any(ma > 0) and m.opt.density <= 0:
+            raise ValueError(f"{vehicle.path}: option density must be > 0 for added mass")
+        g = vehicle.hull_geom_id
+        if m.opt.density > 0:
+            m.geom_fluid[g, 6:9] = ma / m.opt.density
+        m.geom_fluid[g, 9:12] = 0.0  # rotational added inertia is in diaginertia already
+        m.geom_fluid[g, 1:6] = 0.0  # no drag, lift or Magnus: D and H are the paper's
+        self.ma = tuple(float(x) for x in ma)
+        self.damping = tuple(float(x) for x in c.linear_damping)
+        self.h_a, self.h_b, self.h_c = (float(x) for x in c.unmodeled)
+        self.c1, self.c2 = (float(x) for x in c.restoring)
+        self.body_id = vehicle.body_id
+        # Addresses of the translational 3x3 block (lower triangle) in MuJoCo's CSR d.M.
+        if not np.array_equal(m.M_rownnz[:3], [1, 2, 3]):
+            raise ValueError(f"{vehicle.path}: the free body's mass matrix is not stored dense; "
+                             "move its COM off the joint origin (e.g. inertial pos 0 0 1e-6)")
+        adr = []
+        for i in range(3):
+            row = m.M_rowadr[i]
+            cols = list(m.M_colind[row:row + m.M_rownnz[i]])
+            adr.append([row + cols.index(j) for j in range(i + 1)])
+        self._m_adr = adr
+
+    def inject_added_mass(self, d: mujoco.MjData, R: list[float]) -> None:
+        """Add ``R diag(M_A) Rᵀ`` to the translational block of ``d.M`` (after ``mj_step1``).
+
+        The caller refactors with ``mj_factorM`` before ``mj_step2``. ``R`` is the body's
+        ``xmat`` (body -> world, row major, 9 floats).
+        """
+        a0, a1, a2 = self.ma
+        M = d.M
+        for i in range(3):
+            ri0, ri1, ri2 = R[3 * i], R[3 * i + 1], R[3 * i + 2]
+            for j, adr in enumerate(self._m_adr[i]):
+                M[adr] += a0 * ri0 * R[3 * j] + a1 * ri1 * R[3 * j + 1] + a2 * ri2 * R[3 * j + 2]
+
+    def body_wrench(self, nu: list[float], R: list[float]) -> list[float]:
+        """Body-frame generalized force of the custom terms (no disturbance), N and N m.
+
+        ``-D nu + H(nu) - g(q) + f_frame`` where ``f_frame = [M_A (w x v); 0]``.
+
+        Derivation of ``f_frame``: MuJoCo integrates ``(m I + M_A)(v_dot + w x v) = f_mj``
+        (world-frame acceleration expressed in the body), and its fluid model contributes
+        ``(M_A v) x w`` to ``f_mj``. Fossen's ``M_lin v_dot = f - w x (M_lin v)`` then needs
+        ``f_mj = f - w x (M_lin v) + M_lin (w x v)``, i.e. an external force
+        ``f + M_A (w x v)`` (using ``w x (m v) = m (w x v)``). The torque needs no
+        correction: ``v x (M_lin v) - v x (M_A v) = v x (m v) = 0``.
+        """
+        u, v, w, p, q, r = nu
+        d0, d1, d2, d3, d4, d5 = self.damping
+        a, b, c = self.h_a, self.h_b, self.h_c
+        out = [0.0] * 6
+        for i, (x, dmp) in enumerate(zip(nu, (d0, d1, d2, d3, d4, d5), strict=True)):
+            out[i] = -dmp * x + a * x + b * x * abs(x) + c * x * x * x  # -D nu + H(nu)
+        # -g(q): g4 = -c1 sin(phi) cos(theta) = -c1 R[2,1], g5 = -c2 sin(theta) = c2 R[2,0]
+        out[3] += self.c1 * R[7]
+        out[4] -= self.c2 * R[6]
+        a0, a1, a2 = self.ma
+        out[0] += a0 * (q * w - r * v)
+        out[1] += a1 * (r * u - p * w)
+        out[2] += a2 * (p * v - q * u)
+        return out

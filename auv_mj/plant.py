@@ -1,0 +1,169 @@
+"""The plant the runner drives: one vehicle in MuJoCo with its hydrodynamics and disturbances.
+
+One physics step of period ``dt`` (DESIGN §5) is split in two so that the pose sensors are
+read on the current state and the command can depend on them:
+
+1. :meth:`Plant.begin_step` - ``mj_step1`` (positions, velocities, sensors, mass matrix),
+   added mass into ``d.M`` + ``mj_factorM``, custom terms and Δ into ``d.qfrc_applied``;
+2. the caller reads :attr:`Plant.pose_sensor` / :meth:`Plant.truth` and chooses ``tau``;
+3. :meth:`Plant.end_step` - ``d.ctrl = tau`` (MuJoCo saturates it to ``ctrlrange``),
+   ``mj_step2`` (actuation, acceleration, semi-implicit Euler), then the kinematic drift δ.
+
+:meth:`Plant.step` does all three for open-loop use. No control logic lives here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from auv_mj.environment import Environment
+from auv_mj.frames import euler_zyx_to_quat, quat_to_euler_zyx, unwrap_near
+from auv_mj.hydrodynamics import Hydrodynamics
+from auv_mj.sensors import PoseSensor, RandomStreams
+from auv_mj.vehicle import Vehicle
+
+
+class Plant:
+    """A vehicle, its hydrodynamics and its environment, stepped at a fixed ``dt``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The compiled vehicle (its MjModel timestep is set to ``dt``).
+    environment : Environment
+        Disturbances δ and Δ (None entries: absent).
+    dt : float
+        Physics step, s.
+    noise_std : (6,) pose noise standard deviations (m, rad); zeros by default.
+    streams : RandomStreams
+        Source of the sensor noise stream (``"pose_noise"``).
+    noise_hold_steps : a noise sample is held for this many measurements.
+    """
+
+    def __init__(self, vehicle: Vehicle, environment: Environment | None = None,
+                 dt: float = 1e-3, noise_std: np.ndarray | None = None,
+                 streams: RandomStreams | None = None, noise_hold_steps: int = 1) -> None:
+        self.vehicle = vehicle
+        self.model, self.data = vehicle.model, vehicle.data
+        self.model.opt.timestep = float(dt)
+        self.dt = float(dt)
+        self.environment = environment or Environment()
+        self.hydro = Hydrodynamics(vehicle)
+        self._noise_std = np.zeros(6) if noise_std is None else np.asarray(noise_std, float)
+        self._streams = streams or RandomStreams(0)
+        self._hold = noise_hold_steps
+        self._dq = np.zeros(6)
+        self._mat = np.zeros(9)
+        self._bid = vehicle.body_id
+        self._truth_prev = [0.0, 0.0, 0.0]
+        self.t = 0.0
+        self.pose_sensor: PoseSensor
+        self.reset(np.zeros(6), np.zeros(6))
+
+    # -- state -----------------------------------------------------------------------
+    def reset(self, q0: np.ndarray, nu0: np.ndarray, t0: float = 0.0) -> None:
+        """Put the vehicle at pose ``q0`` (NED, m and rad) with body velocity ``nu0``."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        q0 = np.asarray(q0, dtype=float)
+        nu0 = np.asarray(nu0, dtype=float)
+        d.qpos[0:3] = q0[:3]
+        d.qpos[3:7] = euler_zyx_to_quat(q0[3], q0[4], q0[5])
+        mujoco.mj_kinematics(m, d)
+        R = d.xmat[self._bid].reshape(3, 3)
+        d.qvel[0:3] = R @ nu0[:3]
+        d.qvel[3:6] = nu0[3:]
+        mujoco.mj_forward(m, d)
+        self.t = float(t0)
+        self._truth_prev = [float(q0[3]), float(q0[4]), float(q0[5])]
+        self.pose_sensor = PoseSensor(
+            d.sensordata, self.vehicle.pos_sensor_adr, self.vehicle.quat_sensor_adr,
+            self._noise_std, self._streams.stream("pose_noise"), self._hold, q0)
+
+    def truth(self, q_out: np.ndarray, nu_out: np.ndarray) -> None:
+        """Write the true pose (angles unwrapped) and body velocity into the given (6,) arrays."""
+        d = self.data
+        x, y, z, qw, qx, qy, qz = d.qpos.tolist()
+        phi, theta, psi = quat_to_euler_zyx(qw, qx, qy, qz)
+        prev = self._truth_prev
+        phi = unwrap_near(phi, prev[0])
+        psi = unwrap_near(psi, prev[2])
+        prev[0], prev[1], prev[2] = phi, theta, psi
+        q_out[0], q_out[1], q_out[2], q_out[3], q_out[4], q_out[5] = x, y, z, phi, theta, psi
+        # from qpos, not d.xmat: after mj_step2 xmat still holds the pre-step orientation
+        mujoco.mju_quat2Mat(self._mat, d.qpos[3:7])
+        nu_out[:] = self._nu(self._mat.tolist())
+
+    def applied_thrust(self) -> np.ndarray:
+        """Thrust MuJoCo's actuators applied in the last step (6,), N and N m (after saturation)."""
+        return self.data.actuator_force
+
+    # -- stepping --------------------------------------------------------------------
+    def _nu(self, R: list[float]) -> list[float]:
+        vx, vy, vz, p, q, r = self.data.qvel.tolist()
+        return [R[0] * vx + R[3] * vy + R[6] * vz, R[1] * vx + R[4] * vy + R[7] * vz,
+                R[2] * vx + R[5] * vy + R[8] * vz, p, q, r]
+
+    def begin_step(self) -> None:
+        """First half of a step: dynamics quantities of the current state and custom forces."""
+        m, d = self.model, self.data
+        mujoco.mj_step1(m, d)
+        R = d.xmat[self._bid].tolist()
+        self.hydro.inject_added_mass(d, R)
+        mujoco.mj_factorM(m, d)
+        nu = self._nu(R)
+        f = self.hydro.body_wrench(nu, R)
+        dyn = self.environment.dynamic
+        if dyn is not None:
+            for i, x in enumerate(dyn.value(self.t, nu)):
+                f[i] += x
+        qf = d.qfrc_applied
+        qf[0] = R[0] * f[0] + R[1] * f[1] + R[2] * f[2]
+        qf[1] = R[3] * f[0] + R[4] * f[1] + R[5] * f[2]
+        qf[2] = R[6] * f[0] + R[7] * f[1] + R[8] * f[2]
+        qf[3], qf[4], qf[5] = f[3], f[4], f[5]
+
+    def end_step(self, tau: np.ndarray) -> None:
+        """Second half: apply the command ``tau`` (6,), integrate, apply the drift δ."""
+        m, d = self.model, self.data
+        d.ctrl[:] = tau
+        mujoco.mj_step2(m, d)
+        kin = self.environment.kinematic
+        if kin is not None:
+            self._drift(kin.value(self.t))
+        self.t += self.dt
+
+    def step(self, tau: np.ndarray) -> None:
+        """One whole step with command ``tau`` (open loop)."""
+        self.begin_step()
+        self.end_step(tau)
+
+    def _drift(self, delta: list[float]) -> None:
+        # δ changes the pose but not ν. After mj_step2, xmat still holds the pre-step pose:
+        # refresh it, keep ν_lin in the body frame, integrate δ, then re-express ν_lin.
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        R = d.xmat[self._bid].tolist()
+        nu = self._nu(R)
+        sth = -R[6]
+        cth = math.sqrt(max(0.0, 1.0 - sth * sth))
+        phi = math.atan2(R[7], R[8])
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        dphi, dth, dpsi = delta[3], delta[4], delta[5]
+        dq = self._dq
+        dq[0], dq[1], dq[2] = delta[0], delta[1], delta[2]
+        # body angular velocity of the Euler-rate drift: T(Θ)⁻¹ δ_ang
+        dq[3] = dphi - sth * dpsi
+        dq[4] = cphi * dth + cth * sphi * dpsi
+        dq[5] = -sphi * dth + cth * cphi * dpsi
+        mujoco.mj_integratePos(m, d.qpos, dq, self.dt)
+        mujoco.mj_kinematics(m, d)
+        R = d.xmat[self._bid].tolist()
+        u, v, w = nu[0], nu[1], nu[2]
+        qv = d.qvel
+        qv[0] = R[0] * u + R[1] * v + R[2] * w
+        qv[1] = R[3] * u + R[4] * v + R[5] * w
+        qv[2] = R[6] * u + R[7] * v + R[8] * w
