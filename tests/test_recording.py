@@ -1,0 +1,429 @@
+"""Specification of the ``.rrd`` recordings (auv_mj.recording), read back with RrdReader."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pyarrow as pa
+import pytest
+from rerun.chunk import RrdReader
+
+from auv_mj.recording import (
+    NU_NAMES,
+    Recording,
+    entity_tree_markdown,
+    euler_zyx_to_quat_xyzw,
+    make_recording_id,
+)
+from auv_mj.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays
+
+REPO = Path(__file__).parents[1]
+U_MAX = np.full(6, 80.0)
+U_MIN = -U_MAX
+
+
+@pytest.fixture(scope="module")
+def model() -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_path(str(REPO / "models" / "elhaki2020.xml"))
+
+
+def _rerun_cli() -> str | None:
+    local = Path(sys.executable).parent / "rerun"
+    return str(local) if local.exists() else shutil.which("rerun")
+
+
+@pytest.fixture(scope="module")
+def rerun_cli() -> str:
+    cli = _rerun_cli()
+    if cli is None:
+        pytest.skip("the `rerun` CLI (rerun-sdk's rerun_cli) is not installed")
+    subprocess.run([cli, "analytics", "disable"], capture_output=True, timeout=60, check=False)
+    return cli
+
+
+def assert_verifies(cli: str, path: Path) -> None:
+    out = subprocess.run([cli, "rrd", "verify", str(path)], capture_output=True, text=True,
+                         timeout=120, check=False)
+    assert out.returncode == 0, f"rerun rrd verify {path} failed:\n{out.stdout}\n{out.stderr}"
+
+
+def synthetic_arrays(
+    steps: int, capacity: int | None = None, *, nu_hat: bool = True, seed: int = 0,
+) -> RunArrays:
+    """Smooth signals like a run's, with rows [0, steps) written of ``capacity``."""
+    rng = np.random.default_rng(seed)
+    a = RunArrays.allocate(capacity or steps, {"gamma_hat": (), "W_hat": (2, 3)},
+                           with_nu_hat=nu_hat)
+    t = np.arange(steps) * 1e-3
+    phase = rng.uniform(0, np.pi, 6)
+    a.t[:steps] = t
+    a.q_ref[:steps] = np.sin(0.5 * t[:, None] + phase)
+    a.q[:steps] = a.q_ref[:steps] + 0.05 * np.exp(-t[:, None]) * np.cos(3 * t[:, None] + phase)
+    a.q_meas[:steps] = a.q[:steps] + 1e-3 * rng.standard_normal((steps, 6))
+    a.nu[:steps] = np.cos(0.5 * t[:, None] + phase)
+    if nu_hat:
+        a.nu_hat[:steps] = a.nu[:steps] + 1e-2 * rng.standard_normal((steps, 6))
+    a.tau_cmd[:steps] = 50.0 * np.sin(2 * t[:, None] + phase)
+    a.u_applied[:steps] = np.clip(a.tau_cmd[:steps], U_MIN, U_MAX)
+    a.upper[:steps] = 0.2 * np.exp(-t[:, None]) + 0.06
+    a.lower[:steps] = -a.upper[:steps]
+    a.telemetry["gamma_hat"][:steps] = t
+    a.telemetry["W_hat"][:steps] = t[:, None, None] * np.arange(6).reshape(2, 3)
+    a.n = steps
+    return a
+
+
+class Contents:
+    """Every chunk of a file's recording (and its blueprint), grouped by entity path."""
+
+    def __init__(self, path: Path) -> None:
+        reader = RrdReader(path)
+        self.recordings = reader.recordings()
+        self.blueprints = reader.blueprints()
+        self.temporal: dict[str, list[pa.RecordBatch]] = defaultdict(list)
+        self.static: dict[str, list[pa.RecordBatch]] = defaultdict(list)
+        for ch in reader.stream().to_chunks():
+            (self.static if ch.is_static else self.temporal)[ch.entity_path].append(
+                ch.to_record_batch())
+        self.blueprint_batches: list[pa.RecordBatch] = []
+        for bp in self.blueprints:
+            self.blueprint_batches += [c.to_record_batch()
+                                       for c in reader.stream(store=bp).to_chunks()]
+
+    @property
+    def entities(self) -> set[str]:
+        return set(self.temporal) | set(self.static)
+
+    def column(self, entity: str, component: str) -> tuple[np.ndarray, list]:
+        """(sim_time ns, values per row) of a temporal component, sorted by time."""
+        ts, vs = [], []
+        for rb in self.temporal[entity]:
+            if component not in rb.schema.names:
+                continue
+            ts.append(rb.column("sim_time").cast(pa.int64()).to_numpy())
+            vs += rb.column(component).to_pylist()
+        assert ts, f"no {component} rows on {entity}"
+        t = np.concatenate(ts)
+        order = np.argsort(t, kind="stable")
+        return t[order], [vs[i] for i in order]
+
+    def scalars(self, entity: str) -> tuple[np.ndarray, np.ndarray]:
+        """(sim_time ns, float64 values (N, k)) of a Scalars entity."""
+        t, v = self.column(entity, "Scalars:scalars")
+        return t, np.asarray(v, dtype=np.float64)
+
+    def texts(self, entity: str) -> tuple[np.ndarray, list[str]]:
+        t, v = self.column(entity, "TextLog:text")
+        return t, [row[0] for row in v]
+
+    def blueprint_values(self, component: str) -> list[list]:
+        """Rows of a blueprint component, each a list of values."""
+        out = []
+        for rb in self.blueprint_batches:
+            if component in rb.schema.names:
+                out += [row for row in rb.column(component).to_pylist() if row is not None]
+        return out
+
+
+def ns(t: np.ndarray) -> np.ndarray:
+    return np.rint(t * 1e9).astype(np.int64)
+
+
+def record_run(path: Path, model, arrays: RunArrays, root: str = "ppc_nn", **finish) -> None:
+    """Drive a Recording the way the simulation loop does: a flush per block, then finish."""
+    with Recording(path, make_recording_id("test", root, 0)) as rec:
+        run = rec.add_run(root, arrays, model=model, u_min=U_MIN, u_max=U_MAX)
+        n = arrays.n
+        for k in range(run.block, n, run.block):
+            run.flush(k)
+        run.finish(**(finish or {"status": "ok"}))
+
+
+# -- contents of a single run ---------------------------------------------------------------
+
+
+def test_tracking_error_has_one_row_per_step_equal_to_q_minus_q_ref(tmp_path, model, rerun_cli):
+    arrays = synthetic_arrays(2500)
+    path = tmp_path / "run.rrd"
+    record_run(path, model, arrays)
+    assert_verifies(rerun_cli, path)
+    c = Contents(path)
+    assert [r.recording_id for r in c.recordings] == ["test-ppc_nn-0"]
+    for i, dof in enumerate(DOF_NAMES):
+        t, e = c.scalars(f"/ppc_nn/tracking/{dof}/error")
+        assert e.shape == (2500, 1)
+        np.testing.assert_array_equal(t, ns(arrays.t))
+        np.testing.assert_array_equal(e[:, 0], arrays.error[:, i])     # exact float64
+        _, up = c.scalars(f"/ppc_nn/tracking/{dof}/upper")
+        _, lo = c.scalars(f"/ppc_nn/tracking/{dof}/lower")
+        np.testing.assert_array_equal(up[:, 0], arrays.upper[:2500, i])
+        np.testing.assert_array_equal(lo[:, 0], arrays.lower[:2500, i])
+        assert c.static[f"/ppc_nn/tracking/{dof}/error"], "a static SeriesLines style"
+
+
+def test_thrust_velocity_and_telemetry_series_equal_the_arrays(tmp_path, model):
+    arrays = synthetic_arrays(1500)
+    path = tmp_path / "run.rrd"
+    record_run(path, model, arrays)
+    c = Contents(path)
+    for i, act in enumerate(ACTUATOR_NAMES):
+        _, cmd = c.scalars(f"/ppc_nn/thrust/{act}/commanded")
+        _, app = c.scalars(f"/ppc_nn/thrust/{act}/applied")
+        np.testing.assert_array_equal(cmd[:, 0], arrays.tau_cmd[:, i])
+        np.testing.assert_array_equal(app[:, 0], arrays.u_applied[:, i])
+        t_lim, hi = c.scalars(f"/ppc_nn/thrust/{act}/limit_upper")
+        _, lo = c.scalars(f"/ppc_nn/thrust/{act}/limit_lower")
+        assert np.all(hi == 80.0) and np.all(lo == -80.0)
+        assert t_lim[0] == 0 and t_lim[-1] == ns(arrays.t[-1:])[0], "limits span the run"
+    for i, nu in enumerate(NU_NAMES):
+        _, true = c.scalars(f"/ppc_nn/velocity/{nu}/true")
+        _, est = c.scalars(f"/ppc_nn/velocity/{nu}/estimated")
+        np.testing.assert_array_equal(true[:, 0], arrays.nu[:, i])
+        np.testing.assert_array_equal(est[:, 0], arrays.nu_hat[:, i])
+    _, g = c.scalars("/ppc_nn/telemetry/gamma_hat")
+    _, w = c.scalars("/ppc_nn/telemetry/W_hat")
+    np.testing.assert_array_equal(g[:, 0], arrays.telemetry["gamma_hat"])
+    assert w.shape == (1500, 6), "a (N, 2, 3) telemetry array is one 6-wide series"
+    np.testing.assert_array_equal(w, arrays.telemetry["W_hat"].reshape(1500, 6))
+
+
+def test_run_without_velocity_estimate_has_no_velocity_entities(tmp_path, model):
+    path = tmp_path / "run.rrd"
+    record_run(path, model, synthetic_arrays(500, nu_hat=False))
+    assert not [e for e in Contents(path).entities if "/velocity/" in e]
+
+
+def test_pose_has_one_row_per_step_with_the_zyx_rotation(tmp_path, model):
+    arrays = synthetic_arrays(2200)
+    path = tmp_path / "run.rrd"
+    record_run(path, model, arrays)
+    c = Contents(path)
+    t, trans = c.column("/world/ppc_nn/auv", "Transform3D:translation")
+    _, quat = c.column("/world/ppc_nn/auv", "Transform3D:quaternion")
+    assert len(t) == 2200
+    np.testing.assert_array_equal(t, ns(arrays.t))
+    np.testing.assert_allclose(np.asarray(trans).reshape(-1, 3), arrays.q[:, :3], atol=1e-6)
+    xyzw = np.asarray(quat).reshape(-1, 4)
+    for k in (0, 1111, 2199):
+        phi, theta, psi = arrays.q[k, 3:6]
+        cx, sx, cy, sy, cz, sz = (np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta),
+                                  np.cos(psi), np.sin(psi))
+        Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+        Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+        Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, xyzw[k, [3, 0, 1, 2]].astype(np.float64))
+        np.testing.assert_allclose(R.reshape(3, 3), Rz @ Ry @ Rx, atol=1e-6)
+    t_f, _ = c.column("/world/ppc_nn/auv/thrust/force", "Arrows3D:vectors")
+    assert len(t_f) == 2200
+
+
+def test_euler_to_quaternion_matches_mujoco():
+    rng = np.random.default_rng(3)
+    angles = rng.uniform(-3, 3, (50, 3))
+    ours = euler_zyx_to_quat_xyzw(angles)
+    for a, q in zip(angles, ours, strict=True):
+        ref = np.empty(4)
+        mujoco.mju_euler2Quat(ref, a, "XYZ")          # intrinsic x-y-z = extrinsic Rz Ry Rx
+        assert np.allclose(q[[3, 0, 1, 2]], ref) or np.allclose(q[[3, 0, 1, 2]], -ref)
+
+
+def test_hull_is_drawn_from_the_mjcf_visual_geoms(tmp_path, model):
+    path = tmp_path / "run.rrd"
+    record_run(path, model, synthetic_arrays(300))
+    c = Contents(path)
+    hull = {e.rsplit("/", 1)[1]: c.static[e][0] for e in c.static if "/auv/hull/" in e}
+    assert set(hull) == {"hull", "fin_top", "fin_side", "nose"}
+    ell = hull["hull"].column("Ellipsoids3D:half_sizes").to_pylist()[0]
+    np.testing.assert_allclose(ell, [[1.0, 0.3, 0.3]], rtol=1e-6)
+    assert "Boxes3D:half_sizes" in hull["fin_top"].schema.names
+    np.testing.assert_allclose(hull["fin_top"].column("Boxes3D:centers").to_pylist()[0],
+                               [[-0.9, 0.0, -0.3]], atol=1e-6)
+    # The nose capsule runs from x = 0.85 to 1.05 (fromto): Rerun's capsule starts at its
+    # translation and extends `length` along its rotated +z.
+    nose = hull["nose"]
+    start = np.asarray(nose.column("Capsules3D:translations").to_pylist()[0][0])
+    length = nose.column("Capsules3D:lengths").to_pylist()[0][0]
+    xyzw = np.asarray(nose.column("Capsules3D:quaternions").to_pylist()[0][0], dtype=np.float64)
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, xyzw[[3, 0, 1, 2]])
+    end = start + length * R.reshape(3, 3)[:, 2]
+    np.testing.assert_allclose(sorted([start[0], end[0]]), [0.85, 1.05], atol=1e-6)
+    assert "/world" in c.static, "NED view coordinates"
+
+
+def test_paths_are_logged(tmp_path, model):
+    arrays = synthetic_arrays(1200)
+    path = tmp_path / "run.rrd"
+    with Recording(path, "test-ppc_nn-0") as rec:
+        ref = np.column_stack([np.linspace(0, 5, 50), np.zeros(50), np.ones(50)])
+        run = rec.add_run("ppc_nn", arrays, model=model, u_min=U_MIN, u_max=U_MAX,
+                          reference_path=ref)
+        run.finish("ok")
+    c = Contents(path)
+    strip = c.static["/world/ppc_nn/path/reference"][0].column("LineStrips3D:strips")
+    np.testing.assert_allclose(np.asarray(strip.to_pylist()[0][0]), ref, atol=1e-6)
+    trav = c.static["/world/ppc_nn/path/travelled"][0].column("LineStrips3D:strips")
+    np.testing.assert_allclose(np.asarray(trav.to_pylist()[0][0]), arrays.q[:, :3], atol=1e-5)
+
+
+# -- events ----------------------------------------------------------------------------------
+
+
+def test_saturation_and_envelope_events_are_logged_once_per_transition(tmp_path, model):
+    arrays = synthetic_arrays(2500)
+    arrays.tau_cmd[:] = 0.0
+    arrays.tau_cmd[900:1300, 0] = 95.0              # surge saturated across a block boundary
+    arrays.tau_cmd[2000:, 5] = -81.0                # yaw saturated until the end
+    arrays.u_applied[:] = np.clip(arrays.tau_cmd, U_MIN, U_MAX)
+    arrays.q[:] = arrays.q_ref
+    arrays.q[1500:1600, 2] += 1.0                   # z error outside the envelope
+    path = tmp_path / "run.rrd"
+    record_run(path, model, arrays)
+    t, texts = Contents(path).texts("/ppc_nn/events")
+    events = list(zip((t // 1_000_000).tolist(), texts, strict=True))   # ms
+    assert [e for e in events if "surge" in e[1]] == [
+        (900, "surge saturated: commanded 95 N outside [-80, 80]"),
+        (1300, "surge left saturation"),
+    ]
+    assert [e for e in events if "yaw" in e[1]] == [
+        (2000, "yaw saturated: commanded -81 N m outside [-80, 80]")]
+    env = [e for e in events if "e_z" in e[1]]
+    assert [ms for ms, _ in env] == [1500, 1600]
+    assert env[0][1].startswith("envelope violated: e_z = 1 outside")
+    assert env[1][1] == "e_z back inside the envelope"
+    assert events[-1] == (2499, "run finished: status ok, 2500 steps, t = 2.499 s")
+    assert len(events) == 6
+    assert np.all(np.diff(t) >= 0), "events in time order"
+
+
+def test_diverged_run_stopping_early_leaves_a_verifiable_file_with_the_reason(
+    tmp_path, model, rerun_cli,
+):
+    arrays = synthetic_arrays(1234, capacity=5000)
+    arrays.q[1233] = np.nan                          # the row where the state blew up
+    path = tmp_path / "diverged.rrd"
+    record_run(path, model, arrays, status="diverged", reason="non-finite state at t=1.233")
+    assert_verifies(rerun_cli, path)
+    c = Contents(path)
+    t, e = c.scalars("/ppc_nn/tracking/x/error")
+    assert len(t) == 1234 and np.isnan(e[-1, 0])
+    np.testing.assert_array_equal(e[:-1, 0], arrays.error[:-1, 0])
+    t_pose, _ = c.column("/world/ppc_nn/auv", "Transform3D:translation")
+    assert len(t_pose) == 1233, "the non-finite pose row is skipped"
+    _, texts = c.texts("/ppc_nn/events")
+    assert "run diverged: non-finite state at t=1.233" in texts
+    assert texts[-1].startswith("run finished: status diverged, 1234 steps")
+    assert len(c.blueprints) == 1
+
+
+def test_exception_inside_the_with_block_still_leaves_a_verifiable_file(
+    tmp_path, model, rerun_cli,
+):
+    arrays = synthetic_arrays(1500, capacity=3000)
+    path = tmp_path / "crashed.rrd"
+    with pytest.raises(RuntimeError, match="controller blew up"):
+        with Recording(path, "test-ppc_nn-0") as rec:
+            run = rec.add_run("ppc_nn", arrays, model=model, u_min=U_MIN, u_max=U_MAX)
+            run.flush(1000)
+            raise RuntimeError("controller blew up")
+    assert_verifies(rerun_cli, path)
+    c = Contents(path)
+    t, _ = c.scalars("/ppc_nn/tracking/psi/error")
+    assert len(t) == 1500, "close() flushes the rows written before the exception"
+    _, texts = c.texts("/ppc_nn/events")
+    assert "run aborted: RuntimeError: controller blew up" in texts
+    assert len(c.blueprints) == 1
+
+
+def test_close_is_idempotent_and_roots_are_checked(tmp_path, model, rerun_cli):
+    path = tmp_path / "run.rrd"
+    rec = Recording(path, "test-x-0")
+    rec.add_run("a", synthetic_arrays(10), model=model, u_min=U_MIN, u_max=U_MAX)
+    with pytest.raises(ValueError, match="already"):
+        rec.add_run("a", synthetic_arrays(10), model=model, u_min=U_MIN, u_max=U_MAX)
+    with pytest.raises(ValueError, match="bad run root"):
+        rec.add_run("a/b", synthetic_arrays(10), model=model, u_min=U_MIN, u_max=U_MAX)
+    rec.close()
+    rec.close()
+    assert_verifies(rerun_cli, path)
+    assert len(Contents(path).blueprints) == 1
+
+
+# -- blueprint and comparisons ---------------------------------------------------------------
+
+
+def test_blueprint_is_in_the_file_with_a_panel_per_dof(tmp_path, model):
+    path = tmp_path / "run.rrd"
+    record_run(path, model, synthetic_arrays(300))
+    c = Contents(path)
+    assert len(c.blueprints) == 1
+    assert c.blueprints[0].application_id == "auv_mj"
+    origins = {o for row in c.blueprint_values("ViewBlueprint:space_origin") for o in row}
+    assert {f"/ppc_nn/tracking/{dof}" for dof in DOF_NAMES} <= origins
+    assert "/world" in origins
+    kinds = {k for row in c.blueprint_values("ViewBlueprint:class_identifier") for k in row}
+    assert {"3D", "TimeSeries", "TextLog"} <= kinds
+
+
+def test_comparison_file_holds_every_controllers_series(tmp_path, model, rerun_cli):
+    arrays = {"a": synthetic_arrays(2100, seed=1), "b": synthetic_arrays(2100, seed=2)}
+    path = tmp_path / "compare.rrd"
+    with Recording(path, make_recording_id("test", "compare", 0)) as rec:
+        runs = {r: rec.add_run(r, arr, model=model, u_min=U_MIN, u_max=U_MAX)
+                for r, arr in arrays.items()}
+        for k in (1000, 2000):
+            for run in runs.values():
+                run.flush(k)
+        for run in runs.values():
+            run.finish("ok")
+    assert_verifies(rerun_cli, path)
+    c = Contents(path)
+    assert len(c.recordings) == 1 and len(c.blueprints) == 1
+    for root, arr in arrays.items():
+        for i, dof in enumerate(DOF_NAMES):
+            _, e = c.scalars(f"/{root}/tracking/{dof}/error")
+            np.testing.assert_array_equal(e[:, 0], arr.error[:, i])
+        t, _ = c.column(f"/world/{root}/auv", "Transform3D:translation")
+        assert len(t) == 2100
+        assert f"/world/{root}/auv/hull/hull" in c.static
+    # every DOF panel overlays both controllers
+    queries = c.blueprint_values("ViewContents:query")
+    for dof in DOF_NAMES:
+        want = {f"/a/tracking/{dof}/**", f"/b/tracking/{dof}/**"}
+        assert any(want <= set(q) for q in queries), f"no panel overlays a and b for {dof}"
+
+
+def documented_paths(tree: str) -> set[str]:
+    """Entity paths of the Markdown tree: full paths, and leaves listed under a `/.../` item."""
+    paths, prefix = set(), None
+    for line in tree.splitlines():
+        top = re.match(r"^\s*- `(/[^`]*)`", line)
+        if top:
+            prefix = top.group(1) if top.group(1).endswith("/") else None
+            paths.add(top.group(1))
+        elif prefix and re.match(r"^\s+- `[a-z_]+`", line):
+            names = re.findall(r"`([a-z_]+)`", line.split(":", 1)[0])
+            paths |= {prefix + name for name in names}
+    return paths
+
+
+def test_entity_tree_documents_every_logged_entity(tmp_path, model):
+    path = tmp_path / "run.rrd"
+    record_run(path, model, synthetic_arrays(1100))
+    documented = documented_paths(entity_tree_markdown())
+    assert "/<root>/tracking/<dof>/upper" in documented
+    patterns = [re.compile("^" + re.sub(r"<[a-z]+>", "[^/]+", d) + "$") for d in documented]
+    logged = {e for e in Contents(path).entities if e != "/__properties"}
+    undocumented = sorted(e for e in logged if not any(p.match(e) for p in patterns))
+    assert not undocumented
+    unused = sorted(d for d, p in zip(documented, patterns, strict=True)
+                    if not d.endswith("/") and not any(p.match(e) for e in logged))
+    assert not unused, "documented but never logged"
