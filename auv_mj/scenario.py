@@ -105,6 +105,9 @@ class ScenarioError(Exception):
     def __str__(self) -> str:
         return "\n".join(f"{self.file}: {k}: {m}" for k, m in self.errors)
 
+    def __reduce__(self) -> tuple[Any, ...]:  # picklable across process pools
+        return (type(self), (self.file, self.key, self.expected, self.errors, self.line))
+
 
 class _KeyedValueError(ValueError):
     """Raised by a model validator to point at a sub-key of the model being validated."""
@@ -542,6 +545,16 @@ class Scenario(_Model):
         """Std of the pose-measurement noise (6,), m and rad."""
         return np.array(self.sensors.pose_noise_std, dtype=float)
 
+    def noise_hold_steps(self, period: float | None = None) -> int:
+        """Measurements, one every ``period`` s (default the control period), per noise sample.
+
+        ``round((1 / sensors.rate) / period)``, at least 1; 1 when no rate is set.
+        """
+        if self.sensors.rate is None:
+            return 1
+        period = self.simulation.control_period if period is None else period
+        return max(1, round(1.0 / self.sensors.rate / period))
+
     def performance_spec(self) -> PerformanceSpec:
         """The prescribed envelope every controller is checked against."""
         p = self.performance
@@ -783,7 +796,7 @@ def scenario_from_dict(
     src = Path(source)
     if base_dir is None:
         base_dir = src.parent if src.is_file() else Path.cwd()
-    scenario._source = src
+    scenario._source = src.resolve() if src.is_file() else src
     scenario._model_path = _resolve_model(scenario.vehicle.model, base_dir, source)
     if scenario.name is None:
         scenario.name = src.stem if src.is_file() else "scenario"

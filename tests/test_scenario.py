@@ -119,6 +119,7 @@ def test_paper_variants_differ_from_nominal_only_where_stated(model_file: Path) 
     virt = load_scenario(SCENARIOS / "paper_nominal_virtual_reference.yaml", over)
     np.testing.assert_array_equal(noise.noise_std(), np.full(6, 0.01))
     assert noise.sensors.rate == 100.0
+    assert noise.noise_hold_steps() == 10 and nominal.noise_hold_steps() == 1
     assert td3.disturbances.dynamic.waves[1].amplitude == 3.0
     assert virt.reference.type == "vehicle"
     assert virt.reference.input == (8, 0, 0, 0, 2, 2)
