@@ -32,6 +32,8 @@ import math
 
 import numpy as np
 
+from controllers.base import ParameterSpec
+
 
 def sigmoid(s: np.ndarray) -> np.ndarray:
     """Logistic function ``1 / (1 + e^-s)``, overflow-free."""
@@ -133,13 +135,19 @@ class SigmoidNetwork:
         self.h_bar = 0.0
         self.S_norm = 0.0
         self.F_norm = 0.0
-        # work buffers
+        # work buffers and views (no allocation per step)
+        self._g_hidden = self.sigma[1:]
+        self._S_hidden = self.S_hat[1:]
+        self._dg_col = self.dsigma[:, None]
+        self._dS = np.zeros((n_hidden, n_outputs))
         self._ds_s = np.zeros(n_hidden)  # sigmoid'(s) * s = the nonzero part of sigma' F^T x
         self._Sz = np.zeros(n_hidden + 1)
+        self._Sz_hidden = self._Sz[1:]
         self._w = np.zeros(n_hidden)
         self._xi_s = np.zeros_like(self.S_hat)
         self._xi_f = np.zeros_like(self.F_hat)
         self._a = np.zeros(n_hidden + 1)
+        self._a_hidden = self._a[1:]
         self.reset()
 
     def reset(self) -> None:
@@ -148,6 +156,7 @@ class SigmoidNetwork:
         self.F_hat.fill(0.0)
         self.x_hat.fill(0.0)
         self.x_hat[0] = 1.0
+        self.sigma[0] = 1.0
         self.S_norm = self.F_norm = 0.0
         self.forward()
 
@@ -155,27 +164,32 @@ class SigmoidNetwork:
         """Evaluate ``s``, ``sigma``, ``sigmoid'``, the output and ``h_bar`` for ``x_hat``."""
         s, g, dg = self.s, self.sigma, self.dsigma
         np.dot(self.x_hat, self.F_hat, out=s)  # F_hat^T x_hat
-        gh = g[1:]
+        gh = self._g_hidden
         np.multiply(s, 0.5, out=gh)
         np.tanh(gh, out=gh)
         gh += 1.0
-        gh *= 0.5  # sigmoid(s)
-        g[0] = 1.0
+        gh *= 0.5  # sigmoid(s) = (1 + tanh(s/2)) / 2
         np.subtract(1.0, gh, out=dg)
         dg *= gh  # sigmoid'(s)
         np.dot(g, self.S_hat, out=self.output)  # S_hat^T sigma
-        # eq. (26): ||sigma' F^T x|| = ||sigmoid'(s) * s||;
-        # ||S^T sigma'||_F^2 = sum_ij S[1+i, j]^2 sigmoid'(s_i)^2
+        # eq. (26). ||sigma' F^T x|| = ||sigmoid'(s) s||;
+        # ||S^T sigma'||_F^2 = sum_ij (sigmoid'(s_i) S[1 + i, j])^2
         np.multiply(dg, s, out=self._ds_s)
         n1 = math.sqrt(float(np.dot(self._ds_s, self._ds_s)))
         n2 = math.sqrt(float(np.dot(g, g)))
         xx = float(np.dot(self.x_hat, self.x_hat))
-        sf2 = float(np.dot(dg * dg, np.einsum("ij,ij->i", self.S_hat[1:], self.S_hat[1:])))
+        np.multiply(self._S_hidden, self._dg_col, out=self._dS)
+        sf2 = float(np.vdot(self._dS, self._dS))
         self.h_bar = (n1 + n2) ** 2 + xx * sf2
         return self.output
 
     def update(self, z: np.ndarray, dt: float) -> None:
         """One Euler step of eqs. (28)-(29) with projection, using the last :meth:`forward`.
+
+        The leakage and the projection's normal component are both multiples of the
+        weight itself, so each law is applied as ``W <- c W + dt Gamma (outer term)`` with
+        a scalar ``c``; ``<W, xi>_F`` comes from small products (``a^T S z``, ``s^T w``)
+        instead of a full matrix inner product. Then the post-step rescale.
 
         Parameters
         ----------
@@ -184,28 +198,58 @@ class SigmoidNetwork:
         dt : float
             Step (s).
         """
-        g, dg = self.sigma, self.dsigma
-        # eq. (28): xi_s = Gamma_s [(sigma - sigma' F^T x) z^T - delta_s S_hat]
+        S, F = self.S_hat, self.F_hat
+        # (S z), from the weights before this step, enters both laws
+        np.dot(S, z, out=self._Sz)
+        # eq. (28): xi_s = Gamma_s [a z^T - delta_s S],  a = sigma - sigma' F^T x
         a = self._a
-        a[0] = g[0]
-        np.subtract(g[1:], self._ds_s, out=a[1:])
-        xi_s = self._xi_s
-        np.multiply(a[:, None], z[None, :], out=xi_s)
-        xi_s -= self.delta_s * self.S_hat
-        xi_s *= self.Gamma_s
-        # eq. (29): xi_f = Gamma_f [x z^T S^T sigma' - delta_f F_hat]
-        # z^T S^T sigma' = (S z)^T sigma' -> w_j = (S z)[1 + j] sigmoid'(s_j)
-        np.dot(self.S_hat, z, out=self._Sz)
-        np.multiply(self._Sz[1:], dg, out=self._w)
-        xi_f = self._xi_f
-        np.multiply(self.x_hat[:, None], self._w[None, :], out=xi_f)
-        xi_f -= self.delta_f * self.F_hat
-        xi_f *= self.Gamma_f
-        project_frobenius(self.S_hat, xi_s, self.S_radius)
-        project_frobenius(self.F_hat, xi_f, self.F_radius)
-        xi_s *= dt
-        xi_f *= dt
-        self.S_hat += xi_s
-        self.F_hat += xi_f
-        self.S_norm = rescale_into_ball(self.S_hat, self.S_radius)
-        self.F_norm = rescale_into_ball(self.F_hat, self.F_radius)
+        a[0] = 1.0
+        np.subtract(self._g_hidden, self._ds_s, out=self._a_hidden)
+        # eq. (29): xi_f = Gamma_f [x w^T - delta_f F],  w_j = (S z)[1 + j] sigmoid'(s_j)
+        np.multiply(self._Sz_hidden, self.dsigma, out=self._w)
+        c_s = 1.0 - dt * self.Gamma_s * self.delta_s
+        s_norm2 = self.S_norm * self.S_norm
+        if s_norm2 > 0.0 and s_norm2 >= self.S_radius * self.S_radius:
+            inner = self.Gamma_s * (float(np.dot(a, self._Sz)) - self.delta_s * s_norm2)
+            if inner > 0.0:  # Proj: remove the outward normal component
+                c_s -= dt * inner / s_norm2
+        c_f = 1.0 - dt * self.Gamma_f * self.delta_f
+        f_norm2 = self.F_norm * self.F_norm
+        if f_norm2 > 0.0 and f_norm2 >= self.F_radius * self.F_radius:
+            inner = self.Gamma_f * (float(np.dot(self.s, self._w)) - self.delta_f * f_norm2)
+            if inner > 0.0:
+                c_f -= dt * inner / f_norm2
+        a *= dt * self.Gamma_s
+        np.multiply.outer(a, z, out=self._xi_s)
+        S *= c_s
+        S += self._xi_s
+        self._w *= dt * self.Gamma_f
+        np.multiply.outer(self.x_hat, self._w, out=self._xi_f)
+        F *= c_f
+        F += self._xi_f
+        self.S_norm = rescale_into_ball(S, self.S_radius)
+        self.F_norm = rescale_into_ball(F, self.F_radius)
+
+
+#: Number of NN inputs of both controllers (nu_hat, z_df, z_df', q_meas, tau: 5 x 6).
+N_INPUTS = 30
+#: What the tau slot of the NN input holds: the previous unsaturated command (default,
+#: the paper's tau), the previous applied (saturated) command, or zeros ("without
+#: saturation compensation", digest §11.4).
+NN_TAU_INPUTS = ("command", "applied", "none")
+
+
+def network_parameters() -> dict[str, ParameterSpec]:
+    """Parameter declarations of the NN shared by ``ppc_nn`` and ``nppofc`` (digest §8)."""
+    return {
+        "Nh": ParameterSpec(5, integer=True, positive=True, doc="hidden units Nh"),
+        "Gamma_s": ParameterSpec(1.5, positive=True, doc="S_hat adaptation gain, eq. (28)"),
+        "Gamma_f": ParameterSpec(1.0, positive=True, doc="F_hat adaptation gain, eq. (29)"),
+        "delta_s": ParameterSpec(0.6, nonnegative=True, doc="S_hat leakage delta_s"),
+        "delta_f": ParameterSpec(0.7, nonnegative=True, doc="F_hat leakage delta_f"),
+        "S_radius": ParameterSpec(100.0, positive=True, doc="projection radius ||S_hat||_F"),
+        "F_radius": ParameterSpec(10.0, positive=True, doc="projection radius ||F_hat||_F"),
+        "nn_tau_input": ParameterSpec(
+            "command", choices=NN_TAU_INPUTS, doc="tau slot of x_hat: command/applied/none"
+        ),
+    }

@@ -23,6 +23,8 @@ import math
 
 import numpy as np
 
+from controllers.base import ParameterSpec
+
 #: Default observer gain ``o`` (s), Section 4 of the paper.
 DEFAULT_O = 0.02
 #: Default observer coefficient ``lambda1`` (dimensionless), Section 4.
@@ -121,12 +123,14 @@ class HighGainObserver:
         self.o = float(o)
         self.lambda1 = float(lambda1)
         self.n = int(n)
-        self.rho1 = np.ones(self.n)
-        self.rho2 = np.ones(self.n)
+        # rows: rho1, rho2 and the held measurement q (so one 2x3 @ 3xn product updates both)
+        self._x = np.ones((3, self.n))
+        self._x[2] = 0.0
+        self.rho1 = self._x[0]
+        self.rho2 = self._x[1]
         self.rate = self.rho2 / self.o
-        self._tmp = np.zeros(self.n)
-        self._p00 = self._p01 = self._p10 = self._p11 = 0.0
-        self._g0 = self._g1 = 0.0
+        self._aug = np.zeros((2, 3))  # [Phi | Gamma]
+        self._next = np.zeros((2, self.n))
         self.dt = 0.0
 
     def reset(self, dt: float, q0: np.ndarray, init: str = "paper") -> None:
@@ -137,9 +141,8 @@ class HighGainObserver:
         """
         phi, gamma = zoh_matrices(self.o, self.lambda1, dt)
         self.dt = float(dt)
-        self._p00, self._p01 = float(phi[0, 0]), float(phi[0, 1])
-        self._p10, self._p11 = float(phi[1, 0]), float(phi[1, 1])
-        self._g0, self._g1 = float(gamma[0]), float(gamma[1])
+        self._aug[:, :2] = phi
+        self._aug[:, 2] = gamma
         if init == "paper":
             self.rho1[:] = 1.0
             self.rho2[:] = 1.0
@@ -152,14 +155,18 @@ class HighGainObserver:
 
     def update(self, q_meas: np.ndarray) -> None:
         """Advance one period with ``q_meas`` (n,) held over it (exact ZOH), in place."""
-        tmp = self._tmp
-        # rho1_{k+1} = p00 rho1 + p01 rho2 + g0 q  (computed into tmp, rho1 still needed)
-        np.multiply(self.rho1, self._p00, out=tmp)
-        tmp += self._p01 * self.rho2
-        tmp += self._g0 * q_meas
-        # rho2_{k+1} = p10 rho1 + p11 rho2 + g1 q
-        self.rho2 *= self._p11
-        self.rho2 += self._p10 * self.rho1
-        self.rho2 += self._g1 * q_meas
-        self.rho1[:] = tmp
+        self._x[2] = q_meas
+        np.dot(self._aug, self._x, out=self._next)  # [rho1; rho2] <- Phi rho + Gamma q
+        self._x[:2] = self._next
         np.multiply(self.rho2, 1.0 / self.o, out=self.rate)
+
+
+def observer_parameters(default_init: str = "paper") -> dict[str, ParameterSpec]:
+    """Parameter declarations ``o``, ``lambda1``, ``observer_init`` shared by controllers."""
+    return {
+        "o": ParameterSpec(DEFAULT_O, positive=True, doc="observer gain o (s), eqs. (8)-(9)"),
+        "lambda1": ParameterSpec(DEFAULT_LAMBDA1, positive=True, doc="observer lambda1 (-)"),
+        "observer_init": ParameterSpec(
+            default_init, choices=OBSERVER_INITS, doc="rho(0): 'paper' ones or 'measurement'"
+        ),
+    }

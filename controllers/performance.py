@@ -205,8 +205,9 @@ class PrescribedPerformance:
         self.violated = np.zeros(6)
         self._a = np.zeros(6)
         self._b = np.zeros(6)
-        self._mask = np.zeros(6, dtype=bool)
-        self._mask2 = np.zeros(6, dtype=bool)
+        self._minus_rate_span = -self.rate * self.span
+        self._half_width = 0.5 * (self.alpha + self.beta)
+        self._any_flag = False
 
     def update(self, t: float, e1: np.ndarray) -> bool:
         """Evaluate everything at time ``t`` (s) for ``e1 = q_meas - q_d`` (6,).
@@ -215,43 +216,40 @@ class PrescribedPerformance:
         """
         a, b = self._a, self._b
         np.multiply(self.rate, -t, out=a)
-        np.exp(a, out=a)
-        np.multiply(self.span, a, out=self.eta_dot)  # (eta0 - eta_inf) e^{-a t}
-        np.add(self.eta_dot, self.eta_inf, out=self.eta)
-        self.eta_dot *= self.rate
-        np.negative(self.eta_dot, out=self.eta_dot)
+        np.exp(a, out=a)  # e^{-a t}
+        np.multiply(self._minus_rate_span, a, out=self.eta_dot)
+        np.multiply(self.span, a, out=self.eta)
+        self.eta += self.eta_inf
         np.divide(self.eta_dot, self.eta, out=self.theta_eta)
         np.multiply(self.minus_alpha, self.eta, out=self.lower)
         np.multiply(self.beta, self.eta, out=self.upper)
         e_bar = self.e_bar
         np.divide(e1, self.eta, out=e_bar)
-        # guard: outside the open band (or NaN) -> clip KAPPA inside
-        m, m2 = self._mask, self._mask2
-        np.greater(e_bar, self.minus_alpha, out=m)
-        np.less(e_bar, self.beta, out=m2)
-        np.logical_and(m, m2, out=m)
-        any_violation = not bool(m.all())
+        np.add(e_bar, self.alpha, out=a)  # e_bar + alpha > 0 inside the band
+        np.subtract(self.beta, e_bar, out=b)  # beta - e_bar > 0 inside the band
+        np.minimum(a, b, out=self.eps)
+        any_violation = not self.eps.min() > 0.0  # NaN counts as a violation
         if any_violation:
-            np.logical_not(m, out=m)
-            self.violated[:] = m
-            np.greater(e_bar, 0.0, out=m2)
+            # guard: outside the open band (or NaN) -> clip KAPPA inside
             for i in range(6):
-                if m[i]:
-                    e_bar[i] = self.hi[i] if m2[i] else self.lo[i]
-        else:
+                inside = a[i] > 0.0 and b[i] > 0.0
+                self.violated[i] = 0.0 if inside else 1.0
+                if not inside:
+                    e_bar[i] = self.hi[i] if e_bar[i] > 0.0 else self.lo[i]
+            np.add(e_bar, self.alpha, out=a)
+            np.subtract(self.beta, e_bar, out=b)
+        elif self._any_flag:
             self.violated.fill(0.0)
-        # eps = 0.5 ln((e_bar + alpha)/(beta - e_bar)) - v ; zeta (eq. 6)
-        np.add(e_bar, self.alpha, out=a)
-        np.subtract(self.beta, e_bar, out=b)
+        self._any_flag = any_violation
+        # eqs. (4)-(5): eps = 0.5 ln((e_bar + alpha) / (beta - e_bar)) - v
         np.divide(a, b, out=self.eps)
         np.log(self.eps, out=self.eps)
         self.eps *= 0.5
         self.eps -= self.v
-        np.reciprocal(a, out=a)
-        np.reciprocal(b, out=b)
-        np.add(a, b, out=self.zeta)
-        self.zeta *= 0.5
-        self.zeta /= self.eta
+        # eq. (6): zeta = (1/(2 eta)) (1/a + 1/b) = (alpha + beta) / (2 eta a b)
+        a *= b
+        a *= self.eta
+        np.divide(self._half_width, a, out=self.zeta)
         return any_violation
 
 

@@ -1,0 +1,351 @@
+"""The proposed controller of Elhaki & Shojaei (2020), EAAI 88, 103382 (Table 1).
+
+Output-feedback prescribed-performance control with a high-gain observer, dynamic surface
+control (DSC), an adaptive robust term for the kinematic disturbance, a three-layer NN for
+the lumped uncertainty (including the saturation error ``d_tau``) and an adaptive robust
+(ARC) upper-bound estimate. Registered as ``ppc_nn``. The implementation follows the
+paper digest (``/work/shared/paper/DIGEST.md``, §4-§8, computation order §10).
+
+Symbols -> names
+----------------
+=====================  ==================  ================================================
+paper                  code                meaning
+=====================  ==================  ================================================
+e_1 = q - q_d          ``e1``              tracking error, NED (m, rad)
+eta(t), eta_dot        ``pp.eta``          performance functions (eq. 2)
+alpha, beta            ``spec.alpha/beta`` envelope shape, ``-alpha eta < e1 < beta eta``
+℘ (wp)                 ``wp``              offsets of x, y, z (eq. 3)
+epsilon_e = z1         ``z1``              transformed error (eqs. 4-5, 11)
+zeta, Theta            ``zeta``,           d eps/d e1 and diag(eta_dot/eta) (eq. 6)
+                       ``theta_eta``
+rho1, rho2             ``obs.rho1/rho2``   high-gain observer states (eqs. 8-9)
+nu_hat                 ``nu_hat``          body velocity estimate J^-1 rho2/o (eq. 10)
+z_d, z_df, z_df_dot    ``z_d, z_df,``      virtual control (16), DSC filter (13)
+                       ``dz_df``
+z2_hat = nu_hat - z_df ``z2_hat``          (12), Table 1
+gamma_hat              ``gamma_hat``       kinematic disturbance bound estimate (17)
+K1, K2, k3             ``k1, k2, k3``      gains of (16) and (25)
+tau_b                  ``tau_b``           DSC filter time constant (s)
+gamma_d, gamma_max     ``gamma_d``,        constant of (16), projection bound of (17)
+                       ``gamma_max``
+Gamma_gamma, delta_g.  ``Gamma_gamma``,    gain and leakage of (17)
+                       ``delta_gamma``
+x_hat_n                ``net.x_hat``       NN input [1, nu_hat, z_df, z_df_dot, q, tau]
+S_hat, F_hat           ``net.S_hat/F_hat`` NN weights (28)-(29)
+Gamma_s, Gamma_f,      same                NN gains and leakages
+delta_s, delta_f
+h_bar                  ``net.h_bar``       eq. (26)
+H (law 25) = H_P       ``H_P``             diag(tanh(z2_hat_i / m_i))
+P_hat, P0, Q, Theta    ``P_hat, P0, Q,``   ARC estimate (27); Theta of (27) is ``Theta_P``
+                       ``Theta_P``
+o, lambda1             ``o, lambda1``      observer constants
+=====================  ==================  ================================================
+
+Note on ℘ (``wp``) versus ``alpha``: ``Y(0) = wp - alpha`` for x, y, z, so driving
+``z1 = eps -> 0`` steers the position error to ``e1 = (wp - alpha) eta(t)``, not to zero.
+The paper's ``wp = 20`` with ``alpha = 10`` gives ``e1 -> 10 eta(t) -> 0.02 m``; set
+``wp = alpha`` to target zero position error.
+
+Choices the paper leaves open (project decisions, digest "Project decisions" and §14):
+``||zeta|| = max_i zeta_i`` (induced 2-norm), ``k3 = 1.1``, ``tau_b = 0.01 s``, Frobenius
+projection radii ``||S_hat||_F <= 100``, ``||F_hat||_F <= 10`` with a post-step rescale,
+gamma_hat projection that blocks only outward steps plus a clamp to ``[0, gamma_max]``,
+the NN's tau input = the previous step's command (``tau_{-1} = 0``), the domain guard of
+:mod:`controllers.performance`, adaptive laws by explicit Euler, DSC filter and observer
+by their exact discretisations.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+
+from controllers.base import (
+    ControllerParameterError,
+    ParameterSpec,
+    ReferenceSample,
+    Task,
+    parse_parameters,
+)
+from controllers.kinematics import fill_jacobians
+from controllers.networks import N_INPUTS, SigmoidNetwork, network_parameters
+from controllers.observers import HighGainObserver, observer_parameters
+from controllers.performance import N_POSITION, PrescribedPerformance
+
+#: Default k3 (the paper only requires k3 > 1; project decision).
+DEFAULT_K3 = 1.1
+#: Default DSC filter time constant tau_b (s) (not printed; project decision).
+DEFAULT_TAU_B = 0.01
+#: Constant of Property 4 / eq. (16).
+TANH_CONSTANT = 0.2785
+
+PARAMETERS: dict[str, ParameterSpec] = {
+    "k1": ParameterSpec(3.0, size=6, positive=True, doc="K1 of eq. (16), 1/s"),
+    "k2": ParameterSpec(
+        (2.0, 2.0, 0.2, 0.2, 20.0, 0.02), size=6, nonnegative=True, doc="K2 of eq. (25)"
+    ),
+    "k3": ParameterSpec(DEFAULT_K3, nonnegative=True, doc="k3 of eq. (25)"),
+    "tau_b": ParameterSpec(DEFAULT_TAU_B, positive=True, doc="DSC filter constant (s), (13)"),
+    "gamma_d": ParameterSpec(10.0, positive=True, doc="gamma_d of eq. (16)"),
+    "gamma_max": ParameterSpec(0.2, nonnegative=True, doc="projection bound of gamma_hat"),
+    "Gamma_gamma": ParameterSpec(0.01, nonnegative=True, doc="gain of eq. (17)"),
+    "delta_gamma": ParameterSpec(0.002, nonnegative=True, doc="leakage of eq. (17)"),
+    "Q": ParameterSpec(2.0, size=6, nonnegative=True, doc="ARC gain Q of eq. (27)"),
+    "Theta_P": ParameterSpec(7.5, size=6, nonnegative=True, doc="ARC leakage Theta, (27)"),
+    "m": ParameterSpec(0.5, size=6, positive=True, doc="H_P = diag(tanh(z2_hat/m))"),
+    "P0": ParameterSpec(1.5, size=6, doc="ARC nominal bound P0 of eq. (27)"),
+    **network_parameters(),
+    **observer_parameters("paper"),
+    "wp": ParameterSpec(20.0, size=N_POSITION, positive=True, doc="offsets ℘ of x, y, z"),
+}
+# The order of the digest's table (also the order listed in error messages).
+_ORDER = (
+    "k1 k2 k3 tau_b gamma_d gamma_max Gamma_gamma delta_gamma Q Theta_P m P0 Nh Gamma_s "
+    "Gamma_f delta_s delta_f S_radius F_radius o lambda1 wp observer_init nn_tau_input"
+).split()
+PARAMETERS = {name: PARAMETERS[name] for name in _ORDER}
+
+
+class PPCNNController:
+    """Prescribed-performance NN output-feedback controller (``ppc_nn``), Table 1.
+
+    Parameters
+    ----------
+    **params
+        Any of :data:`PARAMETERS` (names as in the digest's table; 6-vectors for per-axis
+        gains, scalars broadcast; ``wp`` has 3 values for x, y, z). Unknown names or wrong
+        shapes raise :class:`~controllers.base.ControllerParameterError`.
+
+    Notes
+    -----
+    See the module docstring for the symbol table and the ``wp`` note. Telemetry keys
+    (after :meth:`reset`): ``nu_hat``, ``z1``, ``z2_hat``, ``envelope_lower``,
+    ``envelope_upper`` (bounds on ``e1 = q_meas - q_d``), ``P_hat``, ``envelope_violated``
+    (6,) and ``S_norm``, ``F_norm``, ``gamma_hat``, ``h_bar`` (1,). The adaptive states
+    (``S_norm``, ``F_norm``, ``gamma_hat``, ``P_hat``) are the values *used* for the
+    command just returned, i.e. before this step's update.
+    """
+
+    name: ClassVar[str] = "ppc_nn"
+    requires_envelope: ClassVar[bool] = True
+    estimates_velocity: ClassVar[bool] = True
+
+    def __init__(self, **params: Any):
+        p = parse_parameters(self.name, PARAMETERS, params)
+        self.params = p
+        self.k1, self.k2, self.k3 = p["k1"], p["k2"], p["k3"]
+        self.tau_b = p["tau_b"]
+        self.gamma_d, self.gamma_max = p["gamma_d"], p["gamma_max"]
+        self.Gamma_gamma, self.delta_gamma = p["Gamma_gamma"], p["delta_gamma"]
+        self.Q, self.Theta_P, self.m, self.P0 = p["Q"], p["Theta_P"], p["m"], p["P0"]
+        self.wp = p["wp"]
+        self.observer_init = p["observer_init"]
+        self.nn_tau_input = p["nn_tau_input"]
+        self.observer = HighGainObserver(p["o"], p["lambda1"])
+        self.net = SigmoidNetwork(
+            N_INPUTS,
+            p["Nh"],
+            6,
+            Gamma_s=p["Gamma_s"],
+            Gamma_f=p["Gamma_f"],
+            delta_s=p["delta_s"],
+            delta_f=p["delta_f"],
+            S_radius=p["S_radius"],
+            F_radius=p["F_radius"],
+        )
+        self.pp: PrescribedPerformance | None = None
+        # state and buffers (all (6,) unless noted)
+        self.q = np.zeros(6)
+        self.e1 = np.zeros(6)
+        self.J = np.zeros((6, 6))
+        self.J_inv = np.zeros((6, 6))
+        self.nu_hat = np.zeros(6)
+        self.z_d = np.zeros(6)
+        self.z_df = np.zeros(6)
+        self.dz_df = np.zeros(6)
+        self.z2_hat = np.zeros(6)
+        self.H_P = np.zeros(6)
+        self.P_hat = np.zeros(6)
+        self.tau = np.zeros(6)
+        self.tau_prev = np.zeros(6)
+        self.gamma_hat = 0.0
+        self._u_min = np.full(6, -np.inf)
+        self._u_max = np.full(6, np.inf)
+        self._gain = 1.0
+        self._dt = 0.0
+        self._filter_decay = 0.0
+        self._first = True
+        self._w1 = np.zeros(6)
+        self._w2 = np.zeros(6)
+        self._tel: dict[str, np.ndarray] = {}
+
+    # ------------------------------------------------------------------ protocol
+    def reset(self, task: Task) -> None:
+        """Prepare a run: period, envelope, actuator limits, observer start, zero weights.
+
+        Raises
+        ------
+        ControllerParameterError
+            If ``wp`` is not inside ``(0, alpha + beta)`` of the task's envelope.
+        """
+        try:
+            self.pp = PrescribedPerformance(task.performance, self.wp)
+        except ValueError as exc:
+            raise ControllerParameterError(f"{self.name}: parameter 'wp': {exc}") from exc
+        dt = float(task.control_period)
+        self._dt = dt
+        self._filter_decay = math.exp(-dt / self.tau_b)
+        self._P_decay = 1.0 - dt * self.Q * self.Theta_P
+        self._P_drive = dt * self.Q * self.Theta_P * self.P0
+        self._dt_Q = dt * self.Q
+        self._u_min = np.asarray(task.u_min, dtype=float).copy()
+        self._u_max = np.asarray(task.u_max, dtype=float).copy()
+        self._gain = float(task.gain)
+        self.observer.reset(dt, np.asarray(task.q0_meas, dtype=float), self.observer_init)
+        self.net.reset()
+        for buf in (self.nu_hat, self.z_d, self.z_df, self.dz_df, self.z2_hat, self.H_P):
+            buf.fill(0.0)
+        self.P_hat.fill(0.0)  # P_hat(0) = 0
+        self.gamma_hat = 0.0  # gamma_hat(0) = 0
+        self.tau.fill(0.0)
+        self.tau_prev.fill(0.0)  # tau_{-1} = 0
+        self._first = True
+        pp = self.pp
+        pp.update(0.0, np.zeros(6))  # fills the envelope bounds at t = 0
+        self._tel = {
+            "nu_hat": self.nu_hat,
+            "z1": pp.eps,
+            "z2_hat": self.z2_hat,
+            "envelope_lower": pp.lower,
+            "envelope_upper": pp.upper,
+            "S_norm": np.zeros(1),
+            "F_norm": np.zeros(1),
+            "gamma_hat": np.zeros(1),
+            "h_bar": np.zeros(1),
+            "P_hat": np.zeros(6),
+            "envelope_violated": pp.violated,
+        }
+        pp.eps.fill(0.0)
+        self._tel_S = self._tel["S_norm"]
+        self._tel_F = self._tel["F_norm"]
+        self._tel_g = self._tel["gamma_hat"]
+        self._tel_h = self._tel["h_bar"]
+        self._tel_P = self._tel["P_hat"]
+
+    def telemetry(self) -> dict[str, np.ndarray]:
+        """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
+        return self._tel
+
+    def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
+        """One control period: return the commanded ``tau`` (6,), N and N m, body frame.
+
+        Parameters
+        ----------
+        t : float
+            Time since the start of the run (s); the envelope is ``eta(t)``.
+        q_meas : ndarray (6,)
+            Measured pose (NED, m and rad, unwrapped angles).
+        ref : ReferenceSample
+            ``q_d`` and ``dq_d`` at ``t`` (``ddq_d`` is not used: DSC).
+        """
+        pp = self.pp
+        if pp is None:
+            raise RuntimeError("reset(task) must be called before step()")
+        q, e1, w1, w2 = self.q, self.e1, self._w1, self._w2
+        q[:] = q_meas
+        np.subtract(q, ref.q_d, out=e1)
+        pp.update(t, e1)  # eqs. (2)-(6) with the guard
+        z1, zeta = pp.eps, pp.zeta
+        J, J_inv = self.J, self.J_inv
+        fill_jacobians(q, J, J_inv)
+        obs = self.observer
+        np.dot(J_inv, obs.rate, out=self.nu_hat)  # eq. (10)
+
+        # eq. (16): z_d = J^-1 zeta^-1 [-K1 z1 + zeta dq_d + zeta Theta e1
+        #             - ||zeta|| gamma_hat tanh(0.2785 ||zeta|| gamma_hat z1 / gamma_d)]
+        zeta_norm = max(zeta.tolist())  # induced 2-norm of the positive diagonal zeta
+        zg = zeta_norm * self.gamma_hat
+        np.multiply(z1, TANH_CONSTANT * zg / self.gamma_d, out=w1)
+        np.tanh(w1, out=w1)
+        w1 *= zg
+        np.multiply(self.k1, z1, out=w2)
+        w2 += w1
+        w2 /= zeta
+        np.multiply(pp.theta_eta, e1, out=w1)
+        w1 += ref.dq_d
+        w1 -= w2
+        np.dot(J_inv, w1, out=self.z_d)
+
+        # eq. (13): tau_b z_df' + z_df = z_d, z_df(0) = z_d(0)
+        if self._first:
+            self.z_df[:] = self.z_d
+            self._first = False
+        np.subtract(self.z_d, self.z_df, out=self.dz_df)
+        self.dz_df *= 1.0 / self.tau_b
+        np.subtract(self.nu_hat, self.z_df, out=self.z2_hat)  # (12)
+        z2 = self.z2_hat
+
+        # NN input x_hat_n = [1, nu_hat, z_df, z_df', q, tau_{k-1}] and forward pass
+        net = self.net
+        x = net.x_hat
+        x[1:7] = self.nu_hat
+        x[7:13] = self.z_df
+        x[13:19] = self.dz_df
+        x[19:25] = q
+        x[25:31] = self.tau_prev
+        net.forward()
+        h_bar = net.h_bar
+
+        # eq. (25): tau = -K2 z2 - J^T zeta z1 - S^T sigma - k3 h_bar z2 - H_P P_hat
+        H_P = self.H_P
+        np.divide(z2, self.m, out=H_P)
+        np.tanh(H_P, out=H_P)
+        tau = self.tau
+        np.multiply(zeta, z1, out=w1)
+        np.dot(w1, J, out=tau)  # J^T (zeta z1)
+        tau += net.output
+        np.add(self.k2, self.k3 * h_bar, out=w2)  # (K2 + k3 h_bar) z2
+        w2 *= z2
+        tau += w2
+        np.multiply(H_P, self.P_hat, out=w2)
+        tau += w2
+        np.negative(tau, out=tau)
+
+        # telemetry (the states used for this command)
+        self._tel_S[0] = net.S_norm
+        self._tel_F[0] = net.F_norm
+        self._tel_g[0] = self.gamma_hat
+        self._tel_h[0] = h_bar
+        self._tel_P[:] = self.P_hat
+
+        # adaptive laws, Euler with the control period
+        dt = self._dt
+        net.update(z2, dt)  # eqs. (28)-(29) with projection
+        # eq. (27): P_hat' = Q [H_P z2 - Theta (P_hat - P0)], Euler:
+        # P_hat <- (1 - dt Q Theta) P_hat + dt Q Theta P0 + dt Q H_P z2
+        self.P_hat *= self._P_decay
+        self.P_hat += self._P_drive
+        np.multiply(H_P, z2, out=w2)
+        w2 *= self._dt_Q
+        self.P_hat += w2
+        # eq. (17): gamma_hat' = Proj(Gamma_gamma ||z1|| ||zeta||
+        #                             - delta_gamma Gamma_gamma gamma_hat)
+        z1_norm = math.sqrt(float(np.dot(z1, z1)))
+        xi = self.Gamma_gamma * (z1_norm * zeta_norm - self.delta_gamma * self.gamma_hat)
+        if self.gamma_hat >= self.gamma_max and xi > 0.0:
+            xi = 0.0
+        self.gamma_hat = min(max(self.gamma_hat + dt * xi, 0.0), self.gamma_max)
+        # eq. (13), exact: z_df <- z_d + (z_df - z_d) exp(-dt / tau_b)
+        self.z_df -= self.z_d
+        self.z_df *= self._filter_decay
+        self.z_df += self.z_d
+        obs.update(q)  # eqs. (8)-(9), exact ZOH
+        # the NN's tau input for the next step
+        if self.nn_tau_input == "command":
+            self.tau_prev[:] = tau
+        elif self.nn_tau_input == "applied":
+            np.multiply(tau, self._gain, out=self.tau_prev)
+            np.clip(self.tau_prev, self._u_min, self._u_max, out=self.tau_prev)
+        return tau.copy()

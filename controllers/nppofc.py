@@ -1,0 +1,181 @@
+"""NPPOFC: the paper's non-prescribed-performance output-feedback comparator (§4.2).
+
+Digest §9 ("inspired by Tee & Ge 2006 and Peng et al. 2013"), registered as ``nppofc``::
+
+    z1     = e1 = q - q_d                                   (no transformation, zeta = I)
+    z_d    = J(q)^-1 (-K1 z1 + q_d')
+    z2_hat = nu_hat - z_d                                   (as printed)
+    tau    = -K2 z2_hat - J(q)^T z1 - S_hat^T sigma(F_hat^T x_hat) - k3 h_bar z2_hat
+
+with the same high-gain observer (eqs. 7-10) and the same NN, weight laws (28)-(29) and
+projection as ``ppc_nn`` (:mod:`controllers.observers`, :mod:`controllers.networks`). No
+gamma_hat, no ARC, no envelope. The 30-input NN needs ``z_d'``: it comes from the first-
+order filter ``tau_b z_df' + z_df = z_d`` (exact update), ``z_d' := (z_d - z_df) / tau_b``;
+the NN input is ``x_hat = [1, nu_hat, z_d, z_d', q_meas, tau_{k-1}]``.
+
+Symbols -> names: K1 ``k1``, K2 ``k2``, k3 ``k3``, tau_b ``tau_b``, S_hat/F_hat
+``net.S_hat``/``net.F_hat``, h_bar ``net.h_bar``, nu_hat ``nu_hat``, z2_hat ``z2_hat``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+
+from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
+from controllers.elhaki2020 import DEFAULT_K3, DEFAULT_TAU_B
+from controllers.elhaki2020 import PARAMETERS as PPC_PARAMETERS
+from controllers.kinematics import fill_jacobians
+from controllers.networks import N_INPUTS, SigmoidNetwork, network_parameters
+from controllers.observers import HighGainObserver, observer_parameters
+
+PARAMETERS: dict[str, ParameterSpec] = {
+    "k1": ParameterSpec(3.0, size=6, positive=True, doc="K1 (1/s)"),
+    "k2": PPC_PARAMETERS["k2"],
+    "k3": ParameterSpec(DEFAULT_K3, nonnegative=True, doc="k3 (same default as ppc_nn)"),
+    "tau_b": ParameterSpec(DEFAULT_TAU_B, positive=True, doc="filter constant for z_d' (s)"),
+    **network_parameters(),
+    **observer_parameters("paper"),
+}
+
+
+class NPPOFCController:
+    """The comparator of Section 4.2 (``nppofc``), see the module docstring.
+
+    Parameters
+    ----------
+    **params
+        Any of :data:`PARAMETERS`. Unknown names or wrong shapes raise
+        :class:`~controllers.base.ControllerParameterError`.
+
+    Notes
+    -----
+    Telemetry: ``nu_hat``, ``z1``, ``z2_hat`` (6,), ``S_norm``, ``F_norm``, ``h_bar`` (1,);
+    the norms are those used for the command just returned.
+    """
+
+    name: ClassVar[str] = "nppofc"
+    requires_envelope: ClassVar[bool] = False
+    estimates_velocity: ClassVar[bool] = True
+
+    def __init__(self, **params: Any):
+        p = parse_parameters(self.name, PARAMETERS, params)
+        self.params = p
+        self.k1, self.k2, self.k3, self.tau_b = p["k1"], p["k2"], p["k3"], p["tau_b"]
+        self.observer_init = p["observer_init"]
+        self.nn_tau_input = p["nn_tau_input"]
+        self.observer = HighGainObserver(p["o"], p["lambda1"])
+        self.net = SigmoidNetwork(
+            N_INPUTS,
+            p["Nh"],
+            6,
+            Gamma_s=p["Gamma_s"],
+            Gamma_f=p["Gamma_f"],
+            delta_s=p["delta_s"],
+            delta_f=p["delta_f"],
+            S_radius=p["S_radius"],
+            F_radius=p["F_radius"],
+        )
+        self.q = np.zeros(6)
+        self.z1 = np.zeros(6)
+        self.J = np.zeros((6, 6))
+        self.J_inv = np.zeros((6, 6))
+        self.nu_hat = np.zeros(6)
+        self.z_d = np.zeros(6)
+        self.z_df = np.zeros(6)
+        self.dz_d = np.zeros(6)
+        self.z2_hat = np.zeros(6)
+        self.tau = np.zeros(6)
+        self.tau_prev = np.zeros(6)
+        self._w = np.zeros(6)
+        self._u_min = np.full(6, -np.inf)
+        self._u_max = np.full(6, np.inf)
+        self._gain = 1.0
+        self._dt = 0.0
+        self._filter_decay = 0.0
+        self._first = True
+        self._tel: dict[str, np.ndarray] = {}
+
+    def reset(self, task: Task) -> None:
+        """Prepare a run: period, actuator limits, observer start, zero NN weights."""
+        dt = float(task.control_period)
+        self._dt = dt
+        self._filter_decay = math.exp(-dt / self.tau_b)
+        self._u_min = np.asarray(task.u_min, dtype=float).copy()
+        self._u_max = np.asarray(task.u_max, dtype=float).copy()
+        self._gain = float(task.gain)
+        self.observer.reset(dt, np.asarray(task.q0_meas, dtype=float), self.observer_init)
+        self.net.reset()
+        for buf in (self.z1, self.nu_hat, self.z_d, self.z_df, self.dz_d, self.z2_hat):
+            buf.fill(0.0)
+        self.tau.fill(0.0)
+        self.tau_prev.fill(0.0)
+        self._first = True
+        self._tel = {
+            "nu_hat": self.nu_hat,
+            "z1": self.z1,
+            "z2_hat": self.z2_hat,
+            "S_norm": np.zeros(1),
+            "F_norm": np.zeros(1),
+            "h_bar": np.zeros(1),
+        }
+        self._tel_S, self._tel_F = self._tel["S_norm"], self._tel["F_norm"]
+        self._tel_h = self._tel["h_bar"]
+
+    def telemetry(self) -> dict[str, np.ndarray]:
+        """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
+        return self._tel
+
+    def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
+        """One control period: the commanded ``tau`` (6,), N and N m, body frame."""
+        q, z1, w = self.q, self.z1, self._w
+        q[:] = q_meas
+        np.subtract(q, ref.q_d, out=z1)
+        J, J_inv = self.J, self.J_inv
+        fill_jacobians(q, J, J_inv)
+        obs = self.observer
+        np.dot(J_inv, obs.rate, out=self.nu_hat)  # eq. (10)
+        # z_d = J^-1 (-K1 z1 + q_d')
+        np.multiply(self.k1, z1, out=w)
+        np.subtract(ref.dq_d, w, out=w)
+        np.dot(J_inv, w, out=self.z_d)
+        if self._first:
+            self.z_df[:] = self.z_d
+            self._first = False
+        np.subtract(self.z_d, self.z_df, out=self.dz_d)
+        self.dz_d *= 1.0 / self.tau_b
+        np.subtract(self.nu_hat, self.z_d, out=self.z2_hat)
+        z2 = self.z2_hat
+        net = self.net
+        x = net.x_hat
+        x[1:7] = self.nu_hat
+        x[7:13] = self.z_d
+        x[13:19] = self.dz_d
+        x[19:25] = q
+        x[25:31] = self.tau_prev
+        net.forward()
+        h_bar = net.h_bar
+        # tau = -K2 z2 - J^T z1 - S^T sigma - k3 h_bar z2
+        tau = self.tau
+        np.dot(z1, J, out=tau)  # J^T z1
+        tau += net.output
+        np.add(self.k2, self.k3 * h_bar, out=w)
+        w *= z2
+        tau += w
+        np.negative(tau, out=tau)
+        self._tel_S[0] = net.S_norm
+        self._tel_F[0] = net.F_norm
+        self._tel_h[0] = h_bar
+        net.update(z2, self._dt)  # eqs. (28)-(29) with projection
+        self.z_df -= self.z_d
+        self.z_df *= self._filter_decay
+        self.z_df += self.z_d
+        obs.update(q)
+        if self.nn_tau_input == "command":
+            self.tau_prev[:] = tau
+        elif self.nn_tau_input == "applied":
+            np.multiply(tau, self._gain, out=self.tau_prev)
+            np.clip(self.tau_prev, self._u_min, self._u_max, out=self.tau_prev)
+        return tau.copy()
