@@ -42,15 +42,20 @@ class WrenchDisturbance:
     Attributes
     ----------
     coulomb : N (N m for the angular channels).
-    waves : (amplitude, frequency rad/s) pairs, the same on every channel.
+    waves : (amplitude, frequency rad/s[, phase rad]) tuples, the same on every channel.
     """
 
     coulomb: float = 0.3
-    waves: Sequence[tuple[float, float]] = field(default=((0.3, 0.1), (1.0, 0.5)))
+    waves: Sequence[tuple[float, ...]] = field(default=((0.3, 0.1), (1.0, 0.5)))
+
+    def __post_init__(self) -> None:
+        full = tuple((float(w[0]), float(w[1]), float(w[2]) if len(w) > 2 else 0.0)
+                     for w in self.waves)
+        object.__setattr__(self, "waves", full)
 
     def wave(self, t: float) -> float:
-        """The time-only part Σ_j a_j sin(ω_j t)."""
-        return sum(a * math.sin(w * t) for a, w in self.waves)
+        """The time-only part Σ_j a_j sin(ω_j t + φ_j)."""
+        return sum(a * math.sin(w * t + ph) for a, w, ph in self.waves)
 
     def value(self, t: float, nu: Sequence[float]) -> list[float]:
         """Δ(t, ν) as 6 floats."""

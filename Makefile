@@ -1,0 +1,32 @@
+# One command sets everything up and runs the main job (`make paper`); one sets
+# everything up and runs the tests (`make test`). Needs Python 3.11+ on PATH as python3
+# (or PYTHON=/path/to/python3.11).
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+
+.PHONY: setup test paper lint bench clean
+
+setup: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[test]'
+	@touch $@
+
+test: setup
+	$(BIN)/python -m pytest -q
+
+paper: setup
+	$(BIN)/auv-mj compare scenarios/paper_nominal.yaml --out runs/paper_nominal
+
+lint: setup
+	$(BIN)/ruff check .
+
+bench: setup
+	$(BIN)/python bench/fidelity.py
+	$(BIN)/python bench/bench_loop.py
+	$(BIN)/python bench/bench_recording.py
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache .ruff_cache
