@@ -364,6 +364,30 @@ def run_metrics(
         "saturation_fraction": saturation_fraction(a.tau_cmd[:n], u_min, u_max, gain=gain),
         "max_abs_command": max_abs_command(a.tau_cmd[:n]),
         "control_energy": control_energy(t, a.u_applied[:n]),
+        "measured_envelope": measured_envelope_guard(t, a.telemetry.get("envelope_violated")),
+    }
+
+
+def measured_envelope_guard(t: np.ndarray, flags: np.ndarray | None) -> dict[str, Any] | None:
+    """How often a PPC controller's *measured* error left its envelope (its guard clipped it).
+
+    ``flags`` is the controller's ``envelope_violated`` telemetry, (n, 6) of 0/1 per step;
+    ``None`` (controller without the guard) gives ``None``. Returns ``{"fraction": share of
+    steps with any DOF outside, "first_violation": time (s) or None, "per_dof": {dof:
+    share}}``. This differs from ``envelope_inside`` of the metrics, which judges the
+    *true* error.
+    """
+    if flags is None:
+        return None
+    f = np.asarray(flags)[: len(t)] > 0.5
+    if f.ndim == 1:
+        f = f[:, None]
+    anyf = f.any(axis=1)
+    first = int(np.argmax(anyf)) if anyf.any() else None
+    return {
+        "fraction": float(anyf.mean()) if len(anyf) else 0.0,
+        "first_violation": float(t[first]) if first is not None else None,
+        "per_dof": {d: float(f[:, i].mean()) for i, d in enumerate(DOF_NAMES[: f.shape[1]])},
     }
 
 
