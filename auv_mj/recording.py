@@ -49,8 +49,8 @@ one of `surge sway heave roll pitch yaw` and `<nu>` one of `u v w p q r`.
 - `/<root>/thrust/<act>/`
   - `commanded`: Scalars per step; commanded thrust `tau_cmd` (N, N m), before saturation.
   - `applied`: Scalars per step; thrust applied by the actuators, `u_applied`.
-  - `limit_upper`, `limit_lower`: Scalars at the first and last step of each block;
-    the saturation limits `u_max`, `u_min` (constant; the points draw a line).
+  - `limit_upper`, `limit_lower`: Scalars at the first and the last step of the run;
+    the saturation limits `u_max`, `u_min` (constant; the two points draw a line).
 - `/<root>/velocity/<nu>/` (only if the controller estimates the velocity, `nu_hat`)
   - `true`: Scalars per step; true body velocity `nu` (m/s, rad/s).
   - `estimated`: Scalars per step; the controller's estimate `nu_hat`.
@@ -83,6 +83,7 @@ from types import TracebackType
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
@@ -142,6 +143,71 @@ def _sim_time(t: np.ndarray) -> list[rr.TimeColumn]:
     """The ``sim_time`` index of rows at times ``t`` (s), rounded to the nanosecond."""
     ns = np.rint(np.asarray(t, dtype=np.float64) * 1e9).astype("timedelta64[ns]")
     return [rr.TimeColumn(TIMELINE, duration=ns)]
+
+
+class _Column:
+    """A ready component column: what ``send_columns`` reads from an ``rr.ComponentColumn``.
+
+    ``send_columns`` only calls ``component_descriptor()`` and ``as_arrow_array()``.
+    """
+
+    __slots__ = ("_array", "_descriptor")
+
+    def __init__(self, descriptor: rr.ComponentDescriptor, array: pa.Array) -> None:
+        self._descriptor, self._array = descriptor, array
+
+    def component_descriptor(self) -> rr.ComponentDescriptor:
+        return self._descriptor
+
+    def as_arrow_array(self) -> pa.Array:
+        return self._array
+
+
+_OFFSETS: dict[tuple[int, int], pa.Array] = {}
+
+
+def _offsets(rows: int, width: int) -> pa.Array:
+    """Cached int32 list offsets of ``rows`` lists of ``width`` items."""
+    key = (rows, width)
+    if key not in _OFFSETS:
+        if len(_OFFSETS) > 64:
+            _OFFSETS.clear()
+        _OFFSETS[key] = pa.array(np.arange(0, rows * width + 1, width, dtype=np.int32))
+    return _OFFSETS[key]
+
+
+# Columns are built straight from numpy (no archetype validation per block): ``Scalars.columns``
+# and friends cost ~60 us per call, more than sending the column itself. Descriptors and
+# datatypes are taken from the archetypes so they match what ``.columns()`` produces.
+_SCALARS = rr.Scalars.descriptor_scalars()
+_TRANSLATION = rr.Transform3D.descriptor_translation()
+_QUATERNION = rr.Transform3D.descriptor_quaternion()
+_ARROWS = rr.Arrows3D.descriptor_vectors()
+_ITEM_TYPES: dict[str, pa.DataType] = {}
+
+
+def _scalars(values: np.ndarray) -> _Column:
+    """A Scalars column of ``(N,)`` or ``(N, k)`` float64 values: N rows of k scalars."""
+    v = np.ascontiguousarray(values, dtype=np.float64)
+    rows = v.shape[0]
+    width = 1 if v.ndim == 1 else int(np.prod(v.shape[1:]))
+    flat = pa.array(v.reshape(-1), type=pa.float64())
+    return _Column(_SCALARS, pa.ListArray.from_arrays(_offsets(rows, width), flat))
+
+
+def _vectors(descriptor: rr.ComponentDescriptor, values: np.ndarray) -> _Column:
+    """A column of one fixed-size float32 vector per row, ``(N, d)`` (translations etc.)."""
+    if descriptor.component not in _ITEM_TYPES:
+        probe = {_TRANSLATION.component: lambda: rr.Transform3D.columns(translation=[[0, 0, 0]]),
+                 _QUATERNION.component: lambda: rr.Transform3D.columns(quaternion=[[0, 0, 0, 1]]),
+                 _ARROWS.component: lambda: rr.Arrows3D.columns(vectors=[[0, 0, 0]])}
+        col = next(iter(probe[descriptor.component]()))
+        _ITEM_TYPES[descriptor.component] = col.as_arrow_array().type.value_type
+    item_type = _ITEM_TYPES[descriptor.component]
+    v = np.ascontiguousarray(values, dtype=np.float32)
+    flat = pa.array(v.reshape(-1), type=pa.float32())
+    arr = pa.FixedSizeListArray.from_arrays(flat, type=item_type)
+    return _Column(descriptor, pa.ListArray.from_arrays(_offsets(v.shape[0], 1), arr))
 
 
 def _rgba8(rgba: np.ndarray) -> np.ndarray:
@@ -341,56 +407,63 @@ class RunRecorder:
     def _send(self, s: int, e: int) -> None:
         a, r, send = self.arrays, self.root, self._rec.send_columns
         T = _sim_time(a.t[s:e])
-        S = rr.Scalars.columns
         err = a.q[s:e] - a.q_ref[s:e]
         lower, upper = a.lower[s:e], a.upper[s:e]
+        # one transposed copy per block, so each DOF's column is contiguous
+        err_c, lo_c, up_c = err.T.copy(), lower.T.copy(), upper.T.copy()
         for i, dof in enumerate(DOF_NAMES):
             p = f"/{r}/tracking/{dof}"
-            send(f"{p}/error", indexes=T, columns=S(scalars=np.ascontiguousarray(err[:, i])))
-            send(f"{p}/upper", indexes=T, columns=S(scalars=np.ascontiguousarray(upper[:, i])))
-            send(f"{p}/lower", indexes=T, columns=S(scalars=np.ascontiguousarray(lower[:, i])))
+            send(f"{p}/error", indexes=T, columns=[_scalars(err_c[i])])
+            send(f"{p}/upper", indexes=T, columns=[_scalars(up_c[i])])
+            send(f"{p}/lower", indexes=T, columns=[_scalars(lo_c[i])])
         tau, u = a.tau_cmd[s:e], a.u_applied[s:e]
-        T_lim = _sim_time(a.t[[s, e - 1]] if e - s > 1 else a.t[[s]])
-        n_lim = len(T_lim[0].times)
+        tau_c, u_c = tau.T.copy(), u.T.copy()
         for i, act in enumerate(ACTUATOR_NAMES):
             p = f"/{r}/thrust/{act}"
-            send(f"{p}/commanded", indexes=T, columns=S(scalars=np.ascontiguousarray(tau[:, i])))
-            send(f"{p}/applied", indexes=T, columns=S(scalars=np.ascontiguousarray(u[:, i])))
-            send(f"{p}/limit_upper", indexes=T_lim,
-                 columns=S(scalars=np.full(n_lim, self.u_max[i])))
-            send(f"{p}/limit_lower", indexes=T_lim,
-                 columns=S(scalars=np.full(n_lim, self.u_min[i])))
+            send(f"{p}/commanded", indexes=T, columns=[_scalars(tau_c[i])])
+            send(f"{p}/applied", indexes=T, columns=[_scalars(u_c[i])])
+        if s == 0:
+            self._send_limits(0)
         if a.nu_hat is not None:
-            nu, nu_hat = a.nu[s:e], a.nu_hat[s:e]
+            nu_c, nu_hat_c = a.nu[s:e].T.copy(), a.nu_hat[s:e].T.copy()
             for i, name in enumerate(NU_NAMES):
                 p = f"/{r}/velocity/{name}"
-                send(f"{p}/true", indexes=T, columns=S(scalars=np.ascontiguousarray(nu[:, i])))
-                send(f"{p}/estimated", indexes=T,
-                     columns=S(scalars=np.ascontiguousarray(nu_hat[:, i])))
+                send(f"{p}/true", indexes=T, columns=[_scalars(nu_c[i])])
+                send(f"{p}/estimated", indexes=T, columns=[_scalars(nu_hat_c[i])])
         for key in self._tel_keys:
             v = np.asarray(a.telemetry[key][s:e], dtype=np.float64).reshape(e - s, -1)
-            v = v[:, 0] if v.shape[1] == 1 else v
-            send(f"/{r}/telemetry/{key}", indexes=T, columns=S(scalars=np.ascontiguousarray(v)))
-        self._send_pose(s, e)
+            send(f"/{r}/telemetry/{key}", indexes=T, columns=[_scalars(v)])
+        self._send_pose(s, e, T)
         self._send_events(s, e, err, lower, upper, tau)
 
-    def _send_pose(self, s: int, e: int) -> None:
+    def _send_limits(self, k: int) -> None:
+        """The constant saturation limits at row ``k`` (sent at the start and at the end)."""
+        T = _sim_time(self.arrays.t[k : k + 1])
+        for i, act in enumerate(ACTUATOR_NAMES):
+            p = f"/{self.root}/thrust/{act}"
+            self._rec.send_columns(f"{p}/limit_upper", indexes=T,
+                                   columns=[_scalars(self.u_max[i : i + 1])])
+            self._rec.send_columns(f"{p}/limit_lower", indexes=T,
+                                   columns=[_scalars(self.u_min[i : i + 1])])
+
+    def _send_pose(self, s: int, e: int, T: list[rr.TimeColumn]) -> None:
         a = self.arrays
         q, u = a.q[s:e], a.u_applied[s:e]
         ok = np.all(np.isfinite(q), axis=1)
-        if not ok.any():
-            return
-        q = q if ok.all() else q[ok]
-        T = _sim_time(a.t[s:e][ok] if not ok.all() else a.t[s:e])
-        w = f"/world/{self.root}/auv"
-        self._rec.send_columns(w, indexes=T, columns=rr.Transform3D.columns(
-            translation=q[:, :3], quaternion=euler_zyx_to_quat_xyzw(q[:, 3:6])))
-        u = u if ok.all() else u[ok]
+        if not ok.all():
+            if not ok.any():
+                return
+            q, u, T = q[ok], u[ok], _sim_time(a.t[s:e][ok])
         u = np.nan_to_num(u, nan=0.0, posinf=0.0, neginf=0.0)
-        self._rec.send_columns(f"{w}/thrust/force", indexes=T, columns=rr.Arrows3D.columns(
-            vectors=u[:, :3] * self._force_scale))
-        self._rec.send_columns(f"{w}/thrust/torque", indexes=T, columns=rr.Arrows3D.columns(
-            vectors=u[:, 3:6] * self._torque_scale))
+        w = f"/world/{self.root}/auv"
+        self._rec.send_columns(w, indexes=T, columns=[
+            _vectors(_TRANSLATION, q[:, :3]),
+            _vectors(_QUATERNION, euler_zyx_to_quat_xyzw(q[:, 3:6])),
+        ])
+        self._rec.send_columns(f"{w}/thrust/force", indexes=T,
+                               columns=[_vectors(_ARROWS, u[:, :3] * self._force_scale)])
+        self._rec.send_columns(f"{w}/thrust/torque", indexes=T,
+                               columns=[_vectors(_ARROWS, u[:, 3:6] * self._torque_scale)])
 
     def _send_events(
         self, s: int, e: int, err: np.ndarray, lower: np.ndarray, upper: np.ndarray,
@@ -457,6 +530,8 @@ class RunRecorder:
             self.status = status
             a, n = self.arrays, min(self.sent, len(self.arrays.t))
             t_end = float(a.t[n - 1]) if n > 0 and np.isfinite(a.t[n - 1]) else 0.0
+            if n > 1:
+                self._send_limits(n - 1)
             w = f"/world/{self.root}/path"
             if n > 1:
                 self._rec.log(f"{w}/travelled", rr.LineStrips3D(
