@@ -31,7 +31,8 @@ def reference_update(S, F, x, z, dt, gs=1.5, gf=1.0, ds=0.6, df=0.7, rs=100.0, r
     new = []
     for w, xi, r in ((S, xi_s, rs), (F, xi_f, rf)):
         n = np.linalg.norm(w)
-        if n >= r and np.sum(w * xi) > 0:
+        # "on the boundary" up to rounding: a rescaled weight sits exactly on it
+        if n >= r * (1 - 1e-12) and np.sum(w * xi) > 0:
             xi = xi - np.sum(w * xi) / n**2 * w
         w = w + dt * xi
         if np.linalg.norm(w) > r:
