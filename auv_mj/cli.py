@@ -165,7 +165,8 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
             rate = n / result.wall_time_s if result.wall_time_s > 0 else float("nan")
             say(f"{label}: {result.status}"
                 + (f" ({result.reason})" if result.reason else "")
-                + f", {n} steps in {result.wall_time_s:.2f} s ({rate:,.0f} steps/s)")
+                + f", {n} steps in {result.wall_time_s:.2f} s ({rate:,.0f} steps/s)"
+                + "".join(f"\n  note: {note}" for note in entry["notes"]))
     finally:
         if comparison is not None:
             comparison.close()

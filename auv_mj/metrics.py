@@ -348,7 +348,7 @@ def run_metrics(
     else:
         lower, upper = a.lower[:n], a.upper[:n]
     duration = float(t[-1] - t[0]) if n else 0.0
-    return {
+    entry = {
         "controller": result.label,
         "controller_name": result.controller,
         "status": result.status,
@@ -366,6 +366,31 @@ def run_metrics(
         "control_energy": control_energy(t, a.u_applied[:n]),
         "measured_envelope": measured_envelope_guard(t, a.telemetry.get("envelope_violated")),
     }
+    entry["notes"] = run_notes(entry)
+    return entry
+
+
+def run_notes(entry: Mapping[str, Any]) -> list[str]:
+    """Plain-language warnings about a run entry of :func:`run_metrics` (empty: none).
+
+    Says which DOF's true error left the prescribed envelope (and when first), and when a
+    controller's measured error did (its guard active), so an ``ok`` status is never
+    mistaken for "inside the envelope".
+    """
+    notes = []
+    metrics = entry.get("metrics") or {}
+    out = [(d, m.get("envelope_first_violation")) for d, m in metrics.items()
+           if m.get("envelope_inside") is False]
+    if out:
+        first = min((t for _, t in out if t is not None), default=None)
+        when = f", first at t = {first:.3f} s" if first is not None else ""
+        notes.append("true error left the prescribed envelope in "
+                     + ", ".join(d for d, _ in out) + when)
+    guard = entry.get("measured_envelope")
+    if guard and guard.get("first_violation") is not None:
+        notes.append(f"measured error left its envelope on {100 * guard['fraction']:.3g} % of "
+                     f"steps (guard clipped it), first at t = {guard['first_violation']:.3f} s")
+    return notes
 
 
 def measured_envelope_guard(t: np.ndarray, flags: np.ndarray | None) -> dict[str, Any] | None:

@@ -197,12 +197,7 @@ def _run_facts(run: Mapping) -> str:
     ]
     if run.get("final_window_complete") is False:
         facts.append("run shorter than the e_f window: e_f uses the whole run")
-    guard = run.get("measured_envelope")
-    if guard and guard.get("first_violation") is not None:
-        facts.append(
-            f"measured error outside its envelope (guard active) on "
-            f"{format_value(_pct(guard.get('fraction')))} % of steps, first at "
-            f"t = {format_value(guard['first_violation'])} s")
+    facts.extend(run.get("notes") or [])
     return "; ".join(facts) + "."
 
 

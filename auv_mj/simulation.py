@@ -21,7 +21,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -82,11 +82,17 @@ def environment_of(scenario: Scenario) -> Environment:
     return Environment(kin, dyn)
 
 
-def build_plant(scenario: Scenario) -> Plant:
-    """Compile the scenario's vehicle and wrap it with its environment and sensors."""
+def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None) -> Plant:
+    """Compile the scenario's vehicle and wrap it with its environment and sensors.
+
+    ``reference_path`` (N, 3), if given, is drawn into the model as visual markers.
+    """
     sim = scenario.simulation
+    overrides = vehicle_overrides(scenario)
+    if reference_path is not None:
+        overrides = replace(overrides, reference_path=reference_path)
     try:
-        vehicle = Vehicle(scenario.model_path, vehicle_overrides(scenario))
+        vehicle = Vehicle(scenario.model_path, overrides)
     except VehicleError as exc:
         raise ScenarioError(scenario.source, "vehicle.model", str(exc)) from None
     rate = scenario.sensors.rate
@@ -124,10 +130,10 @@ def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
     except KeyError as exc:
         raise ScenarioError(scenario.source, f"controllers.{index}.name", str(exc)) from None
     check_initial_envelope(scenario, entry, index)
-    plant = build_plant(scenario)
     if tables is None:
         tables = scenario.reference_table()
     q_d, dq_d, ddq_d = tables
+    plant = build_plant(scenario, reference_path=q_d[:, :3])
     if not (np.isfinite(q_d).all() and np.isfinite(dq_d).all() and np.isfinite(ddq_d).all()):
         raise ScenarioError(scenario.source, "reference", "the reference is not finite")
     return PreparedRun(entry, controller, plant, q_d, dq_d, ddq_d)

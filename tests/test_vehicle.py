@@ -224,3 +224,13 @@ def test_model_without_custom_block_is_rejected(tmp_path):
                    "<inertial pos='0 0 0' mass='1' diaginertia='1 1 1'/></body></worldbody></mujoco>")
     with pytest.raises(VehicleError, match="mass_matrix"):
         Vehicle(bad)
+
+
+def test_reference_path_markers_are_added_to_the_tree_without_physics():
+    path = np.column_stack([np.linspace(0, 5, 1000), np.zeros(1000), np.ones(1000)])
+    v = Vehicle(resolve_model("elhaki2020"), VehicleOverrides(reference_path=path))
+    names = [mujoco.mj_id2name(v.model, mujoco.mjtObj.mjOBJ_SITE, i) for i in range(v.model.nsite)]
+    markers = [n for n in names if n.startswith("reference_path_")]
+    assert len(markers) == 200  # decimated evenly
+    assert np.allclose(v.model.site_pos[names.index("reference_path_199")], path[-1])
+    assert v.model.nv == 6
