@@ -499,6 +499,21 @@ def test_diverged_run_does_not_stop_the_other_runs(tmp_path, capsys):
     assert runs["openloop"]["status"] == "diverged"
 
 
+def test_non_finite_command_diverges_and_writes_no_nan(tmp_path, capsys):
+    # phase + frequency t overflows to inf at t = 0.06 s, so sin() gives a NaN command there
+    out = tmp_path / "out"
+    rc, _, _ = cli(capsys, "run", QUICK, "--out", out, "--no-rrd", "--duration", "0.2",
+                   "--quiet", "--controller", "openloop",
+                   "--set", "controllers.1.params.amplitude=1",
+                   "--set", "controllers.1.params.frequency=1.7e308",
+                   "--set", "controllers.1.params.phase=1.7e308")
+    assert rc == EXIT_DIVERGED
+    run = summary(out)["runs"][0]
+    assert run["status"] == "diverged"
+    assert "non-finite command" in run["reason"] and "t = 0.0600 s" in run["reason"]
+    assert_diverged_outputs(out, "openloop", 200)
+
+
 def test_overflowing_command_is_reported_as_a_command_problem(tmp_path, capsys):
     # kp = 1e308 makes |tau|^2 overflow: the reason must be about the command, not claim that
     # a zero velocity exceeds the velocity bound.
