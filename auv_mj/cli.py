@@ -125,7 +125,14 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
     indices = _select(scenario, wanted, "--controllers" if compare else "--controller")
     runs = _prepare_all(scenario, indices)  # every bad input is caught before writing
     out = _out_dir(args, scenario)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(scenario.source, "--out",
+                            f"expected a directory, but {out} is an existing file")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ScenarioError(scenario.source, "--out",
+                            f"cannot create the output directory {out}: {exc.strerror}") from None
     seed = scenario.simulation.seed
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     entries, any_diverged = [], False

@@ -25,6 +25,9 @@ from auv_mj.hydrodynamics import Hydrodynamics
 from auv_mj.sensors import PoseSensor, RandomStreams
 from auv_mj.vehicle import Vehicle
 
+_FATAL_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                   mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)
+
 
 class Plant:
     """A vehicle, its hydrodynamics and its environment, stepped at a fixed ``dt``.
@@ -96,6 +99,20 @@ class Plant:
         # from qpos, not d.xmat: after mj_step2 xmat still holds the pre-step orientation
         mujoco.mju_quat2Mat(self._mat, d.qpos[3:7])
         nu_out[:] = self._nu(self._mat.tolist())
+
+    @property
+    def engine_warnings(self) -> tuple:
+        """MuJoCo's live warning counters that mean the engine refused the state or command
+        (bad qpos, qvel, qacc, ctrl), in that order; MuJoCo resets the state on bad qacc."""
+        w = self.data.warning
+        return tuple(w[i] for i in _FATAL_WARNINGS)
+
+    def engine_warning_text(self, t: float) -> str:
+        """A divergence reason naming the MuJoCo warnings raised so far."""
+        names = [i.name.removeprefix("mjWARN_").lower() for i in _FATAL_WARNINGS
+                 if self.data.warning[i].number > 0]
+        return (f"MuJoCo reported a non-finite or huge value ({', '.join(names)}) and would "
+                f"reset the state, at t = {t:.4f} s")
 
     def applied_thrust(self) -> np.ndarray:
         """Thrust MuJoCo's actuators applied in the last step (6,), N and N m (after saturation)."""

@@ -452,6 +452,9 @@ class Performance(_Model):
     beta: PosVec6 = _paper("beta")
 
 
+_LABEL_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*$")
+
+
 class ControllerEntry(_Model):
     name: str = Field(min_length=1)
     """Registry name (``ppc_nn``, ``nppofc``, ``pid``, ...)."""
@@ -474,6 +477,16 @@ class ControllerEntry(_Model):
     @classmethod
     def _numbers(cls, value: Any) -> Any:
         return _numeric_strings_to_float(value) if isinstance(value, dict) else value
+
+    @field_validator("label")
+    @classmethod
+    def _file_name(cls, label: str | None) -> str | None:
+        # labels name output files (<label>.npz, <label>.rrd) and recording roots
+        if label is not None and not _LABEL_RE.match(label):
+            raise ValueError(
+                f"expected a label of letters, digits, '_', '.' or '-' not starting with "
+                f"'.' or '-' (it names output files), got {label!r}")
+        return label
 
     @model_validator(mode="after")
     def _default_label(self) -> ControllerEntry:

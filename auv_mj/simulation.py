@@ -120,6 +120,21 @@ def check_initial_envelope(scenario: Scenario, entry: ControllerEntry, index: in
                 f"initial.pose")
 
 
+def check_initial_state(scenario: Scenario) -> None:
+    """The initial pose and velocity must lie within the scenario's divergence bounds."""
+    b = scenario.simulation.bounds
+    p = float(np.abs(scenario.initial_pose[:3]).max())
+    if not p <= b.position:
+        raise ScenarioError(scenario.source, "initial.pose",
+                            f"expected |x|, |y|, |z| <= simulation.bounds.position = "
+                            f"{b.position:g} m, got {p:.6g} m")
+    v = float(np.abs(scenario.initial_velocity).max())
+    if not v <= b.velocity:
+        raise ScenarioError(scenario.source, "initial.velocity",
+                            f"expected every |nu_i(0)| <= simulation.bounds.velocity = "
+                            f"{b.velocity:g}, got {v:.6g}")
+
+
 def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
             tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> PreparedRun:
     """Build and check one run. Raises :class:`ScenarioError` on any bad input."""
@@ -130,6 +145,7 @@ def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
     except KeyError as exc:
         raise ScenarioError(scenario.source, f"controllers.{index}.name", str(exc)) from None
     check_initial_envelope(scenario, entry, index)
+    check_initial_state(scenario)
     if tables is None:
         tables = scenario.reference_table()
     q_d, dq_d, ddq_d = tables
@@ -151,7 +167,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     """
     sim = scenario.simulation
     dt, n_steps, every = sim.dt, sim.n_steps, sim.control_every
-    pos_bound2, vel_bound2 = sim.bounds.position ** 2, sim.bounds.velocity ** 2
+    pos_bound, vel_bound = sim.bounds.position, sim.bounds.velocity
     plant, ctrl = run.plant, run.controller
     vehicle = plant.vehicle
     spec = scenario.performance_spec()
@@ -184,15 +200,26 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     tau = np.zeros(6)
     status, reason = "ok", ""
     applied = plant.applied_thrust()
+    warnings = plant.engine_warnings
+    n_warn = sum(w.number for w in warnings)
     t0 = time.perf_counter()
     with np.errstate(all="ignore"):
         for k in range(n_steps):
             t = k * dt
-            if k % every == 0:
-                out = ctrl.step(t, q_meas, ReferenceSample(q_d[k], dq_d[k], ddq_d[k]))
-                tau[:] = out
+            # Rows [0, n) are committed; a bad state or command stops before its row.
             q_row, nu_row = Q[k], NU[k]
             plant.truth(q_row, nu_row)
+            # cheap divergence test: a NaN makes every comparison False
+            if not (abs(q_row[0]) <= pos_bound and abs(q_row[1]) <= pos_bound
+                    and abs(q_row[2]) <= pos_bound and np.abs(nu_row).max() <= vel_bound):
+                status, reason = "diverged", _state_reason(t, q_row, nu_row, sim)
+                break
+            if k % every == 0:
+                out = ctrl.step(t, q_meas, ReferenceSample(q_d[k], dq_d[k], ddq_d[k]))
+                if not np.isfinite(out).all():
+                    status, reason = "diverged", f"non-finite command at t = {t:.4f} s"
+                    break
+                tau[:] = out
             QM[k] = q_meas
             TAU[k] = tau
             for dst, src in copies:
@@ -200,18 +227,18 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
             plant.end_step(tau)
             UA[k] = applied
             arrays.n = k + 1
-            # cheap divergence test: a NaN makes every comparison False
-            p2 = q_row[0] * q_row[0] + q_row[1] * q_row[1] + q_row[2] * q_row[2]
-            v2 = float(nu_row @ nu_row)
-            if not (p2 <= pos_bound2 and v2 <= vel_bound2 and math.isfinite(float(tau @ tau))):
-                status, reason = "diverged", _divergence_reason(t, q_row, nu_row, tau, sim)
-                break
             if arrays.n % block == 0:
                 for r in recs:
                     r.flush(arrays.n)
                 if progress is not None:
                     progress(arrays.n)
             plant.begin_step()
+            # MuJoCo resets an unstable state (and zeroes a command it refuses) with only
+            # a warning: count them, and stop instead of carrying on from qpos0.
+            w = warnings[0].number + warnings[1].number + warnings[2].number + warnings[3].number
+            if w != n_warn:
+                status, reason = "diverged", plant.engine_warning_text(t + dt)
+                break
             q_meas = sensor.measure()
             if not math.isfinite(float(q_meas @ q_meas)):
                 status, reason = "diverged", f"non-finite measured pose at t = {t + dt:.4f} s"
@@ -225,17 +252,15 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
                      status=status, reason=reason, wall_time_s=wall)
 
 
-def _divergence_reason(t: float, q: np.ndarray, nu: np.ndarray, tau: np.ndarray, sim) -> str:
-    if not np.isfinite(tau).all():
-        return f"non-finite command at t = {t:.4f} s"
+def _state_reason(t: float, q: np.ndarray, nu: np.ndarray, sim) -> str:
     if not (np.isfinite(q).all() and np.isfinite(nu).all()):
         return f"non-finite state at t = {t:.4f} s"
-    p = float(np.linalg.norm(q[:3]))
-    if p > sim.bounds.position:
-        return (f"position {p:.4g} m from the origin exceeds simulation.bounds.position = "
+    i = int(np.argmax(np.abs(q[:3])))
+    if abs(q[i]) > sim.bounds.position:
+        return (f"position |{'xyz'[i]}| = {abs(q[i]):.6g} m exceeds simulation.bounds.position = "
                 f"{sim.bounds.position:g} m at t = {t:.4f} s")
-    v = float(np.linalg.norm(nu))
-    return (f"velocity |nu| = {v:.4g} exceeds simulation.bounds.velocity = "
+    i = int(np.argmax(np.abs(nu)))
+    return (f"velocity |{'uvwpqr'[i]}| = {abs(nu[i]):.6g} exceeds simulation.bounds.velocity = "
             f"{sim.bounds.velocity:g} at t = {t:.4f} s")
 
 

@@ -445,19 +445,15 @@ def assert_diverged_outputs(out: Path, label: str, n_steps: int) -> dict:
     return run
 
 
-def test_state_beyond_position_bound_diverges_writes_everything_and_exits_1(tmp_path, capsys):
+def test_initial_state_beyond_the_divergence_bounds_is_bad_input(tmp_path, capsys):
     out = tmp_path / "out"
-    rc, stdout, _ = cli(capsys, "run", QUICK, "--out", out, "--duration", "0.2",
-                        "--set", "simulation.bounds.position=0.6")
-    assert rc == EXIT_DIVERGED
-    for label in ("pid", "openloop"):
-        run = assert_diverged_outputs(out, label, 200)
-        # q(0) = [0.5, -0.5, 0.5] is 0.866 m from the origin: beyond 0.6 at the first step
-        assert run["steps"] == 1
-        assert "simulation.bounds.position" in run["reason"] and "t = 0.0000 s" in run[
-            "reason"]
-        assert (out / f"{label}.rrd").stat().st_size > 0
-        assert f"{label}: diverged" in stdout
+    # q(0) = [0.5, -0.5, 0.5]: |x| = 0.5 > 0.4
+    rc, _, err = cli(capsys, "run", QUICK, "--out", out, "--duration", "0.2",
+                     "--set", "simulation.bounds.position=0.4")
+    assert rc == EXIT_BAD_INPUT
+    assert "initial.pose" in err and "simulation.bounds.position" in err and "0.4" in err
+    assert "Traceback" not in err
+    assert not out.exists()
 
 
 def test_openloop_with_large_constant_thrust_diverges_mid_run(tmp_path, capsys):
@@ -470,11 +466,11 @@ def test_openloop_with_large_constant_thrust_diverges_mid_run(tmp_path, capsys):
     run = assert_diverged_outputs(out, "openloop", 1000)
     assert run["steps"] > 10
     assert "simulation.bounds.position" in run["reason"]
-    t_end = (run["steps"] - 1) * 1e-3
+    t_end = run["steps"] * 1e-3  # the first state beyond the bound, not committed as a row
     assert f"t = {t_end:.4f} s" in run["reason"]
     assert (out / "comparison.rrd").stat().st_size > 0
     q = load_npz(out / "openloop.npz")["q"]
-    assert np.linalg.norm(q[-1, :3]) > 1.0 >= np.linalg.norm(q[-2, :3])
+    assert np.abs(q[:, :3]).max() <= 1.0  # every committed row is inside the bounds
 
 
 def test_velocity_beyond_bound_diverges(tmp_path, capsys):
@@ -490,12 +486,12 @@ def test_velocity_beyond_bound_diverges(tmp_path, capsys):
 
 def test_diverged_run_does_not_stop_the_other_runs(tmp_path, capsys):
     out = tmp_path / "out"
-    rc, _, _ = cli(capsys, "run", QUICK, "--out", out, "--no-rrd", "--duration", "0.5",
+    rc, _, _ = cli(capsys, "run", QUICK, "--out", out, "--no-rrd", "--duration", "1.0",
                    "--quiet", "--set", "controllers.1.params.offset=80",
                    "--set", "simulation.bounds.position=1.0")
     assert rc == EXIT_DIVERGED
     runs = {r["controller"]: r for r in summary(out)["runs"]}
-    assert runs["pid"]["status"] == "ok" and runs["pid"]["steps"] == 500
+    assert runs["pid"]["status"] == "ok" and runs["pid"]["steps"] == 1000
     assert runs["openloop"]["status"] == "diverged"
 
 
@@ -514,16 +510,21 @@ def test_non_finite_command_diverges_and_writes_no_nan(tmp_path, capsys):
     assert_diverged_outputs(out, "openloop", 200)
 
 
-def test_overflowing_command_is_reported_as_a_command_problem(tmp_path, capsys):
-    # kp = 1e308 makes |tau|^2 overflow: the reason must be about the command, not claim that
-    # a zero velocity exceeds the velocity bound.
+def test_huge_finite_command_is_saturated_not_called_divergence(tmp_path, capsys):
+    # kp = 1e308 gives enormous but finite commands: MuJoCo saturates them to the limits,
+    # the run goes on, and the applied thrust never leaves [-80, 80].
     out = tmp_path / "out"
     rc, _, _ = cli(capsys, "run", QUICK, "--out", out, "--no-rrd", "--duration", "0.1",
                    "--quiet", "--controller", "pid", "--set", "controllers.0.params.kp=1e308")
-    assert rc == EXIT_DIVERGED
     run = summary(out)["runs"][0]
-    assert run["status"] == "diverged"
-    assert "command" in run["reason"], run["reason"]
+    arrays = load_npz(out / "pid.npz")
+    if rc == EXIT_DIVERGED:  # an overflow to inf is a command problem, and must say so
+        assert "command" in run["reason"], run["reason"]
+    else:
+        assert rc == EXIT_OK and run["status"] == "ok"
+        assert np.abs(arrays["tau_cmd"]).max() > 1e100
+        assert np.abs(arrays["u_applied"]).max() <= 80.0
+    assert all(np.isfinite(v).all() for v in arrays.values())
 
 
 def test_command_mujoco_refuses_is_not_silently_dropped(tmp_path, capsys):
