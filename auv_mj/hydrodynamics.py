@@ -63,8 +63,11 @@ class Hydrodynamics:
         for i in range(3):
             row = m.M_rowadr[i]
             cols = list(m.M_colind[row:row + m.M_rownnz[i]])
-            adr.append([row + cols.index(j) for j in range(i + 1)])
+            adr.extend(row + cols.index(j) for j in range(i + 1))
+        # (0,0), (1,0), (1,1), (2,0), (2,1), (2,2): contiguous for a free joint's dofs 0-2,
+        # which lets one slice assignment write the block (per-element writes cost more).
         self._m_adr = adr
+        self._m_slice = slice(adr[0], adr[0] + 6) if adr == list(range(adr[0], adr[0] + 6)) else None
 
     def inject_added_mass(self, d: mujoco.MjData, R: list[float]) -> None:
         """Add ``R diag(M_A) Rᵀ`` to the translational block of ``d.M`` (after ``mj_step1``).
@@ -73,11 +76,23 @@ class Hydrodynamics:
         ``xmat`` (body -> world, row major, 9 floats).
         """
         a0, a1, a2 = self.ma
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
+        add = [
+            a0 * r00 * r00 + a1 * r01 * r01 + a2 * r02 * r02,  # (0, 0)
+            a0 * r10 * r00 + a1 * r11 * r01 + a2 * r12 * r02,  # (1, 0)
+            a0 * r10 * r10 + a1 * r11 * r11 + a2 * r12 * r12,  # (1, 1)
+            a0 * r20 * r00 + a1 * r21 * r01 + a2 * r22 * r02,  # (2, 0)
+            a0 * r20 * r10 + a1 * r21 * r11 + a2 * r22 * r12,  # (2, 1)
+            a0 * r20 * r20 + a1 * r21 * r21 + a2 * r22 * r22,  # (2, 2)
+        ]
         M = d.M
-        for i in range(3):
-            ri0, ri1, ri2 = R[3 * i], R[3 * i + 1], R[3 * i + 2]
-            for j, adr in enumerate(self._m_adr[i]):
-                M[adr] += a0 * ri0 * R[3 * j] + a1 * ri1 * R[3 * j + 1] + a2 * ri2 * R[3 * j + 2]
+        sl = self._m_slice
+        if sl is not None:
+            base = M[sl].tolist()
+            M[sl] = [b + a for b, a in zip(base, add, strict=True)]
+        else:
+            for adr, a in zip(self._m_adr, add, strict=True):
+                M[adr] += a
 
     def body_wrench(self, nu: list[float], R: list[float]) -> list[float]:
         """Body-frame generalized force of the custom terms (no disturbance), N and N m.

@@ -86,8 +86,11 @@ class Plant:
             d.sensordata, self.vehicle.pos_sensor_adr, self.vehicle.quat_sensor_adr,
             self._noise_std, self._streams.stream("pose_noise"), self._hold, q0)
 
-    def truth(self, q_out: np.ndarray, nu_out: np.ndarray) -> None:
-        """Write the true pose (angles unwrapped) and body velocity into the given (6,) arrays."""
+    def truth(self, q_out: np.ndarray, nu_out: np.ndarray) -> float:
+        """Write the true pose (angles unwrapped) and body velocity into the given (6,) arrays.
+
+        Returns ``max_i |nu_i|`` (NaN if any is NaN), for a cheap divergence test.
+        """
         d = self.data
         x, y, z, qw, qx, qy, qz = d.qpos.tolist()
         phi, theta, psi = quat_to_euler_zyx(qw, qx, qy, qz)
@@ -98,8 +101,10 @@ class Plant:
         q_out[0], q_out[1], q_out[2], q_out[3], q_out[4], q_out[5] = x, y, z, phi, theta, psi
         # from qpos, not d.xmat: after mj_step2 xmat still holds the pre-step orientation
         mujoco.mju_quat2Mat(self._mat, d.qpos[3:7])
-        nu_out[:] = self._nu(self._mat.tolist())
-
+        nu = self._nu(self._mat.tolist())
+        nu_out[:] = nu
+        u, v, w, p, q, r = nu
+        return max(abs(u), abs(v), abs(w), abs(p), abs(q), abs(r), u - u)  # u - u: NaN stays
     @property
     def engine_warnings(self) -> tuple:
         """MuJoCo's live warning counters that mean the engine refused the state or command
@@ -137,11 +142,9 @@ class Plant:
         if dyn is not None:
             for i, x in enumerate(dyn.value(self.t, nu)):
                 f[i] += x
-        qf = d.qfrc_applied
-        qf[0] = R[0] * f[0] + R[1] * f[1] + R[2] * f[2]
-        qf[1] = R[3] * f[0] + R[4] * f[1] + R[5] * f[2]
-        qf[2] = R[6] * f[0] + R[7] * f[1] + R[8] * f[2]
-        qf[3], qf[4], qf[5] = f[3], f[4], f[5]
+        d.qfrc_applied[:] = [R[0] * f[0] + R[1] * f[1] + R[2] * f[2],
+                             R[3] * f[0] + R[4] * f[1] + R[5] * f[2],
+                             R[6] * f[0] + R[7] * f[1] + R[8] * f[2], f[3], f[4], f[5]]
 
     def end_step(self, tau: np.ndarray) -> None:
         """Second half: apply the command ``tau`` (6,), integrate, apply the drift δ."""
@@ -162,8 +165,9 @@ class Plant:
         # δ changes the pose but not ν. After mj_step2, xmat still holds the pre-step pose:
         # refresh it, keep ν_lin in the body frame, integrate δ, then re-express ν_lin.
         m, d = self.model, self.data
-        mujoco.mj_kinematics(m, d)
-        R = d.xmat[self._bid].tolist()
+        mat = self._mat
+        mujoco.mju_quat2Mat(mat, d.qpos[3:7])  # the post-step pose (d.xmat is stale)
+        R = mat.tolist()
         nu = self._nu(R)
         sth = -R[6]
         cth = math.sqrt(max(0.0, 1.0 - sth * sth))
@@ -177,10 +181,8 @@ class Plant:
         dq[4] = cphi * dth + cth * sphi * dpsi
         dq[5] = -sphi * dth + cth * cphi * dpsi
         mujoco.mj_integratePos(m, d.qpos, dq, self.dt)
-        mujoco.mj_kinematics(m, d)
-        R = d.xmat[self._bid].tolist()
+        mujoco.mju_quat2Mat(mat, d.qpos[3:7])
+        R = mat.tolist()
         u, v, w = nu[0], nu[1], nu[2]
-        qv = d.qvel
-        qv[0] = R[0] * u + R[1] * v + R[2] * w
-        qv[1] = R[3] * u + R[4] * v + R[5] * w
-        qv[2] = R[6] * u + R[7] * v + R[8] * w
+        d.qvel[0:3] = [R[0] * u + R[1] * v + R[2] * w, R[3] * u + R[4] * v + R[5] * w,
+                       R[6] * u + R[7] * v + R[8] * w]

@@ -208,15 +208,16 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
             t = k * dt
             # Rows [0, n) are committed; a bad state or command stops before its row.
             q_row, nu_row = Q[k], NU[k]
-            plant.truth(q_row, nu_row)
+            nu_max = plant.truth(q_row, nu_row)
+            x, y, z = q_row[0], q_row[1], q_row[2]
             # cheap divergence test: a NaN makes every comparison False
-            if not (abs(q_row[0]) <= pos_bound and abs(q_row[1]) <= pos_bound
-                    and abs(q_row[2]) <= pos_bound and np.abs(nu_row).max() <= vel_bound):
+            if not (abs(x) <= pos_bound and abs(y) <= pos_bound and abs(z) <= pos_bound
+                    and nu_max <= vel_bound):
                 status, reason = "diverged", _state_reason(t, q_row, nu_row, sim)
                 break
             if k % every == 0:
                 out = ctrl.step(t, q_meas, ReferenceSample(q_d[k], dq_d[k], ddq_d[k]))
-                if not np.isfinite(out).all():
+                if not all(map(math.isfinite, out.tolist())):
                     status, reason = "diverged", f"non-finite command at t = {t:.4f} s"
                     break
                 tau[:] = out
