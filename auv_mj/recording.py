@@ -325,6 +325,7 @@ class RunRecorder:
         self._torque_scale = 1.0 / max(float(np.max(lim[3:])), 1e-12)
         self._thrust_origin = np.asarray(thrust_origin, dtype=np.float64)
         self._tel_keys = tuple(arrays.telemetry)
+        self._envelope_sent = 0  # rows of the envelope bounds already sent
 
     @property
     def has_nu_hat(self) -> bool:
@@ -411,11 +412,15 @@ class RunRecorder:
         lower, upper = a.lower[s:e], a.upper[s:e]
         # one transposed copy per block, so each DOF's column is contiguous
         err_c, lo_c, up_c = err.T.copy(), lower.T.copy(), upper.T.copy()
+        # the envelope's rows already sent up front (see _send_planned_envelope) are skipped
+        m = min(max(self._envelope_sent - s, 0), e - s)
+        T_env = T if m == 0 else _sim_time(a.t[s + m:e])
         for i, dof in enumerate(DOF_NAMES):
             p = f"/{r}/tracking/{dof}"
             send(f"{p}/error", indexes=T, columns=[_scalars(err_c[i])])
-            send(f"{p}/upper", indexes=T, columns=[_scalars(up_c[i])])
-            send(f"{p}/lower", indexes=T, columns=[_scalars(lo_c[i])])
+            if m < e - s:
+                send(f"{p}/upper", indexes=T_env, columns=[_scalars(up_c[i, m:])])
+                send(f"{p}/lower", indexes=T_env, columns=[_scalars(lo_c[i, m:])])
         tau, u = a.tau_cmd[s:e], a.u_applied[s:e]
         tau_c, u_c = tau.T.copy(), u.T.copy()
         for i, act in enumerate(ACTUATOR_NAMES):
@@ -435,6 +440,27 @@ class RunRecorder:
             send(f"/{r}/telemetry/{key}", indexes=T, columns=[_scalars(v)])
         self._send_pose(s, e, T)
         self._send_events(s, e, err, lower, upper, tau)
+
+    def _send_planned_envelope(self) -> None:
+        """Send the envelope bounds of every planned row at once, before the run.
+
+        The envelope is a function of time known in advance (the loop fills it for the
+        whole run before stepping), so it needs no per-block sends: that saves 12 of the
+        ~55 per-block ``send_columns`` calls. Only the leading rows where ``t``, ``lower``
+        and ``upper`` are all finite count as planned; later rows go out with the blocks.
+        """
+        a = self.arrays
+        ok = np.isfinite(a.t) & np.isfinite(a.lower).all(axis=1) & np.isfinite(a.upper).all(axis=1)
+        m = int(np.argmin(ok)) if not ok.all() else len(ok)
+        if m == 0:
+            return
+        T = _sim_time(a.t[:m])
+        lo_c, up_c = a.lower[:m].T.copy(), a.upper[:m].T.copy()
+        for i, dof in enumerate(DOF_NAMES):
+            p = f"/{self.root}/tracking/{dof}"
+            self._rec.send_columns(f"{p}/upper", indexes=T, columns=[_scalars(up_c[i])])
+            self._rec.send_columns(f"{p}/lower", indexes=T, columns=[_scalars(lo_c[i])])
+        self._envelope_sent = m
 
     def _send_limits(self, k: int) -> None:
         """The constant saturation limits at row ``k`` (sent at the start and at the end)."""
@@ -602,6 +628,7 @@ class Recording:
         run = RunRecorder(self._rec, root, arrays, color=PALETTE[len(self.runs) % len(PALETTE)],
                           u_min=u_min, u_max=u_max, thrust_origin=origin)
         run._log_styles()
+        run._send_planned_envelope()
         run._log_world_statics(model, body)
         if reference_path is not None:
             run.log_reference_path(reference_path)

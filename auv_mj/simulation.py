@@ -274,4 +274,4 @@ def progress_bar(total: int, label: str, enabled: bool | None = None):
     from tqdm import tqdm
 
     return tqdm(total=total, desc=label, unit="step", file=sys.stderr, leave=False,
-                mininterval=0.5, unit_scale=True)
+                mininterval=0.5, unit_scale=True, delay=1.0)  # only runs longer than ~1 s
