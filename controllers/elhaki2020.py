@@ -69,8 +69,9 @@ from controllers.base import (
     Task,
     parse_parameters,
 )
+from controllers.filters import CommandFilter
 from controllers.kinematics import fill_jacobians
-from controllers.networks import N_INPUTS, SigmoidNetwork, network_parameters
+from controllers.networks import N_INPUTS, SigmoidNetwork, TauInput, network_parameters
 from controllers.observers import HighGainObserver, observer_parameters
 from controllers.performance import N_POSITION, PrescribedPerformance
 
@@ -163,20 +164,16 @@ class PPCNNController:
         self.J_inv = np.zeros((6, 6))
         self.nu_hat = np.zeros(6)
         self.z_d = np.zeros(6)
-        self.z_df = np.zeros(6)
-        self.dz_df = np.zeros(6)
+        self.dsc = CommandFilter(self.tau_b)  # eq. (13)
+        self.z_df, self.dz_df = self.dsc.z_f, self.dsc.dz_f
         self.z2_hat = np.zeros(6)
         self.H_P = np.zeros(6)
         self.P_hat = np.zeros(6)
         self.tau = np.zeros(6)
-        self.tau_prev = np.zeros(6)
+        self.tau_in = TauInput(self.nn_tau_input)
+        self.tau_prev = self.tau_in.value
         self.gamma_hat = 0.0
-        self._u_min = np.full(6, -np.inf)
-        self._u_max = np.full(6, np.inf)
-        self._gain = 1.0
         self._dt = 0.0
-        self._filter_decay = 0.0
-        self._first = True
         self._w1 = np.zeros(6)
         self._w2 = np.zeros(6)
         self._tel: dict[str, np.ndarray] = {}
@@ -196,13 +193,10 @@ class PPCNNController:
             raise ControllerParameterError(f"{self.name}: parameter 'wp': {exc}") from exc
         dt = float(task.control_period)
         self._dt = dt
-        self._filter_decay = math.exp(-dt / self.tau_b)
+        self.dsc.reset(dt)
         self._P_decay = 1.0 - dt * self.Q * self.Theta_P
         self._P_drive = dt * self.Q * self.Theta_P * self.P0
         self._dt_Q = dt * self.Q
-        self._u_min = np.asarray(task.u_min, dtype=float).copy()
-        self._u_max = np.asarray(task.u_max, dtype=float).copy()
-        self._gain = float(task.gain)
         self.observer.reset(dt, np.asarray(task.q0_meas, dtype=float), self.observer_init)
         self.net.reset()
         for buf in (self.nu_hat, self.z_d, self.z_df, self.dz_df, self.z2_hat, self.H_P):
@@ -210,8 +204,7 @@ class PPCNNController:
         self.P_hat.fill(0.0)  # P_hat(0) = 0
         self.gamma_hat = 0.0  # gamma_hat(0) = 0
         self.tau.fill(0.0)
-        self.tau_prev.fill(0.0)  # tau_{-1} = 0
-        self._first = True
+        self.tau_in.reset(task.u_min, task.u_max, task.gain)  # tau_{-1} = 0
         pp = self.pp
         pp.update(0.0, np.zeros(6))  # fills the envelope bounds at t = 0
         self._tel = {
@@ -279,22 +272,13 @@ class PPCNNController:
         np.dot(J_inv, w1, out=self.z_d)
 
         # eq. (13): tau_b z_df' + z_df = z_d, z_df(0) = z_d(0)
-        if self._first:
-            self.z_df[:] = self.z_d
-            self._first = False
-        np.subtract(self.z_d, self.z_df, out=self.dz_df)
-        self.dz_df *= 1.0 / self.tau_b
+        self.dsc.derivative(self.z_d)
         np.subtract(self.nu_hat, self.z_df, out=self.z2_hat)  # (12)
         z2 = self.z2_hat
 
         # NN input x_hat_n = [1, nu_hat, z_df, z_df', q, tau_{k-1}] and forward pass
         net = self.net
-        x = net.x_hat
-        x[1:7] = self.nu_hat
-        x[7:13] = self.z_df
-        x[13:19] = self.dz_df
-        x[19:25] = q
-        x[25:31] = self.tau_prev
+        net.load_input(self.nu_hat, self.z_df, self.dz_df, q, self.tau_prev)
         net.forward()
         h_bar = net.h_bar
 
@@ -338,14 +322,8 @@ class PPCNNController:
             xi = 0.0
         self.gamma_hat = min(max(self.gamma_hat + dt * xi, 0.0), self.gamma_max)
         # eq. (13), exact: z_df <- z_d + (z_df - z_d) exp(-dt / tau_b)
-        self.z_df -= self.z_d
-        self.z_df *= self._filter_decay
-        self.z_df += self.z_d
+        self.dsc.advance(self.z_d)
         obs.update(q)  # eqs. (8)-(9), exact ZOH
         # the NN's tau input for the next step
-        if self.nn_tau_input == "command":
-            self.tau_prev[:] = tau
-        elif self.nn_tau_input == "applied":
-            np.multiply(tau, self._gain, out=self.tau_prev)
-            np.clip(self.tau_prev, self._u_min, self._u_max, out=self.tau_prev)
+        self.tau_in.store(tau)
         return tau.copy()

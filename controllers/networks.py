@@ -160,6 +160,19 @@ class SigmoidNetwork:
         self.S_norm = self.F_norm = 0.0
         self.forward()
 
+    def load_input(self, *parts: np.ndarray) -> None:
+        """Fill ``x_hat = [1, parts...]`` in place (the bias stays first).
+
+        Both of the paper's controllers use ``[1, nu_hat, z_f, z_f', q, tau_{k-1}]``.
+        """
+        x, i = self.x_hat, 1
+        for part in parts:
+            j = i + len(part)
+            x[i:j] = part
+            i = j
+        if i != len(x):
+            raise ValueError(f"network input has {len(x) - 1} entries, got {i - 1}")
+
     def forward(self) -> np.ndarray:
         """Evaluate ``s``, ``sigma``, ``sigmoid'``, the output and ``h_bar`` for ``x_hat``."""
         s, g, dg = self.s, self.sigma, self.dsigma
@@ -253,3 +266,38 @@ def network_parameters() -> dict[str, ParameterSpec]:
             "command", choices=NN_TAU_INPUTS, doc="tau slot of x_hat: command/applied/none"
         ),
     }
+
+
+class TauInput:
+    """The thrust entry of the network input: the previous step's command (digest §8.2).
+
+    ``mode`` is ``"command"`` (the unsaturated ``tau_{k-1}``, as printed), ``"applied"``
+    (the saturated ``sat(l tau_{k-1})`` the vehicle received) or ``"none"`` (always zero:
+    the network cannot model the saturation, "without compensation" of the paper's Fig. 19).
+    """
+
+    MODES = ("command", "applied", "none")
+
+    def __init__(self, mode: str) -> None:
+        if mode not in self.MODES:
+            raise ValueError(f"expected one of {self.MODES}, got {mode!r}")
+        self.mode = mode
+        self.value = np.zeros(6)
+        self._u_min = np.full(6, -np.inf)
+        self._u_max = np.full(6, np.inf)
+        self._gain = 1.0
+
+    def reset(self, u_min: np.ndarray, u_max: np.ndarray, gain: float) -> None:
+        """``tau_{-1} = 0``; the actuator limits and gain define ``sat(l tau)``."""
+        self._u_min = np.asarray(u_min, dtype=float).copy()
+        self._u_max = np.asarray(u_max, dtype=float).copy()
+        self._gain = float(gain)
+        self.value.fill(0.0)
+
+    def store(self, tau: np.ndarray) -> None:
+        """Remember this step's command for the next step's input."""
+        if self.mode == "command":
+            self.value[:] = tau
+        elif self.mode == "applied":
+            np.multiply(tau, self._gain, out=self.value)
+            np.clip(self.value, self._u_min, self._u_max, out=self.value)

@@ -19,7 +19,6 @@ Symbols -> names: K1 ``k1``, K2 ``k2``, k3 ``k3``, tau_b ``tau_b``, S_hat/F_hat
 
 from __future__ import annotations
 
-import math
 from typing import Any, ClassVar
 
 import numpy as np
@@ -27,8 +26,9 @@ import numpy as np
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
 from controllers.elhaki2020 import DEFAULT_K3, DEFAULT_TAU_B
 from controllers.elhaki2020 import PARAMETERS as PPC_PARAMETERS
+from controllers.filters import CommandFilter
 from controllers.kinematics import fill_jacobians
-from controllers.networks import N_INPUTS, SigmoidNetwork, network_parameters
+from controllers.networks import N_INPUTS, SigmoidNetwork, TauInput, network_parameters
 from controllers.observers import HighGainObserver, observer_parameters
 
 PARAMETERS: dict[str, ParameterSpec] = {
@@ -84,35 +84,27 @@ class NPPOFCController:
         self.J_inv = np.zeros((6, 6))
         self.nu_hat = np.zeros(6)
         self.z_d = np.zeros(6)
-        self.z_df = np.zeros(6)
-        self.dz_d = np.zeros(6)
+        self.dsc = CommandFilter(self.tau_b)  # eq. (13)
+        self.z_df, self.dz_d = self.dsc.z_f, self.dsc.dz_f
         self.z2_hat = np.zeros(6)
         self.tau = np.zeros(6)
-        self.tau_prev = np.zeros(6)
+        self.tau_in = TauInput(self.nn_tau_input)
+        self.tau_prev = self.tau_in.value
         self._w = np.zeros(6)
-        self._u_min = np.full(6, -np.inf)
-        self._u_max = np.full(6, np.inf)
-        self._gain = 1.0
         self._dt = 0.0
-        self._filter_decay = 0.0
-        self._first = True
         self._tel: dict[str, np.ndarray] = {}
 
     def reset(self, task: Task) -> None:
         """Prepare a run: period, actuator limits, observer start, zero NN weights."""
         dt = float(task.control_period)
         self._dt = dt
-        self._filter_decay = math.exp(-dt / self.tau_b)
-        self._u_min = np.asarray(task.u_min, dtype=float).copy()
-        self._u_max = np.asarray(task.u_max, dtype=float).copy()
-        self._gain = float(task.gain)
+        self.dsc.reset(dt)
         self.observer.reset(dt, np.asarray(task.q0_meas, dtype=float), self.observer_init)
         self.net.reset()
         for buf in (self.z1, self.nu_hat, self.z_d, self.z_df, self.dz_d, self.z2_hat):
             buf.fill(0.0)
         self.tau.fill(0.0)
-        self.tau_prev.fill(0.0)
-        self._first = True
+        self.tau_in.reset(task.u_min, task.u_max, task.gain)  # tau_{-1} = 0
         self._tel = {
             "nu_hat": self.nu_hat,
             "z1": self.z1,
@@ -141,20 +133,11 @@ class NPPOFCController:
         np.multiply(self.k1, z1, out=w)
         np.subtract(ref.dq_d, w, out=w)
         np.dot(J_inv, w, out=self.z_d)
-        if self._first:
-            self.z_df[:] = self.z_d
-            self._first = False
-        np.subtract(self.z_d, self.z_df, out=self.dz_d)
-        self.dz_d *= 1.0 / self.tau_b
+        self.dsc.derivative(self.z_d)
         np.subtract(self.nu_hat, self.z_d, out=self.z2_hat)
         z2 = self.z2_hat
         net = self.net
-        x = net.x_hat
-        x[1:7] = self.nu_hat
-        x[7:13] = self.z_d
-        x[13:19] = self.dz_d
-        x[19:25] = q
-        x[25:31] = self.tau_prev
+        net.load_input(self.nu_hat, self.z_d, self.dz_d, q, self.tau_prev)
         net.forward()
         h_bar = net.h_bar
         # tau = -K2 z2 - J^T z1 - S^T sigma - k3 h_bar z2
@@ -169,13 +152,7 @@ class NPPOFCController:
         self._tel_F[0] = net.F_norm
         self._tel_h[0] = h_bar
         net.update(z2, self._dt)  # eqs. (28)-(29) with projection
-        self.z_df -= self.z_d
-        self.z_df *= self._filter_decay
-        self.z_df += self.z_d
+        self.dsc.advance(self.z_d)
         obs.update(q)
-        if self.nn_tau_input == "command":
-            self.tau_prev[:] = tau
-        elif self.nn_tau_input == "applied":
-            np.multiply(tau, self._gain, out=self.tau_prev)
-            np.clip(self.tau_prev, self._u_min, self._u_max, out=self.tau_prev)
+        self.tau_in.store(tau)
         return tau.copy()

@@ -1,0 +1,55 @@
+"""The first-order command filter of dynamic surface control (eq. 13).
+
+``tau_b z_df' + z_df = z_d`` with ``z_df(0) = z_d(0)``, discretised exactly for an input
+held over the control period: ``z_df <- z_d + (z_df - z_d) exp(-dt / tau_b)``. Its
+derivative ``z_df' = (z_d - z_df) / tau_b`` is read *before* the update; it is both the
+only derivative DSC needs and an input of the controllers' network.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+class CommandFilter:
+    """Six-channel first-order filter with exact zero-order-hold update.
+
+    Attributes
+    ----------
+    z_f : ndarray (6,)
+        Filtered signal ``z_df`` (units of the input).
+    dz_f : ndarray (6,)
+        Its derivative ``(z_d - z_df) / tau_b``, from the last :meth:`derivative`.
+    """
+
+    def __init__(self, time_constant: float) -> None:
+        self.time_constant = float(time_constant)
+        self.z_f = np.zeros(6)
+        self.dz_f = np.zeros(6)
+        self._decay = 0.0
+        self._first = True
+
+    def reset(self, dt: float) -> None:
+        """Forget the state; the next input initialises it (``z_df(0) = z_d(0)``)."""
+        self._decay = math.exp(-float(dt) / self.time_constant)
+        self.z_f.fill(0.0)
+        self.dz_f.fill(0.0)
+        self._first = True
+
+    def derivative(self, z_d: np.ndarray) -> np.ndarray:
+        """``z_df' = (z_d - z_df) / tau_b`` for the current input (before :meth:`advance`)."""
+        if self._first:
+            self.z_f[:] = z_d
+            self._first = False
+        np.subtract(z_d, self.z_f, out=self.dz_f)
+        self.dz_f *= 1.0 / self.time_constant
+        return self.dz_f
+
+    def advance(self, z_d: np.ndarray) -> None:
+        """Exact step over one period with ``z_d`` held: ``z_df <- z_d + (z_df - z_d) e^(-dt/tau_b)``."""
+        z = self.z_f
+        z -= z_d
+        z *= self._decay
+        z += z_d
