@@ -19,7 +19,7 @@ import numpy as np
 from auv_mj import __version__
 from auv_mj.metrics import run_metrics
 from auv_mj.recording import Recording, make_recording_id
-from auv_mj.report import markdown_report, summary_dict, write_summary, write_table
+from auv_mj.report import markdown_report, new_file_mode, summary_dict, write_summary, write_table
 from auv_mj.results import RunResult
 from auv_mj.scenario import REPO_ROOT, Scenario, ScenarioError, list_scenarios, load_scenario
 from auv_mj.simulation import PreparedRun, prepare, progress_bar, simulate
@@ -109,6 +109,7 @@ def _save_npz(path: Path, result: RunResult) -> None:
     os.close(fd)
     try:
         np.savez(tmp, **result.arrays.trimmed())
+        os.chmod(tmp, new_file_mode())  # mkstemp makes 0600 files
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
