@@ -135,23 +135,39 @@ def check_initial_state(scenario: Scenario) -> None:
                             f"{b.velocity:g}, got {v:.6g}")
 
 
+def make_task(scenario: Scenario, plant: Plant, q0_meas: np.ndarray) -> Task:
+    """The :class:`Task` a controller is reset with for this scenario and plant."""
+    v = plant.vehicle
+    return Task(control_period=scenario.simulation.control_period, u_min=v.u_min.copy(),
+                u_max=v.u_max.copy(), performance=scenario.performance_spec(),
+                q0_meas=np.array(q0_meas, dtype=float), gain=v.gain)
+
+
 def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
             tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> PreparedRun:
-    """Build and check one run. Raises :class:`ScenarioError` on any bad input."""
-    try:
-        controller = make_controller(entry.name, entry.params)
-    except ControllerParameterError as exc:
-        raise ScenarioError(scenario.source, f"controllers.{index}.params", str(exc)) from None
-    except KeyError as exc:
-        raise ScenarioError(scenario.source, f"controllers.{index}.name", str(exc)) from None
+    """Build and check one run. Raises :class:`ScenarioError` on any bad input.
+
+    The controller is built and reset once here (with the noise-free initial pose), so
+    that a parameter it can only check against the task (e.g. ``wp`` against the
+    envelope) is reported before anything is written; :func:`simulate` resets it again.
+    """
+    key = f"controllers.{index}"
     check_initial_envelope(scenario, entry, index)
     check_initial_state(scenario)
     if tables is None:
         tables = scenario.reference_table()
     q_d, dq_d, ddq_d = tables
-    plant = build_plant(scenario, reference_path=q_d[:, :3])
     if not (np.isfinite(q_d).all() and np.isfinite(dq_d).all() and np.isfinite(ddq_d).all()):
         raise ScenarioError(scenario.source, "reference", "the reference is not finite")
+    plant = build_plant(scenario, reference_path=q_d[:, :3])
+    try:
+        controller = make_controller(entry.name, entry.params)
+        controller.reset(make_task(scenario, plant, scenario.initial_pose))
+    except ControllerParameterError as exc:
+        sub = f".params.{exc.parameter}" if exc.parameter else ".params"
+        raise ScenarioError(scenario.source, key + sub, str(exc)) from None
+    except KeyError as exc:
+        raise ScenarioError(scenario.source, f"{key}.name", str(exc)) from None
     return PreparedRun(entry, controller, plant, q_d, dq_d, ddq_d)
 
 
@@ -177,9 +193,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     plant.begin_step()
     sensor = plant.pose_sensor
     q_meas = sensor.measure()
-    ctrl.reset(Task(control_period=sim.control_period, u_min=vehicle.u_min.copy(),
-                    u_max=vehicle.u_max.copy(), performance=spec, q0_meas=q_meas.copy(),
-                    gain=vehicle.gain))
+    ctrl.reset(make_task(scenario, plant, q_meas))
     tel = dict(ctrl.telemetry())
     nu_hat_src = tel.pop("nu_hat", None)
     arrays = RunArrays.allocate(n_steps, {k: np.shape(v) for k, v in tel.items()},

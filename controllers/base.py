@@ -24,7 +24,14 @@ ENTRY_POINT_GROUP = "auv_mj.controllers"
 
 
 class ControllerParameterError(ValueError):
-    """A controller was given an unknown parameter name or a value of the wrong shape."""
+    """A controller was given an unknown parameter name or a value of the wrong shape.
+
+    ``parameter`` names the offending parameter when there is one (else ``None``).
+    """
+
+    def __init__(self, message: str, parameter: str | None = None) -> None:
+        super().__init__(message)
+        self.parameter = parameter
 
 
 @dataclass(frozen=True)
@@ -210,12 +217,16 @@ def parse_parameters(
         valid = ", ".join(specs)
         raise ControllerParameterError(
             f"{controller}: unknown parameter(s) {', '.join(map(repr, unknown))}; "
-            f"valid parameters: {valid}"
+            f"valid parameters: {valid}", parameter=unknown[0],
         )
     out: dict[str, Any] = {}
     for name, spec in specs.items():
         value = given.get(name, spec.default)
-        out[name] = _convert_parameter(controller, name, spec, value)
+        try:
+            out[name] = _convert_parameter(controller, name, spec, value)
+        except ControllerParameterError as exc:
+            exc.parameter = name
+            raise
     return out
 
 

@@ -190,7 +190,7 @@ class PPCNNController:
         try:
             self.pp = PrescribedPerformance(task.performance, self.wp)
         except ValueError as exc:
-            raise ControllerParameterError(f"{self.name}: parameter 'wp': {exc}") from exc
+            raise ControllerParameterError(f"{self.name}: parameter 'wp': {exc}", "wp") from exc
         dt = float(task.control_period)
         self._dt = dt
         self.dsc.reset(dt)

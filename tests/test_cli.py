@@ -324,7 +324,7 @@ def test_scenario_that_is_not_a_mapping_is_bad_input(tmp_path, capsys):
     (lambda d: d["vehicle"].update(model="no_such_model.xml"), "vehicle.model", "not found"),
     (lambda d: d["controllers"][0].update(name="lqr"), "controllers.0.name",
      "unknown controller 'lqr'"),
-    (lambda d: d["controllers"][0].update(params={"bogus": 1}), "controllers.0.params",
+    (lambda d: d["controllers"][0].update(params={"bogus": 1}), "controllers.0.params.bogus",
      "bogus"),
     (lambda d: d["controllers"][1].update(label="pid"), "controllers.1.label", "duplicate"),
 ], ids=["top-level-key", "nested-key", "controller-key", "dt-type", "seed-type",
@@ -342,7 +342,7 @@ def test_invalid_scenario_file_is_reported_with_file_key_and_expectation(
 
 
 @pytest.mark.parametrize(("override", "key", "expected"), [
-    ("controllers.0.params.bogus=1", "controllers.0.params", "unknown parameter"),
+    ("controllers.0.params.bogus=1", "controllers.0.params.bogus", "unknown parameter"),
     ("controllers.0.name=lqr", "controllers.0.name", "unknown controller"),
     ("simulation.dt=-0.001", "simulation.dt", "greater than 0"),
     ("simulation.bounds.position=0", "simulation.bounds.position", "greater than 0"),
@@ -689,3 +689,14 @@ def test_module_entry_point_validate_and_list(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "auv_mj.cli", "list"], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == EXIT_OK and "quick_pid" in proc.stdout
+
+
+def test_parameter_checked_against_the_envelope_is_bad_input_before_anything_is_written(
+        tmp_path, capsys):
+    # wp must lie in (0, alpha + beta): only checkable once the controller sees the task
+    out = tmp_path / "out"
+    rc, _, err = cli(capsys, "compare", NOMINAL, "--out", out, "--duration", "0.1",
+                     "--set", "controllers.0.params.wp=[30,30,30]")
+    assert rc == EXIT_BAD_INPUT
+    assert "controllers.0.params.wp" in err and "alpha + beta" in err
+    assert "Traceback" not in err and not out.exists()
