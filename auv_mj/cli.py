@@ -59,6 +59,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated labels (or names) to compare; default: every entry")
     p.add_argument("--per-run-rrd", action="store_true",
                    help="also write one <controller>.rrd per run")
+    p = sub.add_parser("sweep", help="run every controller over seeds x a grid of overrides")
+    _common(p)
+    p.add_argument("--seeds", default=None,
+                   help="seeds: START:STOP (stop excluded), N or N,M,... (default: the file's)")
+    p.add_argument("--grid", action="append", default=[], metavar="KEY=[V1, V2, ...]",
+                   help="sweep a scenario key over a YAML list of values (repeatable: the "
+                        "cartesian product), e.g. --grid 'sensors.pose_noise_std=[0, 0.01]'")
+    p.add_argument("--controllers", default=None,
+                   help="comma-separated labels (or names); default: every entry")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="worker processes (default: the number of CPUs)")
+    p.add_argument("--npz", action="store_true", help="also write every run's arrays")
     p = sub.add_parser("validate", help="check a scenario file without running it")
     p.add_argument("scenario", type=Path)
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -104,6 +116,19 @@ def _out_dir(args: argparse.Namespace, scenario: Scenario) -> Path:
     return Path("runs") / f"{scenario.name}-{stamp}"
 
 
+def _make_out_dir(args: argparse.Namespace, scenario: Scenario) -> Path:
+    out = _out_dir(args, scenario)
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(scenario.source, "--out",
+                            f"expected a directory, but {out} is an existing file")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ScenarioError(scenario.source, "--out",
+                            f"cannot create the output directory {out}: {exc.strerror}") from None
+    return out
+
+
 def _save_npz(path: Path, result: RunResult) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz")
     os.close(fd)
@@ -125,15 +150,7 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
         wanted = [args.controller]
     indices = _select(scenario, wanted, "--controllers" if compare else "--controller")
     runs = _prepare_all(scenario, indices)  # every bad input is caught before writing
-    out = _out_dir(args, scenario)
-    if out.exists() and not out.is_dir():
-        raise ScenarioError(scenario.source, "--out",
-                            f"expected a directory, but {out} is an existing file")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ScenarioError(scenario.source, "--out",
-                            f"cannot create the output directory {out}: {exc.strerror}") from None
+    out = _make_out_dir(args, scenario)
     seed = scenario.simulation.seed
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     entries, any_diverged = [], False
@@ -188,6 +205,62 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
     return EXIT_DIVERGED if any_diverged else EXIT_OK
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from auv_mj import sweep
+
+    scenario = _load(args)  # the base scenario (file, --set, --duration) must be valid
+    base = list(args.overrides)
+    if args.duration is not None:
+        base.append(f"simulation.duration={args.duration!r}")
+    try:
+        seeds = sweep.parse_seeds(args.seeds) if args.seeds is not None else (
+            [args.seed] if args.seed is not None else [scenario.simulation.seed])
+    except ValueError as exc:
+        raise sweep.scenario_error(args.scenario, "--seeds", exc) from None
+    try:
+        grid = sweep.parse_grid(args.grid)
+    except ValueError as exc:
+        raise sweep.scenario_error(args.scenario, "--grid", exc) from None
+    if args.jobs < 1:
+        raise ScenarioError(args.scenario, "--jobs", f"expected a positive count, got {args.jobs}")
+    wanted = [w.strip() for w in args.controllers.split(",") if w.strip()] if args.controllers \
+        else None
+    indices = _select(scenario, wanted, "--controllers")
+    points = sweep.expand_points(seeds, grid)
+    sweep.check_points(args.scenario, base, points, indices)  # all bad input before writing
+    out = _make_out_dir(args, scenario)
+    npz_dir = out if args.npz else None
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+    total = len(points) * len(indices)
+    bar = None if args.quiet else progress_bar(total, "sweep")
+
+    def done(entry: dict) -> None:
+        if bar is not None:
+            bar.update(1)
+        elif entry["status"] != "ok":
+            say(f"{entry['controller']} seed {entry['seed']} {entry['overrides']}: "
+                f"{entry['status']} ({entry['reason']})")
+
+    try:
+        result = sweep.run_sweep(args.scenario, base, points, indices, jobs=args.jobs,
+                                 npz_dir=npz_dir, on_result=done)
+    finally:
+        if bar is not None:
+            bar.close()
+    stats = sweep.aggregate(result.runs)
+    summary = {"scenario": result.scenario, "seed": None,
+               "points": [{"index": p.index, "seed": p.seed, "overrides": list(p.overrides)}
+                          for p in points],
+               "runs": result.runs, "statistics": stats}
+    write_summary(out / "sweep.json", summary)
+    write_table(out / "sweep.csv", summary)
+    report = sweep.markdown_summary(result.scenario, points, stats)
+    (out / "sweep.md").write_text(report, encoding="utf-8")
+    say(report)
+    say(f"outputs in {out}")
+    return EXIT_DIVERGED if result.any_diverged else EXIT_OK
+
+
 def _validate(args: argparse.Namespace) -> int:
     scenario = _load(args)
     _prepare_all(scenario, list(range(len(scenario.controllers))))
@@ -220,6 +293,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _list()
         if args.command == "validate":
             return _validate(args)
+        if args.command == "sweep":
+            return _sweep(args)
         return _execute(args, compare=args.command == "compare")
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)

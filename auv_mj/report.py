@@ -246,7 +246,7 @@ def csv_table(summary: Mapping) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["scenario", "seed", "controller", "controller_name", "status", "dof",
-                *CSV_METRICS])
+                *CSV_METRICS, "overrides"])
     for run in summary.get("runs", []):
         metrics = run.get("metrics", {})
         for dof in DOF_NAMES:
@@ -260,8 +260,10 @@ def csv_table(summary: Mapping) -> str:
                     cells.append("true" if v else "false")
                 else:
                     cells.append(repr(v) if isinstance(v, float) else str(v))
-            w.writerow([summary.get("scenario"), summary.get("seed"), run.get("controller"),
-                        run.get("controller_name", ""), run.get("status"), dof, *cells])
+            seed = run.get("seed", summary.get("seed"))  # a sweep's runs carry their own
+            w.writerow([summary.get("scenario"), seed, run.get("controller"),
+                        run.get("controller_name", ""), run.get("status"), dof, *cells,
+                        ";".join(run.get("overrides", ()))])
     return buf.getvalue()
 
 
