@@ -45,15 +45,16 @@ one of `surge sway heave roll pitch yaw` and `<nu>` one of `u v w p q r`.
   - `/world/<root>/path/travelled`: LineStrips3D (static, at finish); `q[:n, :3]`.
 - `/<root>/tracking/<dof>/`
   - `error`: Scalars per step; tracking error `q - q_ref` (m, rad).
-  - `upper`, `lower`: Scalars per step; the prescribed envelope's bounds on the error.
+  - `upper`, `lower`: Scalars per step; the prescribed envelope's bounds on the error
+    (known in advance: sent once for the whole planned run when the run is added).
 - `/<root>/thrust/<act>/`
-  - `commanded`: Scalars per step; commanded thrust `tau_cmd` (N, N m), before saturation.
-  - `applied`: Scalars per step; thrust applied by the actuators, `u_applied`.
+  - `commanded_applied`: Scalars per step, 2 wide: `[tau_cmd, u_applied]`, the commanded
+    thrust (N, N m) before saturation and the thrust the actuators applied.
   - `limit_upper`, `limit_lower`: Scalars at the first and the last step of the run;
     the saturation limits `u_max`, `u_min` (constant; the two points draw a line).
 - `/<root>/velocity/<nu>/` (only if the controller estimates the velocity, `nu_hat`)
-  - `true`: Scalars per step; true body velocity `nu` (m/s, rad/s).
-  - `estimated`: Scalars per step; the controller's estimate `nu_hat`.
+  - `true_estimated`: Scalars per step, 2 wide: `[nu, nu_hat]`, the true body velocity
+    (m/s, rad/s) and the controller's estimate.
 - `/<root>/telemetry/<key>`: Scalars per step, one per controller telemetry array; an
   `(N, k, ...)` array is one k-wide entity with series named `<key>[i]`.
 - `/<root>/events`: TextLog at the event's time; saturation entered (WARN) or left (INFO)
@@ -349,10 +350,9 @@ class RunRecorder:
                 static=True)
         for act in ACTUATOR_NAMES:
             p = f"/{r}/thrust/{act}"
-            log(f"{p}/commanded", rr.SeriesLines(names=f"{r}: commanded", colors=faint,
-                                                 widths=1.0), static=True)
-            log(f"{p}/applied", rr.SeriesLines(names=f"{r}: applied", colors=c, widths=2.0),
-                static=True)
+            log(f"{p}/commanded_applied", rr.SeriesLines(
+                names=[f"{r}: commanded", f"{r}: applied"], colors=[faint, c],
+                widths=[1.0, 2.0]), static=True)
             log(f"{p}/limit_upper", rr.SeriesLines(names=f"{r}: limit", colors=grey,
                                                    widths=1.0), static=True)
             log(f"{p}/limit_lower", rr.SeriesLines(names=f"{r}: limit", colors=grey,
@@ -360,10 +360,9 @@ class RunRecorder:
         if self.has_nu_hat:
             for nu in NU_NAMES:
                 p = f"/{r}/velocity/{nu}"
-                log(f"{p}/true", rr.SeriesLines(names=f"{r}: {nu}", colors=c, widths=2.0),
-                    static=True)
-                log(f"{p}/estimated", rr.SeriesLines(names=f"{r}: {nu}_hat", colors=faint,
-                                                     widths=1.0), static=True)
+                log(f"{p}/true_estimated", rr.SeriesLines(
+                    names=[f"{r}: {nu}", f"{r}: {nu}_hat"], colors=[c, faint],
+                    widths=[2.0, 1.0]), static=True)
         for key in self._tel_keys:
             width = int(np.prod(self.arrays.telemetry[key].shape[1:], dtype=np.int64))
             if width <= 1:
@@ -421,20 +420,19 @@ class RunRecorder:
             if m < e - s:
                 send(f"{p}/upper", indexes=T_env, columns=[_scalars(up_c[i, m:])])
                 send(f"{p}/lower", indexes=T_env, columns=[_scalars(lo_c[i, m:])])
-        tau, u = a.tau_cmd[s:e], a.u_applied[s:e]
-        tau_c, u_c = tau.T.copy(), u.T.copy()
+        # Pairs that share a panel go out as one 2-wide series: every send_columns call
+        # costs ~80 us whatever its width, and these pairs were a third of them.
+        tau = a.tau_cmd[s:e]
+        pair = np.stack([tau, a.u_applied[s:e]], axis=0).transpose(2, 1, 0).copy()  # (6, n, 2)
         for i, act in enumerate(ACTUATOR_NAMES):
-            p = f"/{r}/thrust/{act}"
-            send(f"{p}/commanded", indexes=T, columns=[_scalars(tau_c[i])])
-            send(f"{p}/applied", indexes=T, columns=[_scalars(u_c[i])])
+            send(f"/{r}/thrust/{act}/commanded_applied", indexes=T, columns=[_scalars(pair[i])])
         if s == 0:
             self._send_limits(0)
         if a.nu_hat is not None:
-            nu_c, nu_hat_c = a.nu[s:e].T.copy(), a.nu_hat[s:e].T.copy()
+            pair = np.stack([a.nu[s:e], a.nu_hat[s:e]], axis=0).transpose(2, 1, 0).copy()
             for i, name in enumerate(NU_NAMES):
-                p = f"/{r}/velocity/{name}"
-                send(f"{p}/true", indexes=T, columns=[_scalars(nu_c[i])])
-                send(f"{p}/estimated", indexes=T, columns=[_scalars(nu_hat_c[i])])
+                send(f"/{r}/velocity/{name}/true_estimated", indexes=T,
+                     columns=[_scalars(pair[i])])
         for key in self._tel_keys:
             v = np.asarray(a.telemetry[key][s:e], dtype=np.float64).reshape(e - s, -1)
             send(f"/{r}/telemetry/{key}", indexes=T, columns=[_scalars(v)])
