@@ -71,7 +71,7 @@ from controllers.base import (
 )
 from controllers.filters import CommandFilter
 from controllers.kinematics import fill_jacobians
-from controllers.networks import N_INPUTS, SigmoidNetwork, TauInput, network_parameters
+from controllers.networks import SigmoidNetwork, TauInput, network_parameters
 from controllers.observers import HighGainObserver, observer_parameters
 from controllers.performance import N_POSITION, PrescribedPerformance
 
@@ -145,17 +145,7 @@ class PPCNNController:
         self.observer_init = p["observer_init"]
         self.nn_tau_input = p["nn_tau_input"]
         self.observer = HighGainObserver(p["o"], p["lambda1"])
-        self.net = SigmoidNetwork(
-            N_INPUTS,
-            p["Nh"],
-            6,
-            Gamma_s=p["Gamma_s"],
-            Gamma_f=p["Gamma_f"],
-            delta_s=p["delta_s"],
-            delta_f=p["delta_f"],
-            S_radius=p["S_radius"],
-            F_radius=p["F_radius"],
-        )
+        self.net = SigmoidNetwork.from_parameters(p)  # eqs. (26), (28)-(29)
         self.pp: PrescribedPerformance | None = None
         # state and buffers (all (6,) unless noted)
         self.q = np.zeros(6)

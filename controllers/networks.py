@@ -150,6 +150,14 @@ class SigmoidNetwork:
         self._a_hidden = self._a[1:]
         self.reset()
 
+    @classmethod
+    def from_parameters(cls, p: dict) -> SigmoidNetwork:
+        """The paper's network (30 inputs, ``Nh`` hidden, 6 outputs) from parsed
+        :func:`network_parameters` values (both ``ppc_nn`` and ``nppofc`` build it so)."""
+        return cls(N_INPUTS, p["Nh"], 6, Gamma_s=p["Gamma_s"], Gamma_f=p["Gamma_f"],
+                   delta_s=p["delta_s"], delta_f=p["delta_f"], S_radius=p["S_radius"],
+                   F_radius=p["F_radius"])
+
     def reset(self) -> None:
         """Zero weights (``S_hat(0) = F_hat(0) = 0``, as printed) and the input buffer."""
         self.S_hat.fill(0.0)

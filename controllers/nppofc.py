@@ -28,7 +28,7 @@ from controllers.elhaki2020 import DEFAULT_K3, DEFAULT_TAU_B
 from controllers.elhaki2020 import PARAMETERS as PPC_PARAMETERS
 from controllers.filters import CommandFilter
 from controllers.kinematics import fill_jacobians
-from controllers.networks import N_INPUTS, SigmoidNetwork, TauInput, network_parameters
+from controllers.networks import SigmoidNetwork, TauInput, network_parameters
 from controllers.observers import HighGainObserver, observer_parameters
 
 PARAMETERS: dict[str, ParameterSpec] = {
@@ -67,17 +67,7 @@ class NPPOFCController:
         self.observer_init = p["observer_init"]
         self.nn_tau_input = p["nn_tau_input"]
         self.observer = HighGainObserver(p["o"], p["lambda1"])
-        self.net = SigmoidNetwork(
-            N_INPUTS,
-            p["Nh"],
-            6,
-            Gamma_s=p["Gamma_s"],
-            Gamma_f=p["Gamma_f"],
-            delta_s=p["delta_s"],
-            delta_f=p["delta_f"],
-            S_radius=p["S_radius"],
-            F_radius=p["F_radius"],
-        )
+        self.net = SigmoidNetwork.from_parameters(p)  # eqs. (26), (28)-(29)
         self.q = np.zeros(6)
         self.z1 = np.zeros(6)
         self.J = np.zeros((6, 6))
