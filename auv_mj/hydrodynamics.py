@@ -49,7 +49,8 @@ class Hydrodynamics:
         if m.opt.density > 0:
             m.geom_fluid[g, 6:9] = ma / m.opt.density
         m.geom_fluid[g, 9:12] = 0.0  # rotational added inertia is in diaginertia already
-        m.geom_fluid[g, 1:6] = 0.0  # no drag, lift or Magnus: D and H are the paper's
+        # geom_fluid[1:6] (drag, lift, Magnus) stay as the file's fluidcoef: zero for the
+        # paper's vehicle, whose D and H are custom terms; a vehicle may use MuJoCo's drag.
         self.ma = tuple(float(x) for x in ma)
         self.damping = tuple(float(x) for x in c.linear_damping)
         self.h_a, self.h_b, self.h_c = (float(x) for x in c.unmodeled)

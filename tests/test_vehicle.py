@@ -234,3 +234,13 @@ def test_reference_path_markers_are_added_to_the_tree_without_physics():
     assert len(markers) == 200  # decimated evenly
     assert np.allclose(v.model.site_pos[names.index("reference_path_199")], path[-1])
     assert v.model.nv == 6
+
+
+def test_fluid_model_carries_only_the_translational_added_mass():
+    plant = make_plant()
+    g = plant.vehicle.hull_geom_id
+    fluid = plant.model.geom_fluid[g]
+    assert fluid[0] == 1.0  # ellipsoid model on
+    assert np.all(fluid[1:6] == 0.0)  # no drag, lift or Magnus: D and H are eq. (1)'s
+    assert np.allclose(fluid[6:9] * plant.model.opt.density, [7.5, 0.0, 12.5])
+    assert np.all(fluid[9:12] == 0.0)  # rotational added inertia is in diaginertia
