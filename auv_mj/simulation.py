@@ -101,13 +101,13 @@ def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None) ->
                  streams=RandomStreams(sim.seed), noise_hold_steps=hold)
 
 
-def check_initial_envelope(scenario: Scenario, entry: ControllerEntry, index: int) -> None:
-    """Assumption 4: the initial error must lie strictly inside the prescribed envelope."""
+def check_initial_envelope(scenario: Scenario, entry: ControllerEntry, index: int,
+                           q_d0: np.ndarray) -> None:
+    """Assumption 4: the initial error ``q(0) - q_d0`` must lie strictly inside the envelope."""
     cls = controller_class(entry.name)
     if not getattr(cls, "requires_envelope", False):
         return
     spec = scenario.performance_spec()
-    q_d0 = scenario.reference_table(np.zeros(1))[0][0]
     e0 = scenario.initial_pose - q_d0
     lo, hi = -spec.alpha * spec.eta0, spec.beta * spec.eta0
     for i, name in enumerate(DOF_NAMES):
@@ -152,13 +152,13 @@ def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
     envelope) is reported before anything is written; :func:`simulate` resets it again.
     """
     key = f"controllers.{index}"
-    check_initial_envelope(scenario, entry, index)
-    check_initial_state(scenario)
     if tables is None:
         tables = scenario.reference_table()
     q_d, dq_d, ddq_d = tables
     if not (np.isfinite(q_d).all() and np.isfinite(dq_d).all() and np.isfinite(ddq_d).all()):
         raise ScenarioError(scenario.source, "reference", "the reference is not finite")
+    check_initial_envelope(scenario, entry, index, q_d[0])
+    check_initial_state(scenario)
     plant = build_plant(scenario, reference_path=q_d[:, :3])
     try:
         controller = make_controller(entry.name, entry.params)
