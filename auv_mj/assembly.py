@@ -17,6 +17,7 @@ from auv_mj.plant import Plant
 from auv_mj.results import DOF_NAMES
 from auv_mj.scenario import ControllerEntry, Scenario, ScenarioError
 from auv_mj.sensors import RandomStreams
+from auv_mj.thrusters import ThrusterError
 from auv_mj.vehicle import Vehicle, VehicleError, VehicleOverrides
 from controllers.base import (
     Controller,
@@ -81,8 +82,26 @@ def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None) ->
         raise ScenarioError(scenario.source, "vehicle.model", str(exc)) from None
     rate = scenario.sensors.rate
     hold = sim.control_every if rate is None else max(1, round(1.0 / (rate * sim.dt)))
-    return Plant(vehicle, environment_of(scenario), dt=sim.dt, noise_std=scenario.noise_std(),
-                 streams=RandomStreams(sim.seed), noise_hold_steps=hold)
+    weights = allocation_weights(scenario)
+    try:
+        plant = Plant(vehicle, environment_of(scenario), dt=sim.dt,
+                      noise_std=scenario.noise_std(), streams=RandomStreams(sim.seed),
+                      noise_hold_steps=hold, allocation_weights=weights)
+    except ThrusterError as exc:
+        raise ScenarioError(scenario.source, "vehicle.model", str(exc)) from None
+    if weights is not None and plant.allocator is None:
+        raise ScenarioError(scenario.source, "vehicle.allocation.weights",
+                            f"vehicle {scenario.vehicle.model!r} has six generalized actuators "
+                            f"at the CG (B = I): there is no thrust allocation to weight")
+    return plant
+
+
+def allocation_weights(scenario: Scenario) -> np.ndarray | None:
+    """The scenario's per-DOF thrust-allocation weights (6,), or None (all ones)."""
+    alloc = scenario.vehicle.allocation
+    if alloc is None or alloc.weights is None:
+        return None
+    return np.asarray(alloc.weights, dtype=float)
 
 
 def check_initial_envelope(scenario: Scenario, entry: ControllerEntry, index: int,
@@ -120,11 +139,15 @@ def check_initial_state(scenario: Scenario) -> None:
 
 
 def make_task(scenario: Scenario, plant: Plant, q0_meas: np.ndarray) -> Task:
-    """The :class:`Task` a controller is reset with for this scenario and plant."""
-    v = plant.vehicle
-    return Task(control_period=scenario.simulation.control_period, u_min=v.u_min.copy(),
-                u_max=v.u_max.copy(), performance=scenario.performance_spec(),
-                q0_meas=np.array(q0_meas, dtype=float), gain=v.gain)
+    """The :class:`Task` a controller is reset with for this scenario and plant.
+
+    ``u_min``/``u_max`` are the plant's per-DOF wrench bounds: the vehicle's actuator limits
+    for B = I, the thruster layout's wrench bounds otherwise (:mod:`auv_mj.thrusters`).
+    """
+    return Task(control_period=scenario.simulation.control_period, u_min=plant.u_min.copy(),
+                u_max=plant.u_max.copy(), performance=scenario.performance_spec(),
+                q0_meas=np.array(q0_meas, dtype=float), gain=plant.gain,
+                actuated=plant.thrusters.actuated.copy())
 
 
 def prepare(scenario: Scenario, entry: ControllerEntry, index: int,

@@ -182,8 +182,8 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
                 if own is not None:
                     own.close()
             _save_npz(out / f"{label}.npz", result)
-            entry = run_metrics(result, scenario.performance_spec(), run.plant.vehicle.u_min,
-                                run.plant.vehicle.u_max, gain=run.plant.vehicle.gain)
+            entry = run_metrics(result, scenario.performance_spec(), run.plant.u_min,
+                                run.plant.u_max, gain=run.plant.gain)
             entries.append(entry)
             any_diverged |= result.status != "ok"
             n = result.arrays.n
@@ -271,10 +271,22 @@ def _validate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _vehicle_actuators(path: Path) -> str:
+    """Thruster count and un-actuated DOFs of a vehicle file, or why it cannot be read."""
+    import mujoco
+
+    from auv_mj.thrusters import ThrusterError, describe_model
+
+    try:
+        return describe_model(mujoco.MjModel.from_xml_path(str(path)))
+    except (ValueError, ThrusterError) as exc:
+        return f"(cannot read: {exc})"
+
+
 def _list() -> int:
     print("vehicles:")
     for name, path in list_vehicles():
-        print(f"  {name:<28} {path}")
+        print(f"  {name:<28} {_vehicle_actuators(path)}  [{path}]")
     print("controllers:")
     for name in available_controllers():
         print(f"  {name}")

@@ -8,6 +8,9 @@ read on the current state and the command can depend on them:
 2. the caller reads :attr:`Plant.pose_sensor` / :meth:`Plant.truth` and chooses ``tau``;
 3. :meth:`Plant.end_step` - ``d.ctrl = tau`` (MuJoCo saturates it to ``ctrlrange``),
    ``mj_step2`` (actuation, acceleration, semi-implicit Euler), then the kinematic drift δ.
+   A vehicle with placed thrusters (:mod:`auv_mj.thrusters`, B != I) gets the thrust vector
+   ``f`` the allocator finds for ``tau`` instead (``d.ctrl = f / gain``); the paper's vehicle
+   (six generalized actuators, B = I) keeps ``d.ctrl = tau`` unchanged.
 
 :meth:`Plant.step` does all three for open-loop use. No control logic lives here.
 """
@@ -23,6 +26,7 @@ from auv_mj.environment import Environment
 from auv_mj.frames import euler_zyx_to_quat, quat_to_euler_zyx, unwrap_near
 from auv_mj.hydrodynamics import Hydrodynamics
 from auv_mj.sensors import PoseSensor, RandomStreams
+from auv_mj.thrusters import Allocator, ThrusterLayout
 from auv_mj.vehicle import Vehicle
 
 _FATAL_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -44,11 +48,23 @@ class Plant:
     streams : RandomStreams
         Source of the sensor noise stream (``"pose_noise"``).
     noise_hold_steps : a noise sample is held for this many measurements.
+    allocation_weights : (6,) per-DOF weights of the thrust allocation (thruster vehicles
+        only; ones by default), see :class:`auv_mj.thrusters.Allocator`.
+
+    Attributes
+    ----------
+    thrusters : ThrusterLayout
+        The actuators as thrusters (B, limits, lags, actuated DOFs, wrench bounds).
+    allocator : Allocator or None
+        None for B = I (the command goes to ``d.ctrl`` as it is).
+    thrust_command : (N,) the per-actuator force demanded in the last step (N; before
+        MuJoCo's saturation and lag): ``gain * ctrl``.
     """
 
     def __init__(self, vehicle: Vehicle, environment: Environment | None = None,
                  dt: float = 1e-3, noise_std: np.ndarray | None = None,
-                 streams: RandomStreams | None = None, noise_hold_steps: int = 1) -> None:
+                 streams: RandomStreams | None = None, noise_hold_steps: int = 1,
+                 allocation_weights: np.ndarray | None = None) -> None:
         self.vehicle = vehicle
         self.model, self.data = vehicle.model, vehicle.data
         self.model.opt.timestep = float(dt)
@@ -63,6 +79,14 @@ class Plant:
         self._bid = vehicle.body_id
         self._truth_prev = [0.0, 0.0, 0.0]
         self.t = 0.0
+        self.thrusters = ThrusterLayout.from_model(self.model, self._bid)
+        self.allocator: Allocator | None = None
+        if not self.thrusters.identity:
+            th = self.thrusters
+            self.allocator = Allocator(th.B, th.f_min, th.f_max, allocation_weights)
+        self._inv_gain = 1.0 / self.thrusters.gain
+        self._last_tau: list[float] = []
+        self.thrust_command = np.zeros(self.model.nu)
         self.pose_sensor: PoseSensor
         self.reset(np.zeros(6), np.zeros(6))
 
@@ -80,6 +104,8 @@ class Plant:
         d.qvel[0:3] = R @ nu0[:3]
         d.qvel[3:6] = nu0[3:]
         mujoco.mj_forward(m, d)
+        self._last_tau = []
+        self.thrust_command.fill(0.0)
         self.t = float(t0)
         self._truth_prev = [float(q0[3]), float(q0[4]), float(q0[5])]
         self.pose_sensor = PoseSensor(
@@ -120,8 +146,34 @@ class Plant:
                 f"reset the state, at t = {t:.4f} s")
 
     def applied_thrust(self) -> np.ndarray:
-        """Thrust MuJoCo's actuators applied in the last step (6,), N and N m (after saturation)."""
+        """Force each actuator applied in the last step (N,), N (N m for the paper's
+        generalized torques), after MuJoCo's saturation and lag; a live view."""
         return self.data.actuator_force
+
+    def applied_wrench(self, out: np.ndarray) -> None:
+        """Write the body wrench the actuators applied in the last step, ``B f_applied``
+        (6,), N and N m, body frame, into ``out``."""
+        if self.allocator is None:
+            out[:] = self.data.actuator_force
+        else:
+            np.dot(self.thrusters.B, self.data.actuator_force, out=out)
+
+    @property
+    def u_min(self) -> np.ndarray:
+        """(6,) lower per-DOF bound of the applied wrench (N, N m): the actuator limits for
+        B = I, else the layout's wrench bounds (:func:`auv_mj.thrusters.wrench_bounds`)."""
+        return self.vehicle.u_min if self.allocator is None else self.thrusters.wrench_min
+
+    @property
+    def u_max(self) -> np.ndarray:
+        """(6,) upper per-DOF bound of the applied wrench (N, N m), see :attr:`u_min`."""
+        return self.vehicle.u_max if self.allocator is None else self.thrusters.wrench_max
+
+    @property
+    def gain(self) -> float:
+        """Gain ``l`` between a controller's ``tau`` and the applied wrench (1 with thrusters,
+        whose actuator gains the allocator divides out)."""
+        return self.vehicle.gain if self.allocator is None else 1.0
 
     # -- stepping --------------------------------------------------------------------
     def _nu(self, R: list[float]) -> list[float]:
@@ -149,12 +201,26 @@ class Plant:
     def end_step(self, tau: np.ndarray) -> None:
         """Second half: apply the command ``tau`` (6,), integrate, apply the drift δ."""
         m, d = self.model, self.data
-        d.ctrl[:] = tau
+        if self.allocator is None:
+            d.ctrl[:] = tau
+            np.multiply(d.ctrl, self.thrusters.gain, out=self.thrust_command)
+        else:
+            self._command_thrusters(tau)
         mujoco.mj_step2(m, d)
         kin = self.environment.kinematic
         if kin is not None:
             self._drift(kin.value(self.t))
         self.t += self.dt
+
+    def _command_thrusters(self, tau: np.ndarray) -> None:
+        # a held command is allocated once, not every physics step
+        t = np.asarray(tau, dtype=float).tolist()
+        if t == self._last_tau:
+            return
+        self._last_tau = t
+        f = self.allocator.allocate(tau)
+        self.thrust_command[:] = f
+        np.multiply(f, self._inv_gain, out=self.data.ctrl)
 
     def step(self, tau: np.ndarray) -> None:
         """One whole step with command ``tau`` (open loop)."""

@@ -52,6 +52,13 @@ one of `surge sway heave roll pitch yaw` and `<nu>` one of `u v w p q r`.
     thrust (N, N m) before saturation and the thrust the actuators applied.
   - `limit_upper`, `limit_lower`: Scalars at the first and the last step of the run;
     the saturation limits `u_max`, `u_min` (constant; the two points draw a line).
+- `/<root>/thrusters/<thruster>/` (only for a vehicle with placed thrusters, B != I;
+  `<thruster>` is the actuator's name, e.g. `thruster1`)
+  - `commanded_applied`: Scalars per step, 2 wide: `[thrust_cmd, thrust_applied]`, the
+    force the allocation demanded of that thruster and the force it applied (N, after
+    saturation and lag).
+  - `limit_upper`, `limit_lower`: Scalars at the first and the last step; the thruster's
+    limits (its `ctrlrange`, N).
 - `/<root>/velocity/<nu>/` (only if the controller estimates the velocity, `nu_hat`)
   - `true_estimated`: Scalars per step, 2 wide: `[nu, nu_hat]`, the true body velocity
     (m/s, rad/s) and the controller's estimate.
@@ -92,6 +99,8 @@ from auv_mj.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays
 
 if TYPE_CHECKING:
     import mujoco
+
+    from auv_mj.thrusters import ThrusterLayout
 
 #: Name of the time line every series is on (a duration).
 TIMELINE = "sim_time"
@@ -326,6 +335,8 @@ class RunRecorder:
         self._torque_scale = 1.0 / max(float(np.max(lim[3:])), 1e-12)
         self._thrust_origin = np.asarray(thrust_origin, dtype=np.float64)
         self._tel_keys = tuple(arrays.telemetry)
+        self.thruster_names: tuple[str, ...] = ()
+        self._thrust_lo = self._thrust_hi = np.zeros(0)
         self._envelope_sent = 0  # rows of the envelope bounds already sent
 
     @property
@@ -438,6 +449,48 @@ class RunRecorder:
             send(f"/{r}/telemetry/{key}", indexes=T, columns=[_scalars(v)])
         self._send_pose(s, e, T)
         self._send_events(s, e, err, lower, upper, tau)
+        if self.thruster_names:
+            self._send_thrusters(s, e, T)
+
+    # -- placed thrusters (vehicles with B != I) ---------------------------------------------
+
+    def add_thrusters(self, layout: ThrusterLayout) -> None:
+        """Also record each thruster's demanded and applied force and its limits, under
+        ``/<root>/thrusters/<name>`` (call right after :meth:`Recording.add_run`)."""
+        self.thruster_names = tuple(layout.names)
+        self._thrust_lo = np.asarray(layout.f_min, dtype=np.float64).copy()
+        self._thrust_hi = np.asarray(layout.f_max, dtype=np.float64).copy()
+        c = self.color
+        faint = (c.astype(np.float64) * 0.45 + 255 * 0.55).astype(np.uint8)
+        grey = np.array([128, 128, 128], dtype=np.uint8)
+        r, log = self.root, self._rec.log
+        for name in self.thruster_names:
+            p = f"/{r}/thrusters/{name}"
+            log(f"{p}/commanded_applied", rr.SeriesLines(
+                names=[f"{r}: {name} commanded", f"{r}: {name} applied"], colors=[faint, c],
+                widths=[1.0, 2.0]), static=True)
+            for side in ("upper", "lower"):
+                log(f"{p}/limit_{side}", rr.SeriesLines(names=f"{r}: {name} limit", colors=grey,
+                                                        widths=1.0), static=True)
+
+    def _send_thrusters(self, s: int, e: int, T: list[rr.TimeColumn]) -> None:
+        a = self.arrays
+        pair = np.stack([a.thrust_cmd[s:e], a.thrust_applied[s:e]], axis=0).transpose(2, 1, 0)
+        pair = pair.copy()  # (N, rows, 2)
+        for i, name in enumerate(self.thruster_names):
+            self._rec.send_columns(f"/{self.root}/thrusters/{name}/commanded_applied", indexes=T,
+                                   columns=[_scalars(pair[i])])
+        if s == 0:
+            self._send_thruster_limits(0)
+
+    def _send_thruster_limits(self, k: int) -> None:
+        T = _sim_time(self.arrays.t[k : k + 1])
+        for i, name in enumerate(self.thruster_names):
+            p = f"/{self.root}/thrusters/{name}"
+            self._rec.send_columns(f"{p}/limit_upper", indexes=T,
+                                   columns=[_scalars(self._thrust_hi[i : i + 1])])
+            self._rec.send_columns(f"{p}/limit_lower", indexes=T,
+                                   columns=[_scalars(self._thrust_lo[i : i + 1])])
 
     def _send_planned_envelope(self) -> None:
         """Send the envelope bounds of every planned row at once, before the run.
@@ -556,6 +609,8 @@ class RunRecorder:
             t_end = float(a.t[n - 1]) if n > 0 and np.isfinite(a.t[n - 1]) else 0.0
             if n > 1:
                 self._send_limits(n - 1)
+                if self.thruster_names:
+                    self._send_thruster_limits(n - 1)
             w = f"/world/{self.root}/path"
             if n > 1:
                 self._rec.log(f"{w}/travelled", rr.LineStrips3D(
@@ -652,6 +707,7 @@ class Recording:
             for act in ACTUATOR_NAMES
         ], grid_columns=2, name="thrust")
         tabs: list[rrb.Container] = [tracking, thrust]
+        tabs.extend(self._thruster_tabs())
         est = [r.root for r in self.runs if r.has_nu_hat]
         if est:
             tabs.append(rrb.Grid(*[
@@ -678,6 +734,18 @@ class Recording:
             rrb.TimePanel(state="expanded"),
             collapse_panels=True,
         )
+
+    def _thruster_tabs(self) -> list[rrb.Container]:
+        """A ``thrusters`` tab (one panel per thruster) when a run has placed thrusters."""
+        runs = [r for r in self.runs if r.thruster_names]
+        if not runs:
+            return []
+        names = list(dict.fromkeys(n for r in runs for n in r.thruster_names))
+        return [rrb.Grid(*[
+            rrb.TimeSeriesView(name=name, origin=f"/{runs[0].root}/thrusters/{name}",
+                               contents=[f"/{r.root}/thrusters/{name}/**" for r in runs])
+            for name in names
+        ], grid_columns=2, name="thrusters")]
 
     def close(self, reason: str = "") -> None:
         """Finish unfinished runs, send the blueprint and disconnect (writes the footer).

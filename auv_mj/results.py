@@ -31,10 +31,15 @@ class RunArrays:
     q_meas : (N, 6) measured pose (with noise).
     q_ref : (N, 6) desired pose q_d.
     tau_cmd : (N, 6) commanded generalized thrust (before saturation).
-    u_applied : (N, 6) thrust applied by MuJoCo's actuators (after saturation).
+    u_applied : (N, 6) body wrench applied by MuJoCo's actuators (after saturation and
+        lag); for a vehicle with placed thrusters the achieved wrench ``B thrust_applied``.
     lower, upper : (N, 6) prescribed envelope bounds on the error ``q - q_ref``.
     nu_hat : (N, 6) or None, the controller's velocity estimate.
     telemetry : name -> (N, ...) array, the controller's other telemetry.
+    thrust_cmd : (N, n_thrusters) force demanded of each actuator (N; the allocated thrust
+        vector, before MuJoCo's saturation and lag; ``l tau`` for the paper's vehicle).
+    thrust_applied : (N, n_thrusters) force each actuator applied (N; after saturation
+        and lag; MuJoCo's ``actuator_force``).
     """
 
     t: np.ndarray
@@ -49,13 +54,18 @@ class RunArrays:
     nu_hat: np.ndarray | None = None
     telemetry: dict[str, np.ndarray] = field(default_factory=dict)
     n: int = 0
+    thrust_cmd: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    thrust_applied: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
 
     @classmethod
     def allocate(
         cls, steps: int, telemetry_shapes: dict[str, tuple[int, ...]] | None = None,
-        with_nu_hat: bool = False,
+        with_nu_hat: bool = False, n_thrusters: int = 6,
     ) -> RunArrays:
-        """Allocate arrays for ``steps`` rows, filled with NaN (unwritten rows stay NaN)."""
+        """Allocate arrays for ``steps`` rows, filled with NaN (unwritten rows stay NaN).
+
+        ``n_thrusters`` is the width of ``thrust_cmd`` and ``thrust_applied``.
+        """
 
         def six() -> np.ndarray:
             return np.full((steps, 6), np.nan)
@@ -67,6 +77,8 @@ class RunArrays:
             t=np.full(steps, np.nan), q=six(), nu=six(), q_meas=six(), q_ref=six(),
             tau_cmd=six(), u_applied=six(), lower=six(), upper=six(),
             nu_hat=six() if with_nu_hat else None, telemetry=tel,
+            thrust_cmd=np.full((steps, n_thrusters), np.nan),
+            thrust_applied=np.full((steps, n_thrusters), np.nan),
         )
 
     @property
@@ -83,6 +95,9 @@ class RunArrays:
             "u_applied": self.u_applied[:n], "envelope_lower": self.lower[:n],
             "envelope_upper": self.upper[:n],
         }
+        if len(self.thrust_cmd):
+            out["thrust_cmd"] = self.thrust_cmd[:n]
+            out["thrust_applied"] = self.thrust_applied[:n]
         if self.nu_hat is not None:
             out["nu_hat"] = self.nu_hat[:n]
         for k, v in self.telemetry.items():

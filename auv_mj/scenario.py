@@ -274,11 +274,20 @@ class Actuators(_Model):
         return self
 
 
+class Allocation(_Model):
+    """Thrust allocation of a vehicle with placed thrusters (``auv_mj.thrusters``)."""
+
+    weights: PosVec6 | None = None
+    """Per-DOF weights ``w`` of ``min ||diag(w) (B f - tau)||`` when the thrusters cannot
+    deliver ``tau`` (surge, sway, heave, roll, pitch, yaw; all ones by default)."""
+
+
 class Vehicle(_Model):
     model: str = Field(min_length=1)
     """A model name in ``models/`` (``models/<name>.xml``) or a path relative to the file."""
     hydrodynamics: Hydrodynamics | None = None
     actuators: Actuators | None = None
+    allocation: Allocation | None = None
 
 
 class Bounds(_Model):

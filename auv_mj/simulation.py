@@ -7,7 +7,10 @@ Per physics step ``k`` (period ``dt``, ``t = k dt``):
 2. every control period: ``tau = controller.step(t, q_meas, ref(t))`` (held in between);
 3. row ``k`` of the preallocated arrays: truth, measurement, command, telemetry;
 4. ``d.ctrl = tau`` (MuJoCo saturates it), ``mj_step2``, kinematic drift δ
-   (:meth:`Plant.end_step`); the applied thrust is read back from ``d.actuator_force``;
+   (:meth:`Plant.end_step`); the applied thrust is read back from ``d.actuator_force``
+   (a vehicle with placed thrusters: ``d.ctrl`` = the allocated thrust vector, and the
+   applied wrench is ``B d.actuator_force``; per-thruster rows ``thrust_cmd``,
+   ``thrust_applied``);
 5. divergence check (non-finite state or command, state beyond the scenario's bounds).
 
 A diverged run stops with ``status="diverged"``, the time and the reason; the rows up to
@@ -60,7 +63,8 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     tel = dict(ctrl.telemetry())
     nu_hat_src = tel.pop("nu_hat", None)
     arrays = RunArrays.allocate(n_steps, {k: np.shape(v) for k, v in tel.items()},
-                                with_nu_hat=nu_hat_src is not None)
+                                with_nu_hat=nu_hat_src is not None,
+                                n_thrusters=plant.thrusters.n)
     t_grid = np.arange(n_steps) * dt
     arrays.t[:] = t_grid
     arrays.q_ref[:] = q_d[:n_steps]
@@ -68,15 +72,20 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     copies = [(arrays.telemetry[k], v) for k, v in tel.items()]
     if nu_hat_src is not None:
         copies.append((arrays.nu_hat, nu_hat_src))
-    recs = [r.add_run(run.entry.label, arrays, model=vehicle.model, u_min=vehicle.u_min,
-                      u_max=vehicle.u_max, reference_path=q_d[:n_steps, :3])
+    recs = [r.add_run(run.entry.label, arrays, model=vehicle.model, u_min=plant.u_min,
+                      u_max=plant.u_max, reference_path=q_d[:n_steps, :3])
             for r in recordings]
+    if not plant.thrusters.identity:
+        for r in recs:
+            r.add_thrusters(plant.thrusters)
     block = min((r.block for r in recs), default=1000)
 
     Q, NU, QM, TAU, UA = arrays.q, arrays.nu, arrays.q_meas, arrays.tau_cmd, arrays.u_applied
     tau = np.zeros(6)
     status, reason = "ok", ""
     applied = plant.applied_thrust()
+    TC, TA, thrust_cmd = arrays.thrust_cmd, arrays.thrust_applied, plant.thrust_command
+    placed = plant.allocator is not None
     warnings = plant.engine_warnings
     n_warn = sum(w.number for w in warnings)
     t0 = time.perf_counter()
@@ -103,7 +112,12 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
             for dst, src in copies:
                 dst[k] = src
             plant.end_step(tau)
-            UA[k] = applied
+            if placed:
+                plant.applied_wrench(UA[k])
+            else:
+                UA[k] = applied
+            TC[k] = thrust_cmd
+            TA[k] = applied
             arrays.n = k + 1
             if arrays.n % block == 0:
                 for r in recs:

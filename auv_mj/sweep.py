@@ -147,7 +147,7 @@ def run_job(job: SweepJob) -> dict[str, Any]:
     i = job.controller_index
     run = prepare(sc, sc.controllers[i], i)
     result = simulate(sc, run)
-    v = run.plant.vehicle
+    v = run.plant  # per-DOF wrench bounds (the vehicle's limits when B = I)
     entry = run_metrics(result, sc.performance_spec(), v.u_min, v.u_max, gain=v.gain)
     entry["point"] = job.point.index
     entry["seed"] = job.point.seed

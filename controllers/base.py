@@ -76,6 +76,19 @@ class Task:
         The prescribed envelope the run is checked against (PPC controllers also use it).
     q0_meas : ndarray (6,)
         The first measured pose (m, rad), available before the first step.
+    actuated : ndarray (6,) of bool
+        The DOFs the vehicle's actuators can produce a pure wrench along (all six for the
+        paper's vehicle; the standard BlueROV2 cannot pitch). An un-actuated DOF has
+        ``u_min = u_max = 0``; whatever a controller commands there is not applied.
+
+    Notes
+    -----
+    For a vehicle with placed thrusters (``tau = B f``, N thrusters with their own limits)
+    ``u_min``/``u_max`` are the layout's per-DOF wrench bounds: the extreme ``tau_i`` the
+    thrusters can produce along DOF i alone, the other five components zero (a linear
+    programme at preparation), with ``gain = 1``. A wrench inside these bounds on one DOF
+    at a time is applied exactly; combinations may saturate, and then the allocation gives
+    the closest achievable wrench.
     """
 
     control_period: float
@@ -84,6 +97,7 @@ class Task:
     performance: PerformanceSpec
     q0_meas: np.ndarray
     gain: float = 1.0
+    actuated: np.ndarray = field(default_factory=lambda: np.ones(6, dtype=bool))
 
 
 @dataclass

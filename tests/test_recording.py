@@ -136,10 +136,13 @@ def ns(t: np.ndarray) -> np.ndarray:
     return np.rint(t * 1e9).astype(np.int64)
 
 
-def record_run(path: Path, model, arrays: RunArrays, root: str = "ppc_nn", **finish) -> None:
+def record_run(path: Path, model, arrays: RunArrays, root: str = "ppc_nn", thrusters=None,
+               **finish) -> None:
     """Drive a Recording the way the simulation loop does: a flush per block, then finish."""
     with Recording(path, make_recording_id("test", root, 0)) as rec:
         run = rec.add_run(root, arrays, model=model, u_min=U_MIN, u_max=U_MAX)
+        if thrusters is not None:
+            run.add_thrusters(thrusters)
         n = arrays.n
         for k in range(run.block, n, run.block):
             run.flush(k)
@@ -421,6 +424,12 @@ def test_entity_tree_documents_every_logged_entity(tmp_path, model):
     assert "/<root>/tracking/<dof>/upper" in documented
     patterns = [re.compile("^" + re.sub(r"<[a-z]+>", "[^/]+", d) + "$") for d in documented]
     logged = {e for e in Contents(path).entities if e != "/__properties"}
+    # a vehicle with placed thrusters adds /<root>/thrusters/<name>/...
+    from test_thrusters import two_thruster_layout
+
+    record_run(tmp_path / "thrusters.rrd", model, synthetic_arrays(1100),
+               thrusters=two_thruster_layout())
+    logged |= {e for e in Contents(tmp_path / "thrusters.rrd").entities if e != "/__properties"}
     undocumented = sorted(e for e in logged if not any(p.match(e) for p in patterns))
     assert not undocumented
     unused = sorted(d for d, p in zip(documented, patterns, strict=True)

@@ -1,0 +1,268 @@
+"""Specification of the thruster layer (auv_mj.thrusters): B from MuJoCo, allocation, lag.
+
+Independent computations: the allocation matrix against the geometric ``[d; r x d]`` of the
+published thruster layouts (numpy), the bounded least squares against
+``scipy.optimize.lsq_linear`` (oracle), the lag against ``1 - exp(-t / T)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.optimize import linprog, lsq_linear
+
+from auv_mj.thrusters import (
+    Allocator,
+    ThrusterLayout,
+    actuated_dofs,
+    allocation_matrix,
+    wrench_bounds,
+)
+
+C = 1.0 / math.sqrt(2.0)
+#: BlueROV2 Heavy, von Benzon et al. (2022) Table A1 (beta_3 typo fixed), NED/FRD about the CG.
+HEAVY_POS = [(0.156, 0.111, 0.085), (0.156, -0.110, 0.085), (-0.157, 0.110, 0.085),
+             (-0.156, -0.111, 0.085), (0.12, 0.218, 0), (0.12, -0.218, 0), (-0.12, 0.218, 0),
+             (-0.12, -0.218, 0)]
+HEAVY_DIR = [(C, -C, 0), (C, C, 0), (-C, -C, 0), (-C, C, 0), (0, 0, -1), (0, 0, -1), (0, 0, -1),
+             (0, 0, -1)]
+#: Standard BlueROV2 (vectored frame, public Gazebo model bluerov2_gz, converted to FRD).
+STD_POS = [(0.14, 0.092, 0), (0.14, -0.092, 0), (-0.15, 0.092, 0), (-0.15, -0.092, 0),
+           (0, 0.109, -0.077), (0, -0.109, -0.077)]
+STD_DIR = [(-C, C, 0), (-C, -C, 0), (C, C, 0), (C, -C, 0), (0, 0, 1), (0, 0, 1)]
+T200 = (-36.7, 47.2)     # N at 14.8 V (Blue Robotics data sheet)
+HEAVY_LIMIT = (-30.4, 30.4)
+
+
+def thruster_xml(positions, directions, limits, time_constant: float = 0.0,
+                 com=(0.0, 0.0, 0.0)) -> str:
+    """A box hull on a free joint with one site + general actuator per thruster."""
+    sites, acts = [], []
+    for k, (p, d) in enumerate(zip(positions, directions, strict=True), start=1):
+        sites.append(f'<site name="thruster{k}" pos="{p[0]} {p[1]} {p[2]}" size="0.01"/>')
+        dyn = f'dyntype="filterexact" dynprm="{time_constant}"' if time_constant > 0 else ""
+        acts.append(f'<general name="thruster{k}" site="thruster{k}" '
+                    f'gear="{d[0]} {d[1]} {d[2]} 0 0 0" ctrlrange="{limits[0]} {limits[1]}" '
+                    f'gainprm="1" biastype="none" {dyn}/>')
+    return f"""<mujoco><option timestep="0.001" gravity="0 0 0" integrator="Euler"/>
+      <worldbody><body name="auv"><freejoint name="auv"/>
+        <inertial pos="{com[0]} {com[1]} {com[2]}" mass="11.5" diaginertia="0.1 0.2 0.3"/>
+        <geom type="box" size="0.23 0.17 0.13" mass="0" contype="0" conaffinity="0"/>
+        {''.join(sites)}</body></worldbody>
+      <actuator>{''.join(acts)}</actuator></mujoco>"""
+
+
+def geometric_B(positions, directions) -> np.ndarray:
+    """Fossen's thrust configuration matrix: column k = [d_k; r_k x d_k]."""
+    P, D = np.asarray(positions, float), np.asarray(directions, float)
+    return np.vstack([D.T, np.cross(P, D).T])
+
+
+def two_thruster_layout() -> ThrusterLayout:
+    """A tiny layout (surge pair) for recording tests."""
+    m = mujoco.MjModel.from_xml_string(thruster_xml(
+        [(0, 0.1, 0), (0, -0.1, 0)], [(1, 0, 0), (1, 0, 0)], (-10, 20)))
+    return ThrusterLayout.from_model(m, 1)
+
+
+@pytest.fixture(scope="module")
+def heavy() -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_string(thruster_xml(HEAVY_POS, HEAVY_DIR, HEAVY_LIMIT))
+
+
+@pytest.fixture(scope="module")
+def standard() -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_string(thruster_xml(STD_POS, STD_DIR, T200))
+
+
+# -- B from MuJoCo's transmission -------------------------------------------------------------
+
+
+@pytest.mark.parametrize("pos,dirs", [(HEAVY_POS, HEAVY_DIR), (STD_POS, STD_DIR)])
+def test_allocation_matrix_from_mujoco_equals_the_geometric_r_cross_d(pos, dirs):
+    m = mujoco.MjModel.from_xml_string(thruster_xml(pos, dirs, (-30, 30)))
+    np.testing.assert_allclose(allocation_matrix(m, 1), geometric_B(pos, dirs), atol=1e-12)
+
+
+def test_allocation_matrix_is_the_same_at_any_pose(heavy):
+    # the world-frame force rows are rotated into the body frame
+    qpos = np.array([3.0, -2.0, 5.0, 0, 0, 0, 0])
+    mujoco.mju_euler2Quat(qpos[3:7], np.array([0.4, -0.7, 2.1]), "XYZ")
+    np.testing.assert_allclose(allocation_matrix(heavy, 1, qpos), geometric_B(HEAVY_POS, HEAVY_DIR),
+                               atol=1e-12)
+
+
+def test_allocation_matrix_is_about_the_body_origin_not_the_com():
+    # moving the COM does not move the free joint's reference point (the body origin)
+    m = mujoco.MjModel.from_xml_string(thruster_xml(STD_POS, STD_DIR, T200, com=(0.01, 0, 0.02)))
+    np.testing.assert_allclose(allocation_matrix(m, 1), geometric_B(STD_POS, STD_DIR), atol=1e-12)
+
+
+def test_standard_bluerov2_reports_pitch_not_actuated(standard):
+    layout = ThrusterLayout.from_model(standard, 1)
+    assert layout.rank == 5
+    assert layout.unactuated_names == ("pitch",)
+    assert layout.wrench_min[4] == layout.wrench_max[4] == 0.0
+    assert "not actuated: pitch" in layout.describe()
+    # independent: the pitch row of r x d vanishes for this layout, every other e_i is reachable
+    B = geometric_B(STD_POS, STD_DIR)
+    assert np.allclose(B[4], 0.0)
+    for i in (0, 1, 2, 3, 5):
+        e = np.eye(6)[i]
+        x = np.linalg.lstsq(B, e, rcond=None)[0]
+        assert np.allclose(B @ x, e, atol=1e-12)
+
+
+def test_heavy_is_fully_actuated(heavy):
+    layout = ThrusterLayout.from_model(heavy, 1)
+    assert layout.rank == 6 and layout.actuated.all() and not layout.identity
+    assert layout.describe() == "8 thrusters"
+
+
+def test_paper_vehicle_is_the_identity_layout():
+    from auv_mj.vehicle import Vehicle, resolve_model
+
+    v = Vehicle(resolve_model("elhaki2020"))
+    layout = ThrusterLayout.from_model(v.model, v.body_id)
+    assert layout.identity
+    np.testing.assert_array_equal(layout.wrench_min, v.u_min)
+    np.testing.assert_array_equal(layout.wrench_max, v.u_max)
+
+
+def test_wrench_bounds_are_the_largest_pure_wrench_per_dof(standard):
+    B = geometric_B(STD_POS, STD_DIR)
+    lo, hi = np.full(6, T200[0]), np.full(6, T200[1])
+    wmin, wmax = wrench_bounds(B, lo, hi)
+    # heave: two vertical thrusters, both pushing +z at most 47.2 N, -z at most 36.7 N
+    assert wmax[2] == pytest.approx(2 * 47.2) and wmin[2] == pytest.approx(-2 * 36.7)
+    # each bound is attained by a feasible f with the other components zero, and is maximal:
+    # 1 % more along that DOF alone is infeasible (independent LP feasibility check)
+    for i in (0, 1, 3, 5):
+        for t in (wmin[i], wmax[i]):
+            for scale, ok in ((1.0, True), (1.01, False)):
+                target = np.zeros(6)
+                target[i] = scale * t
+                res = linprog(np.zeros(6), A_eq=B, b_eq=target, bounds=list(zip(lo, hi, strict=True)))
+                assert (res.status == 0) is ok
+
+
+# -- allocation ----------------------------------------------------------------------------------
+
+
+def _cases(B, lo, hi, rng, n):
+    return [B @ rng.uniform(lo, hi) for _ in range(n)]
+
+
+@pytest.mark.parametrize("which", ["heavy", "standard"])
+def test_allocation_inside_capacity_achieves_tau(which):
+    pos, dirs, lim = (HEAVY_POS, HEAVY_DIR, HEAVY_LIMIT) if which == "heavy" else (
+        STD_POS, STD_DIR, T200)
+    B = geometric_B(pos, dirs)
+    n = B.shape[1]
+    lo, hi = np.full(n, lim[0]), np.full(n, lim[1])
+    rng = np.random.default_rng(12)
+    for weights in (None, rng.uniform(0.2, 5.0, 6)):
+        alloc = Allocator(B, lo, hi, weights)
+        for tau in _cases(B, lo, hi, rng, 300):  # every B f with f inside the limits
+            f = alloc.allocate(tau)
+            assert np.all(f >= lo) and np.all(f <= hi)
+            np.testing.assert_allclose(B @ f, tau, rtol=0, atol=1e-9)
+
+
+def test_allocation_inside_capacity_is_the_minimum_norm_solution(heavy):
+    B = geometric_B(HEAVY_POS, HEAVY_DIR)
+    alloc = Allocator(B, np.full(8, -30.4), np.full(8, 30.4))
+    tau = np.array([20.0, -10.0, 15.0, 1.0, -2.0, 3.0])
+    np.testing.assert_allclose(alloc.allocate(tau), np.linalg.pinv(B) @ tau, atol=1e-12)
+    assert not alloc.saturated
+
+
+@pytest.mark.parametrize("which", ["heavy", "standard"])
+def test_allocation_outside_capacity_is_the_bounded_least_squares_optimum(which):
+    pos, dirs, lim = (HEAVY_POS, HEAVY_DIR, HEAVY_LIMIT) if which == "heavy" else (
+        STD_POS, STD_DIR, T200)
+    B = geometric_B(pos, dirs)
+    n = B.shape[1]
+    lo, hi = np.full(n, lim[0]), np.full(n, lim[1])
+    rng = np.random.default_rng(7)
+    saturated = 0
+    for weights in (None, rng.uniform(0.2, 5.0, 6)):
+        alloc = Allocator(B, lo, hi, weights)
+        w = alloc.w
+        for _ in range(150):
+            tau = rng.normal(size=6) * rng.choice([20.0, 80.0, 300.0])
+            f = alloc.allocate(tau)
+            saturated += alloc.saturated
+            assert np.all(f >= lo) and np.all(f <= hi)  # every limit holds, exactly
+            ref = lsq_linear(w[:, None] * B, w * tau, bounds=(lo, hi), method="bvls", tol=1e-13)
+            optimum = np.linalg.norm(w * (B @ ref.x - tau))
+            assert np.linalg.norm(w * (B @ f - tau)) == pytest.approx(optimum, abs=1e-6)
+    assert saturated > 150  # most cases really were outside the capacity
+
+
+def test_allocation_warm_start_gives_the_cold_start_answer(heavy):
+    B = geometric_B(HEAVY_POS, HEAVY_DIR)
+    lo, hi = np.full(8, -30.4), np.full(8, 30.4)
+    warm, cold = Allocator(B, lo, hi), Allocator(B, lo, hi)
+    t = np.linspace(0, 10, 200)
+    iters = []
+    for tk in t:  # a slowly turning, saturating demand
+        tau = np.array([120 * math.cos(tk), 100 * math.sin(tk), 60.0, 5.0, 3 * math.sin(2 * tk), 20.0])
+        f = warm.allocate(tau).copy()
+        iters.append(warm.iterations)
+        cold.reset()
+        np.testing.assert_allclose(B @ f, B @ cold.allocate(tau), atol=1e-8)
+    assert np.mean(iters) < 3  # the active set is mostly right from the previous step
+
+
+def test_allocation_weights_trade_dofs_when_saturated():
+    # one surge thruster cannot give 2 x its limit: the weights decide nothing here, but with
+    # a shared thruster for surge and yaw the heavier-weighted DOF wins
+    B = np.zeros((6, 1))
+    B[0, 0], B[5, 0] = 1.0, 1.0
+    tau = np.array([10.0, 0, 0, 0, 0, -10.0])
+    f_surge = Allocator(B, [-20.0], [20.0], [10, 1, 1, 1, 1, 1]).allocate(tau)[0]
+    f_yaw = Allocator(B, [-20.0], [20.0], [1, 1, 1, 1, 1, 10]).allocate(tau)[0]
+    # closed form of min w0^2 (f - 10)^2 + w5^2 (f + 10)^2: f = 10 (w0^2 - w5^2)/(w0^2 + w5^2)
+    assert f_surge == pytest.approx(10 * 99 / 101)
+    assert f_yaw == pytest.approx(-10 * 99 / 101)
+
+
+def test_allocator_rejects_bad_weights():
+    with pytest.raises(ValueError, match="positive"):
+        Allocator(np.eye(6), -np.ones(6), np.ones(6), [1, 1, 1, 0, 1, 1])
+
+
+def test_actuated_dofs_of_a_rank_deficient_layout():
+    act, rank = actuated_dofs(geometric_B(STD_POS, STD_DIR))
+    assert rank == 5 and act.tolist() == [True, True, True, True, False, True]
+
+
+# -- MuJoCo's thruster dynamics ---------------------------------------------------------------------
+
+
+def test_thruster_step_reaches_63_percent_after_one_time_constant():
+    T = 0.029
+    m = mujoco.MjModel.from_xml_string(thruster_xml(HEAVY_POS, HEAVY_DIR, HEAVY_LIMIT, T))
+    layout = ThrusterLayout.from_model(m, 1)
+    np.testing.assert_allclose(layout.time_constant, T)
+    d = mujoco.MjData(m)
+    d.ctrl[:] = 20.0
+    steps = round(T / m.opt.timestep)
+    for _ in range(steps):
+        mujoco.mj_step(m, d)
+    # actuator_force of the last step used the activation before that step's update
+    mujoco.mj_forward(m, d)
+    expected = 20.0 * (1.0 - math.exp(-steps * m.opt.timestep / T))
+    np.testing.assert_allclose(d.actuator_force, expected, rtol=0.02)
+    assert d.actuator_force[0] / 20.0 == pytest.approx(1 - math.exp(-1), rel=0.02)
+
+
+def test_thrust_commands_beyond_a_limit_give_exactly_the_limit(standard):
+    d = mujoco.MjData(standard)
+    d.ctrl[:] = [100, -100, 47.2, -36.7, 1e6, -1e6]
+    mujoco.mj_forward(standard, d)
+    np.testing.assert_array_equal(d.actuator_force, [47.2, -36.7, 47.2, -36.7, 47.2, -36.7])
