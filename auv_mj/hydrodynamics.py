@@ -1,4 +1,4 @@
-"""The hydrodynamic terms of eq. (1) that MuJoCo does not apply by itself.
+"""The hydrodynamic and hydrostatic terms that MuJoCo does not apply by itself.
 
 Target (Fossen's form, the paper's eq. 1), body frame, ``nu = (v, w)``::
 
@@ -19,6 +19,27 @@ How each term is carried (DESIGN §4; every piece is exact, none is lagged):
   is ``+M_A (w x v)``, applied as a body force (derivation in :meth:`Hydrodynamics.body_wrench`);
 * ``-D nu``, ``+H(nu)``, ``-g(q)`` and ``Delta``: custom body-frame generalized forces,
   written to ``d.qfrc_applied`` (world force, body torque for a free joint).
+
+A *fluid-model vehicle* (no ``mass_matrix``; the BlueROV2s, docs/vehicles.md) differs in
+three ways; the same split otherwise holds with ``M_A = diag(m_A, I_A)`` the fluid geom's
+virtual masses ``m_A`` and inertias ``I_A`` (``geom_fluid[6:12]`` times the density):
+
+* its rigid inertia ``M_RB`` is the MJCF's ``<inertial>`` (body origin = CG), and the
+  rotational added inertia ``I_A`` is NOT folded into ``diaginertia``: MuJoCo's fluid model
+  applies ``(I_A w) x w`` (Fossen's ``-w x (I_A w)``) and the acceleration part ``I_A w_dot``
+  is added to the rotational diagonal of ``d.M``. Those dofs are body-frame angular
+  velocities, so no frame term arises there; the translational block and its frame term
+  ``M_A (w x v)`` are as above. Together with MuJoCo's rigid body and fluid terms this gives
+  exactly Fossen's ``(M_RB + M_A) nu_dot + (C_RB(nu) + C_A(nu)) nu`` for a diagonal ``M_A``;
+* MuJoCo's fluid model may also carry quadratic drag, lift and Magnus forces (the file's
+  ``fluidcoef``); ``quadratic_damping`` adds custom Fossen terms ``-d_i |nu_i| nu_i``;
+* weight is MuJoCo's gravity at the COM (the CG); buoyancy ``rho g V`` is a world-vertical
+  force (opposite to gravity) at the ``cb`` site: in the body frame
+  ``f_B = -B R^T g_hat`` and ``t_B = r_cb x f_B``, which gives the righting moment
+  ``-B BG sin(phi)`` when the hull rolls.
+
+Every custom term is a function of the body velocity ``nu`` and the attitude ``R`` passed
+in (never read from ``d.qvel``), so a relative velocity may be passed instead.
 """
 
 from __future__ import annotations
@@ -42,15 +63,32 @@ class Hydrodynamics:
     def __init__(self, vehicle: Vehicle) -> None:
         m = vehicle.model
         c = vehicle.coefficients
-        ma = vehicle.added_mass_linear
-        if np.any(ma > 0) and m.opt.density <= 0:
-            raise ValueError(f"{vehicle.path}: option density must be > 0 for added mass")
         g = vehicle.hull_geom_id
-        if m.opt.density > 0:
-            m.geom_fluid[g, 6:9] = ma / m.opt.density
-        m.geom_fluid[g, 9:12] = 0.0  # rotational added inertia is in diaginertia already
-        # geom_fluid[1:6] (drag, lift, Magnus) stay as the file's fluidcoef: zero for the
-        # paper's vehicle, whose D and H are custom terms; a vehicle may use MuJoCo's drag.
+        if vehicle.fluid_added_mass:
+            # the vehicle already holds its added mass in geom_fluid[6:12] (MuJoCo's own
+            # virtual masses, or its declared added_mass): inject exactly that matrix
+            ma = vehicle.added_mass[:3]
+            ia = vehicle.added_mass[3:]
+        else:
+            ma = vehicle.added_mass_linear
+            ia = np.zeros(3)  # rotational added inertia is in diaginertia already
+            if np.any(ma > 0) and m.opt.density <= 0:
+                raise ValueError(f"{vehicle.path}: option density must be > 0 for added mass")
+            if m.opt.density > 0:
+                m.geom_fluid[g, 6:9] = ma / m.opt.density
+            m.geom_fluid[g, 9:12] = 0.0
+            # geom_fluid[1:6] (drag, lift, Magnus) stay as the file's fluidcoef: zero for the
+            # paper's vehicle, whose D and H are custom terms; a vehicle may use MuJoCo's drag.
+        self.ia = tuple(float(x) for x in ia)
+        self._has_ia = any(x != 0.0 for x in self.ia)
+        self.quadratic = tuple(float(x) for x in c.quadratic_damping)
+        self._has_quadratic = any(x != 0.0 for x in self.quadratic)
+        # buoyancy: world force -B g_hat at the cb site (B = 0: none)
+        self.buoyancy = float(vehicle.buoyancy)
+        gvec = np.asarray(m.opt.gravity, dtype=float)
+        g_hat = gvec / np.linalg.norm(gvec) if self.buoyancy > 0 else np.zeros(3)
+        self._f_buoy_world = tuple(float(x) for x in -self.buoyancy * g_hat)
+        self.cb = tuple(float(x) for x in vehicle.cb_position)
         self.ma = tuple(float(x) for x in ma)
         self.damping = tuple(float(x) for x in c.linear_damping)
         self.h_a, self.h_b, self.h_c = (float(x) for x in c.unmodeled)
@@ -69,9 +107,13 @@ class Hydrodynamics:
         # which lets one slice assignment write the block (per-element writes cost more).
         self._m_adr = adr
         self._m_slice = slice(adr[0], adr[0] + 6) if adr == list(range(adr[0], adr[0] + 6)) else None
+        # diagonal entries of the rotational dofs 3-5 (body-frame angular velocity)
+        self._rot_adr = [int(m.M_rowadr[i] + list(m.M_colind[
+            m.M_rowadr[i]:m.M_rowadr[i] + m.M_rownnz[i]]).index(i)) for i in (3, 4, 5)]
 
     def inject_added_mass(self, d: mujoco.MjData, R: list[float]) -> None:
-        """Add ``R diag(M_A) Rᵀ`` to the translational block of ``d.M`` (after ``mj_step1``).
+        """Add ``R diag(M_A) Rᵀ`` to the translational block of ``d.M`` (after ``mj_step1``),
+        and ``diag(I_A)`` to the rotational diagonal (fluid-model vehicles).
 
         The caller refactors with ``mj_factorM`` before ``mj_step2``. ``R`` is the body's
         ``xmat`` (body -> world, row major, 9 floats).
@@ -94,6 +136,12 @@ class Hydrodynamics:
         else:
             for adr, a in zip(self._m_adr, add, strict=True):
                 M[adr] += a
+        if self._has_ia:
+            r3, r4, r5 = self._rot_adr
+            i0, i1, i2 = self.ia
+            M[r3] += i0
+            M[r4] += i1
+            M[r5] += i2
 
     def body_wrench(self, nu: list[float], R: list[float]) -> list[float]:
         """Body-frame generalized force of the custom terms (no disturbance), N and N m.
@@ -120,4 +168,31 @@ class Hydrodynamics:
         out[0] += a0 * (q * w - r * v)
         out[1] += a1 * (r * u - p * w)
         out[2] += a2 * (p * v - q * u)
+        if self._has_quadratic:
+            self.add_quadratic_damping(nu, out)
+        if self.buoyancy > 0.0:
+            self.add_buoyancy(R, out)
         return out
+
+    def add_quadratic_damping(self, nu: list[float], out: list[float]) -> None:
+        """Add the custom Fossen quadratic damping ``-d_i |nu_i| nu_i`` to ``out`` (6,)."""
+        for i, (x, dq) in enumerate(zip(nu, self.quadratic, strict=True)):
+            out[i] -= dq * abs(x) * x
+
+    def add_buoyancy(self, R: list[float], out: list[float]) -> None:
+        """Add the buoyancy wrench at the ``cb`` site to ``out`` (6,), body frame, N and N m.
+
+        The world force ``F = -B g_hat`` (up in NED) is ``f = Rᵀ F`` in the body; its moment
+        about the CG (the body origin) is ``r_cb x f``. ``R`` is body -> world, row major.
+        """
+        F0, F1, F2 = self._f_buoy_world
+        f0 = R[0] * F0 + R[3] * F1 + R[6] * F2
+        f1 = R[1] * F0 + R[4] * F1 + R[7] * F2
+        f2 = R[2] * F0 + R[5] * F1 + R[8] * F2
+        x, y, z = self.cb
+        out[0] += f0
+        out[1] += f1
+        out[2] += f2
+        out[3] += y * f2 - z * f1
+        out[4] += z * f0 - x * f2
+        out[5] += x * f1 - y * f0
