@@ -100,26 +100,48 @@ def allocation_matrix(model: mujoco.MjModel, body_id: int,
 
 
 def actuated_dofs(B: np.ndarray, rtol: float = RANK_RTOL) -> tuple[np.ndarray, int]:
-    """Which unit wrenches ``e_i`` lie in the range of ``B``, and the rank of ``B``.
+    """Which DOFs the layout actuates, and the rank ``r`` of ``B``.
 
-    DOF i is actuated when a pure wrench along i (the other five zero) is reachable by some
-    thrust vector: ``||(I - U_r U_r^T) e_i|| <= sqrt(rtol)``, with ``U_r`` the left singular
-    vectors of the ``r`` singular values above ``rtol * s_max``.
+    The wrenches no thrust vector can produce are the left null space of B (``6 - r``
+    orthonormal directions ``N``, from the SVD; singular values below ``rtol * s_max`` count
+    as zero). Each such direction is charged to the DOF it points along most: the ``6 - r``
+    un-actuated DOFs are picked from ``N^T`` by greedy column pivoting (largest remaining
+    component first, then orthogonalised against it). The remaining ``r`` DOFs are
+    independently actuated: their rows of B are linearly independent, so any values of
+    them are reachable (the un-actuated components then follow from the geometry).
+
+    Example: the standard BlueROV2's horizontal thrusters sit 11 mm below the CG, so a surge
+    force X always comes with a pitch moment 0.011 X; ``N`` is ``(0.011, 0, 0, 0, -1, 0)``
+    normalised and pitch (not surge) is the un-actuated DOF.
+
+    Returns
+    -------
+    actuated : (6,) bool
+    rank : int
     """
-    U, s, _ = np.linalg.svd(B, full_matrices=True)
-    r = int(np.sum(s > rtol * (s[0] if s.size else 0.0))) if s.size else 0
-    Ur = U[:, :r]
-    off = np.linalg.norm(np.eye(6) - Ur @ Ur.T, axis=0)  # distance of e_i from range(B)
-    return off <= np.sqrt(rtol), r
+    U, s, _ = np.linalg.svd(np.asarray(B, dtype=float), full_matrices=True)
+    r = int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
+    rest = U[:, r:].T.copy()  # (6 - r, 6): rows span the unreachable wrenches
+    actuated = np.ones(6, dtype=bool)
+    for _ in range(6 - r):
+        norms = np.linalg.norm(rest, axis=0)
+        norms[~actuated] = -1.0
+        j = int(np.argmax(norms))
+        actuated[j] = False
+        q = rest[:, j] / norms[j]
+        rest -= np.outer(q, q @ rest)
+    return actuated, r
 
 
 def wrench_bounds(B: np.ndarray, f_min: np.ndarray, f_max: np.ndarray,
                   actuated: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Per-DOF wrench bounds: the extreme ``tau_i`` reachable with the other five zero.
+    """Per-DOF wrench bounds: the extreme ``tau_i`` reachable with the other actuated DOFs zero.
 
     For each actuated DOF i, two linear programmes over ``(f, t)``:
-    ``max / min t  s.t.  B f = t e_i,  f_min <= f <= f_max`` (scipy's HiGHS, at preparation
-    only). Un-actuated DOFs get ``(0, 0)``.
+    ``max / min t  s.t.  B_S f = t e_i|S,  f_min <= f <= f_max``, where ``S`` are the
+    actuated DOFs (:func:`actuated_dofs`) and the un-actuated components are left free
+    (they follow from the geometry); scipy's HiGHS, at preparation only. For a fully
+    actuated layout this is "the other five zero". Un-actuated DOFs get ``(0, 0)``.
 
     Returns
     -------
@@ -132,16 +154,15 @@ def wrench_bounds(B: np.ndarray, f_min: np.ndarray, f_max: np.ndarray,
         actuated, _ = actuated_dofs(B)
     lower, upper = np.zeros(6), np.zeros(6)
     bounds = [(float(lo), float(hi)) for lo, hi in zip(f_min, f_max, strict=True)] + [(None, None)]
-    for i in range(6):
-        if not actuated[i]:
-            continue
+    rows = np.flatnonzero(actuated)
+    for i in rows:
         e = np.zeros((6, 1))
         e[i] = -1.0
-        A_eq = np.hstack([B, e])  # B f - t e_i = 0
+        A_eq = np.hstack([B, e])[rows]  # B_S f - t e_i|S = 0
         for sign, out in ((-1.0, upper), (1.0, lower)):
             c = np.zeros(n + 1)
             c[-1] = sign
-            res = linprog(c, A_eq=A_eq, b_eq=np.zeros(6), bounds=bounds, method="highs")
+            res = linprog(c, A_eq=A_eq, b_eq=np.zeros(len(rows)), bounds=bounds, method="highs")
             if res.status != 0:
                 raise ThrusterError(f"wrench bound LP of {WRENCH_NAMES[i]} failed: {res.message}")
             out[i] = float(res.x[-1])

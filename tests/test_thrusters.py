@@ -101,7 +101,7 @@ def test_allocation_matrix_is_about_the_body_origin_not_the_com():
     np.testing.assert_allclose(allocation_matrix(m, 1), geometric_B(STD_POS, STD_DIR), atol=1e-12)
 
 
-def test_standard_bluerov2_reports_pitch_not_actuated(standard):
+def test_vectored_layout_at_the_cg_height_cannot_pitch(standard):
     layout = ThrusterLayout.from_model(standard, 1)
     assert layout.rank == 5
     assert layout.unactuated_names == ("pitch",)
@@ -114,6 +114,42 @@ def test_standard_bluerov2_reports_pitch_not_actuated(standard):
         e = np.eye(6)[i]
         x = np.linalg.lstsq(B, e, rcond=None)[0]
         assert np.allclose(B @ x, e, atol=1e-12)
+
+
+def vehicle_layout(name: str) -> tuple[ThrusterLayout, object]:
+    from auv_mj.vehicle import Vehicle, resolve_model
+
+    v = Vehicle(resolve_model(name))
+    return ThrusterLayout.from_model(v.model, v.body_id), v
+
+
+def test_standard_bluerov2_reports_pitch_not_actuated():
+    layout, _ = vehicle_layout("bluerov2")
+    # the file's thrusters: the published Gazebo layout with the CG 0.011 m above its origin
+    pos = np.asarray(STD_POS) + [0.0, 0.0, 0.011]
+    B = geometric_B(pos, STD_DIR)
+    np.testing.assert_allclose(layout.B, B, atol=1e-12)
+    assert layout.rank == 5 and layout.unactuated_names == ("pitch",)
+    assert "6 thrusters, not actuated: pitch" == layout.describe()
+    # independent: the only unreachable wrench is (0.011 X) - M = 0, i.e. pitch follows surge
+    n = np.array([0.011, 0, 0, 0, -1.0, 0])
+    np.testing.assert_allclose(n @ B, 0.0, atol=1e-12)
+    # the five actuated DOFs are reachable one at a time with the others zero (pitch free)
+    rows = [0, 1, 2, 3, 5]
+    for i in rows:
+        x = np.linalg.lstsq(B[rows], np.eye(6)[i][rows], rcond=None)[0]
+        np.testing.assert_allclose(B[rows] @ x, np.eye(6)[i][rows], atol=1e-12)
+    # pure surge: f3 = f4 = 47.2 forward, f1 = f2 = -36.7 (their reverse), verticals 0
+    assert layout.wrench_max[0] == pytest.approx((2 * 47.2 + 2 * 36.7) / math.sqrt(2), rel=1e-9)
+    assert layout.wrench_min[4] == layout.wrench_max[4] == 0.0
+
+
+def test_heavy_file_matches_von_benzon_table_a1():
+    layout, _ = vehicle_layout("bluerov2_heavy")
+    np.testing.assert_allclose(layout.B, geometric_B(HEAVY_POS, HEAVY_DIR), atol=1e-9)
+    assert layout.rank == 6 and layout.describe() == "8 thrusters"
+    # the note's per-axis capacities X, Y 86 N and Z 121.6 N (4 x 30.4 N)
+    np.testing.assert_allclose(layout.wrench_max[:3], [85.9, 85.9, 121.6], rtol=2e-3)
 
 
 def test_heavy_is_fully_actuated(heavy):
@@ -266,3 +302,53 @@ def test_thrust_commands_beyond_a_limit_give_exactly_the_limit(standard):
     d.ctrl[:] = [100, -100, 47.2, -36.7, 1e6, -1e6]
     mujoco.mj_forward(standard, d)
     np.testing.assert_array_equal(d.actuator_force, [47.2, -36.7, 47.2, -36.7, 47.2, -36.7])
+
+
+# -- through the plant: allocation, lag and the vehicles' physics ------------------------------------
+
+
+def _plant(name: str):
+    from auv_mj.plant import Plant
+    from auv_mj.vehicle import Vehicle, resolve_model
+
+    return Plant(Vehicle(resolve_model(name)), dt=1e-3)
+
+
+def test_plant_thruster_step_through_the_allocation_reaches_63_percent():
+    plant = _plant("bluerov2")
+    T = float(plant.thrusters.time_constant[4])
+    assert T == pytest.approx(0.029)
+    tau = np.array([0, 0, 20.0, 0, 0, 0])  # heave: the two vertical thrusters, 10 N each
+    for _ in range(round(T / plant.dt)):
+        plant.step(tau)
+    np.testing.assert_allclose(plant.thrust_command[4:], 10.0, atol=1e-12)
+    mujoco.mj_forward(plant.model, plant.data)  # the force of the activation now reached
+    assert plant.applied_thrust()[4] / 10.0 == pytest.approx(1 - math.exp(-1), rel=0.02)
+
+
+def test_plant_thrust_never_exceeds_the_limits_and_the_wrench_is_b_f():
+    plant = _plant("bluerov2")
+    tau = np.array([500.0, -300, 200, 40, 10, -60])  # far outside the capacity
+    for _ in range(300):
+        plant.step(tau)
+    th = plant.thrusters
+    assert np.all(plant.thrust_command >= th.f_min) and np.all(plant.thrust_command <= th.f_max)
+    f = plant.applied_thrust().copy()
+    assert np.all(f >= th.f_min) and np.all(f <= th.f_max)
+    out = np.zeros(6)
+    plant.applied_wrench(out)
+    np.testing.assert_allclose(out, geometric_B(np.asarray(STD_POS) + [0, 0, 0.011], STD_DIR) @ f,
+                               atol=1e-9)
+
+
+@pytest.mark.parametrize("axis,force,speed", [(0, 85.0, 0.72), (1, 85.0, 0.63), (2, 120.0, 0.71)])
+def test_heavy_top_speeds_of_von_benzon_table_4_through_the_allocation(axis, force, speed):
+    plant = _plant("bluerov2_heavy")
+    tau = np.zeros(6)
+    tau[axis] = force
+    for _ in range(2500):  # > 20 time constants of the speed (about 0.1 s)
+        plant.step(tau)
+    assert not plant.allocator.saturated
+    q, nu = np.zeros(6), np.zeros(6)
+    plant.truth(q, nu)
+    assert nu[axis] == pytest.approx(speed, rel=0.03)
