@@ -43,6 +43,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from auv_mj import _thruster_kernels
+
 #: Names of the six wrench components, in the order of ``tau``.
 WRENCH_NAMES: tuple[str, ...] = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 #: Relative singular-value threshold below which a direction counts as not actuable.
@@ -316,23 +318,31 @@ class Allocator:
         self.hi = np.asarray(f_max, dtype=float).copy()
         if self.lo.shape != (n,) or self.hi.shape != (n,) or np.any(self.lo > self.hi):
             raise ValueError("thrust limits must be (N,) arrays with f_min <= f_max")
-        self.A = self.w[:, None] * B
+        self.A = np.ascontiguousarray(self.w[:, None] * B)
         self._AT = self.A.T.copy()
-        self._pinv = np.linalg.pinv(self.A, rcond=RANK_RTOL)
+        # C-contiguous, so the compiled kernel sees one signature
+        self._pinv = np.ascontiguousarray(np.linalg.pinv(self.A, rcond=RANK_RTOL))
         scale = max(float(np.max(np.abs(np.concatenate([self.lo, self.hi])))), 1e-300)
         self._xtol = BVLS_RTOL * scale
         self._a_scale = max(float(np.max(np.abs(self.A))), 1e-300)
         self._sub: dict[int, np.ndarray] = {}
+        self._table: np.ndarray | None = None
         if n <= PRECOMPUTE_MAX_THRUSTERS:
+            # every free set's pseudo-inverse, rows = its free thrusters in order (padded)
+            self._table = np.zeros((1 << n, n, 6))
             for mask in range(1 << n):
-                self._sub_pinv(mask)
+                p = self._sub_pinv(mask)
+                self._table[mask, :len(p)] = p
         self._bits = 1 << np.arange(n)
         self.f = np.zeros(n)
         self._b = np.zeros(6)
+        self._z = np.zeros(n)
+        self._r = np.zeros(6)
         self._state = np.zeros(n, dtype=np.int8)  # -1 at f_min, +1 at f_max, 0 free
         self.iterations = 0
         self.saturated = False
         self.max_iterations = 10 * n + 20
+        self.compiled = self._table is not None and _thruster_kernels.enabled()
 
     def reset(self) -> None:
         """Forget the warm start (the next saturated call starts with every thruster free)."""
@@ -348,7 +358,22 @@ class Allocator:
         return p
 
     def allocate(self, tau: np.ndarray) -> np.ndarray:
-        """Thrust vector f (N,) for the body wrench ``tau`` (6,); a buffer reused per call."""
+        """Thrust vector f (N,) for the body wrench ``tau`` (6,); a buffer reused per call.
+
+        Runs the compiled kernel (:mod:`auv_mj._thruster_kernels`) when available, else
+        :meth:`allocate_numpy` (the reference it mirrors).
+        """
+        if not self.compiled:
+            return self.allocate_numpy(tau)
+        it = _thruster_kernels.allocate(
+            self.A, self._pinv, self._table, self.lo, self.hi, self.w,
+            np.asarray(tau, dtype=float), self._b, self.f, self._state, self._z, self._r,
+            self._xtol, BVLS_RTOL, self._a_scale, self.max_iterations)
+        self.iterations, self.saturated = it, it > 0
+        return self.f
+
+    def allocate_numpy(self, tau: np.ndarray) -> np.ndarray:
+        """:meth:`allocate` in numpy (the reference of the compiled kernel)."""
         b = self._b
         np.multiply(self.w, tau, out=b)
         f = self.f

@@ -352,3 +352,29 @@ def test_heavy_top_speeds_of_von_benzon_table_4_through_the_allocation(axis, for
     q, nu = np.zeros(6), np.zeros(6)
     plant.truth(q, nu)
     assert nu[axis] == pytest.approx(speed, rel=0.03)
+
+
+def test_compiled_allocation_matches_the_numpy_reference():
+    from auv_mj import _thruster_kernels
+
+    if not _thruster_kernels.enabled():
+        pytest.skip("AUV_MJ_NO_JIT is set")
+    rng = np.random.default_rng(5)
+    for B, lim in ((geometric_B(HEAVY_POS, HEAVY_DIR), HEAVY_LIMIT),
+                   (geometric_B(np.asarray(STD_POS) + [0, 0, 0.011], STD_DIR), T200)):
+        n = B.shape[1]
+        lo, hi = np.full(n, lim[0]), np.full(n, lim[1])
+        jit, ref = Allocator(B, lo, hi, rng.uniform(0.5, 2, 6)), None
+        ref = Allocator(B, lo, hi, jit.w)
+        assert jit.compiled
+        tau = np.zeros(6)
+        for _ in range(1000):  # a wandering demand, often saturating: warm starts
+            tau = 0.97 * tau + rng.normal(size=6) * 20
+            f1 = jit.allocate(tau).copy()
+            f2 = ref.allocate_numpy(tau)
+            assert jit.saturated == ref.saturated
+            assert np.all(f1 >= lo) and np.all(f1 <= hi)
+            # the optimum's wrench is unique (the thrust split need not be, when saturated)
+            np.testing.assert_allclose(B @ f1, B @ f2, atol=1e-9)
+            if not jit.saturated:
+                np.testing.assert_allclose(f1, f2, atol=1e-12)
