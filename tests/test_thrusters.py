@@ -378,3 +378,112 @@ def test_compiled_allocation_matches_the_numpy_reference():
             np.testing.assert_allclose(B @ f1, B @ f2, atol=1e-9)
             if not jit.saturated:
                 np.testing.assert_allclose(f1, f2, atol=1e-12)
+
+
+# -- scenarios, CLI and bad input ---------------------------------------------------------------------
+
+VEHICLE_SCENARIOS = ("bluerov2_station", "bluerov2_helix", "bluerov2_heavy_helix")
+
+
+def _scenario(name: str, *sets: str):
+    from auv_mj.scenario import REPO_ROOT, load_scenario
+
+    return load_scenario(REPO_ROOT / "scenarios" / f"{name}.yaml", list(sets))
+
+
+@pytest.mark.parametrize("name", VEHICLE_SCENARIOS)
+def test_vehicle_scenarios_run_every_controller_to_ok(name):
+    from auv_mj.simulation import prepare, simulate
+
+    sc = _scenario(name, "simulation.duration=1.0")
+    labels = []
+    for i, entry in enumerate(sc.controllers):
+        run = prepare(sc, entry, i)
+        result = simulate(sc, run)
+        assert result.status == "ok", result.reason
+        a, th = result.arrays, run.plant.thrusters
+        labels.append(entry.name)
+        assert a.thrust_cmd.shape == (a.n, th.n) == a.thrust_applied.shape
+        assert np.all(a.thrust_cmd >= th.f_min) and np.all(a.thrust_cmd <= th.f_max)
+        np.testing.assert_allclose(a.u_applied, a.thrust_applied @ th.B.T, atol=1e-9)
+        assert {"thrust_cmd", "thrust_applied"} <= set(a.trimmed())
+    assert labels == ["ppc_nn", "nppofc", "pid"]
+
+
+def test_heavy_ppc_nn_stays_inside_its_envelope():
+    from auv_mj.metrics import run_metrics
+    from auv_mj.simulation import prepare, simulate
+
+    sc = _scenario("bluerov2_heavy_helix", "simulation.duration=6.0")
+    run = prepare(sc, sc.controllers[0], 0)
+    result = simulate(sc, run)
+    assert result.status == "ok"
+    entry = run_metrics(result, sc.performance_spec(), run.plant.u_min, run.plant.u_max)
+    # independent of the metrics code: the true error strictly inside the bounds, every row
+    a = result.arrays
+    e = a.error
+    assert np.all((a.lower[:a.n] < e) & (e < a.upper[:a.n]))
+    assert all(entry["metrics"][d]["envelope_inside"] for d in entry["metrics"])
+
+
+def test_thruster_runs_are_deterministic():
+    from auv_mj.simulation import prepare, simulate
+
+    sc = _scenario("bluerov2_station", "simulation.duration=0.3")
+    first, second = (simulate(sc, prepare(sc, sc.controllers[2], 2)).arrays for _ in range(2))
+    for key, value in first.trimmed().items():
+        np.testing.assert_array_equal(value, second.trimmed()[key], err_msg=key)
+
+
+def test_task_tells_controllers_the_wrench_bounds_and_the_actuated_dofs():
+    from auv_mj.assembly import build_plant, make_task
+
+    sc = _scenario("bluerov2_station")
+    plant = build_plant(sc)
+    task = make_task(sc, plant, sc.initial_pose)
+    assert task.actuated.tolist() == [True, True, True, True, False, True]
+    assert task.gain == 1.0
+    np.testing.assert_array_equal(task.u_max, plant.thrusters.wrench_max)
+    assert task.u_max[4] == task.u_min[4] == 0.0
+
+
+@pytest.mark.parametrize("value,expected", [
+    ("[1, 1, 1, 0, 1, 1]", "greater than 0"),
+    ("[1, 1, 1]", "expected 6 values"),
+    ("fast", "expected a list of 6"),
+])
+def test_bad_allocation_weights_name_the_key(value, expected):
+    from auv_mj.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError) as exc:
+        _scenario("bluerov2_station", f"vehicle.allocation.weights={value}")
+    assert exc.value.key.startswith("vehicle.allocation.weights")
+    assert expected in str(exc.value)
+
+
+def test_allocation_weights_on_the_paper_vehicle_are_bad_input():
+    from auv_mj.assembly import build_plant
+    from auv_mj.scenario import ScenarioError
+
+    sc = _scenario("quick_pid", "vehicle.allocation.weights=[1, 1, 1, 1, 1, 2]")
+    with pytest.raises(ScenarioError) as exc:
+        build_plant(sc)
+    assert exc.value.key == "vehicle.allocation.weights" and "B = I" in str(exc.value)
+
+
+def test_allocation_weights_reach_the_allocator():
+    from auv_mj.assembly import build_plant
+
+    sc = _scenario("bluerov2_heavy_helix", "vehicle.allocation.weights=[1, 1, 1, 5, 5, 5]")
+    np.testing.assert_array_equal(build_plant(sc).allocator.w, [1, 1, 1, 5, 5, 5])
+
+
+def test_list_shows_vehicles_with_their_thrusters(capsys):
+    from auv_mj.cli import main
+
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    lines = {line.split()[0]: line for line in out.splitlines() if line.startswith("  ")}
+    assert "6 thrusters, not actuated: pitch" in lines["bluerov2"]
+    assert "8 thrusters" in lines["bluerov2_heavy"]
+    assert "B = I" in lines["elhaki2020"]
