@@ -253,6 +253,12 @@ class Hydrodynamics(_Model):
     """``[a, b, c]`` of ``H_i(x) = a x + b x|x| + c x^3`` (enters with +, as printed)."""
     restoring: Vec2 | None = None
     """``[c1, c2]``: ``g4 = -c1 sin(phi) cos(theta)``, ``g5 = -c2 sin(theta)`` as printed."""
+    quadratic_damping: NonNegVec6 | None = None
+    """Custom Fossen quadratic damping ``-d_i |nu_i| nu_i`` (N s^2/m^2, N m s^2)."""
+    added_mass: NonNegVec6 | None = None
+    """Fluid-model vehicles: added mass replacing the fluid geom's virtual masses (kg, kg m^2)."""
+    displaced_volume: PosFloat | None = None
+    """Displaced volume (m^3) of a vehicle with a ``cb`` site: buoyancy ``rho g V``."""
 
 
 class Actuators(_Model):

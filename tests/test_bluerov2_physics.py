@@ -432,3 +432,28 @@ def test_added_mass_override_replaces_the_virtual_masses():
     v = Vehicle(resolve_model("bluerov2"), VehicleOverrides(hydrodynamics={"added_mass": am}))
     assert np.allclose(v.model.geom_fluid[v.hull_geom_id, 6:12] * RHO, am)
     assert np.allclose(v.added_mass, am)
+
+
+def test_scenario_hydrodynamics_keys_reach_a_fluid_vehicle(tmp_path):
+    from auv_mj.assembly import vehicle_overrides
+    from auv_mj.scenario import ScenarioError, load_scenario
+
+    text = """name: trim
+vehicle:
+  model: bluerov2
+  hydrodynamics: {displaced_volume: 0.0115, quadratic_damping: [0, 0, 0, 1, 1, 1]}
+simulation: {duration: 1.0, dt: 0.001}
+initial: {pose: [0, 0, 0, 0, 0, 0]}
+reference: {type: constant, pose: [0, 0, 0, 0, 0, 0]}
+controllers:
+  - name: pid
+"""
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    sc = load_scenario(path)
+    v = Vehicle(sc.model_path, vehicle_overrides(sc))
+    assert v.buoyancy == pytest.approx(RHO * 9.81 * 0.0115)
+    assert np.allclose(v.coefficients.quadratic_damping, [0, 0, 0, 1, 1, 1])
+    path.write_text(text.replace("0.0115", "-1"))
+    with pytest.raises(ScenarioError, match="displaced_volume"):
+        load_scenario(path)
