@@ -287,6 +287,36 @@ def test_trimmed_small_angle_roll_period():
     assert abs(q[2]) < 1e-6  # trimmed: it does not rise
 
 
+def test_rising_roll_period_is_shortened_by_the_munk_moment():
+    """Rising at the terminal speed w_t, roll is stiffened by the Munk moment of the added mass:
+    k = B BG + (Z_wdot - Y_vdot) w_t^2 (Fossen's -v x (M_A v) with v = R^T (0, 0, -w_t)).
+
+    MuJoCo's default Magnus force (C_M rho V w x v) pushes the rolling hull sideways and undoes
+    most of that stiffening (0.9 % instead of 3.8 %), so it is switched off for this check.
+    """
+    plant = make_plant(ROV, dt=2e-3)
+    plant.model.geom_fluid[plant.vehicle.hull_geom_id, 5] = 0.0  # Magnus off
+    zq, zl = axis_drag(ROV)[2], ROV["linear"][2]
+    net = ROV["buoyancy"] - ROV["mass"] * ROV["g"]
+    w_t = (-zl + math.sqrt(zl**2 + 4 * zq * net)) / (2 * zq)
+    phi0 = 0.03
+    plant.reset(np.array([0, 0, 0, phi0, 0, 0]),
+                np.r_[rotation(phi0, 0, 0).T @ [0, 0, -w_t], 0, 0, 0])
+    t, phi = [], []
+    for k in range(3000):
+        plant.step(np.zeros(6))
+        t.append((k + 1) * plant.dt)
+        phi.append(state(plant)[0][3])
+    period = 2 * np.diff(zero_crossings(np.array(t), np.array(phi))).mean()
+    am = ellipsoid_added_mass(ROV["semi_axes"])
+    inertia = ROV["inertia"][0] + am[3]
+    k_static = ROV["buoyancy"] * -ROV["zb"]
+    static = 2 * math.pi * math.sqrt(inertia / k_static)
+    munk = 2 * math.pi * math.sqrt(inertia / (k_static + (am[2] - am[1]) * w_t**2))
+    assert period == pytest.approx(munk, rel=0.015)
+    assert period < 0.975 * static
+
+
 # --- added mass -----------------------------------------------------------------------------
 @pytest.mark.parametrize("spec", SPECS, ids=IDS)
 @pytest.mark.parametrize("yaw", [0.0, math.pi / 2], ids=["yaw0", "yaw90"])
