@@ -47,7 +47,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from auv_mj.vehicle import Vehicle
+from auv_mj.vehicle import Vehicle, VehicleError
 
 
 class Hydrodynamics:
@@ -73,7 +73,7 @@ class Hydrodynamics:
             ma = vehicle.added_mass_linear
             ia = np.zeros(3)  # rotational added inertia is in diaginertia already
             if np.any(ma > 0) and m.opt.density <= 0:
-                raise ValueError(f"{vehicle.path}: option density must be > 0 for added mass")
+                raise VehicleError(f"{vehicle.path}: option density must be > 0 for added mass")
             if m.opt.density > 0:
                 m.geom_fluid[g, 6:9] = ma / m.opt.density
             m.geom_fluid[g, 9:12] = 0.0
@@ -96,8 +96,8 @@ class Hydrodynamics:
         self.body_id = vehicle.body_id
         # Addresses of the translational 3x3 block (lower triangle) in MuJoCo's CSR d.M.
         if not np.array_equal(m.M_rownnz[:3], [1, 2, 3]):
-            raise ValueError(f"{vehicle.path}: the free body's mass matrix is not stored dense; "
-                             "move its COM off the joint origin (e.g. inertial pos 0 0 1e-6)")
+            raise VehicleError(f"{vehicle.path}: the free body's mass matrix is not stored dense; "
+                               "move its COM off the joint origin (e.g. inertial pos 0 0 1e-6)")
         adr = []
         for i in range(3):
             row = m.M_rowadr[i]
@@ -110,6 +110,13 @@ class Hydrodynamics:
         # diagonal entries of the rotational dofs 3-5 (body-frame angular velocity)
         self._rot_adr = [int(m.M_rowadr[i] + list(m.M_colind[
             m.M_rowadr[i]:m.M_rowadr[i] + m.M_rownnz[i]]).index(i)) for i in (3, 4, 5)]
+
+    @property
+    def fluid_vehicle_terms(self) -> bool:
+        """True when a term beyond the paper vehicle's is active: rotational added inertia in
+        ``d.M``, custom quadratic damping or buoyancy (compiled steppers that cover only the
+        paper vehicle's terms must fall back to this class then)."""
+        return self._has_ia or self._has_quadratic or self.buoyancy > 0.0
 
     def inject_added_mass(self, d: mujoco.MjData, R: list[float]) -> None:
         """Add ``R diag(M_A) Rᵀ`` to the translational block of ``d.M`` (after ``mj_step1``),

@@ -487,3 +487,9 @@ controllers:
     path.write_text(text.replace("0.0115", "-1"))
     with pytest.raises(ScenarioError, match="displaced_volume"):
         load_scenario(path)
+
+
+def test_fluid_vehicle_terms_flag_the_terms_beyond_the_paper_vehicle():
+    assert not make_plant({"name": "elhaki2020"}).hydro.fluid_vehicle_terms
+    assert make_plant(ROV).hydro.fluid_vehicle_terms
+    assert make_plant(HEAVY).hydro.fluid_vehicle_terms
