@@ -34,8 +34,12 @@ else:  # keep this module importable without numba
 @njit(cache=True)
 def allocate(A, pinv, table, lo, hi, w, tau, b, x, state, z, r, xtol, rtol, a_scale,
              max_iter):  # pragma: no cover - compiled
-    """Thrust vector into ``x`` (N,) for ``tau`` (6,); returns the BVLS iterations (0: the
-    minimum-norm solution was feasible, -1: ... never; see the numpy reference)."""
+    """Thrust vector into ``x`` (N,) for ``tau`` (6,), warm-started from ``state``.
+
+    Returns the number of bounded-least-squares iterations, 0 when the minimum-norm
+    solution ``pinv @ (w * tau)`` was within the limits. ``b``, ``z``, ``r`` are work
+    buffers; the other arguments are :class:`auv_mj.thrusters.Allocator`'s.
+    """
     n = x.shape[0]
     for i in range(6):
         b[i] = w[i] * tau[i]

@@ -20,8 +20,9 @@
 #   wp = alpha, so that z1 -> 0 means e -> 0 (the paper's wp = 2 alpha targets e = alpha eta);
 # - envelope: the paper's shape (eta0 = 1, rate 0.2 1/s) scaled to a 1 m helix started
 #   0.3 m off: positions within +-1 m at t = 0 and +-5 cm at the end; angles +-0.5 rad at
-#   t = 0 and +-0.05 rad at the end (the paper's +-6 mrad needs more torque margin than
-#   1.6 N m disturbances leave a 0.4 kg m^2 vehicle);
+#   t = 0 and +-0.1 rad at the end (the paper's +-6 mrad is out of reach for a 0.4 kg m^2
+#   vehicle under 1.6 N m disturbances behind 29 ms thrusters: as the envelope narrows,
+#   ppc_nn's gain zeta grows and at +-0.05 rad its attitude loops limit-cycle out of it);
 # - pid: kp = M w^2, kd = 2 w M - D with w = 1.5 rad/s (translations) and 11.5 rad/s
 #   (rotations; kp = 60 / 50 / 80 N m/rad), ki = 0.05 kp (translations) and kp / 6 (rotations).
 name: bluerov2_heavy_helix
@@ -47,7 +48,7 @@ disturbances:
       - {amplitude: 1.0, frequency: 0.5}
 performance:
   eta0: [1, 1, 1, 1, 1, 1]
-  eta_inf: [0.05, 0.05, 0.05, 0.1, 0.1, 0.1]
+  eta_inf: [0.05, 0.05, 0.05, 0.2, 0.2, 0.2]
   rate: [0.2, 0.2, 0.2, 0.2, 0.2, 0.2]
   alpha: [1, 1, 1, 0.5, 0.5, 0.5]
   beta: [1, 1, 1, 0.5, 0.5, 0.5]
