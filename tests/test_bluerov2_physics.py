@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
@@ -176,6 +177,15 @@ def step_with_body_force(plant: Plant, f_body: np.ndarray) -> None:
     R = plant.data.xmat[plant.vehicle.body_id].reshape(3, 3)
     plant.data.qfrc_applied[:3] += R @ f_body
     plant.end_step(np.zeros(plant.model.nu))
+
+
+def step_with_thrust(plant: Plant, f: np.ndarray) -> None:
+    """One step with the thruster forces ``f`` (N) written straight into ``d.ctrl``,
+    bypassing the plant's allocation (MuJoCo's lag and ``ctrlrange`` still apply)."""
+    plant.begin_step()
+    plant.data.ctrl[:] = f
+    mujoco.mj_step2(plant.model, plant.data)
+    plant.t += plant.dt
 
 
 def state(plant: Plant) -> tuple[np.ndarray, np.ndarray]:
@@ -382,7 +392,7 @@ def test_bluerov2_full_surge_through_the_thrusters_reaches_the_predicted_top_spe
 
     plant = make_plant(ROV, dt=2e-3)
     for _ in range(2500):  # 5 s: thrust lag 0.029 s, speed time constant ~0.12 s, pitch ~2 s
-        plant.step(f)
+        step_with_thrust(plant, f)
     q, nu = state(plant)
     assert np.allclose(plant.applied_thrust(), f, atol=1e-6)
     assert nu[0] == pytest.approx(u_pred, rel=0.02)
