@@ -196,7 +196,7 @@ def test_step_cost_of_ppc_nn_is_well_under_the_physics_budget():
     ctrl = make_controller("ppc_nn")
     ctrl.reset(Task(1e-3, np.full(6, -80.0), np.full(6, 80.0), PerformanceSpec.paper(), q0))
     ref = ReferenceSample(q_d=q0 - 0.1, dq_d=np.zeros(6))
-    start = time.perf_counter()
+    start = time.process_time()
     for k in range(2000):
         ctrl.step(k * 1e-3, q0, ref)
-    assert (time.perf_counter() - start) / 2000 < 1e-3
+    assert (time.process_time() - start) / 2000 < 1e-3

@@ -115,10 +115,10 @@ def test_vehicle_reference_with_the_printed_restoring_sign_capsizes() -> None:
 
 def test_vehicle_reference_integrates_60000_steps_quickly() -> None:
     t = np.arange(60_001) * DT
-    start = time.perf_counter()
+    start = time.process_time()
     VehicleReference().tabulate(t)
-    elapsed = time.perf_counter() - start
-    assert elapsed < 3.0, f"{elapsed:.2f} s"  # target <= 1.5 s; slack for loaded CI machines
+    elapsed = time.process_time() - start
+    assert elapsed < 3.0, f"{elapsed:.2f} s"  # CPU time, not the shared wall clock
 
 
 def test_vehicle_reference_reuses_its_table_for_a_prefix_grid() -> None:

@@ -81,8 +81,10 @@ def test_every_shipped_scenario_validates(path: Path, model_file: Path) -> None:
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
 def test_every_shipped_scenario_loads_with_its_model(path: Path) -> None:
     sc = load_scenario(path)
-    assert sc.model_path == REAL_MODEL.resolve()
-    assert sc.model_path.is_absolute()
+    named = yaml.safe_load(path.read_text())["vehicle"]["model"]
+    expected = REPO / "models" / f"{named}.xml" if "/" not in named else path.parent / named
+    assert sc.model_path == expected.resolve()
+    assert sc.model_path.is_absolute() and sc.model_path.exists()
 
 
 def test_paper_nominal_matches_the_paper(model_file: Path) -> None:
