@@ -199,7 +199,10 @@ class Plant:
                              R[6] * f[0] + R[7] * f[1] + R[8] * f[2], f[3], f[4], f[5]]
 
     def end_step(self, tau: np.ndarray) -> None:
-        """Second half: apply the command ``tau`` (6,), integrate, apply the drift δ."""
+        """Second half: apply the body wrench command ``tau`` (6,), integrate, apply δ.
+
+        With placed thrusters ``tau`` is allocated (:class:`~auv_mj.thrusters.Allocator`).
+        """
         m, d = self.model, self.data
         if self.allocator is None:
             d.ctrl[:] = tau
@@ -207,6 +210,19 @@ class Plant:
         else:
             self._command_thrusters(tau)
         mujoco.mj_step2(m, d)
+        kin = self.environment.kinematic
+        if kin is not None:
+            self._drift(kin.value(self.t))
+        self.t += self.dt
+
+    def end_step_thrust(self, ctrl: np.ndarray) -> None:
+        """Second half with the actuator commands ``ctrl`` (N,) written straight into
+        ``d.ctrl``, bypassing the allocation (open-loop tests of the thrusters themselves)."""
+        d = self.data
+        d.ctrl[:] = ctrl
+        np.multiply(d.ctrl, self.thrusters.gain, out=self.thrust_command)
+        self._last_tau = []  # the next end_step allocates again
+        mujoco.mj_step2(self.model, d)
         kin = self.environment.kinematic
         if kin is not None:
             self._drift(kin.value(self.t))
@@ -223,9 +239,14 @@ class Plant:
         np.multiply(f, self._inv_gain, out=self.data.ctrl)
 
     def step(self, tau: np.ndarray) -> None:
-        """One whole step with command ``tau`` (open loop)."""
+        """One whole step with the body wrench command ``tau`` (open loop)."""
         self.begin_step()
         self.end_step(tau)
+
+    def step_thrust(self, ctrl: np.ndarray) -> None:
+        """One whole step with the actuator commands ``ctrl`` (N,), no allocation."""
+        self.begin_step()
+        self.end_step_thrust(ctrl)
 
     def _drift(self, delta: list[float]) -> None:
         # δ changes the pose but not ν. After mj_step2, xmat still holds the pre-step pose:

@@ -382,7 +382,7 @@ def test_bluerov2_full_surge_through_the_thrusters_reaches_the_predicted_top_spe
 
     plant = make_plant(ROV, dt=2e-3)
     for _ in range(2500):  # 5 s: thrust lag 0.029 s, speed time constant ~0.12 s, pitch ~2 s
-        plant.step(f)
+        plant.step_thrust(f)  # thrusts straight into d.ctrl (plant.step allocates a wrench)
     q, nu = state(plant)
     assert np.allclose(plant.applied_thrust(), f, atol=1e-6)
     assert nu[0] == pytest.approx(u_pred, rel=0.02)

@@ -487,3 +487,14 @@ def test_list_shows_vehicles_with_their_thrusters(capsys):
     assert "6 thrusters, not actuated: pitch" in lines["bluerov2"]
     assert "8 thrusters" in lines["bluerov2_heavy"]
     assert "B = I" in lines["elhaki2020"]
+
+
+def test_step_thrust_bypasses_the_allocation():
+    plant = _plant("bluerov2_heavy")
+    f = np.array([30.0, -30, 10, 0, 5, 5, -5, 40])  # the last one beyond its 30.4 N limit
+    plant.step_thrust(f)
+    np.testing.assert_array_equal(plant.data.ctrl, f)
+    np.testing.assert_array_equal(plant.thrust_command, f)
+    tau = np.array([10.0, 0, 0, 0, 0, 0])
+    plant.step(tau)  # back to allocating a wrench
+    np.testing.assert_allclose(plant.thrusters.B @ plant.thrust_command, tau, atol=1e-9)
