@@ -81,7 +81,9 @@ def test_every_shipped_scenario_validates(path: Path, model_file: Path) -> None:
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
 def test_every_shipped_scenario_loads_with_its_model(path: Path) -> None:
     sc = load_scenario(path)
-    assert sc.model_path == REAL_MODEL.resolve()
+    # every shipped scenario names a vehicle in models/ (the paper's, or a BlueROV2)
+    assert sc.model_path == (REPO / "models" / f"{sc.vehicle.model}.xml").resolve()
+    assert sc.model_path.is_file()
     assert sc.model_path.is_absolute()
 
 
