@@ -12,9 +12,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from auv_mj import limits
 from auv_mj.environment import Environment, KinematicDisturbance, WrenchDisturbance
 from auv_mj.plant import Plant
-from auv_mj.results import DOF_NAMES
+from auv_mj.results import DOF_NAMES, RunArrays
 from auv_mj.scenario import ControllerEntry, Scenario, ScenarioError
 from auv_mj.sensors import RandomStreams
 from auv_mj.vehicle import Vehicle, VehicleError, VehicleOverrides
@@ -75,14 +76,59 @@ def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None) ->
     overrides = vehicle_overrides(scenario)
     if reference_path is not None:
         overrides = replace(overrides, reference_path=reference_path)
+    rate = scenario.sensors.rate
+    hold = sim.control_every if rate is None else limits.hold_steps(rate, sim.dt, sim.n_steps)
     try:
         vehicle = Vehicle(scenario.model_path, overrides)
+        return Plant(vehicle, environment_of(scenario), dt=sim.dt,
+                     noise_std=scenario.noise_std(), streams=RandomStreams(sim.seed),
+                     noise_hold_steps=hold)
     except VehicleError as exc:
-        raise ScenarioError(scenario.source, "vehicle.model", str(exc)) from None
-    rate = scenario.sensors.rate
-    hold = sim.control_every if rate is None else max(1, round(1.0 / (rate * sim.dt)))
-    return Plant(vehicle, environment_of(scenario), dt=sim.dt, noise_std=scenario.noise_std(),
-                 streams=RandomStreams(sim.seed), noise_hold_steps=hold)
+        raise ScenarioError(scenario.source, vehicle_error_key(scenario, exc), str(exc)) from None
+
+
+def vehicle_error_key(scenario: Scenario, exc: VehicleError) -> str:
+    """The scenario key to blame for a vehicle error: the override of the coefficient or
+    actuator setting it names when the scenario sets it, else ``vehicle.model`` (the file)."""
+    field = getattr(exc, "field", None)
+    v = scenario.vehicle
+    if field is not None:
+        section, _, name = field.partition(".")
+        part = getattr(v, section, None)
+        if part is not None and getattr(part, name, None) is not None:
+            return f"vehicle.{field}"
+    return "vehicle.model"
+
+
+def run_memory_bytes(scenario: Scenario, runs: int = 1,
+                     telemetry_shapes: dict[str, tuple[int, ...]] | None = None,
+                     with_nu_hat: bool = True) -> int:
+    """Bytes the arrays of ``runs`` runs of ``scenario`` take at once (Python ints).
+
+    The reference tables ``q_d, dq_d, ddq_d`` and the time grid (N + 1 rows) with as much
+    again for their temporaries, plus per run the preallocated :class:`RunArrays` and
+    the loop's scratch columns (time grid and the two envelope bounds).
+    """
+    n = scenario.simulation.n_steps
+    tables = 2 * limits.array_bytes((n + 1, 3 * 6 + 1))
+    scratch = limits.array_bytes((n,), (n, 6), (n, 6))
+    per_run = RunArrays.bytes_needed(n, telemetry_shapes, with_nu_hat) + scratch
+    return tables + runs * per_run
+
+
+def check_run_memory(scenario: Scenario, runs: int = 1, processes: int = 1,
+                     telemetry_shapes: dict[str, tuple[int, ...]] | None = None,
+                     with_nu_hat: bool = True) -> None:
+    """Refuse (key ``simulation.duration``) a run whose preallocated arrays cannot fit in
+    the available memory (:func:`auv_mj.limits.available_memory`), before any is made."""
+    needed = processes * run_memory_bytes(scenario, runs, telemetry_shapes, with_nu_hat)
+    n = scenario.simulation.n_steps
+    what = f"{n:,} steps" + (f" x {runs} runs" if runs > 1 else "") + (
+        f" x {processes} processes" if processes > 1 else "")
+    try:
+        limits.check_memory(needed, what)
+    except ValueError as exc:
+        raise ScenarioError(scenario.source, "simulation.duration", str(exc)) from None
 
 
 def check_initial_envelope(scenario: Scenario, entry: ControllerEntry, index: int,
@@ -137,6 +183,7 @@ def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
     """
     key = f"controllers.{index}"
     if tables is None:
+        check_run_memory(scenario)
         tables = scenario.reference_table()
     q_d, dq_d, ddq_d = tables
     if not (np.isfinite(q_d).all() and np.isfinite(dq_d).all() and np.isfinite(ddq_d).all()):
@@ -147,9 +194,12 @@ def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
     try:
         controller = make_controller(entry.name, entry.params)
         controller.reset(make_task(scenario, plant, scenario.initial_pose))
+        telemetry = {k: np.shape(v) for k, v in controller.telemetry().items()}
     except ControllerParameterError as exc:
         sub = f".params.{exc.parameter}" if exc.parameter else ".params"
         raise ScenarioError(scenario.source, key + sub, str(exc)) from None
     except KeyError as exc:
         raise ScenarioError(scenario.source, f"{key}.name", str(exc)) from None
+    with_nu_hat = telemetry.pop("nu_hat", None) is not None
+    check_run_memory(scenario, telemetry_shapes=telemetry, with_nu_hat=with_nu_hat)
     return PreparedRun(entry, controller, plant, q_d, dq_d, ddq_d)

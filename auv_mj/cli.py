@@ -1,7 +1,9 @@
 """``auv-mj``: run, compare and validate scenario files headlessly; list what is available.
 
 Exit status: 0 when every run is ``ok``, 1 when a run diverged (everything is still
-written), 2 on bad input (nothing is written), 130 on Ctrl-C.
+written), 2 on bad input (nothing is written), 3 on an internal error (a bug: one line on
+stderr, the traceback in a log file it names), 130 on Ctrl-C or SIGTERM (the runs done and
+the interrupted one are written, marked ``"status": "interrupted"``).
 """
 
 from __future__ import annotations
@@ -9,14 +11,17 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import os
+import signal
 import sys
 import tempfile
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from auv_mj import __version__
+from auv_mj import __version__, limits
+from auv_mj.assembly import check_run_memory
 from auv_mj.metrics import run_metrics
 from auv_mj.recording import Recording, make_recording_id
 from auv_mj.report import markdown_report, new_file_mode, summary_dict, write_summary, write_table
@@ -28,11 +33,24 @@ from controllers.base import available_controllers
 
 SCENARIOS_DIR = REPO_ROOT / "scenarios"
 EXIT_OK, EXIT_DIVERGED, EXIT_BAD_INPUT = 0, 1, 2
+#: An unexpected error (a bug), distinct from a diverged run; and an interrupted command.
+EXIT_INTERNAL_ERROR, EXIT_INTERRUPTED = 3, 130
+#: Most worker processes of a sweep.
+MAX_JOBS = 256
+
+
+def _out_path(text: str) -> Path:
+    """``--out``: a non-empty path without NUL bytes (``''`` would be the working directory)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a directory path, got an empty string")
+    if "\x00" in text:
+        raise argparse.ArgumentTypeError(f"expected a path without NUL bytes, got {text!r}")
+    return Path(text)
 
 
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", type=Path, help="scenario YAML file")
-    p.add_argument("--out", type=Path, default=None,
+    p.add_argument("--out", type=_out_path, default=None,
                    help="output directory (default: runs/<name>-<time>)")
     p.add_argument("--no-rrd", action="store_true", help="do not write Rerun recordings")
     p.add_argument("--seed", type=int, default=None, help="override simulation.seed")
@@ -105,6 +123,7 @@ def _select(scenario: Scenario, wanted: Sequence[str] | None, flag: str) -> list
 
 
 def _prepare_all(scenario: Scenario, indices: list[int]) -> list[PreparedRun]:
+    check_run_memory(scenario, runs=len(indices))  # before the reference tables exist
     tables = scenario.reference_table()
     return [prepare(scenario, scenario.controllers[i], i, tables) for i in indices]
 
@@ -113,20 +132,35 @@ def _out_dir(args: argparse.Namespace, scenario: Scenario) -> Path:
     if args.out is not None:
         return args.out
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    return Path("runs") / f"{scenario.name}-{stamp}"
+    # the name is the user's: one safe path component, never '..' or a separator
+    return Path("runs") / f"{limits.safe_file_stem(str(scenario.name))}-{stamp}"
 
 
-def _make_out_dir(args: argparse.Namespace, scenario: Scenario) -> Path:
+def _make_out_dir(args: argparse.Namespace, scenario: Scenario,
+                  files: Sequence[str] = ()) -> Path:
+    """Check ``--out`` and the ``files`` to be written in it, then create it (only then)."""
     out = _out_dir(args, scenario)
-    if out.exists() and not out.is_dir():
-        raise ScenarioError(scenario.source, "--out",
-                            f"expected a directory, but {out} is an existing file")
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        limits.check_output_dir(out)
+        limits.check_output_files(out, files)
+    except ValueError as exc:
+        raise ScenarioError(scenario.source, "--out", str(exc)) from None
+    try:
+        limits.make_output_dir(out)  # removes what it made if it fails
     except OSError as exc:
         raise ScenarioError(scenario.source, "--out",
                             f"cannot create the output directory {out}: {exc.strerror}") from None
     return out
+
+
+def _run_files(labels: Sequence[str], compare: bool, rrd: bool, per_run_rrd: bool) -> list[str]:
+    """Names of every file ``run``/``compare`` writes in ``--out``."""
+    names = ["summary.json", "table.md", "table.csv", *(f"{lb}.npz" for lb in labels)]
+    if rrd and compare:
+        names.append("comparison.rrd")
+    if rrd and (not compare or per_run_rrd):
+        names += [f"{lb}.rrd" for lb in labels]
+    return names
 
 
 def _save_npz(path: Path, result: RunResult) -> None:
@@ -150,10 +184,12 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
         wanted = [args.controller]
     indices = _select(scenario, wanted, "--controllers" if compare else "--controller")
     runs = _prepare_all(scenario, indices)  # every bad input is caught before writing
-    out = _make_out_dir(args, scenario)
+    files = _run_files([r.entry.label for r in runs], compare, not args.no_rrd,
+                       getattr(args, "per_run_rrd", False))
+    out = _make_out_dir(args, scenario, files)
     seed = scenario.simulation.seed
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
-    entries, any_diverged = [], False
+    entries, any_diverged, interrupted = [], False, False
     comparison = None
     if compare and not args.no_rrd:
         comparison = Recording(out / "comparison.rrd",
@@ -192,16 +228,28 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
                 + (f" ({result.reason})" if result.reason else "")
                 + f", {n} steps in {result.wall_time_s:.2f} s ({rate:,.0f} steps/s)"
                 + "".join(f"\n  note: {note}" for note in entry["notes"]))
+            if result.status == "interrupted":
+                interrupted = True
+                break
+    except KeyboardInterrupt:  # between two runs, or while saving one
+        interrupted = True
     finally:
         if comparison is not None:
             comparison.close()
     summary = summary_dict(scenario.name, seed, entries)
+    if interrupted:
+        summary["status"] = "interrupted"
+        summary["runs_not_done"] = [r.entry.label for r in runs[len(entries):]]
     write_summary(out / "summary.json", summary)
     write_table(out / "table.md", summary)
     write_table(out / "table.csv", summary)
     say("")
     say(markdown_report(summary))
     say(f"outputs in {out}")
+    if interrupted:
+        print(f"interrupted: the runs done are in {out}, marked \"status\": \"interrupted\"",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     return EXIT_DIVERGED if any_diverged else EXIT_OK
 
 
@@ -221,20 +269,34 @@ def _sweep(args: argparse.Namespace) -> int:
         grid = sweep.parse_grid(args.grid)
     except ValueError as exc:
         raise sweep.scenario_error(args.scenario, "--grid", exc) from None
-    if args.jobs < 1:
-        raise ScenarioError(args.scenario, "--jobs", f"expected a positive count, got {args.jobs}")
+    if not 1 <= args.jobs <= MAX_JOBS:
+        raise ScenarioError(args.scenario, "--jobs",
+                            f"expected a count in 1..{MAX_JOBS}, got {args.jobs}")
     wanted = [w.strip() for w in args.controllers.split(",") if w.strip()] if args.controllers \
         else None
     indices = _select(scenario, wanted, "--controllers")
-    points = sweep.expand_points(seeds, grid)
-    sweep.check_points(args.scenario, base, points, indices)  # all bad input before writing
-    out = _make_out_dir(args, scenario)
+    try:
+        points = sweep.expand_points(seeds, grid)
+        sweep.check_run_count(len(points) * len(indices), "runs (points x controllers)")
+    except ValueError as exc:
+        raise sweep.scenario_error(args.scenario, "--grid" if grid else "--seeds", exc) from None
+    # all bad input before writing
+    sweep.check_points(args.scenario, base, points, indices,
+                       jobs=min(args.jobs, len(points) * len(indices)))
+    labels = [scenario.controllers[i].label for i in indices]
+    files = ["sweep.json", "sweep.csv", "sweep.md"]
+    if args.npz:
+        files += [f"{lb}-p{p.index:04d}.npz" for p in points for lb in labels]
+    out = _make_out_dir(args, scenario, files)
     npz_dir = out if args.npz else None
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     total = len(points) * len(indices)
     bar = None if args.quiet else progress_bar(total, "sweep")
 
+    finished: list[dict] = []
+
     def done(entry: dict) -> None:
+        finished.append(entry)
         if bar is not None:
             bar.update(1)
         elif entry["status"] != "ok":
@@ -244,6 +306,12 @@ def _sweep(args: argparse.Namespace) -> int:
     try:
         result = sweep.run_sweep(args.scenario, base, points, indices, jobs=args.jobs,
                                  npz_dir=npz_dir, on_result=done)
+    except KeyboardInterrupt:  # keep what finished, marked as such
+        write_summary(out / "sweep.json", {"scenario": scenario.name, "seed": None,
+                                           "status": "interrupted", "runs": finished})
+        print(f"interrupted: {len(finished)} of {total} runs done, in {out / 'sweep.json'}",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     finally:
         if bar is not None:
             bar.close()
@@ -285,9 +353,44 @@ def _list() -> int:
     return EXIT_OK
 
 
+def _terminate(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt  # SIGTERM ends a command like Ctrl-C: outputs closed and marked
+
+
+def _internal_error(exc: BaseException) -> int:
+    """One line on stderr naming a log file that holds the traceback; exit status 3."""
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    text = "".join(traceback.format_exception(exc))
+    log = None
+    try:
+        fd, name = tempfile.mkstemp(prefix=f"auv-mj-error-{stamp}-", suffix=".log")
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(f"auv-mj {__version__}: {' '.join(sys.argv)}\n{text}")
+        log = name
+    except OSError:
+        pass
+    where = f"the traceback is in {log}" if log else "no log could be written"
+    message = " ".join(f"{type(exc).__name__}: {exc}".split())
+    print(f"internal error (a bug in auv-mj, please report it): {message[:300]}; {where}",
+          file=sys.stderr)
+    return EXIT_INTERNAL_ERROR
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``auv-mj`` console script; returns the exit status."""
     args = build_parser().parse_args(argv)
+    try:
+        previous = signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:  # not the main thread: leave SIGTERM alone
+        previous = None
+    try:
+        return _dispatch(args)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _dispatch(args: argparse.Namespace) -> int:
     try:
         if args.command == "list":
             return _list()
@@ -301,7 +404,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # noqa: BLE001 -- anything else is a bug: exit 3, not 1
+        return _internal_error(exc)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from auv_mj.vehicle import Vehicle
+from auv_mj.vehicle import Vehicle, VehicleError
 
 
 class Hydrodynamics:
@@ -44,7 +44,7 @@ class Hydrodynamics:
         c = vehicle.coefficients
         ma = vehicle.added_mass_linear
         if np.any(ma > 0) and m.opt.density <= 0:
-            raise ValueError(f"{vehicle.path}: option density must be > 0 for added mass")
+            raise VehicleError(f"{vehicle.path}: option density must be > 0 for added mass")
         g = vehicle.hull_geom_id
         if m.opt.density > 0:
             m.geom_fluid[g, 6:9] = ma / m.opt.density
@@ -58,7 +58,7 @@ class Hydrodynamics:
         self.body_id = vehicle.body_id
         # Addresses of the translational 3x3 block (lower triangle) in MuJoCo's CSR d.M.
         if not np.array_equal(m.M_rownnz[:3], [1, 2, 3]):
-            raise ValueError(f"{vehicle.path}: the free body's mass matrix is not stored dense; "
+            raise VehicleError(f"{vehicle.path}: the free body's mass matrix is not stored dense; "
                              "move its COM off the joint origin (e.g. inertial pos 0 0 1e-6)")
         adr = []
         for i in range(3):

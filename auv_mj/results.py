@@ -13,6 +13,8 @@ from typing import Literal
 
 import numpy as np
 
+from auv_mj import limits
+
 #: Names of the six degrees of freedom, in the order of ``q`` (and of the metrics keys).
 DOF_NAMES: tuple[str, ...] = ("x", "y", "z", "phi", "theta", "psi")
 #: Names of the six generalized thrust channels, in the order of ``tau``.
@@ -69,6 +71,15 @@ class RunArrays:
             nu_hat=six() if with_nu_hat else None, telemetry=tel,
         )
 
+    @staticmethod
+    def bytes_needed(steps: int, telemetry_shapes: dict[str, tuple[int, ...]] | None = None,
+                     with_nu_hat: bool = False) -> int:
+        """Bytes :meth:`allocate` takes for these arguments (exact, Python ints)."""
+        six = 9 if with_nu_hat else 8
+        shapes = [(steps,), *([(steps, 6)] * six)]
+        shapes += [(steps, *shape) for shape in (telemetry_shapes or {}).values()]
+        return limits.array_bytes(*shapes)
+
     @property
     def error(self) -> np.ndarray:
         """True tracking error ``q - q_ref`` of the valid rows, (n, 6)."""
@@ -90,7 +101,7 @@ class RunArrays:
         return out
 
 
-Status = Literal["ok", "diverged"]
+Status = Literal["ok", "diverged", "interrupted"]
 
 
 @dataclass

@@ -51,6 +51,7 @@ from pydantic import (
     model_validator,
 )
 
+from auv_mj import limits
 from auv_mj.reference import (
     PAPER_LINEAR_DAMPING,
     PAPER_MASS_MATRIX,
@@ -136,7 +137,10 @@ def parse_number(value: Any) -> float:
             f"expected a number, got the boolean {value!r} (YAML reads yes/no/on/off as booleans)"
         )
     if isinstance(value, int | float | np.integer | np.floating):
-        out = float(value)
+        try:
+            out = float(value)
+        except OverflowError:  # an int beyond 1.8e308
+            raise ValueError(f"expected a finite number, got {_short(value)}") from None
     elif isinstance(value, str) and (m := _NUMBER_RE.match(value)):
         out = float(m.group(1))
     else:
@@ -156,7 +160,10 @@ def parse_angle(value: Any) -> float:
                 f"got {value!r}"
             )
         number = float(m.group(1))
-        return math.radians(number) if m.group(2) == "deg" else number
+        angle = math.radians(number) if m.group(2) == "deg" else number
+        if not math.isfinite(angle):  # '1e400deg': finite after the unit, not before
+            raise ValueError(f"expected a finite angle, got {value!r}")
+        return angle
     try:
         return parse_number(value)
     except ValueError:
@@ -305,6 +312,7 @@ class Simulation(_Model):
     def _period_multiple_of_dt(self) -> Simulation:
         if self.control_period is None:
             self.control_period = self.dt
+        self._check_step_counts()
         ratio = self.control_period / self.dt
         n = round(ratio)
         if n < 1 or abs(ratio - n) > PERIOD_RTOL * ratio:
@@ -318,6 +326,14 @@ class Simulation(_Model):
                 ("duration",), f"expected at least one step dt = {self.dt:g} s"
             )
         return self
+
+    def _check_step_counts(self) -> None:
+        # before any rounding: duration / dt or control_period / dt may overflow to inf
+        for key, span in (("duration", self.duration), ("control_period", self.control_period)):
+            try:
+                limits.check_steps(span, self.dt, f"{key} / dt")
+            except ValueError as exc:
+                raise _KeyedValueError((key,), str(exc)) from None
 
     @property
     def control_every(self) -> int:
@@ -531,6 +547,28 @@ class Scenario(_Model):
             seen[entry.label] = i
         return entries
 
+    @field_validator("name")
+    @classmethod
+    def _plain_name(cls, name: str | None) -> str | None:
+        # the name is printed, put in recording ids and (sanitised) names the output folder
+        if name is not None:
+            limits.check_text(name, "scenario name", limits.MAX_NAME_LENGTH)
+        return name
+
+    @model_validator(mode="after")
+    def _within_limits(self) -> Scenario:
+        for i, entry in enumerate(self.controllers):
+            try:
+                limits.check_label(str(entry.label))
+            except ValueError as exc:
+                raise _KeyedValueError(("controllers", i, "label"), str(exc)) from None
+        for key, omega in angular_frequencies(self):
+            try:
+                limits.check_frequency(omega, self.simulation.dt)
+            except ValueError as exc:
+                raise _KeyedValueError(key, str(exc)) from None
+        return self
+
     # -- paths ------------------------------------------------------------------------
     @property
     def source(self) -> Path:
@@ -599,6 +637,38 @@ class Scenario(_Model):
 
     def controller_labels(self) -> list[str]:
         return [c.label for c in self.controllers]
+
+
+#: Field names holding an angular frequency (rad/s), wherever they appear in a scenario.
+FREQUENCY_FIELDS = frozenset({"frequency", "omega", "depth_omega"})
+
+
+def angular_frequencies(model: BaseModel, key: tuple[str | int, ...] = (),
+                        ) -> list[tuple[tuple[str | int, ...], float]]:
+    """``(dotted key parts, w)`` of every angular frequency in ``model``, recursively.
+
+    A field is one when its name is in :data:`FREQUENCY_FIELDS` or ends in ``_omega`` or
+    ``_frequency``; a tuple field gives one entry per element. New sections obey
+    :func:`auv_mj.limits.check_frequency` by naming their fields so (``sensors.rate`` is in
+    Hz and is not one).
+    """
+    out: list[tuple[tuple[str | int, ...], float]] = []
+    for name in type(model).model_fields:
+        value = getattr(model, name)
+        here = (*key, name)
+        if name in FREQUENCY_FIELDS or name.endswith(("_omega", "_frequency")):
+            if isinstance(value, int | float) and not isinstance(value, bool):
+                out.append((here, float(value)))
+            elif isinstance(value, tuple):
+                out.extend(((*here, i), float(v)) for i, v in enumerate(value)
+                           if isinstance(v, int | float) and not isinstance(v, bool))
+        elif isinstance(value, BaseModel):
+            out.extend(angular_frequencies(value, here))
+        elif isinstance(value, list | tuple):
+            for i, item in enumerate(value):
+                if isinstance(item, BaseModel):
+                    out.extend(angular_frequencies(item, (*here, i)))
+    return out
 
 
 def parse_reference(data: Any) -> Any:
@@ -710,13 +780,13 @@ def _to_scenario_error(
 
 def _read_yaml(path: Path) -> Any:
     try:
-        text = path.read_text(encoding="utf-8")
+        text = limits.read_limited_text(path)
     except FileNotFoundError:
         raise ScenarioError(path, "<file>", "file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise ScenarioError(path, "<file>", f"cannot read the file: {exc}") from None
     try:
-        return yaml.safe_load(text)
+        return limits.load_yaml(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = mark.line + 1 if mark is not None else None
@@ -737,8 +807,11 @@ def _apply_override(data: dict[str, Any], text: str, file: str | Path) -> None:
         raise ScenarioError(
             file, "--set", f"expected dotted.key=value (e.g. simulation.duration=5), got {text!r}"
         )
+    if len(parts) > limits.MAX_YAML_DEPTH:
+        raise ScenarioError(file, "--set", f"expected a key of at most {limits.MAX_YAML_DEPTH} "
+                                           f"parts, got {len(parts)}")
     try:
-        value = yaml.safe_load(raw) if raw.strip() else None
+        value = limits.load_yaml(raw) if raw.strip() else None
     except yaml.YAMLError as exc:
         raise ScenarioError(file, "--set", f"{key}: value is not valid YAML: {exc}") from None
     node: Any = data

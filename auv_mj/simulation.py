@@ -80,7 +80,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     warnings = plant.engine_warnings
     n_warn = sum(w.number for w in warnings)
     t0 = time.perf_counter()
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), _interruption() as interrupted:
         for k in range(n_steps):
             t = k * dt
             # Rows [0, n) are committed; a bad state or command stops before its row.
@@ -122,12 +122,32 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
                 status, reason = "diverged", f"non-finite measured pose at t = {t + dt:.4f} s"
                 break
     wall = time.perf_counter() - t0
+    if interrupted:
+        status, reason = "interrupted", f"interrupted at t = {arrays.n * dt:.4f} s"
     for r in recs:
         r.finish(status, reason)
     if progress is not None:
         progress(arrays.n)
     return RunResult(label=run.entry.label, controller=run.entry.name, arrays=arrays,
                      status=status, reason=reason, wall_time_s=wall)
+
+
+class _interruption:
+    """Context that turns Ctrl-C (or SIGTERM, which the CLI raises as KeyboardInterrupt)
+    inside the loop into a falsy-until-hit flag, so the rows done are kept and recorded."""
+
+    def __init__(self) -> None:
+        self.hit = False
+
+    def __bool__(self) -> bool:
+        return self.hit
+
+    def __enter__(self) -> _interruption:
+        return self
+
+    def __exit__(self, kind: type | None, exc: BaseException | None, tb: object) -> bool:
+        self.hit = kind is not None and issubclass(kind, KeyboardInterrupt)
+        return self.hit
 
 
 def _state_reason(t: float, q: np.ndarray, nu: np.ndarray, sim) -> str:

@@ -13,6 +13,7 @@ metric (mean, std, min, max), the share of runs ``ok`` and the share inside ever
 from __future__ import annotations
 
 import itertools
+import math
 import multiprocessing as mp
 import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -23,6 +24,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from auv_mj import limits
+from auv_mj.assembly import check_run_memory
 from auv_mj.metrics import run_metrics, to_jsonable
 from auv_mj.results import DOF_NAMES
 from auv_mj.scenario import Scenario, ScenarioError, load_scenario
@@ -75,6 +78,7 @@ def parse_seeds(text: str) -> list[int]:
         lo, hi = int(m.group(1)), int(m.group(2))
         if hi <= lo:
             raise ValueError(f"expected start < stop in START:STOP, got {text!r}")
+        check_run_count(hi - lo, "seeds")  # before building the list
         return list(range(lo, hi))
     if re.fullmatch(r"\d+(\s*,\s*\d+)*", text):
         seeds = [int(s) for s in text.split(",")]
@@ -94,7 +98,7 @@ def parse_grid(items: Iterable[str]) -> list[tuple[str, list[Any]]]:
         key, sep, raw = item.partition("=")
         key = key.strip()
         try:
-            values = yaml.safe_load(raw) if sep else None
+            values = limits.load_yaml(raw) if sep else None
         except yaml.YAMLError:
             values = None
         if not key or not isinstance(values, list) or not values:
@@ -105,6 +109,13 @@ def parse_grid(items: Iterable[str]) -> list[tuple[str, list[Any]]]:
     return out
 
 
+def check_run_count(n: int, what: str = "runs") -> None:
+    """Refuse more than :data:`auv_mj.limits.MAX_SWEEP_RUNS` (an exact integer count)."""
+    if n > limits.MAX_SWEEP_RUNS:
+        raise ValueError(f"expected at most {limits.MAX_SWEEP_RUNS:,} {what} in a sweep, "
+                         f"got {n:,}")
+
+
 def _yaml_value(value: Any) -> str:
     return yaml.safe_dump(value, default_flow_style=True, width=10_000).strip().removesuffix(
         "\n...").strip()
@@ -113,6 +124,7 @@ def _yaml_value(value: Any) -> str:
 def expand_points(seeds: Sequence[int], grid: Sequence[tuple[str, list[Any]]]) -> list[SweepPoint]:
     """The cartesian product of the grid's values, for every seed (grid order, seeds last)."""
     keys = [k for k, _ in grid]
+    check_run_count(len(seeds) * math.prod(len(values) for _, values in grid), "points")
     combos = itertools.product(*(values for _, values in grid)) if grid else [()]
     points = []
     for combo in combos:
@@ -128,14 +140,24 @@ def point_scenario(path: str | Path, base: Sequence[str], point: SweepPoint) -> 
 
 
 def check_points(path: str | Path, base: Sequence[str], points: Sequence[SweepPoint],
-                 controller_indices: Sequence[int]) -> None:
-    """Validate and prepare every (point, controller) before anything runs or is written."""
+                 controller_indices: Sequence[int], jobs: int = 1) -> None:
+    """Validate and prepare every (point, controller) before anything runs or is written.
+
+    ``base`` is known to be valid, so a malformed override here comes from the grid (key
+    ``--grid``); ``jobs`` runs at once must fit in memory.
+    """
     seen: set[tuple[str, ...]] = set()
     for point in points:
         if point.overrides in seen:  # seeds do not change validity
             continue
         seen.add(point.overrides)
-        sc = point_scenario(path, base, point)
+        try:
+            sc = point_scenario(path, base, point)
+        except ScenarioError as exc:
+            if exc.key != "--set":
+                raise
+            raise ScenarioError(exc.file, "--grid", exc.expected) from None
+        check_run_memory(sc, processes=max(1, jobs))
         tables = sc.reference_table()
         for i in controller_indices:
             prepare(sc, sc.controllers[i], i, tables)

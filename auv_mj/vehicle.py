@@ -27,7 +27,15 @@ COEFFICIENT_SIZES = {"mass_matrix": 6, "linear_damping": 6, "unmodeled": 3, "res
 
 
 class VehicleError(ValueError):
-    """A vehicle file is missing, malformed or lacks a required element."""
+    """A vehicle file is missing, malformed or lacks a required element.
+
+    ``field`` names the override involved (``"hydrodynamics.mass_matrix"``,
+    ``"actuators.limits"``) when the problem is in a value a scenario may set, else None.
+    """
+
+    def __init__(self, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.field = field
 
 
 @dataclass(frozen=True)
@@ -133,7 +141,9 @@ class Vehicle:
         try:
             self.model = mujoco.MjModel.from_xml_string(root.to_xml_string(), root.get_assets())
         except Exception as exc:
-            raise VehicleError(f"{self.path}: MuJoCo cannot compile the model: {exc}") from exc
+            raise VehicleError(f"{self.path}: MuJoCo cannot compile the model: "
+                               f"{' '.join(str(exc).split())}",
+                               field=_compile_error_field(str(exc))) from exc
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.body_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body)
@@ -169,6 +179,10 @@ class Vehicle:
                 raise VehicleError(
                     f"{self.path}: <custom><numeric name=\"{name}\"> with {size} values is required")
             values[name] = np.asarray(el.data, dtype=float)
+            if not np.isfinite(values[name]).all():
+                raise VehicleError(
+                    f"{self.path}: <custom><numeric name=\"{name}\"> must be finite, "
+                    f"got {values[name].tolist()}")
         return HydroCoefficients(**values)
 
     def _apply_inertia(self, root: mjcf.RootElement, body: str, c: HydroCoefficients) -> None:
@@ -179,7 +193,8 @@ class Vehicle:
         if el is None or el.inertial is None:
             raise VehicleError(f"{self.path}: body {body!r} with an <inertial> is required")
         if np.any(c.mass_matrix <= 0):
-            raise VehicleError(f"{self.path}: mass_matrix entries must be positive")
+            raise VehicleError(f"{self.path}: mass_matrix entries must be positive",
+                               field="hydrodynamics.mass_matrix")
         for name, values in (
             ("mass_matrix", c.mass_matrix), ("linear_damping", c.linear_damping),
             ("unmodeled", c.unmodeled), ("restoring", c.restoring),
@@ -204,6 +219,9 @@ class Vehicle:
                 g = gain if gain is not None else 1.0
                 if lo_hi is None:
                     cr = a.ctrlrange if a.ctrlrange is not None else a.dclass.general.ctrlrange
+                    if cr is None:
+                        raise VehicleError(f"actuator {a.name!r} has no ctrlrange to scale by "
+                                           "the gain; every actuator needs a ctrlrange")
                     lo_hi = (cr[0] * 1.0, cr[1] * 1.0)
                 # u_a = sat(l tau) = l * clip(tau, B_m / l, B_M / l) for l > 0
                 a.ctrlrange = [lo_hi[0] / g, lo_hi[1] / g]
@@ -218,6 +236,16 @@ class Vehicle:
         if sid < 0 or m.sensor_type[sid] != kind or m.sensor_objid[sid] != self.nav_site_id:
             raise VehicleError(f"{self.path}: sensor {name!r} ({kind.name}) on site 'nav' required")
         return int(m.sensor_adr[sid])
+
+
+def _compile_error_field(message: str) -> str | None:
+    """The override a MuJoCo compile error is about (by its wording), or None."""
+    text = message.lower()
+    if "mass" in text or "inertia" in text:
+        return "hydrodynamics.mass_matrix"
+    if "ctrlrange" in text or "gain" in text:
+        return "actuators.limits"
+    return None
 
 
 def add_path_markers(root: mjcf.RootElement, points: np.ndarray, max_markers: int = 200,

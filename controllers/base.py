@@ -175,7 +175,13 @@ def make_controller(name: str, params: Mapping[str, Any] | None = None) -> Contr
     Unknown parameter names raise :class:`ControllerParameterError`.
     """
     cls = controller_class(name)
-    return cls(**dict(params or {}))
+    params = dict(params or {})
+    for key in params:
+        # cls(self=...) or cls(**{1: ...}) would be a TypeError before any parameter check
+        if not isinstance(key, str) or not key.isidentifier() or key == "self":
+            raise ControllerParameterError(
+                f"{name}: {key!r} is not a parameter name", parameter=str(key))
+    return cls(**params)
 
 
 # --- parameter parsing shared by the built-in controllers ---------------------------------
@@ -196,6 +202,8 @@ class ParameterSpec:
     integer: bool = False
     choices: tuple[str, ...] | None = None
     doc: str = ""
+    maximum: float | None = None
+    """Largest admissible value (every element), e.g. a size that is allocated."""
 
 
 def parse_parameters(
@@ -244,7 +252,13 @@ def _convert_parameter(controller: str, name: str, spec: ParameterSpec, value: A
         value = int(value)
         if (spec.positive and value <= 0) or (spec.nonnegative and value < 0):
             raise ControllerParameterError(f"{where} must be positive, got {value}")
+        if spec.maximum is not None and value > spec.maximum:
+            raise ControllerParameterError(f"{where} must be <= {spec.maximum:g}, got {value}")
         return value
+    if _holds_bool(value):
+        raise ControllerParameterError(
+            f"{where} must be numeric, got the boolean {value!r} (YAML reads yes/no/on/off as "
+            "booleans)")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -265,8 +279,19 @@ def _convert_parameter(controller: str, name: str, spec: ParameterSpec, value: A
         raise ControllerParameterError(f"{where} must be > 0, got {value!r}")
     if spec.nonnegative and np.any(arr < 0):
         raise ControllerParameterError(f"{where} must be >= 0, got {value!r}")
+    if spec.maximum is not None and np.any(arr > spec.maximum):
+        raise ControllerParameterError(f"{where} must be <= {spec.maximum:g}, got {value!r}")
     if spec.size is None:
         return float(arr)
     arr = arr.copy()
     arr.flags.writeable = False
     return arr
+
+
+def _holds_bool(value: Any) -> bool:
+    """True for a boolean or a (nested) list holding one: never read as 0/1."""
+    if isinstance(value, bool | np.bool_):
+        return True
+    if isinstance(value, list | tuple):
+        return any(_holds_bool(v) for v in value)
+    return isinstance(value, np.ndarray) and value.dtype == bool

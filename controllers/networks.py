@@ -254,6 +254,8 @@ class SigmoidNetwork:
 
 #: Number of NN inputs of both controllers (nu_hat, z_df, z_df', q_meas, tau: 5 x 6).
 N_INPUTS = 30
+#: Largest number of hidden units ``Nh`` accepted.
+MAX_HIDDEN_UNITS = 1000
 #: What the tau slot of the NN input holds: the previous unsaturated command (default,
 #: the paper's tau), the previous applied (saturated) command, or zeros ("without
 #: saturation compensation", digest §11.4).
@@ -263,7 +265,9 @@ NN_TAU_INPUTS = ("command", "applied", "none")
 def network_parameters() -> dict[str, ParameterSpec]:
     """Parameter declarations of the NN shared by ``ppc_nn`` and ``nppofc`` (digest §8)."""
     return {
-        "Nh": ParameterSpec(5, integer=True, positive=True, doc="hidden units Nh"),
+        # bounded: F_hat (31, Nh) and S_hat (Nh + 1, 6) are allocated and updated per step
+        "Nh": ParameterSpec(5, integer=True, positive=True, maximum=MAX_HIDDEN_UNITS,
+                            doc="hidden units Nh"),
         "Gamma_s": ParameterSpec(1.5, positive=True, doc="S_hat adaptation gain, eq. (28)"),
         "Gamma_f": ParameterSpec(1.0, positive=True, doc="F_hat adaptation gain, eq. (29)"),
         "delta_s": ParameterSpec(0.6, nonnegative=True, doc="S_hat leakage delta_s"),
