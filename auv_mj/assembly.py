@@ -22,6 +22,7 @@ from auv_mj.vehicle import Vehicle, VehicleError, VehicleOverrides
 from controllers.base import (
     Controller,
     ControllerParameterError,
+    ReferenceSample,
     Task,
     controller_class,
     make_controller,
@@ -165,6 +166,22 @@ def check_initial_state(scenario: Scenario) -> None:
                             f"{b.velocity:g}, got {v:.6g}")
 
 
+def check_first_command(scenario: Scenario, controller: Controller, entry: ControllerEntry,
+                        index: int, ref0: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
+    """The command at t = 0 (noise-free pose) must be finite: a non-finite one follows from
+    the input alone (parameters, envelope, initial state), so it is bad input, not a run
+    that diverged. :func:`simulate` resets the controller again before its first step."""
+    with np.errstate(all="ignore"):
+        tau = np.asarray(controller.step(0.0, scenario.initial_pose.copy(),
+                                         ReferenceSample(*(np.array(r) for r in ref0))))
+    if tau.shape != (6,) or not np.isfinite(tau).all():
+        raise ScenarioError(
+            scenario.source, f"controllers.{index}",
+            f"controller {entry.label!r} gives a non-finite first command {tau.tolist()} at "
+            f"t = 0 from the noise-free initial pose: its parameters, the performance "
+            f"envelope or the initial state are out of its range")
+
+
 def make_task(scenario: Scenario, plant: Plant, q0_meas: np.ndarray) -> Task:
     """The :class:`Task` a controller is reset with for this scenario and plant."""
     v = plant.vehicle
@@ -195,6 +212,7 @@ def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
         controller = make_controller(entry.name, entry.params)
         controller.reset(make_task(scenario, plant, scenario.initial_pose))
         telemetry = {k: np.shape(v) for k, v in controller.telemetry().items()}
+        check_first_command(scenario, controller, entry, index, (q_d[0], dq_d[0], ddq_d[0]))
     except ControllerParameterError as exc:
         sub = f".params.{exc.parameter}" if exc.parameter else ".params"
         raise ScenarioError(scenario.source, key + sub, str(exc)) from None

@@ -35,6 +35,8 @@ import yaml
 
 #: Largest scenario file read (bytes). Shipped scenarios are ~2 KB.
 MAX_SCENARIO_BYTES = 1 << 20
+#: Largest vehicle (MJCF) file read (bytes). The shipped one is ~5 KB.
+MAX_MODEL_BYTES = 16 << 20
 #: Deepest nesting of a YAML document (sequences and mappings, aliases expanded).
 MAX_YAML_DEPTH = 40
 #: Most nodes of a YAML document once every alias is expanded ("billion laughs").

@@ -845,10 +845,18 @@ def _resolve_model(value: str, base: Path, file: str | Path) -> Path:
     tried: list[Path] = []
     if not any(sep in value for sep in ("/", "\\")) and not value.endswith(".xml"):
         tried.append(MODELS_DIR / f"{value}.xml")
-    p = Path(value).expanduser()
+    try:
+        p = Path(value).expanduser()
+    except RuntimeError:  # '~nosuchuser/...': no home directory to expand
+        p = Path(value)
     tried.append(p if p.is_absolute() else base.resolve() / p)
     for candidate in tried:
         if candidate.is_file():
+            size = candidate.stat().st_size
+            if size > limits.MAX_MODEL_BYTES:
+                raise ScenarioError(file, "vehicle.model",
+                                    f"expected an MJCF file of at most {limits.MAX_MODEL_BYTES} "
+                                    f"bytes, {candidate} has {size}")
             return candidate.resolve()
     names = ", ".join(str(c) for c in tried)
     raise ScenarioError(
