@@ -604,7 +604,8 @@ class Scenario(_Model):
         if self.sensors.rate is None:
             return 1
         period = self.simulation.control_period if period is None else period
-        return max(1, round(1.0 / self.sensors.rate / period))
+        periods = math.ceil(self.simulation.duration / period)  # bounded by limits.MAX_STEPS
+        return limits.hold_steps(self.sensors.rate, period, periods)
 
     def performance_spec(self) -> PerformanceSpec:
         """The prescribed envelope every controller is checked against."""

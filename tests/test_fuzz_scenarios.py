@@ -16,9 +16,10 @@ always runs the same examples; ``HYPOTHESIS_PROFILE=fuzz`` runs thousands of ran
 
     HYPOTHESIS_PROFILE=fuzz .venv/bin/python -m pytest -q tests/test_fuzz_scenarios.py
 
-In the CI profile durations are first capped at 2 s (the preparation tabulates the
-reference over the whole run, which dominates the time of an example); the fuzz profile
-mutates the files as shipped.
+Durations are first capped at 2 s (before mutating): the preparation tabulates the
+reference over the whole run, which would otherwise dominate an example (the virtual
+reference vehicle is integrated step by step). ``FUZZ_EXAMPLES=N`` sets the number of
+examples of the fuzz profile (default 3000).
 """
 
 from __future__ import annotations
@@ -48,13 +49,14 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                            HealthCheck.function_scoped_fixture], print_blob=True)
 settings.register_profile(
-    "fuzz", max_examples=3000, deadline=None,
+    "fuzz", max_examples=int(os.environ.get("FUZZ_EXAMPLES", "3000")), deadline=None,
+    database=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                            HealthCheck.function_scoped_fixture], print_blob=True)
 PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "hostile-ci")
 if PROFILE not in ("hostile-ci", "fuzz"):
     PROFILE = "hostile-ci"
-CI_DURATION_CAP = 2.0
+DURATION_CAP = 2.0
 
 #: A dotted key (``simulation.dt``, ``controllers.1.params.k3``) or one of the loader's
 #: non-key places (the file itself, the top level, a YAML line, a malformed --set).
@@ -121,9 +123,8 @@ def mutants(draw) -> tuple[str, dict]:
     """(shipped file name, mutated mapping)."""
     name = draw(st.sampled_from(sorted(SHIPPED)))
     data = copy.deepcopy(SHIPPED[name])
-    if PROFILE == "hostile-ci":
-        sim = data["simulation"]
-        sim["duration"] = min(float(sim["duration"]), CI_DURATION_CAP)
+    sim = data["simulation"]
+    sim["duration"] = min(float(sim["duration"]), DURATION_CAP)
     for _ in range(draw(st.integers(1, 3))):
         path = draw(st.sampled_from(_paths(data)))
         target = _get(data, path)
