@@ -881,7 +881,10 @@ def scenario_from_dict(
             source, "<top level>",
             f"expected a mapping of scenario sections, got {type(data).__name__}",
         )
-    data = _deep_copy(data)
+    try:
+        data = _deep_copy(data)
+    except ValueError as exc:  # a recursive or exponentially shared mapping (Python API)
+        raise ScenarioError(source, "<top level>", str(exc)) from None
     for text in overrides:
         _apply_override(data, text, source)
     try:
@@ -898,11 +901,18 @@ def scenario_from_dict(
     return scenario
 
 
-def _deep_copy(value: Any) -> Any:
+def _deep_copy(value: Any, depth: int = 0, count: list[int] | None = None) -> Any:
+    # bounded like a YAML document (limits.MAX_YAML_DEPTH, MAX_YAML_NODES), so a recursive
+    # or exponentially shared mapping given to scenario_from_dict is refused, not expanded
+    count = [0] if count is None else count
+    count[0] += 1
+    if depth > limits.MAX_YAML_DEPTH or count[0] > limits.MAX_YAML_NODES:
+        raise ValueError(f"expected a mapping nested at most {limits.MAX_YAML_DEPTH} levels "
+                         f"with at most {limits.MAX_YAML_NODES} values (recursive?)")
     if isinstance(value, dict):
-        return {k: _deep_copy(v) for k, v in value.items()}
+        return {k: _deep_copy(v, depth + 1, count) for k, v in value.items()}
     if isinstance(value, list):
-        return [_deep_copy(v) for v in value]
+        return [_deep_copy(v, depth + 1, count) for v in value]
     return value
 
 

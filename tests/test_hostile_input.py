@@ -401,3 +401,17 @@ def test_interrupt_inside_the_loop_keeps_the_rows_done(tmp_path, capsys, monkeyp
     with np.load(out / "pid.npz") as z:
         assert len(z["t"]) == 100 and np.isfinite(z["q"]).all()
     assert (out / "comparison.rrd").is_file() and not (out / "openloop.npz").exists()
+
+
+def test_recursive_or_shared_mapping_given_to_the_python_api_is_refused():
+    from auv_mj.scenario import ScenarioError, scenario_from_dict
+
+    loop: dict = {}
+    loop["a"] = loop
+    level: list = ["lol"]
+    for _ in range(12):  # 10^12 values once expanded, a few bytes shared
+        level = [level] * 10
+    for data in (loop, {"name": level}):
+        with pytest.raises(ScenarioError) as info:
+            scenario_from_dict(data)
+        assert info.value.key == "<top level>"
