@@ -33,11 +33,14 @@ from typing import Any
 
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from auv_mj.scenario import ScenarioError, scenario_from_dict
+
+# degenerate but accepted inputs (a tiny envelope) make controllers divide by ~0 at reset
+pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO_DIR = REPO / "scenarios"
@@ -156,9 +159,42 @@ def mutants(draw) -> tuple[str, dict]:
     return name, data
 
 
+def _one_point(name: str, path: tuple, value: Any) -> tuple[str, dict]:
+    """A shipped file with one value replaced (the issue's one-point mutants)."""
+    data = copy.deepcopy(SHIPPED[name])
+    data["simulation"]["duration"] = min(float(data["simulation"]["duration"]), DURATION_CAP)
+    return name, _set(data, path, value)
+
+
+#: Mutants that once crashed, always run first (the issue's examples).
+REGRESSIONS = [
+    _one_point("quick_pid.yaml", ("initial", "pose", 5), "1e400deg"),
+    _one_point("paper_nominal.yaml", ("disturbances", "kinematic", "frequency"), 1.0e308),
+    _one_point("paper_nominal_virtual_reference.yaml", ("reference", "initial", 5), "1e400deg"),
+    _one_point("quick_pid.yaml", ("controllers", 0, "label"), "world"),
+    _one_point("quick_pid.yaml", ("controllers", 1, "label"), "x" * 300),
+    _one_point("paper_nominal.yaml", ("simulation", "duration"), 1.0e308),
+    _one_point("paper_nominal.yaml", ("simulation", "dt"), 1.0e-300),
+    _one_point("paper_noise.yaml", ("sensors", "rate"), 1.0e-320),
+    _one_point("paper_nominal.yaml", ("controllers", 0, "params"), {"Nh": 10**12}),
+    _one_point("paper_nominal.yaml", ("controllers", 0, "params"), {"k3": False}),
+    _one_point("quick_pid.yaml", ("controllers", 0, "params"), {"self": 1}),
+    _one_point("quick_pid.yaml", ("vehicle", "hydrodynamics"),
+               {"mass_matrix": [25, 1e-30, 30, 22.5, 22.5, 15]}),
+    _one_point("paper_nominal.yaml", ("performance", "rate"), [1e300] * 6),
+]
+
+
 # ----------------------------------------------------------------------------- property
 
+def _with_regressions(test):
+    for case in reversed(REGRESSIONS):
+        test = example(case)(test)
+    return test
+
+
 @settings(settings.get_profile(PROFILE))
+@_with_regressions
 @given(mutants())
 def test_mutant_is_valid_and_prepares_or_is_refused_with_a_dotted_key(tmp_path_factory, case):
     name, data = case
