@@ -105,6 +105,8 @@ def parse_grid(items: Iterable[str]) -> list[tuple[str, list[Any]]]:
             raise ValueError(f"expected KEY=[V1, V2, ...] (a YAML list), got {item!r}")
         if key == "simulation.seed":
             raise ValueError("sweep seeds with --seeds, not --grid simulation.seed")
+        if key in (k for k, _ in out):
+            raise ValueError(f"expected each key once, got {key!r} twice (join the lists)")
         out.append((key, values))
     return out
 

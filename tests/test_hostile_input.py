@@ -142,6 +142,9 @@ CASES: dict[str, Case] = {
         ["sweep", QUICK, *SHORT, "--seeds", "0:1000",
          "--grid", f"sensors.pose_noise_std=[{', '.join(['0'] * 1000)}]"],
         expect=("--grid: expected at most 100,000 points",)),
+    "sweep_grid_key_twice": Case(
+        ["sweep", QUICK, *SHORT, "--grid", "sensors.rate=[10]", "--grid", "sensors.rate=[20]"],
+        expect=("--grid: expected each key once",)),
     "sweep_jobs": Case(["sweep", QUICK, *SHORT, "--jobs", "100000"],
                        expect=("--jobs: expected a count in 1..256",)),
     "memory_preflight": Case(
