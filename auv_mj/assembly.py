@@ -12,9 +12,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from auv_mj import limits
 from auv_mj.environment import Environment, KinematicDisturbance, WrenchDisturbance
 from auv_mj.plant import Plant
-from auv_mj.results import DOF_NAMES
+from auv_mj.results import DOF_NAMES, RunArrays
 from auv_mj.scenario import ControllerEntry, Scenario, ScenarioError
 from auv_mj.sensors import RandomStreams
 from auv_mj.thrusters import ThrusterError
@@ -22,6 +23,7 @@ from auv_mj.vehicle import Vehicle, VehicleError, VehicleOverrides
 from controllers.base import (
     Controller,
     ControllerParameterError,
+    ReferenceSample,
     Task,
     controller_class,
     make_controller,
@@ -79,9 +81,9 @@ def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None) ->
     try:
         vehicle = Vehicle(scenario.model_path, overrides)
     except VehicleError as exc:
-        raise ScenarioError(scenario.source, "vehicle.model", str(exc)) from None
+        raise ScenarioError(scenario.source, vehicle_error_key(scenario, exc), str(exc)) from None
     rate = scenario.sensors.rate
-    hold = sim.control_every if rate is None else max(1, round(1.0 / (rate * sim.dt)))
+    hold = sim.control_every if rate is None else limits.hold_steps(rate, sim.dt, sim.n_steps)
     weights = allocation_weights(scenario)
     try:
         plant = Plant(vehicle, environment_of(scenario), dt=sim.dt,
@@ -89,6 +91,8 @@ def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None) ->
                       noise_hold_steps=hold, allocation_weights=weights)
     except ThrusterError as exc:
         raise ScenarioError(scenario.source, "vehicle.model", str(exc)) from None
+    except VehicleError as exc:  # raised by the hydrodynamics (density, sparse mass matrix)
+        raise ScenarioError(scenario.source, vehicle_error_key(scenario, exc), str(exc)) from None
     if weights is not None and plant.allocator is None:
         raise ScenarioError(scenario.source, "vehicle.allocation.weights",
                             f"vehicle {scenario.vehicle.model!r} has six generalized actuators "
@@ -102,6 +106,50 @@ def allocation_weights(scenario: Scenario) -> np.ndarray | None:
     if alloc is None or alloc.weights is None:
         return None
     return np.asarray(alloc.weights, dtype=float)
+
+
+def vehicle_error_key(scenario: Scenario, exc: VehicleError) -> str:
+    """The scenario key to blame for a vehicle error: the override of the coefficient or
+    actuator setting it names when the scenario sets it, else ``vehicle.model`` (the file)."""
+    field = getattr(exc, "field", None)
+    v = scenario.vehicle
+    if field is not None:
+        section, _, name = field.partition(".")
+        part = getattr(v, section, None)
+        if part is not None and getattr(part, name, None) is not None:
+            return f"vehicle.{field}"
+    return "vehicle.model"
+
+
+def run_memory_bytes(scenario: Scenario, runs: int = 1,
+                     telemetry_shapes: dict[str, tuple[int, ...]] | None = None,
+                     with_nu_hat: bool = True) -> int:
+    """Bytes the arrays of ``runs`` runs of ``scenario`` take at once (Python ints).
+
+    The reference tables ``q_d, dq_d, ddq_d`` and the time grid (N + 1 rows) with as much
+    again for their temporaries, plus per run the preallocated :class:`RunArrays` and
+    the loop's scratch columns (time grid and the two envelope bounds).
+    """
+    n = scenario.simulation.n_steps
+    tables = 2 * limits.array_bytes((n + 1, 3 * 6 + 1))
+    scratch = limits.array_bytes((n,), (n, 6), (n, 6))
+    per_run = RunArrays.bytes_needed(n, telemetry_shapes, with_nu_hat) + scratch
+    return tables + runs * per_run
+
+
+def check_run_memory(scenario: Scenario, runs: int = 1, processes: int = 1,
+                     telemetry_shapes: dict[str, tuple[int, ...]] | None = None,
+                     with_nu_hat: bool = True) -> None:
+    """Refuse (key ``simulation.duration``) a run whose preallocated arrays cannot fit in
+    the available memory (:func:`auv_mj.limits.available_memory`), before any is made."""
+    needed = processes * run_memory_bytes(scenario, runs, telemetry_shapes, with_nu_hat)
+    n = scenario.simulation.n_steps
+    what = f"{n:,} steps" + (f" x {runs} runs" if runs > 1 else "") + (
+        f" x {processes} processes" if processes > 1 else "")
+    try:
+        limits.check_memory(needed, what)
+    except ValueError as exc:
+        raise ScenarioError(scenario.source, "simulation.duration", str(exc)) from None
 
 
 def check_initial_envelope(scenario: Scenario, entry: ControllerEntry, index: int,
@@ -138,6 +186,22 @@ def check_initial_state(scenario: Scenario) -> None:
                             f"{b.velocity:g}, got {v:.6g}")
 
 
+def check_first_command(scenario: Scenario, controller: Controller, entry: ControllerEntry,
+                        index: int, ref0: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
+    """The command at t = 0 (noise-free pose) must be finite: a non-finite one follows from
+    the input alone (parameters, envelope, initial state), so it is bad input, not a run
+    that diverged. :func:`simulate` resets the controller again before its first step."""
+    with np.errstate(all="ignore"):
+        tau = np.asarray(controller.step(0.0, scenario.initial_pose.copy(),
+                                         ReferenceSample(*(np.array(r) for r in ref0))))
+    if tau.shape != (6,) or not np.isfinite(tau).all():
+        raise ScenarioError(
+            scenario.source, f"controllers.{index}",
+            f"controller {entry.label!r} gives a non-finite first command {tau.tolist()} at "
+            f"t = 0 from the noise-free initial pose: its parameters, the performance "
+            f"envelope or the initial state are out of its range")
+
+
 def make_task(scenario: Scenario, plant: Plant, q0_meas: np.ndarray) -> Task:
     """The :class:`Task` a controller is reset with for this scenario and plant.
 
@@ -160,6 +224,7 @@ def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
     """
     key = f"controllers.{index}"
     if tables is None:
+        check_run_memory(scenario)
         tables = scenario.reference_table()
     q_d, dq_d, ddq_d = tables
     if not (np.isfinite(q_d).all() and np.isfinite(dq_d).all() and np.isfinite(ddq_d).all()):
@@ -170,9 +235,13 @@ def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
     try:
         controller = make_controller(entry.name, entry.params)
         controller.reset(make_task(scenario, plant, scenario.initial_pose))
+        telemetry = {k: np.shape(v) for k, v in controller.telemetry().items()}
+        check_first_command(scenario, controller, entry, index, (q_d[0], dq_d[0], ddq_d[0]))
     except ControllerParameterError as exc:
         sub = f".params.{exc.parameter}" if exc.parameter else ".params"
         raise ScenarioError(scenario.source, key + sub, str(exc)) from None
     except KeyError as exc:
         raise ScenarioError(scenario.source, f"{key}.name", str(exc)) from None
+    with_nu_hat = telemetry.pop("nu_hat", None) is not None
+    check_run_memory(scenario, telemetry_shapes=telemetry, with_nu_hat=with_nu_hat)
     return PreparedRun(entry, controller, plant, q_d, dq_d, ddq_d)
