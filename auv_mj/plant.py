@@ -24,6 +24,7 @@ from auv_mj.frames import euler_zyx_to_quat, quat_to_euler_zyx, unwrap_near
 from auv_mj.hydrodynamics import Hydrodynamics
 from auv_mj.sensors import PoseSensor, RandomStreams
 from auv_mj.vehicle import Vehicle
+from auv_mj.water import WaterField, displaced_volume
 
 _FATAL_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                    mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)
@@ -44,11 +45,16 @@ class Plant:
     streams : RandomStreams
         Source of the sensor noise stream (``"pose_noise"``).
     noise_hold_steps : a noise sample is held for this many measurements.
+    water : WaterField or None
+        The moving water (currents, waves); None (the default) skips all water work, so the
+        plant is then exactly the still-water one. See :mod:`auv_mj.water` for the
+        relative-velocity form it switches on.
     """
 
     def __init__(self, vehicle: Vehicle, environment: Environment | None = None,
                  dt: float = 1e-3, noise_std: np.ndarray | None = None,
-                 streams: RandomStreams | None = None, noise_hold_steps: int = 1) -> None:
+                 streams: RandomStreams | None = None, noise_hold_steps: int = 1,
+                 water: WaterField | None = None) -> None:
         self.vehicle = vehicle
         self.model, self.data = vehicle.model, vehicle.data
         self.model.opt.timestep = float(dt)
@@ -63,6 +69,11 @@ class Plant:
         self._bid = vehicle.body_id
         self._truth_prev = [0.0, 0.0, 0.0]
         self.t = 0.0
+        self.water = water
+        #: water velocity at the vehicle used by the last :meth:`begin_step` (NED, m/s)
+        self.water_velocity = np.zeros(3)
+        if water is not None:
+            self._init_water()
         self.pose_sensor: PoseSensor
         self.reset(np.zeros(6), np.zeros(6))
 
@@ -132,12 +143,17 @@ class Plant:
     def begin_step(self) -> None:
         """First half of a step: dynamics quantities of the current state and custom forces."""
         m, d = self.model, self.data
+        if self.water is not None:
+            self._sample_water()  # opt.wind must be set before mj_step1 (fluid forces)
         mujoco.mj_step1(m, d)
         R = d.xmat[self._bid].tolist()
         self.hydro.inject_added_mass(d, R)
         mujoco.mj_factorM(m, d)
         nu = self._nu(R)
-        f = self.hydro.body_wrench(nu, R)
+        if self.water is None:
+            f = self.hydro.body_wrench(nu, R)
+        else:
+            f = self._water_wrench(nu, R)
         dyn = self.environment.dynamic
         if dyn is not None:
             for i, x in enumerate(dyn.value(self.t, nu)):
@@ -145,6 +161,55 @@ class Plant:
         d.qfrc_applied[:] = [R[0] * f[0] + R[1] * f[1] + R[2] * f[2],
                              R[3] * f[0] + R[4] * f[1] + R[5] * f[2],
                              R[6] * f[0] + R[7] * f[1] + R[8] * f[2], f[3], f[4], f[5]]
+
+    # -- moving water (auv_mj.water: equations and derivation) -------------------------
+    def _init_water(self) -> None:
+        m = self.model
+        self._volume_rho = displaced_volume(m) * m.opt.density
+        cb = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "cb")
+        self._cb = [float(x) for x in m.site_pos[cb]] if cb >= 0 else [0.0, 0.0, 0.0]
+        self._a_path = [0.0, 0.0, 0.0]
+        self._a_fluid = [0.0, 0.0, 0.0]
+
+    def _sample_water(self) -> None:
+        """The field at the vehicle's origin now; ``opt.wind`` for MuJoCo's fluid model."""
+        d = self.data
+        x, y, z = d.qpos[0:3].tolist()
+        vx, vy, vz = d.qvel[0:3].tolist()
+        kin = self.environment.kinematic
+        if kin is not None:  # the drift δ moves the vehicle through the water too
+            dx, dy, dz = kin.value(self.t)[:3]
+            vx, vy, vz = vx + dx, vy + dy, vz + dz
+        v, _, self._a_path, self._a_fluid = self.water.sample([x, y, z], [vx, vy, vz], self.t)
+        self.water_velocity[:] = v
+        self.model.opt.wind[:] = v
+
+    def _water_wrench(self, nu: list[float], R: list[float]) -> list[float]:
+        """Custom terms at ``nu_r = nu - [R^T v_c; 0]`` plus the water-acceleration terms."""
+        wx, wy, wz = self.water_velocity.tolist()
+        nu_r = [nu[0] - (R[0] * wx + R[3] * wy + R[6] * wz),
+                nu[1] - (R[1] * wx + R[4] * wy + R[7] * wz),
+                nu[2] - (R[2] * wx + R[5] * wy + R[8] * wz), nu[3], nu[4], nu[5]]
+        f = self.hydro.body_wrench(nu_r, R)  # -D nu_r + H(nu_r) - g + M_A (w x v_r)
+        ax, ay, az = self._a_path
+        a0, a1, a2 = self.hydro.ma
+        f[0] += a0 * (R[0] * ax + R[3] * ay + R[6] * az)  # + M_A R^T a_path
+        f[1] += a1 * (R[1] * ax + R[4] * ay + R[7] * az)
+        f[2] += a2 * (R[2] * ax + R[5] * ay + R[8] * az)
+        rv = self._volume_rho
+        if rv > 0.0:  # Froude-Krylov rho V a_fluid at the centre of buoyancy
+            ax, ay, az = self._a_fluid
+            fx = rv * (R[0] * ax + R[3] * ay + R[6] * az)
+            fy = rv * (R[1] * ax + R[4] * ay + R[7] * az)
+            fz = rv * (R[2] * ax + R[5] * ay + R[8] * az)
+            cx, cy, cz = self._cb
+            f[0] += fx
+            f[1] += fy
+            f[2] += fz
+            f[3] += cy * fz - cz * fy
+            f[4] += cz * fx - cx * fz
+            f[5] += cx * fy - cy * fx
+        return f
 
     def end_step(self, tau: np.ndarray) -> None:
         """Second half: apply the command ``tau`` (6,), integrate, apply the drift δ."""
