@@ -18,6 +18,13 @@ from auv_mj.results import DOF_NAMES
 from auv_mj.scenario import ControllerEntry, Scenario, ScenarioError
 from auv_mj.sensors import RandomStreams
 from auv_mj.vehicle import Vehicle, VehicleError, VehicleOverrides
+from auv_mj.water import (
+    GaussMarkovProcess,
+    PowerLawProfile,
+    TableProfile,
+    WaterField,
+    WaveComponents,
+)
 from controllers.base import (
     Controller,
     ControllerParameterError,
@@ -66,6 +73,44 @@ def environment_of(scenario: Scenario) -> Environment:
     return Environment(kin, dyn)
 
 
+def water_of(scenario: Scenario, streams: RandomStreams) -> WaterField | None:
+    """The scenario's moving water (``disturbances.current``/``sea_state``), or None.
+
+    Random parts draw from their own named streams: ``current_speed``,
+    ``current_direction`` and ``sea_state`` (independent of ``pose_noise``).
+    """
+    d = scenario.disturbances
+    cur, sea = d.current, d.sea_state
+    if cur is None and sea is None:
+        return None
+    constant = speed = direction = profile = waves = None
+    heading = vertical = 0.0
+    if cur is not None:
+        if cur.constant is not None:
+            c = cur.constant
+            constant = (c.speed, c.direction, c.vertical_angle)
+        if cur.gauss_markov is not None:
+            g = cur.gauss_markov
+            speed = GaussMarkovProcess(g.mean, g.mu, g.sigma, g.min, g.max, g.step,
+                                       streams.stream("current_speed"), g.initial)
+            heading, vertical = g.direction, g.vertical_angle
+            if g.direction_sigma > 0:
+                direction = GaussMarkovProcess(
+                    g.direction, g.direction_mu, g.direction_sigma, g.direction_min,
+                    g.direction_max, g.step, streams.stream("current_direction"))
+        if cur.profile is not None:
+            p = cur.profile
+            if p.depths is not None:
+                profile = TableProfile(np.array(p.depths), np.array(p.factors))
+            else:
+                profile = PowerLawProfile(p.water_depth, p.exponent)
+    if sea is not None:
+        waves = WaveComponents.from_jonswap(sea.significant_height, sea.peak_period, sea.gamma,
+                                            sea.direction, sea.components,
+                                            streams.stream("sea_state"))
+    return WaterField(constant, speed, direction, heading, vertical, profile, waves)
+
+
 def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None) -> Plant:
     """Compile the scenario's vehicle and wrap it with its environment and sensors.
 
@@ -81,8 +126,9 @@ def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None) ->
         raise ScenarioError(scenario.source, "vehicle.model", str(exc)) from None
     rate = scenario.sensors.rate
     hold = sim.control_every if rate is None else max(1, round(1.0 / (rate * sim.dt)))
+    streams = RandomStreams(sim.seed)
     return Plant(vehicle, environment_of(scenario), dt=sim.dt, noise_std=scenario.noise_std(),
-                 streams=RandomStreams(sim.seed), noise_hold_steps=hold)
+                 streams=streams, noise_hold_steps=hold, water=water_of(scenario, streams))
 
 
 def check_initial_envelope(scenario: Scenario, entry: ControllerEntry, index: int,

@@ -34,6 +34,8 @@ class RunArrays:
     u_applied : (N, 6) thrust applied by MuJoCo's actuators (after saturation).
     lower, upper : (N, 6) prescribed envelope bounds on the error ``q - q_ref``.
     nu_hat : (N, 6) or None, the controller's velocity estimate.
+    current : (N, 3) or None, the water velocity at the vehicle (NED, m/s: current plus
+        wave orbital velocity; only when the scenario has moving water).
     telemetry : name -> (N, ...) array, the controller's other telemetry.
     """
 
@@ -49,11 +51,12 @@ class RunArrays:
     nu_hat: np.ndarray | None = None
     telemetry: dict[str, np.ndarray] = field(default_factory=dict)
     n: int = 0
+    current: np.ndarray | None = None
 
     @classmethod
     def allocate(
         cls, steps: int, telemetry_shapes: dict[str, tuple[int, ...]] | None = None,
-        with_nu_hat: bool = False,
+        with_nu_hat: bool = False, with_current: bool = False,
     ) -> RunArrays:
         """Allocate arrays for ``steps`` rows, filled with NaN (unwritten rows stay NaN)."""
 
@@ -67,6 +70,7 @@ class RunArrays:
             t=np.full(steps, np.nan), q=six(), nu=six(), q_meas=six(), q_ref=six(),
             tau_cmd=six(), u_applied=six(), lower=six(), upper=six(),
             nu_hat=six() if with_nu_hat else None, telemetry=tel,
+            current=np.full((steps, 3), np.nan) if with_current else None,
         )
 
     @property
@@ -85,6 +89,8 @@ class RunArrays:
         }
         if self.nu_hat is not None:
             out["nu_hat"] = self.nu_hat[:n]
+        if self.current is not None:
+            out["current"] = self.current[:n]
         for k, v in self.telemetry.items():
             out[f"telemetry_{k}"] = v[:n]
         return out

@@ -416,11 +416,150 @@ class DynamicDisturbance(_Model):
     waves: list[Wave] = Field(default_factory=list)
 
 
+#: Largest current speed a scenario may ask for (m/s): beyond any ocean current.
+MAX_CURRENT_SPEED = 10.0
+SpeedFloat = Annotated[float, BeforeValidator(parse_number), Field(ge=0, le=MAX_CURRENT_SPEED)]
+VerticalAngle = Annotated[float, BeforeValidator(parse_angle),
+                          Field(ge=-math.pi / 2, le=math.pi / 2)]
+
+
+class ConstantCurrent(_Model):
+    """A uniform current flowing *toward* ``direction`` (from north, NED), see ``auv_mj.water``."""
+
+    speed: SpeedFloat
+    """m/s."""
+    direction: Angle = 0.0
+    """Heading the water flows toward (rad, or ``"90deg"``)."""
+    vertical_angle: VerticalAngle = 0.0
+    """Angle below the horizontal (positive: flowing downward), rad."""
+
+
+class GaussMarkovCurrent(_Model):
+    """``X_dot + mu (X - mean) = w`` for the speed (and optionally the heading), clamped.
+
+    ``sigma`` is the white-noise intensity (m/s per sqrt(s)); the process is sampled every
+    ``step`` s by its exact discretisation and interpolated linearly in between.
+    """
+
+    mean: SpeedFloat
+    """Mean speed, m/s."""
+    mu: Annotated[float, BeforeValidator(parse_number), Field(ge=0, le=1000)]
+    """Inverse correlation time, 1/s (0: random walk)."""
+    sigma: Annotated[float, BeforeValidator(parse_number), Field(ge=0, le=MAX_CURRENT_SPEED)]
+    min: SpeedFloat = 0.0
+    """Lower clamp of the speed, m/s."""
+    max: SpeedFloat = MAX_CURRENT_SPEED
+    """Upper clamp of the speed, m/s."""
+    initial: SpeedFloat | None = None
+    """Speed at t = 0 (default ``mean``)."""
+    step: Annotated[float, BeforeValidator(parse_number), Field(gt=0, le=3600)] = 0.1
+    """Sample period of the process, s."""
+    direction: Angle = 0.0
+    """Mean heading the water flows toward."""
+    direction_mu: Annotated[float, BeforeValidator(parse_number), Field(ge=0, le=1000)] = 0.0
+    """Inverse correlation time of the heading, 1/s."""
+    direction_sigma: Annotated[float, BeforeValidator(parse_angle), Field(ge=0, le=10)] = 0.0
+    """Noise intensity of the heading, rad per sqrt(s) (0: a fixed heading)."""
+    direction_min: Angle | None = None
+    direction_max: Angle | None = None
+    """Clamp of the heading (rad; None: unbounded)."""
+    vertical_angle: VerticalAngle = 0.0
+
+    @model_validator(mode="after")
+    def _ordered(self) -> GaussMarkovCurrent:
+        if not self.min <= self.mean <= self.max:
+            raise _KeyedValueError(("mean",), f"expected min <= mean <= max, got min = "
+                                   f"{self.min:g}, mean = {self.mean:g}, max = {self.max:g}")
+        if self.initial is not None and not self.min <= self.initial <= self.max:
+            raise _KeyedValueError(("initial",), f"expected min <= initial <= max, got "
+                                   f"{self.initial:g} outside [{self.min:g}, {self.max:g}]")
+        lo, hi = self.direction_min, self.direction_max
+        if lo is not None and hi is not None and not lo < hi:
+            raise _KeyedValueError(("direction_max",), "expected direction_min < direction_max")
+        if (lo is not None and self.direction < lo) or (hi is not None and self.direction > hi):
+            raise _KeyedValueError(("direction",), "expected direction_min <= direction <= "
+                                   "direction_max")
+        return self
+
+
+class DepthProfile(_Model):
+    """Current factor versus depth: a table ``depths``/``factors`` or a power law.
+
+    Table: linear interpolation, constant beyond the ends. Power law:
+    ``((water_depth - d) / water_depth)^exponent`` (``exponent`` default 1/7).
+    """
+
+    depths: list[NonNegFloat] | None = None
+    """m (positive down, from the surface z = 0), strictly increasing."""
+    factors: list[Annotated[float, BeforeValidator(parse_number), Field(ge=0, le=10)]] | None = None
+    water_depth: Annotated[float, BeforeValidator(parse_number), Field(gt=0, le=12000)] | None = None
+    """m (power law)."""
+    exponent: Annotated[float, BeforeValidator(parse_number), Field(gt=0, le=10)] | None = None
+
+    @model_validator(mode="after")
+    def _one_form(self) -> DepthProfile:
+        table = self.depths is not None or self.factors is not None
+        power = self.water_depth is not None or self.exponent is not None
+        if table == power:
+            raise _KeyedValueError((), "expected either a table (depths and factors) or a power "
+                                   "law (water_depth, optional exponent), not both or neither")
+        if table:
+            if self.depths is None or self.factors is None:
+                missing = "factors" if self.factors is None else "depths"
+                raise _KeyedValueError((missing,), "required with the table profile")
+            if len(self.depths) != len(self.factors) or not self.depths:
+                raise _KeyedValueError(("factors",), f"expected {len(self.depths)} factors (one "
+                                       f"per depth), got {len(self.factors)}")
+            if any(b <= a for a, b in zip(self.depths, self.depths[1:], strict=False)):
+                raise _KeyedValueError(("depths",), f"expected strictly increasing depths, got "
+                                       f"{self.depths}")
+        else:
+            if self.water_depth is None:
+                raise _KeyedValueError(("water_depth",), "required with the power-law profile")
+            if self.exponent is None:
+                self.exponent = 1.0 / 7.0
+        return self
+
+
+class Current(_Model):
+    """The water's current: the sum of its parts, scaled by ``profile``."""
+
+    constant: ConstantCurrent | None = None
+    gauss_markov: GaussMarkovCurrent | None = None
+    profile: DepthProfile | None = None
+
+    @model_validator(mode="after")
+    def _something(self) -> Current:
+        if self.constant is None and self.gauss_markov is None:
+            raise _KeyedValueError((), "expected `constant` and/or `gauss_markov` (a profile "
+                                   "only scales a current)")
+        return self
+
+
+class SeaState(_Model):
+    """Long-crested linear deep-water waves from a JONSWAP spectrum (``auv_mj.water``)."""
+
+    significant_height: Annotated[float, BeforeValidator(parse_number), Field(gt=0, le=30)]
+    """H_s = 4 sqrt(m0), m."""
+    peak_period: Annotated[float, BeforeValidator(parse_number), Field(ge=0.5, le=40)]
+    """T_p, s."""
+    gamma: Annotated[float, BeforeValidator(parse_number), Field(ge=1, le=10)] = 3.3
+    """Peak enhancement factor (1: Pierson-Moskowitz)."""
+    direction: Angle = 0.0
+    """Heading the waves travel toward."""
+    components: Annotated[int, BeforeValidator(parse_int), Field(ge=1, le=2000)] = 50
+    """Number of equal-energy components (random phases from the ``sea_state`` stream)."""
+
+
 class Disturbances(_Model):
     """``None`` parts are absent."""
 
     kinematic: KinematicDisturbance | None = None
     dynamic: DynamicDisturbance | None = None
+    current: Current | None = None
+    """Ocean current (``auv_mj.water``); the hydrodynamics then use the relative velocity."""
+    sea_state: SeaState | None = None
+    """Waves (``sea_state``, not ``waves``: ``dynamic.waves`` are the paper's Δ terms)."""
 
 
 class Sensors(_Model):

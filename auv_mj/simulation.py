@@ -60,7 +60,8 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     tel = dict(ctrl.telemetry())
     nu_hat_src = tel.pop("nu_hat", None)
     arrays = RunArrays.allocate(n_steps, {k: np.shape(v) for k, v in tel.items()},
-                                with_nu_hat=nu_hat_src is not None)
+                                with_nu_hat=nu_hat_src is not None,
+                                with_current=plant.water is not None)
     t_grid = np.arange(n_steps) * dt
     arrays.t[:] = t_grid
     arrays.q_ref[:] = q_d[:n_steps]
@@ -74,6 +75,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     block = min((r.block for r in recs), default=1000)
 
     Q, NU, QM, TAU, UA = arrays.q, arrays.nu, arrays.q_meas, arrays.tau_cmd, arrays.u_applied
+    CUR, water_velocity = arrays.current, plant.water_velocity
     tau = np.zeros(6)
     status, reason = "ok", ""
     applied = plant.applied_thrust()
@@ -100,6 +102,8 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
                 tau[:] = out
             QM[k] = q_meas
             TAU[k] = tau
+            if CUR is not None:
+                CUR[k] = water_velocity  # sampled by begin_step on this row's state
             for dst, src in copies:
                 dst[k] = src
             plant.end_step(tau)

@@ -103,6 +103,8 @@ import numpy as np
 STANDARD_GRAVITY = 9.81
 #: Upper end of the frequency band the wave components are drawn from, in units of w_p.
 SPECTRUM_CUTOFF = 10.0
+#: A time within this fraction of a Gauss-Markov sample period before a sample counts as it.
+KNOT_TOLERANCE = 1e-6
 #: Points of the grid on which the spectrum is integrated into equal-energy bins.
 SPECTRUM_GRID = 20_000
 
@@ -169,7 +171,9 @@ class GaussMarkovProcess:
     def value(self, t: float) -> tuple[float, float]:
         """``(X(t), X_dot(t))`` for ``t >= 0``: linear between samples, its slope the rate."""
         T = self.step
-        j = int(t // T) if t > 0 else 0
+        # a time a hair before a knot (accumulated rounding of t += dt) counts as the knot,
+        # so a physics step starting there takes the next segment's rate
+        j = int(t / T + KNOT_TOLERANCE) if t > 0 else 0
         if j + 1 >= len(self.samples):
             self._extend(j + 1)
         x0, x1 = self.samples[j], self.samples[j + 1]
