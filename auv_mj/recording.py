@@ -55,6 +55,11 @@ one of `surge sway heave roll pitch yaw` and `<nu>` one of `u v w p q r`.
 - `/<root>/velocity/<nu>/` (only if the controller estimates the velocity, `nu_hat`)
   - `true_estimated`: Scalars per step, 2 wide: `[nu, nu_hat]`, the true body velocity
     (m/s, rad/s) and the controller's estimate.
+- `/<root>/water/current`: Scalars per step, 3 wide (only for runs in moving water, see
+  `auv_mj.water`): the water velocity at the vehicle `[v_N, v_E, v_D]` (NED, m/s).
+- `/world/<root>/water/current`: Arrows3D per step (same runs): the water velocity at
+  the vehicle, drawn from the vehicle's position in the world frame; 1 m per
+  1/`WATER_ARROW_SCALE` m/s.
 - `/<root>/telemetry/<key>`: Scalars per step, one per controller telemetry array; an
   `(N, k, ...)` array is one k-wide entity with series named `<key>[i]`.
 - `/<root>/events`: TextLog at the event's time; saturation entered (WARN) or left (INFO)
@@ -72,7 +77,8 @@ Blueprint
 A 3-D view of ``/world`` (every run's vehicle and paths) above the events log, beside tabs:
 ``tracking`` (one panel per DOF, origin ``/<first root>/tracking/<dof>``, contents every
 root's ``tracking/<dof>/**``), ``thrust`` (one panel per actuator, every root),
-``velocity`` (one panel per velocity component, if any run has ``nu_hat``) and
+``velocity`` (one panel per velocity component, if any run has ``nu_hat``), ``water`` (the
+water velocity at the vehicle, if any run has moving water) and
 ``telemetry`` (one panel per root).
 """
 
@@ -97,6 +103,8 @@ if TYPE_CHECKING:
 TIMELINE = "sim_time"
 #: Names of the body-velocity components, in the order of ``nu``.
 NU_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
+#: Length of the water-velocity arrow per unit speed (m per m/s).
+WATER_ARROW_SCALE = 5.0
 #: Rows per ``send_columns`` block.
 DEFAULT_BLOCK = 1000
 #: Most points drawn in one path strip (longer paths are decimated evenly).
@@ -363,6 +371,11 @@ class RunRecorder:
                 log(f"{p}/true_estimated", rr.SeriesLines(
                     names=[f"{r}: {nu}", f"{r}: {nu}_hat"], colors=[c, faint],
                     widths=[2.0, 1.0]), static=True)
+        if self.arrays.current is not None:
+            log(f"/{r}/water/current", rr.SeriesLines(
+                names=[f"{r}: v_N", f"{r}: v_E", f"{r}: v_D"]), static=True)
+            log(f"/world/{r}/water/current", rr.Arrows3D.from_fields(
+                colors=[(0, 170, 200)], radii=0.02), static=True)
         for key in self._tel_keys:
             width = int(np.prod(self.arrays.telemetry[key].shape[1:], dtype=np.int64))
             if width <= 1:
@@ -437,7 +450,21 @@ class RunRecorder:
             v = np.asarray(a.telemetry[key][s:e], dtype=np.float64).reshape(e - s, -1)
             send(f"/{r}/telemetry/{key}", indexes=T, columns=[_scalars(v)])
         self._send_pose(s, e, T)
+        if a.current is not None:
+            self._send_water(s, e, T)
         self._send_events(s, e, err, lower, upper, tau)
+
+    def _send_water(self, s: int, e: int, T: list[rr.TimeColumn]) -> None:
+        """The water velocity at the vehicle: a 3-wide series and an arrow at the vehicle."""
+        a = self.arrays
+        cur, q = a.current[s:e], a.q[s:e, :3]
+        self._rec.send_columns(f"/{self.root}/water/current", indexes=T, columns=[_scalars(cur)])
+        ok = np.isfinite(q).all(axis=1) & np.isfinite(cur).all(axis=1)
+        if ok.any():
+            T_ok = T if ok.all() else _sim_time(a.t[s:e][ok])
+            self._rec.send_columns(f"/world/{self.root}/water/current", indexes=T_ok,
+                                   columns=rr.Arrows3D.columns(
+                                       origins=q[ok], vectors=cur[ok] * WATER_ARROW_SCALE))
 
     def _send_planned_envelope(self) -> None:
         """Send the envelope bounds of every planned row at once, before the run.
@@ -659,6 +686,11 @@ class Recording:
                                    contents=[f"/{r}/velocity/{nu}/**" for r in est])
                 for nu in NU_NAMES
             ], grid_columns=2, name="velocity"))
+        wet = [r.root for r in self.runs if r.arrays.current is not None]
+        if wet:
+            tabs.append(rrb.TimeSeriesView(name="water velocity at the vehicle (NED)",
+                                           origin=f"/{wet[0]}/water",
+                                           contents=[f"/{r}/water/**" for r in wet]))
         tel = [r.root for r in self.runs if r._tel_keys]
         if tel:
             tabs.append(rrb.Vertical(*[
