@@ -416,7 +416,7 @@ def documented_paths(tree: str) -> set[str]:
 
 def test_entity_tree_documents_every_logged_entity(tmp_path, model):
     path = tmp_path / "run.rrd"
-    record_run(path, model, synthetic_arrays(1100))
+    record_run(path, model, with_water(synthetic_arrays(1100)))
     documented = documented_paths(entity_tree_markdown())
     assert "/<root>/tracking/<dof>/upper" in documented
     patterns = [re.compile("^" + re.sub(r"<[a-z]+>", "[^/]+", d) + "$") for d in documented]
@@ -426,3 +426,11 @@ def test_entity_tree_documents_every_logged_entity(tmp_path, model):
     unused = sorted(d for d, p in zip(documented, patterns, strict=True)
                     if not d.endswith("/") and not any(p.match(e) for e in logged))
     assert not unused, "documented but never logged"
+
+
+def with_water(arrays: RunArrays) -> RunArrays:
+    """The arrays of a run in moving water: the optional ``current`` column filled."""
+    n = len(arrays.t)
+    arrays.current = np.zeros((n, 3))
+    arrays.current[:, 0] = 0.2 + 0.05 * np.sin(np.arange(n) * 1e-3)
+    return arrays
