@@ -210,9 +210,12 @@ def test_thrustless_vehicle_converges_to_the_current_velocity():
 
 def neutral_vehicle(tmp_path: Path, volume: float) -> Vehicle:
     text = resolve_model("elhaki2020").read_text()
+    declared = f'\n    <numeric name="displaced_volume" data="{volume}"/>' if volume else ""
     text = text.replace('<numeric name="restoring" data="1 5"/>',
-                        f'<numeric name="restoring" data="0 0"/>\n'
-                        f'    <numeric name="displaced_volume" data="{volume}"/>')
+                        '<numeric name="restoring" data="0 0"/>' + declared)
+    # the centre of buoyancy at the CG (gravity is off: no buoyancy force, only Froude-Krylov)
+    text = text.replace('<site name="nav"', '<site name="cb" pos="0 0 0" size="0.01"/>\n'
+                        '      <site name="nav"')
     path = tmp_path / "neutral.xml"
     path.write_text(text)
     return Vehicle(path, VehicleOverrides(hydrodynamics={
