@@ -213,9 +213,12 @@ def neutral_vehicle(tmp_path: Path, volume: float) -> Vehicle:
     declared = f'\n    <numeric name="displaced_volume" data="{volume}"/>' if volume else ""
     text = text.replace('<numeric name="restoring" data="1 5"/>',
                         '<numeric name="restoring" data="0 0"/>' + declared)
-    # the centre of buoyancy at the CG (gravity is off: no buoyancy force, only Froude-Krylov)
+    # the centre of buoyancy at the CG; with a volume, gravity on: weight m g = rho V g cancels
+    # the buoyancy exactly, leaving Froude-Krylov
     text = text.replace('<site name="nav"', '<site name="cb" pos="0 0 0" size="0.01"/>\n'
                         '      <site name="nav"')
+    if volume:
+        text = text.replace('gravity="0 0 0"', 'gravity="0 0 9.81"')
     path = tmp_path / "neutral.xml"
     path.write_text(text)
     return Vehicle(path, VehicleOverrides(hydrodynamics={
