@@ -37,6 +37,8 @@ class RunArrays:
         lag); for a vehicle with placed thrusters the achieved wrench ``B thrust_applied``.
     lower, upper : (N, 6) prescribed envelope bounds on the error ``q - q_ref``.
     nu_hat : (N, 6) or None, the controller's velocity estimate.
+    current : (N, 3) or None, the water velocity at the vehicle (NED, m/s: current plus
+        wave orbital velocity; only when the scenario has moving water).
     telemetry : name -> (N, ...) array, the controller's other telemetry.
     thrust_cmd : (N, n_thrusters) force demanded of each actuator (N; the allocated thrust
         vector, before MuJoCo's saturation and lag; ``l tau`` for the paper's vehicle).
@@ -58,11 +60,12 @@ class RunArrays:
     n: int = 0
     thrust_cmd: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
     thrust_applied: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    current: np.ndarray | None = None
 
     @classmethod
     def allocate(
         cls, steps: int, telemetry_shapes: dict[str, tuple[int, ...]] | None = None,
-        with_nu_hat: bool = False, n_thrusters: int = 6,
+        with_nu_hat: bool = False, n_thrusters: int = 6, with_current: bool = False,
     ) -> RunArrays:
         """Allocate arrays for ``steps`` rows, filled with NaN (unwritten rows stay NaN).
 
@@ -81,6 +84,7 @@ class RunArrays:
             nu_hat=six() if with_nu_hat else None, telemetry=tel,
             thrust_cmd=np.full((steps, n_thrusters), np.nan),
             thrust_applied=np.full((steps, n_thrusters), np.nan),
+            current=np.full((steps, 3), np.nan) if with_current else None,
         )
 
     @staticmethod
@@ -111,6 +115,8 @@ class RunArrays:
             out["thrust_applied"] = self.thrust_applied[:n]
         if self.nu_hat is not None:
             out["nu_hat"] = self.nu_hat[:n]
+        if self.current is not None:
+            out["current"] = self.current[:n]
         for k, v in self.telemetry.items():
             out[f"telemetry_{k}"] = v[:n]
         return out
