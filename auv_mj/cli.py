@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from auv_mj import __version__
+from auv_mj.blueprint import plan_of
 from auv_mj.metrics import run_metrics
 from auv_mj.recording import Recording, make_recording_id
 from auv_mj.report import markdown_report, new_file_mode, summary_dict, write_summary, write_table
@@ -35,6 +36,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=None,
                    help="output directory (default: runs/<name>-<time>)")
     p.add_argument("--no-rrd", action="store_true", help="do not write Rerun recordings")
+    p.add_argument("--rrd-rate", default=None, metavar="HZ",
+                   help="rate of the recorded series in Hz, or 'full' for every step (default: "
+                        "the scenario's recording.rrd_rate, 100); the .npz keep every step")
     p.add_argument("--seed", type=int, default=None, help="override simulation.seed")
     p.add_argument("--duration", type=float, default=None,
                    help="override simulation.duration (s)")
@@ -85,6 +89,8 @@ def _load(args: argparse.Namespace) -> Scenario:
         overrides.append(f"simulation.seed={args.seed}")
     if getattr(args, "duration", None) is not None:
         overrides.append(f"simulation.duration={args.duration!r}")
+    if getattr(args, "rrd_rate", None) is not None:
+        overrides.append(f"recording.rrd_rate={args.rrd_rate}")
     return load_scenario(args.scenario, overrides)
 
 
@@ -133,7 +139,7 @@ def _save_npz(path: Path, result: RunResult) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz")
     os.close(fd)
     try:
-        np.savez(tmp, **result.arrays.trimmed())
+        np.savez_compressed(tmp, **result.arrays.trimmed())
         os.chmod(tmp, new_file_mode())  # mkstemp makes 0600 files
         os.replace(tmp, path)
     except BaseException:
@@ -155,16 +161,20 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     entries, any_diverged = [], False
     comparison = None
+    rrd_rate = scenario.recording.rrd_rate_hz
+    plans = [plan_of(scenario, run, i) for i, run in enumerate(runs)]
     if compare and not args.no_rrd:
         comparison = Recording(out / "comparison.rrd",
-                               make_recording_id(scenario.name, "comparison", seed))
+                               make_recording_id(scenario.name, "comparison", seed),
+                               rrd_rate=rrd_rate, plans=plans)
     try:
-        for run in runs:
+        for run, plan in zip(runs, plans, strict=True):
             label = run.entry.label
             recs = [comparison] if comparison is not None else []
             own = None
             if not args.no_rrd and (not compare or args.per_run_rrd):
-                own = Recording(out / f"{label}.rrd", make_recording_id(scenario.name, label, seed))
+                own = Recording(out / f"{label}.rrd", make_recording_id(scenario.name, label, seed),
+                                rrd_rate=rrd_rate, plans=[plan])
                 recs.append(own)
             bar = None if args.quiet else progress_bar(scenario.simulation.n_steps, label)
             try:
@@ -212,6 +222,8 @@ def _sweep(args: argparse.Namespace) -> int:
     base = list(args.overrides)
     if args.duration is not None:
         base.append(f"simulation.duration={args.duration!r}")
+    if args.rrd_rate is not None:
+        base.append(f"recording.rrd_rate={args.rrd_rate}")
     try:
         seeds = sweep.parse_seeds(args.seeds) if args.seeds is not None else (
             [args.seed] if args.seed is not None else [scenario.simulation.seed])

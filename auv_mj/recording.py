@@ -2,16 +2,19 @@
 
 One :class:`Recording` is one ``.rrd`` file: one ``rr.RecordingStream`` with an explicit
 recording id (see :func:`make_recording_id`), saved to the file, with a blueprint (the
-viewer layout) embedded on :meth:`Recording.close`. A single run adds one
+viewer layout) written first (from the runs' plans) and again on :meth:`Recording.close`.
+The series are recorded at ``rrd_rate`` (default 100 Hz: every 10th step of a 1 ms run;
+``None`` = every step); the ``.npz`` files keep every step. A single run adds one
 :class:`RunRecorder` under the root ``<root>`` (e.g. the controller's name); ``compare``
 adds one per controller to the same recording, so their series overlay in the same panels
 and their vehicles fly side by side in the same 3-D view.
 
 Transport is columnar: the loop writes rows into :class:`~auv_mj.results.RunArrays` and
 calls :meth:`RunRecorder.flush` every ~:attr:`RunRecorder.block` steps, which sends the new
-rows with ``send_columns`` (never one ``rr.log`` per step), so a crash loses at most one
-block. :meth:`Recording.close` (also on exceptions, via ``with``) finishes unfinished runs,
-sends the blueprint and disconnects, which writes the file's footer.
+recorded rows with ``send_columns`` (never one ``rr.log`` per step), so a crash loses at
+most one block (1000 recorded rows). :meth:`Recording.close` (also on exceptions, via
+``with``) finishes unfinished runs, sends the blueprint and disconnects, which writes the
+file's footer.
 
 Usage (the simulation loop)::
 
@@ -26,86 +29,114 @@ Usage (the simulation loop)::
 Entity tree
 -----------
 
-All time series are on the `sim_time` timeline (a duration, rounded to the nanosecond),
-one row per physics step `k` at `t[k]`; "static" entities have no time. `<root>` is
-the run's root (the controller's name), `<dof>` one of `x y z phi theta psi`, `<act>`
-one of `surge sway heave roll pitch yaw` and `<nu>` one of `u v w p q r`.
+All time series are on the `sim_time` timeline (a duration, rounded to the nanosecond).
+"Recorded rows" are every `stride`-th physics step `k` (`k % stride == 0`, with
+`stride = round(1 / (rrd_rate dt))`, 10 at the default 100 Hz and dt = 1 ms; 1 for
+`--rrd-rate full`) and the run's last step, at `t[k]`; their values are the `.npz`
+arrays' at those rows, not averages. Events are detected on every step. "Static"
+entities have no time. `<root>` is the run's root (the controller entry's label), `<dof>`
+one of `x y z phi theta psi`, `<act>` one of `surge sway heave roll pitch yaw` and `<nu>`
+one of `u v w p q r`.
 
 - `/world`: ViewCoordinates `RIGHT_HAND_Z_DOWN` (static); the world frame is NED.
-  - `/world/<root>/auv`: Transform3D per step; translation `q[:3]` (m), rotation from the
-    ZYX Euler angles `q[3:6]` as a quaternion (x, y, z, w); non-finite rows are skipped.
+  - `/world/axes`: Arrows3D (static); the N, E, D axes at the origin, labelled.
+  - `/world/<root>/auv`: Transform3D per recorded row; translation `q[:3]` (m), rotation
+    from the ZYX Euler angles `q[3:6]` as a quaternion (x, y, z, w); non-finite rows are
+    skipped.
     - `/world/<root>/auv/hull/<geom>`: Ellipsoids3D, Boxes3D, Capsules3D, Cylinders3D or
-      Mesh3D (static): the MJCF visual geoms of the vehicle body (pos, quat, rgba).
-    - `/world/<root>/auv/thrust/force`: Arrows3D per step; applied force `u_applied[:3]`
-      in the body frame (FRD), from the `thrust` site; 1 m = the largest force limit.
-    - `/world/<root>/auv/thrust/torque`: Arrows3D per step; applied torque
+      Mesh3D (static): the MJCF visual geoms of the vehicle body (pos, quat), their colour
+      tinted towards the controller's; the hull ellipsoid is labelled with `<root>`.
+    - `/world/<root>/auv/thrust/force`: Arrows3D per recorded row; applied force
+      `u_applied[:3]` in the body frame (FRD), from the `thrust` site; 1 m = the largest
+      force limit.
+    - `/world/<root>/auv/thrust/torque`: Arrows3D per recorded row; applied torque
       `u_applied[3:]` in the body frame; 1 m = the largest torque limit.
-  - `/world/<root>/path/reference`: LineStrips3D (static); the reference path
+  - `/world/<root>/path/reference`: LineStrips3D (static, grey); the reference path
     (`reference_path` of `add_run`, else `q_ref[:n, :3]` at finish).
-  - `/world/<root>/path/travelled`: LineStrips3D (static, at finish); `q[:n, :3]`.
+  - `/world/<root>/path/travelled`: LineStrips3D (static, at finish, the controller's
+    colour); `q[:n, :3]`.
+- `/legend`: TextDocument (static, Markdown); which colour is which controller.
 - `/<root>/tracking/<dof>/`
-  - `error`: Scalars per step; tracking error `q - q_ref` (m, rad).
-  - `upper`, `lower`: Scalars per step; the prescribed envelope's bounds on the error
-    (known in advance: sent once for the whole planned run when the run is added).
+  - `error`: Scalars per recorded row; tracking error `q - q_ref` (m, rad).
+  - `upper`, `lower`: Scalars per recorded row; the prescribed envelope's bounds on the
+    error (known in advance: sent once for the whole planned run when the run is added).
+- `/<root>/normalised/<dof>/` (only for a controller that needs the envelope)
+  - `ratio`: Scalars per recorded row; `e / eta(t)` with `eta = upper / beta` (-).
+  - `upper`, `lower`: Scalars at the first and the last planned row; the constant bounds
+    `beta` and `-alpha` of `e / eta`.
 - `/<root>/thrust/<act>/`
-  - `commanded_applied`: Scalars per step, 2 wide: `[tau_cmd, u_applied]`, the commanded
-    thrust (N, N m) before saturation and the thrust the actuators applied.
-  - `limit_upper`, `limit_lower`: Scalars at the first and the last step of the run;
-    the saturation limits `u_max`, `u_min` (constant; the two points draw a line).
+  - `commanded_applied`: Scalars per recorded row, 2 wide: `[tau_cmd, u_applied]`, the
+    commanded thrust (N, N m) before saturation and the thrust the actuators applied.
+  - `saturated`: Scalars (drawn as points) at the recorded rows where the command was
+    outside the limits at any step since the previous recorded row; the value is the
+    limit it went past.
+  - `limit_upper`, `limit_lower`: Scalars at the first and the last recorded row; the
+    saturation limits `u_max`, `u_min` (constant; the two points draw a line).
 - `/<root>/velocity/<nu>/` (only if the controller estimates the velocity, `nu_hat`)
-  - `true_estimated`: Scalars per step, 2 wide: `[nu, nu_hat]`, the true body velocity
-    (m/s, rad/s) and the controller's estimate.
-- `/<root>/telemetry/<key>`: Scalars per step, one per controller telemetry array; an
-  `(N, k, ...)` array is one k-wide entity with series named `<key>[i]`.
-- `/<root>/events`: TextLog at the event's time; saturation entered (WARN) or left (INFO)
-  per actuator, envelope violated (ERROR) or re-entered (INFO) per DOF, run diverged or
-  aborted with its reason (ERROR), run finished (INFO).
+  - `true_estimated`: Scalars per recorded row, 2 wide: `[nu, nu_hat]`, the true body
+    velocity (m/s, rad/s) and the controller's estimate.
+- `/<root>/telemetry/<key>`: Scalars per recorded row, one per controller telemetry
+  array; an `(N, k, ...)` array is one k-wide entity with series named `<key>[i]`.
+- `/<root>/events`: TextLog at the event's exact step time; saturation entered (WARN) or
+  left (INFO) per actuator, envelope violated (ERROR) or re-entered (INFO) per DOF, run
+  diverged or aborted with its reason (ERROR), run finished (INFO).
 
-Every Scalars entity carries a static SeriesLines style (name `<root>: ...`, one colour
-per root). Saturation means `tau_cmd` outside `[u_min, u_max]`; an envelope violation
-means the error is not strictly inside `(lower, upper)` (a non-finite error counts as
-outside, a NaN bound as no bound), as in `auv_mj.metrics`.
+Every Scalars entity carries a static SeriesLines (or SeriesPoints) style (name
+`<root>: ...`, the controller's colour; bounds and limits grey). Saturation means
+`tau_cmd` outside `[u_min, u_max]`; an envelope violation means the error is not strictly
+inside `(lower, upper)` (a non-finite error counts as outside, a NaN bound as no bound),
+as in `auv_mj.metrics`.
 
 Blueprint
 ---------
 
-A 3-D view of ``/world`` (every run's vehicle and paths) above the events log, beside tabs:
-``tracking`` (one panel per DOF, origin ``/<first root>/tracking/<dof>``, contents every
-root's ``tracking/<dof>/**``), ``thrust`` (one panel per actuator, every root),
-``velocity`` (one panel per velocity component, if any run has ``nu_hat``) and
-``telemetry`` (one panel per root).
+The layout (:mod:`auv_mj.blueprint`) is written first in the file when the runs are
+planned (``plans``), and again at :meth:`Recording.close` with the velocity panels ranged
+to the data: a 3-D view, the colour legend and the event log beside tabs of time-series
+panels (``e/eta``, error, thrust, velocity, telemetry per run).
 """
 
 from __future__ import annotations
 
 import re
+import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
+from auv_mj.blueprint import (
+    NU_NAMES,
+    VELOCITY_RANGE_MARGIN,
+    RunPlan,
+    build_blueprint,
+    error_range_of,
+    legend_markdown,
+    steady_view_time,
+)
+from auv_mj.palette import BOUND_RGB, PALETTE, REFERENCE_RGB, faint_rgb
 from auv_mj.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays
 
 if TYPE_CHECKING:
     import mujoco
 
+__all__ = ["NU_NAMES", "PALETTE", "Recording", "RunPlan", "RunRecorder", "make_recording_id"]
+
 #: Name of the time line every series is on (a duration).
 TIMELINE = "sim_time"
-#: Names of the body-velocity components, in the order of ``nu``.
-NU_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
 #: Rows per ``send_columns`` block.
 DEFAULT_BLOCK = 1000
+#: Default rate of the recorded series (Hz); ``None`` records every physics step.
+DEFAULT_RRD_RATE: float | None = 100.0
 #: Most points drawn in one path strip (longer paths are decimated evenly).
 MAX_PATH_POINTS = 20_000
-#: One colour per run root, in the order the runs are added (RGB, 0-255).
-PALETTE: tuple[tuple[int, int, int], ...] = (
-    (31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189),
-    (255, 127, 14), (23, 190, 207), (227, 119, 194), (140, 86, 75),
-)
+#: Share of a controller's colour in its vehicle's hull colour (the rest is the MJCF's).
+HULL_TINT = 0.75
 _ROOT_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
 
@@ -238,11 +269,17 @@ def _path_strip(xyz: np.ndarray) -> np.ndarray:
     return xyz
 
 
-def hull_archetypes(model: mujoco.MjModel, body: str = "auv") -> dict[str, rr.AsComponents]:
+def hull_archetypes(
+    model: mujoco.MjModel, body: str = "auv", *, tint: Sequence[int] | None = None,
+    label: str | None = None,
+) -> dict[str, rr.AsComponents]:
     """Rerun archetypes of the visual geoms of ``body``, in the body frame, by geom name.
 
     Visual geoms are those in groups 0-2 (MuJoCo's visible defaults) with a non-zero alpha.
     Ellipsoid, sphere, box, capsule, cylinder and mesh geoms are drawn; others are skipped.
+    ``tint`` (RGB 0-255) blends every geom's colour towards it (:data:`HULL_TINT`), so the
+    vehicles of a comparison are told apart by their controller's colour; ``label`` is
+    shown beside the first ellipsoid/sphere geom (the hull).
     """
     import mujoco
 
@@ -251,6 +288,7 @@ def hull_archetypes(model: mujoco.MjModel, body: str = "auv") -> dict[str, rr.As
         raise ValueError(f"no body named {body!r} in the model")
     G = mujoco.mjtGeom
     out: dict[str, rr.AsComponents] = {}
+    labelled = label is None
     for g in np.flatnonzero(model.geom_bodyid == body_id):
         if model.geom_group[g] > 2 or model.geom_rgba[g, 3] <= 0:
             continue
@@ -260,12 +298,18 @@ def hull_archetypes(model: mujoco.MjModel, body: str = "auv") -> dict[str, rr.As
         quat_wxyz = model.geom_quat[g].copy()
         quat = _quat_wxyz_to_xyzw(quat_wxyz)
         size = model.geom_size[g]
-        color = _rgba8(model.geom_rgba[g])
+        rgba = model.geom_rgba[g].copy()
+        if tint is not None:
+            rgba[:3] = (1.0 - HULL_TINT) * rgba[:3] + HULL_TINT * np.asarray(tint[:3]) / 255.0
+        color = _rgba8(rgba)
         if kind in (G.mjGEOM_ELLIPSOID, G.mjGEOM_SPHERE):
             half = size if kind == G.mjGEOM_ELLIPSOID else np.full(3, size[0])
+            extra: dict[str, Any] = {}
+            if not labelled:
+                extra, labelled = {"labels": [label], "show_labels": True}, True
             out[name] = rr.Ellipsoids3D(
                 half_sizes=[half], centers=[pos], quaternions=[quat], colors=[color],
-                fill_mode="solid",
+                fill_mode="solid", **extra,
             )
         elif kind == G.mjGEOM_BOX:
             out[name] = rr.Boxes3D(
@@ -297,17 +341,45 @@ def hull_archetypes(model: mujoco.MjModel, body: str = "auv") -> dict[str, rr.As
     return out
 
 
+def record_stride(rate_hz: float | None, dt: float) -> int:
+    """Physics steps between two recorded rows for a recording rate (Hz) and a step ``dt`` (s).
+
+    ``round(1 / (rate dt))``, at least 1; ``rate_hz=None`` (``--rrd-rate full``) is 1: every
+    step. A rate that does not divide ``1/dt`` is rounded to the nearest whole stride.
+    """
+    if rate_hz is None or not np.isfinite(dt) or dt <= 0:
+        return 1
+    return max(1, int(round(1.0 / (float(rate_hz) * float(dt)))))
+
+
+def _span(values: np.ndarray) -> np.ndarray | None:
+    """(k, 2) [min, max] of each column's finite values, widened by a margin; or None."""
+    v = np.asarray(values, dtype=np.float64)
+    if v.ndim != 2 or not np.isfinite(v).any():
+        return None
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        lo, hi = np.nanmin(np.where(np.isfinite(v), v, np.nan), axis=0), \
+            np.nanmax(np.where(np.isfinite(v), v, np.nan), axis=0)
+    pad = np.maximum(VELOCITY_RANGE_MARGIN * (hi - lo), 1e-3)
+    return np.column_stack([lo - pad, hi + pad])
+
+
 class RunRecorder:
     """Sends one run's :class:`RunArrays` to a recording under ``<root>``, block by block.
 
-    Made by :meth:`Recording.add_run`. ``sent`` is the number of rows already sent.
+    Made by :meth:`Recording.add_run`. ``sent`` is the number of rows already sent (looked
+    at); the series hold every :attr:`stride`-th of them (rows ``k`` with
+    ``k % stride == 0``) and the run's last row, while the events are detected on every row.
     """
 
+    #: Physics steps per block (the loop flushes every ``block`` steps).
     block: int = DEFAULT_BLOCK
 
     def __init__(
         self, rec: rr.RecordingStream, root: str, arrays: RunArrays, *, color: tuple[int, ...],
-        u_min: np.ndarray, u_max: np.ndarray, thrust_origin: np.ndarray,
+        u_min: np.ndarray, u_max: np.ndarray, thrust_origin: np.ndarray, stride: int = 1,
+        normalised: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         self._rec = rec
         self.root = root
@@ -315,6 +387,14 @@ class RunRecorder:
         self.color = np.asarray(color, dtype=np.uint8)
         self.u_min = np.broadcast_to(np.asarray(u_min, dtype=np.float64), (6,)).copy()
         self.u_max = np.broadcast_to(np.asarray(u_max, dtype=np.float64), (6,)).copy()
+        self.stride = max(1, int(stride))
+        # Each send_columns call is one chunk with ~2 kB of metadata whatever its rows, so
+        # a block is DEFAULT_BLOCK *recorded* rows: at 100 Hz of a 1 ms step, 10 s per block.
+        self.block = DEFAULT_BLOCK * self.stride
+        # (alpha, beta) of the envelope controllers: their e/eta series (eta = upper / beta)
+        self.normalised = None if normalised is None else (
+            np.asarray(normalised[0], dtype=np.float64).reshape(6).copy(),
+            np.asarray(normalised[1], dtype=np.float64).reshape(6).copy())
         self.sent = 0
         self.finished = False
         self.status = ""
@@ -327,6 +407,9 @@ class RunRecorder:
         self._thrust_origin = np.asarray(thrust_origin, dtype=np.float64)
         self._tel_keys = tuple(arrays.telemetry)
         self._envelope_sent = 0  # rows of the envelope bounds already sent
+        self._last_recorded = -1  # last row sent as a series row
+        self.velocity_range: np.ndarray | None = None  # (6, 2) true nu span, at finish
+        self.plan: RunPlan | None = None  # set by Recording.add_run
 
     @property
     def has_nu_hat(self) -> bool:
@@ -335,28 +418,39 @@ class RunRecorder:
     # -- static content ----------------------------------------------------------------------
 
     def _log_styles(self) -> None:
-        """Static SeriesLines of every Scalars entity (names and colours)."""
+        """Static SeriesLines/SeriesPoints of every Scalars entity (names and colours)."""
         r, log = self.root, self._rec.log
         c = self.color
-        faint = (c.astype(np.float64) * 0.45 + 255 * 0.55).astype(np.uint8)
-        grey = np.array([128, 128, 128], dtype=np.uint8)
+        faint = np.asarray(faint_rgb(tuple(int(v) for v in c)), dtype=np.uint8)
+        grey = np.asarray(BOUND_RGB, dtype=np.uint8)
         for dof in DOF_NAMES:
             p = f"/{r}/tracking/{dof}"
             log(f"{p}/error", rr.SeriesLines(names=f"{r}: e_{dof}", colors=c, widths=2.0),
                 static=True)
-            log(f"{p}/upper", rr.SeriesLines(names=f"{r}: upper", colors=faint, widths=1.0),
+            log(f"{p}/upper", rr.SeriesLines(names="envelope upper", colors=grey, widths=1.0),
                 static=True)
-            log(f"{p}/lower", rr.SeriesLines(names=f"{r}: lower", colors=faint, widths=1.0),
+            log(f"{p}/lower", rr.SeriesLines(names="envelope lower", colors=grey, widths=1.0),
                 static=True)
+            if self.normalised is not None:
+                p = f"/{r}/normalised/{dof}"
+                log(f"{p}/ratio", rr.SeriesLines(names=f"{r}: e_{dof}/eta_{dof}", colors=c,
+                                                 widths=2.0), static=True)
+                log(f"{p}/upper", rr.SeriesLines(names="beta", colors=grey, widths=1.0),
+                    static=True)
+                log(f"{p}/lower", rr.SeriesLines(names="-alpha", colors=grey, widths=1.0),
+                    static=True)
         for act in ACTUATOR_NAMES:
             p = f"/{r}/thrust/{act}"
             log(f"{p}/commanded_applied", rr.SeriesLines(
                 names=[f"{r}: commanded", f"{r}: applied"], colors=[faint, c],
-                widths=[1.0, 2.0]), static=True)
-            log(f"{p}/limit_upper", rr.SeriesLines(names=f"{r}: limit", colors=grey,
-                                                   widths=1.0), static=True)
-            log(f"{p}/limit_lower", rr.SeriesLines(names=f"{r}: limit", colors=grey,
-                                                   widths=1.0), static=True)
+                widths=[1.0, 2.5]), static=True)
+            log(f"{p}/saturated", rr.SeriesPoints(
+                names=f"{r}: saturated", colors=c, markers="cross", marker_sizes=3.0),
+                static=True)
+            log(f"{p}/limit_upper", rr.SeriesLines(names="limit", colors=grey, widths=1.0),
+                static=True)
+            log(f"{p}/limit_lower", rr.SeriesLines(names="limit", colors=grey, widths=1.0),
+                static=True)
         if self.has_nu_hat:
             for nu in NU_NAMES:
                 p = f"/{r}/velocity/{nu}"
@@ -374,7 +468,9 @@ class RunRecorder:
 
     def _log_world_statics(self, model: mujoco.MjModel, body: str) -> None:
         w = f"/world/{self.root}"
-        for name, arch in hull_archetypes(model, body).items():
+        hull = hull_archetypes(model, body, tint=tuple(int(v) for v in self.color),
+                               label=self.root)
+        for name, arch in hull.items():
             self._rec.log(f"{w}/auv/hull/{name}", arch, static=True)
         self._rec.log(f"{w}/auv/thrust/force", rr.Arrows3D.from_fields(
             origins=[self._thrust_origin], colors=[(0, 90, 255)], radii=0.015), static=True)
@@ -384,7 +480,7 @@ class RunRecorder:
     def log_reference_path(self, xyz: np.ndarray) -> None:
         """Log the reference path, ``(M, 3)`` NED positions (m), as a static strip."""
         self._rec.log(f"/world/{self.root}/path/reference", rr.LineStrips3D(
-            [_path_strip(xyz)], colors=[(90, 90, 90)], radii=0.01), static=True)
+            [_path_strip(xyz)], colors=[REFERENCE_RGB], radii=0.012), static=True)
         self.has_reference_path = True
 
     # -- per-block content -------------------------------------------------------------------
@@ -404,61 +500,125 @@ class RunRecorder:
             self._send(self.sent, end)
             self.sent = end
 
+    def _recorded_rows(self, s: int, e: int) -> np.ndarray:
+        """Rows of ``[s, e)`` that the series hold: the multiples of the stride."""
+        first = s + (-s) % self.stride
+        return np.arange(first, e, self.stride, dtype=np.int64)
+
     def _send(self, s: int, e: int) -> None:
-        a, r, send = self.arrays, self.root, self._rec.send_columns
-        T = _sim_time(a.t[s:e])
+        a = self.arrays
         err = a.q[s:e] - a.q_ref[s:e]
-        lower, upper = a.lower[s:e], a.upper[s:e]
+        lower, upper, tau = a.lower[s:e], a.upper[s:e], a.tau_cmd[s:e]
+        rows = self._recorded_rows(s, e)
+        if len(rows):
+            self._send_rows(rows, s, err, tau)
+        self._send_events(s, e, err, lower, upper, tau)
+
+    def _send_rows(self, rows: np.ndarray, s: int, err: np.ndarray, tau: np.ndarray) -> None:
+        """The series at ``rows`` (global, increasing, within the block starting at ``s``).
+
+        ``err`` and ``tau`` are the block's full-rate error and command (rows from ``s``),
+        used to mark a recorded row saturated when any step since the previous recorded
+        row was (so a saturation shorter than the stride still shows).
+        """
+        a, r, send = self.arrays, self.root, self._rec.send_columns
+        loc = rows - s
+        T = _sim_time(a.t[rows])
+        e_rows = err[loc]
         # one transposed copy per block, so each DOF's column is contiguous
-        err_c, lo_c, up_c = err.T.copy(), lower.T.copy(), upper.T.copy()
+        err_c = e_rows.T.copy()
         # the envelope's rows already sent up front (see _send_planned_envelope) are skipped
-        m = min(max(self._envelope_sent - s, 0), e - s)
-        T_env = T if m == 0 else _sim_time(a.t[s + m:e])
+        env = rows[rows >= self._envelope_sent]
+        T_env = _sim_time(a.t[env]) if len(env) else None
+        lo_c, up_c = a.lower[env].T.copy(), a.upper[env].T.copy()
+        ratio_c = None
+        if self.normalised is not None:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                ratio_c = (e_rows * self.normalised[1] / a.upper[rows]).T.copy()  # e/eta
         for i, dof in enumerate(DOF_NAMES):
             p = f"/{r}/tracking/{dof}"
             send(f"{p}/error", indexes=T, columns=[_scalars(err_c[i])])
-            if m < e - s:
-                send(f"{p}/upper", indexes=T_env, columns=[_scalars(up_c[i, m:])])
-                send(f"{p}/lower", indexes=T_env, columns=[_scalars(lo_c[i, m:])])
+            if T_env is not None:
+                send(f"{p}/upper", indexes=T_env, columns=[_scalars(up_c[i])])
+                send(f"{p}/lower", indexes=T_env, columns=[_scalars(lo_c[i])])
+            if ratio_c is not None:
+                send(f"/{r}/normalised/{dof}/ratio", indexes=T, columns=[_scalars(ratio_c[i])])
         # Pairs that share a panel go out as one 2-wide series: every send_columns call
         # costs ~80 us whatever its width, and these pairs were a third of them.
-        tau = a.tau_cmd[s:e]
-        pair = np.stack([tau, a.u_applied[s:e]], axis=0).transpose(2, 1, 0).copy()  # (6, n, 2)
+        pair = np.stack([a.tau_cmd[rows], a.u_applied[rows]], axis=0).transpose(2, 1, 0).copy()
         for i, act in enumerate(ACTUATOR_NAMES):
             send(f"/{r}/thrust/{act}/commanded_applied", indexes=T, columns=[_scalars(pair[i])])
-        if s == 0:
-            self._send_limits(0)
+        self._send_saturation(rows, loc, tau)
+        if self._last_recorded < 0:
+            self._send_limits(int(rows[0]))
         if a.nu_hat is not None:
-            pair = np.stack([a.nu[s:e], a.nu_hat[s:e]], axis=0).transpose(2, 1, 0).copy()
+            pair = np.stack([a.nu[rows], a.nu_hat[rows]], axis=0).transpose(2, 1, 0).copy()
             for i, name in enumerate(NU_NAMES):
                 send(f"/{r}/velocity/{name}/true_estimated", indexes=T,
                      columns=[_scalars(pair[i])])
         for key in self._tel_keys:
-            v = np.asarray(a.telemetry[key][s:e], dtype=np.float64).reshape(e - s, -1)
+            v = np.asarray(a.telemetry[key][rows], dtype=np.float64).reshape(len(rows), -1)
             send(f"/{r}/telemetry/{key}", indexes=T, columns=[_scalars(v)])
-        self._send_pose(s, e, T)
-        self._send_events(s, e, err, lower, upper, tau)
+        self._send_pose(rows, T)
+        self._last_recorded = int(rows[-1])
+
+    def _send_saturation(self, rows: np.ndarray, loc: np.ndarray, tau: np.ndarray) -> None:
+        """Saturation marks at the recorded rows: the limit hit since the previous row."""
+        with np.errstate(invalid="ignore"):
+            hi, lo = tau > self.u_max, tau < self.u_min
+        if not (hi.any() or lo.any()):
+            return
+        starts = np.empty_like(loc)
+        starts[0] = max(int(loc[0]) - self.stride + 1, 0)
+        starts[1:] = loc[:-1] + 1
+        end = int(loc[-1]) + 1
+        hi_w = np.logical_or.reduceat(hi[:end], starts, axis=0)
+        lo_w = np.logical_or.reduceat(lo[:end], starts, axis=0)
+        t = self.arrays.t[rows]
+        for i, act in enumerate(ACTUATOR_NAMES):
+            mark = hi_w[:, i] | lo_w[:, i]
+            if mark.any():
+                value = np.where(hi_w[mark, i], self.u_max[i], self.u_min[i])
+                self._rec.send_columns(f"/{self.root}/thrust/{act}/saturated",
+                                       indexes=_sim_time(t[mark]), columns=[_scalars(value)])
 
     def _send_planned_envelope(self) -> None:
-        """Send the envelope bounds of every planned row at once, before the run.
+        """Send the envelope bounds (and the e/eta bounds) of every planned row, up front.
 
         The envelope is a function of time known in advance (the loop fills it for the
         whole run before stepping), so it needs no per-block sends: that saves 12 of the
         ~55 per-block ``send_columns`` calls. Only the leading rows where ``t``, ``lower``
         and ``upper`` are all finite count as planned; later rows go out with the blocks.
+        The planned rows are recorded at the stride, and the last planned row too.
         """
         a = self.arrays
         ok = np.isfinite(a.t) & np.isfinite(a.lower).all(axis=1) & np.isfinite(a.upper).all(axis=1)
         m = int(np.argmin(ok)) if not ok.all() else len(ok)
         if m == 0:
             return
-        T = _sim_time(a.t[:m])
-        lo_c, up_c = a.lower[:m].T.copy(), a.upper[:m].T.copy()
+        rows = self._recorded_rows(0, m)
+        if rows[-1] != m - 1:
+            rows = np.append(rows, m - 1)
+        T = _sim_time(a.t[rows])
+        lo_c, up_c = a.lower[rows].T.copy(), a.upper[rows].T.copy()
         for i, dof in enumerate(DOF_NAMES):
             p = f"/{self.root}/tracking/{dof}"
             self._rec.send_columns(f"{p}/upper", indexes=T, columns=[_scalars(up_c[i])])
             self._rec.send_columns(f"{p}/lower", indexes=T, columns=[_scalars(lo_c[i])])
         self._envelope_sent = m
+        if self.normalised is not None:
+            self._send_normalised_bounds(a.t[[0, m - 1]])
+
+    def _send_normalised_bounds(self, t: np.ndarray) -> None:
+        """The constant bounds ``-alpha``, ``beta`` of ``e/eta`` at times ``t`` (a line)."""
+        alpha, beta = self.normalised  # type: ignore[misc]
+        T = _sim_time(t)
+        for i, dof in enumerate(DOF_NAMES):
+            p = f"/{self.root}/normalised/{dof}"
+            self._rec.send_columns(f"{p}/upper", indexes=T,
+                                   columns=[_scalars(np.full(len(t), beta[i]))])
+            self._rec.send_columns(f"{p}/lower", indexes=T,
+                                   columns=[_scalars(np.full(len(t), -alpha[i]))])
 
     def _send_limits(self, k: int) -> None:
         """The constant saturation limits at row ``k`` (sent at the start and at the end)."""
@@ -470,14 +630,14 @@ class RunRecorder:
             self._rec.send_columns(f"{p}/limit_lower", indexes=T,
                                    columns=[_scalars(self.u_min[i : i + 1])])
 
-    def _send_pose(self, s: int, e: int, T: list[rr.TimeColumn]) -> None:
+    def _send_pose(self, rows: np.ndarray, T: list[rr.TimeColumn]) -> None:
         a = self.arrays
-        q, u = a.q[s:e], a.u_applied[s:e]
+        q, u = a.q[rows], a.u_applied[rows]
         ok = np.all(np.isfinite(q), axis=1)
         if not ok.all():
             if not ok.any():
                 return
-            q, u, T = q[ok], u[ok], _sim_time(a.t[s:e][ok])
+            q, u, T = q[ok], u[ok], _sim_time(a.t[rows[ok]])
         u = np.nan_to_num(u, nan=0.0, posinf=0.0, neginf=0.0)
         w = f"/world/{self.root}/auv"
         self._rec.send_columns(w, indexes=T, columns=[
@@ -549,10 +709,16 @@ class RunRecorder:
             return
         try:
             self.flush(self.arrays.n)
+            n = min(self.sent, len(self.arrays.t))
+            if n > 0 and self._last_recorded != n - 1:  # the series end on the last row
+                a, s0 = self.arrays, max(self._last_recorded + 1, 0)
+                self._send_rows(np.array([n - 1]), s0, a.q[s0:n] - a.q_ref[s0:n],
+                                a.tau_cmd[s0:n])
         finally:
             self.finished = True
             self.status = status
             a, n = self.arrays, min(self.sent, len(self.arrays.t))
+            self.velocity_range = _span(a.nu[:n])
             t_end = float(a.t[n - 1]) if n > 0 and np.isfinite(a.t[n - 1]) else 0.0
             if n > 1:
                 self._send_limits(n - 1)
@@ -581,18 +747,35 @@ class Recording:
     recording_id : explicit recording id, e.g. :func:`make_recording_id` of (scenario,
         controller, seed); ``compare`` uses one id for all its controllers.
     application_id : the viewer's application id (blueprints are stored per application).
+    rrd_rate : rate of the recorded series (Hz), default :data:`DEFAULT_RRD_RATE`; ``None``
+        records every physics step. Events are detected on every step whatever the rate.
+    plans : the runs that will be added (:func:`auv_mj.blueprint.plan_of`), so the layout
+        is written first in the file; runs added without a plan join the layout sent again
+        at :meth:`close`.
     """
 
-    def __init__(self, path: Path, recording_id: str, application_id: str = "auv_mj") -> None:
+    def __init__(
+        self, path: Path, recording_id: str, application_id: str = "auv_mj", *,
+        rrd_rate: float | None = DEFAULT_RRD_RATE, plans: Sequence[RunPlan] = (),
+    ) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.recording_id = recording_id
         self.application_id = application_id
+        if rrd_rate is not None and not (np.isfinite(rrd_rate) and rrd_rate > 0):
+            raise ValueError(f"rrd_rate must be a positive number of Hz or None, got {rrd_rate}")
+        self.rrd_rate = rrd_rate
+        self.plans: list[RunPlan] = list(plans)
         self.runs: list[RunRecorder] = []
         self._closed = False
         self._rec = rr.RecordingStream(application_id, recording_id=recording_id)
-        self._rec.save(self.path)
+        # The layout goes first, so the viewer shows it while the rest of the file loads.
+        self._rec.save(self.path, default_blueprint=build_blueprint(self.plans) if self.plans
+                       else None)
         self._rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
+        self._log_axes()
+        if self.plans:
+            self._log_legend()
 
     def __enter__(self) -> Recording:
         return self
@@ -603,28 +786,62 @@ class Recording:
     ) -> None:
         self.close(reason=f"{exc_type.__name__}: {exc}" if exc_type is not None else "")
 
+    def _log_axes(self) -> None:
+        """NED axes at the world origin, labelled, sized to the reference path."""
+        boxes = [p.reference_box for p in self.plans if p.reference_box is not None]
+        size = 1.0
+        if boxes:
+            size = max(0.5, 0.5 * float(np.max(np.max([b[1] for b in boxes], axis=0)
+                                               - np.min([b[0] for b in boxes], axis=0))))
+        self._rec.log("/world/axes", rr.Arrows3D(
+            vectors=np.eye(3) * size, origins=np.zeros((3, 3)),
+            colors=[(200, 60, 60), (60, 160, 60), (60, 90, 200)],
+            labels=["N (x)", "E (y)", "D (z)"], show_labels=True, radii=0.01), static=True)
+
+    def _log_legend(self) -> None:
+        self._rec.log("/legend", rr.TextDocument(legend_markdown(self._all_plans()),
+                                                 media_type=rr.MediaType.MARKDOWN), static=True)
+
+    def _all_plans(self) -> list[RunPlan]:
+        """The planned runs, then the runs added without a plan, in order."""
+        planned = {p.root for p in self.plans}
+        extra = [r.plan for r in self.runs if r.root not in planned]
+        return self.plans + extra
+
     def add_run(
         self, root: str, arrays: RunArrays, *, model: mujoco.MjModel, body: str = "auv",
         u_min: np.ndarray, u_max: np.ndarray, reference_path: np.ndarray | None = None,
+        dt: float | None = None,
     ) -> RunRecorder:
         """Add a run under ``/<root>`` and ``/world/<root>``; logs its static content.
 
         ``u_min``, ``u_max`` : (6,) saturation limits of the thrust channels (N, N m).
         ``reference_path`` : (M, 3) NED positions of the reference path; if None, the
         path is taken from ``arrays.q_ref`` at :meth:`RunRecorder.finish`.
+        ``dt`` : the physics step (s), for the recording rate; default ``t[1] - t[0]``.
+        The run's plan (colour, e/eta series) is the one given for ``root`` at
+        construction, else one made from these arguments (no e/eta series).
         """
         import mujoco
 
         if self._closed:
             raise RuntimeError(f"recording {self.path} is closed")
-        if not _ROOT_RE.match(root) or root == "world":
+        if not _ROOT_RE.match(root) or root in ("world", "legend"):
             raise ValueError(f"bad run root {root!r}: use letters, digits, '_', '.', '-'")
         if any(r.root == root for r in self.runs):
             raise ValueError(f"run root {root!r} already in {self.path}")
+        plan = next((p for p in self.plans if p.root == root), None)
+        if plan is None:
+            plan = self._unplanned(root, arrays, u_min, u_max, reference_path)
+        if dt is None:
+            t01 = arrays.t[:2]
+            dt = float(t01[1] - t01[0]) if len(t01) == 2 and np.isfinite(t01).all() else 0.0
         site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "thrust")
         origin = model.site_pos[site].copy() if site >= 0 else np.zeros(3)
-        run = RunRecorder(self._rec, root, arrays, color=PALETTE[len(self.runs) % len(PALETTE)],
-                          u_min=u_min, u_max=u_max, thrust_origin=origin)
+        run = RunRecorder(self._rec, root, arrays, color=plan.rgb, u_min=u_min, u_max=u_max,
+                          thrust_origin=origin, stride=record_stride(self.rrd_rate, dt),
+                          normalised=plan.normalised)
+        run.plan = plan
         run._log_styles()
         run._send_planned_envelope()
         run._log_world_statics(model, body)
@@ -633,57 +850,51 @@ class Recording:
         self.runs.append(run)
         return run
 
+    def _unplanned(self, root: str, arrays: RunArrays, u_min: np.ndarray, u_max: np.ndarray,
+                   reference_path: np.ndarray | None) -> RunPlan:
+        """A plan for a run added without one: colour by position, ranges from its arrays."""
+        index = len(self.plans) + sum(1 for r in self.runs
+                                      if r.root not in {p.root for p in self.plans})
+        t = arrays.t
+        error_range = None
+        if len(t) and np.isfinite(t).any():
+            k = int(np.searchsorted(t, steady_view_time(float(np.nanmax(t)))))
+            k = min(k, len(t) - 1)
+            if np.isfinite(arrays.lower[k]).all() and np.isfinite(arrays.upper[k]).all():
+                error_range = error_range_of(arrays.lower[k], arrays.upper[k])
+        box = None
+        if reference_path is not None:
+            ref = np.asarray(reference_path, dtype=np.float64)
+            ref = ref[np.all(np.isfinite(ref), axis=1)]
+            box = np.vstack([ref.min(axis=0), ref.max(axis=0)]) if len(ref) else None
+        return RunPlan(root=root, index=index,
+                       u_min=np.broadcast_to(np.asarray(u_min, dtype=np.float64), (6,)).copy(),
+                       u_max=np.broadcast_to(np.asarray(u_max, dtype=np.float64), (6,)).copy(),
+                       has_nu_hat=arrays.nu_hat is not None, telemetry=tuple(arrays.telemetry),
+                       error_range=error_range, reference_box=box)
+
     def blueprint(self) -> rrb.Blueprint:
-        """The viewer layout covering every run added so far."""
-        roots = [r.root for r in self.runs] or ["run"]
-        first = roots[0]
+        """The viewer layout covering every run planned or added so far.
 
-        def every(sub: str) -> list[str]:
-            return [f"/{r}/{sub}/**" for r in roots]
-
-        tracking = rrb.Grid(*[
-            rrb.TimeSeriesView(name=f"e_{dof}", origin=f"/{first}/tracking/{dof}",
-                               contents=every(f"tracking/{dof}"))
-            for dof in DOF_NAMES
-        ], grid_columns=2, name="tracking")
-        thrust = rrb.Grid(*[
-            rrb.TimeSeriesView(name=f"thrust {act}", origin=f"/{first}/thrust/{act}",
-                               contents=every(f"thrust/{act}"))
-            for act in ACTUATOR_NAMES
-        ], grid_columns=2, name="thrust")
-        tabs: list[rrb.Container] = [tracking, thrust]
-        est = [r.root for r in self.runs if r.has_nu_hat]
-        if est:
-            tabs.append(rrb.Grid(*[
-                rrb.TimeSeriesView(name=f"{nu} vs {nu}_hat", origin=f"/{est[0]}/velocity/{nu}",
-                                   contents=[f"/{r}/velocity/{nu}/**" for r in est])
-                for nu in NU_NAMES
-            ], grid_columns=2, name="velocity"))
-        tel = [r.root for r in self.runs if r._tel_keys]
-        if tel:
-            tabs.append(rrb.Vertical(*[
-                rrb.TimeSeriesView(name=f"{r} telemetry", origin=f"/{r}/telemetry")
-                for r in tel
-            ], name="telemetry"))
-        return rrb.Blueprint(
-            rrb.Horizontal(
-                rrb.Vertical(
-                    rrb.Spatial3DView(name="3D (NED)", origin="/world"),
-                    rrb.TextLogView(name="events", origin="/", contents=every("events")),
-                    row_shares=[3, 1],
-                ),
-                rrb.Tabs(*tabs, active_tab=0),
-                column_shares=[2, 3],
-            ),
-            rrb.TimePanel(state="expanded"),
-            collapse_panels=True,
-        )
+        See :mod:`auv_mj.blueprint`; the velocity panels are ranged to the true velocity
+        of the runs finished so far.
+        """
+        plans = self._all_plans()
+        spans = {r.root: r.velocity_range for r in self.runs}
+        for p in plans:
+            if spans.get(p.root) is not None:
+                p.velocity_range = spans[p.root]
+        if not plans:
+            plans = [RunPlan(root="run", index=0, u_min=-np.ones(6), u_max=np.ones(6))]
+        return build_blueprint(plans)
 
     def close(self, reason: str = "") -> None:
-        """Finish unfinished runs, send the blueprint and disconnect (writes the footer).
+        """Finish unfinished runs, send the final blueprint and disconnect (writes the footer).
 
         Idempotent. Runs not finished are finished with status ``"aborted"`` and
-        ``reason``. The stream is disconnected even if any of this raises.
+        ``reason``. The layout sent at the start is sent again, now with the velocity
+        panels ranged to the data and any run added without a plan. The stream is
+        disconnected even if any of this raises.
         """
         if self._closed:
             return
@@ -695,6 +906,7 @@ class Recording:
                         run.finish("aborted", reason or "recording closed before finish()")
                     except Exception:  # noqa: BLE001 -- keep closing the file
                         pass
+            self._log_legend()
             self._rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
         finally:
             self._rec.disconnect()

@@ -432,6 +432,38 @@ class Sensors(_Model):
     """Measurement rate (Hz), sample-and-hold; ``None`` = a new sample every control step."""
 
 
+def parse_rrd_rate(value: Any) -> float | Literal["full"]:
+    """A recording rate: a positive number of Hz, or ``"full"`` (every physics step)."""
+    if isinstance(value, str) and value.strip().lower() == "full":
+        return "full"
+    try:
+        rate = parse_number(value)
+    except ValueError:
+        raise ValueError(
+            f"expected a positive rate in Hz or 'full' (every step), got {value!r}") from None
+    if rate <= 0:
+        raise ValueError(f"expected a positive rate in Hz or 'full' (every step), got {value!r}")
+    return rate
+
+
+#: Default rate of the recorded series (Hz).
+DEFAULT_RRD_RATE = 100.0
+
+
+class RecordingOptions(_Model):
+    """What the ``.rrd`` recordings keep (the ``.npz`` arrays always hold every step)."""
+
+    rrd_rate: Annotated[float | Literal["full"], BeforeValidator(parse_rrd_rate)] = (
+        DEFAULT_RRD_RATE
+    )
+    """Rate of the recorded series (Hz), or ``"full"``; events are exact whatever the rate."""
+
+    @property
+    def rrd_rate_hz(self) -> float | None:
+        """The rate in Hz, or None for every step."""
+        return None if self.rrd_rate == "full" else float(self.rrd_rate)
+
+
 _PAPER = PerformanceSpec.paper()
 
 
@@ -513,6 +545,7 @@ class Scenario(_Model):
     sensors: Sensors = Field(default_factory=Sensors)
     performance: Performance = Field(default_factory=Performance)
     controllers: list[ControllerEntry] = Field(min_length=1)
+    recording: RecordingOptions = Field(default_factory=RecordingOptions)
 
     _source: Path = PrivateAttr(default=Path("<dict>"))
     _model_path: Path | None = PrivateAttr(default=None)

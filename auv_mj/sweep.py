@@ -153,7 +153,7 @@ def run_job(job: SweepJob) -> dict[str, Any]:
     entry["seed"] = job.point.seed
     entry["overrides"] = list(job.point.overrides)
     if job.npz_path is not None:
-        np.savez(job.npz_path, **result.arrays.trimmed())
+        np.savez_compressed(job.npz_path, **result.arrays.trimmed())
     return to_jsonable(entry)
 
 

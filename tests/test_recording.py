@@ -13,14 +13,17 @@ import mujoco
 import numpy as np
 import pyarrow as pa
 import pytest
+from blueprint_reader import first_chunk_store_kind, read_views
 from rerun.chunk import RrdReader
 
+from auv_mj.blueprint import RunPlan
 from auv_mj.recording import (
     NU_NAMES,
     Recording,
     entity_tree_markdown,
     euler_zyx_to_quat_xyzw,
     make_recording_id,
+    record_stride,
 )
 from auv_mj.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays
 
@@ -136,9 +139,14 @@ def ns(t: np.ndarray) -> np.ndarray:
     return np.rint(t * 1e9).astype(np.int64)
 
 
-def record_run(path: Path, model, arrays: RunArrays, root: str = "ppc_nn", **finish) -> None:
-    """Drive a Recording the way the simulation loop does: a flush per block, then finish."""
-    with Recording(path, make_recording_id("test", root, 0)) as rec:
+def record_run(path: Path, model, arrays: RunArrays, root: str = "ppc_nn", *,
+               rrd_rate: float | None = None, plans=(), **finish) -> None:
+    """Drive a Recording the way the simulation loop does: a flush per block, then finish.
+
+    ``rrd_rate=None`` records every step (the tests of the contents compare every row).
+    """
+    with Recording(path, make_recording_id("test", root, 0), rrd_rate=rrd_rate,
+                   plans=plans) as rec:
         run = rec.add_run(root, arrays, model=model, u_min=U_MIN, u_max=U_MAX)
         n = arrays.n
         for k in range(run.block, n, run.block):
@@ -261,7 +269,7 @@ def test_hull_is_drawn_from_the_mjcf_visual_geoms(tmp_path, model):
 def test_paths_are_logged(tmp_path, model):
     arrays = synthetic_arrays(1200)
     path = tmp_path / "run.rrd"
-    with Recording(path, "test-ppc_nn-0") as rec:
+    with Recording(path, "test-ppc_nn-0", rrd_rate=None) as rec:
         ref = np.column_stack([np.linspace(0, 5, 50), np.zeros(50), np.ones(50)])
         run = rec.add_run("ppc_nn", arrays, model=model, u_min=U_MIN, u_max=U_MAX,
                           reference_path=ref)
@@ -329,7 +337,7 @@ def test_exception_inside_the_with_block_still_leaves_a_verifiable_file(
     arrays = synthetic_arrays(1500, capacity=3000)
     path = tmp_path / "crashed.rrd"
     with pytest.raises(RuntimeError, match="controller blew up"):
-        with Recording(path, "test-ppc_nn-0") as rec:
+        with Recording(path, "test-ppc_nn-0", rrd_rate=None) as rec:
             run = rec.add_run("ppc_nn", arrays, model=model, u_min=U_MIN, u_max=U_MAX)
             run.flush(1000)
             raise RuntimeError("controller blew up")
@@ -375,7 +383,7 @@ def test_blueprint_is_in_the_file_with_a_panel_per_dof(tmp_path, model):
 def test_comparison_file_holds_every_controllers_series(tmp_path, model, rerun_cli):
     arrays = {"a": synthetic_arrays(2100, seed=1), "b": synthetic_arrays(2100, seed=2)}
     path = tmp_path / "compare.rrd"
-    with Recording(path, make_recording_id("test", "compare", 0)) as rec:
+    with Recording(path, make_recording_id("test", "compare", 0), rrd_rate=None) as rec:
         runs = {r: rec.add_run(r, arr, model=model, u_min=U_MIN, u_max=U_MAX)
                 for r, arr in arrays.items()}
         for k in (1000, 2000):
@@ -396,7 +404,7 @@ def test_comparison_file_holds_every_controllers_series(tmp_path, model, rerun_c
     # every DOF panel overlays both controllers
     queries = c.blueprint_values("ViewContents:query")
     for dof in DOF_NAMES:
-        want = {f"/a/tracking/{dof}/**", f"/b/tracking/{dof}/**"}
+        want = {f"/a/tracking/{dof}/error", f"/b/tracking/{dof}/error"}
         assert any(want <= set(q) for q in queries), f"no panel overlays a and b for {dof}"
 
 
@@ -416,7 +424,9 @@ def documented_paths(tree: str) -> set[str]:
 
 def test_entity_tree_documents_every_logged_entity(tmp_path, model):
     path = tmp_path / "run.rrd"
-    record_run(path, model, synthetic_arrays(1100))
+    arrays = synthetic_arrays(1100)
+    arrays.tau_cmd[500:520, 1] = 100.0               # a saturation, so its marks are logged
+    record_run(path, model, arrays, plans=[envelope_plan()])
     documented = documented_paths(entity_tree_markdown())
     assert "/<root>/tracking/<dof>/upper" in documented
     patterns = [re.compile("^" + re.sub(r"<[a-z]+>", "[^/]+", d) + "$") for d in documented]
@@ -426,3 +436,179 @@ def test_entity_tree_documents_every_logged_entity(tmp_path, model):
     unused = sorted(d for d, p in zip(documented, patterns, strict=True)
                     if not d.endswith("/") and not any(p.match(e) for e in logged))
     assert not unused, "documented but never logged"
+
+
+# -- recording rate, e/eta series, blueprint first -------------------------------------------
+
+ALPHA = np.array([10.0, 10, 10, 0.3, 0.3, 0.5])
+BETA = np.array([15.0, 15, 15, 0.3, 0.3, 0.5])
+
+
+def envelope_plan(root: str = "ppc_nn", index: int = 0, *, normalised: bool = True,
+                  nu_hat: bool = True) -> RunPlan:
+    return RunPlan(root=root, index=index, u_min=U_MIN, u_max=U_MAX,
+                   normalised=(ALPHA, BETA) if normalised else None, has_nu_hat=nu_hat,
+                   telemetry=("gamma_hat", "W_hat"),
+                   error_range=np.column_stack([-0.5 * ALPHA, 0.5 * BETA]) * 0.1,
+                   reference_box=np.array([[-1.0, 0.0, -2.5], [1.0, 2.0, -1.5]]))
+
+
+def paper_envelope(arrays: RunArrays) -> np.ndarray:
+    """Give ``arrays`` the envelope -alpha eta, beta eta of eq. (2); return eta (N, 6)."""
+    eta0 = np.array([1.0, 1, 1, 1, 1, 2])
+    eta_inf = np.array([0.002, 0.002, 0.002, 0.02, 0.02, 0.02])
+    eta = (eta0 - eta_inf) * np.exp(-0.2 * arrays.t[:, None]) + eta_inf
+    arrays.lower[:] = -ALPHA * eta
+    arrays.upper[:] = BETA * eta
+    return eta
+
+
+def test_record_stride_rounds_the_rate_to_whole_steps():
+    assert record_stride(100.0, 1e-3) == 10
+    assert record_stride(None, 1e-3) == 1              # --rrd-rate full
+    assert record_stride(5000.0, 1e-3) == 1            # faster than the physics: every step
+    assert record_stride(30.0, 1e-3) == 33
+    assert record_stride(100.0, 5e-4) == 20
+
+
+def test_series_are_decimated_to_the_rate_and_equal_the_arrays_at_the_recorded_rows(
+    tmp_path, model,
+):
+    arrays = synthetic_arrays(2505)
+    path = tmp_path / "run.rrd"
+    record_run(path, model, arrays, rrd_rate=100.0)
+    c = Contents(path)
+    rows = np.r_[np.arange(0, 2505, 10), 2504]          # every 10th step and the last
+    for i, dof in enumerate(DOF_NAMES):
+        t, e = c.scalars(f"/ppc_nn/tracking/{dof}/error")
+        np.testing.assert_array_equal(t, ns(arrays.t[rows]))
+        np.testing.assert_array_equal(e[:, 0], arrays.error[rows, i])
+        t_up, up = c.scalars(f"/ppc_nn/tracking/{dof}/upper")
+        np.testing.assert_array_equal(t_up, ns(arrays.t[rows]))
+        np.testing.assert_array_equal(up[:, 0], arrays.upper[rows, i])
+    for i, act in enumerate(ACTUATOR_NAMES):
+        t, pair = c.scalars(f"/ppc_nn/thrust/{act}/commanded_applied")
+        np.testing.assert_array_equal(t, ns(arrays.t[rows]))
+        np.testing.assert_array_equal(pair, np.column_stack([arrays.tau_cmd[rows, i],
+                                                             arrays.u_applied[rows, i]]))
+    for i, nu in enumerate(NU_NAMES):
+        _, pair = c.scalars(f"/ppc_nn/velocity/{nu}/true_estimated")
+        np.testing.assert_array_equal(pair[:, 1], arrays.nu_hat[rows, i])
+    _, w = c.scalars("/ppc_nn/telemetry/W_hat")
+    np.testing.assert_array_equal(w, arrays.telemetry["W_hat"][rows].reshape(-1, 6))
+    t_pose, _ = c.column("/world/ppc_nn/auv", "Transform3D:translation")
+    np.testing.assert_array_equal(t_pose, ns(arrays.t[rows]))
+
+
+def test_events_stay_exact_in_time_whatever_the_rate(tmp_path, model):
+    arrays = synthetic_arrays(2500)
+    arrays.tau_cmd[:] = 0.0
+    arrays.tau_cmd[903:906, 0] = 95.0               # 3 steps, between two recorded rows
+    arrays.u_applied[:] = np.clip(arrays.tau_cmd, U_MIN, U_MAX)
+    arrays.q[:] = arrays.q_ref
+    arrays.q[1501:1507, 2] += 1.0
+    texts = {}
+    for rate in (None, 100.0):
+        path = tmp_path / f"run-{rate}.rrd"
+        record_run(path, model, arrays, rrd_rate=rate)
+        c = Contents(path)
+        t, tx = c.texts("/ppc_nn/events")
+        texts[rate] = list(zip((t // 1_000_000).tolist(), tx, strict=True))
+    assert texts[100.0] == texts[None]
+    assert (903, "surge saturated: commanded 95 N outside [-80, 80]") in texts[100.0]
+    assert (906, "surge left saturation") in texts[100.0]
+    assert [ms for ms, tx in texts[100.0] if "e_z" in tx] == [1501, 1507]
+    # the saturation between recorded rows 900 and 910 is marked at 910, at the limit
+    t, v = c.scalars("/ppc_nn/thrust/surge/saturated")
+    assert (t // 1_000_000).tolist() == [910] and v[:, 0].tolist() == [80.0]
+    assert "/ppc_nn/thrust/sway/saturated" not in c.temporal, "marks only where saturated"
+
+
+def test_normalised_error_is_e_over_eta_against_constant_bounds(tmp_path, model):
+    arrays = synthetic_arrays(1500)
+    eta = paper_envelope(arrays)
+    arrays.q[:] = arrays.q_ref + 0.5 * arrays.upper     # e/eta = beta / 2
+    arrays.q[700:800, 0] = arrays.q_ref[700:800, 0] - 12.0 * eta[700:800, 0]   # below -alpha
+    path = tmp_path / "run.rrd"
+    record_run(path, model, arrays, rrd_rate=100.0, plans=[envelope_plan()])
+    c = Contents(path)
+    rows = np.r_[np.arange(0, 1500, 10), 1499]
+    for i, dof in enumerate(DOF_NAMES):
+        t, r = c.scalars(f"/ppc_nn/normalised/{dof}/ratio")
+        np.testing.assert_array_equal(t, ns(arrays.t[rows]))
+        np.testing.assert_allclose(r[:, 0], arrays.error[rows, i] / eta[rows, i], rtol=1e-12)
+        t_b, hi = c.scalars(f"/ppc_nn/normalised/{dof}/upper")
+        _, lo = c.scalars(f"/ppc_nn/normalised/{dof}/lower")
+        assert np.all(hi == BETA[i]) and np.all(lo == -ALPHA[i])
+        assert t_b[0] == 0 and t_b[-1] == ns(arrays.t[-1:])[0], "the bounds span the run"
+    _, r = c.scalars("/ppc_nn/normalised/x/ratio")
+    assert np.all(r[(rows >= 700) & (rows < 800), 0] < -ALPHA[0]), "outside shows as outside"
+
+
+def test_run_without_an_envelope_plan_has_no_normalised_series(tmp_path, model):
+    path = tmp_path / "run.rrd"
+    record_run(path, model, synthetic_arrays(300), root="pid", rrd_rate=100.0,
+               plans=[envelope_plan("pid", normalised=False)])
+    c = Contents(path)
+    assert not [e for e in c.entities if "/normalised/" in e]
+    assert not [n for n in read_views(path) if "/eta_" in n]
+
+
+def test_blueprint_is_the_first_chunk_of_the_file(tmp_path, model, rerun_cli):
+    path = tmp_path / "run.rrd"
+    record_run(path, model, synthetic_arrays(2100), rrd_rate=100.0, plans=[envelope_plan()])
+    assert_verifies(rerun_cli, path)
+    assert first_chunk_store_kind(rerun_cli, path) == "Blueprint"
+    c = Contents(path)
+    assert len(c.blueprints) == 2, "sent first, and again at the end with the data's ranges"
+    assert "e_x [m]" in read_views(path, which=0)
+
+
+def test_blueprint_panels_have_units_ranges_and_one_envelope(tmp_path, model):
+    arrays = {"ppc_nn": synthetic_arrays(1200, seed=1), "pid": synthetic_arrays(1200, seed=2)}
+    arrays["pid"].nu[:] *= 3.0
+    plans = [envelope_plan("ppc_nn", 0), envelope_plan("pid", 1, normalised=False)]
+    path = tmp_path / "compare.rrd"
+    with Recording(path, "test-compare-0", plans=plans) as rec:
+        for root, arr in arrays.items():
+            rec.add_run(root, arr, model=model, u_min=U_MIN, u_max=U_MAX).finish("ok")
+    for which in (0, -1):                                   # the first and the final layout
+        views = read_views(path, which)
+        for i, dof in enumerate(DOF_NAMES):
+            unit = "m" if i < 3 else "rad"
+            v = views[f"e_{dof} [{unit}]"]
+            assert v.y_range == pytest.approx((-0.05 * ALPHA[i], 0.05 * BETA[i]))  # the plan's
+            assert set(v.contents) == {f"/ppc_nn/tracking/{dof}/error",
+                                       f"/pid/tracking/{dof}/error",
+                                       f"/ppc_nn/tracking/{dof}/upper",
+                                       f"/ppc_nn/tracking/{dof}/lower"}, "envelope drawn once"
+            n = views[f"e_{dof}/eta_{dof} [-] vs -alpha, beta"]
+            assert n.y_range == pytest.approx((-1.2 * ALPHA[i], 1.2 * BETA[i]))
+            assert not [q for q in n.contents if q.startswith("/pid/")]
+        for act, sym, unit in zip(ACTUATOR_NAMES, "XYZKMN", ["N"] * 3 + ["N m"] * 3,
+                                  strict=True):
+            v = views[f"{act} thrust {sym} [{unit}]"]
+            assert v.y_range == (-120.0, 120.0)
+            assert f"/pid/thrust/{act}/saturated" in v.contents
+        assert views["3-D path (NED, m)"].kind == "3D"
+        assert views["legend"].kind == "TextDocument"
+    # the final layout ranges the velocity panels to the true velocity of every run
+    final = read_views(path)
+    for i, nu in enumerate(NU_NAMES):
+        unit = "m/s" if i < 3 else "rad/s"
+        lo, hi = final[f"{nu} vs {nu}_hat [{unit}]"].y_range
+        both = np.r_[arrays["ppc_nn"].nu[:, i], arrays["pid"].nu[:, i]]
+        assert lo < both.min() and hi > both.max()
+        assert hi - lo < 1.3 * (both.max() - both.min()) + 2e-3, "not flattened by nu_hat"
+    legend = Contents(path).static["/legend"][-1].column("TextDocument:text").to_pylist()[0][0]
+    assert "**ppc_nn**: blue" in legend and "**pid**: red" in legend
+
+
+def test_vehicles_are_tinted_and_labelled(tmp_path, model):
+    path = tmp_path / "run.rrd"
+    record_run(path, model, synthetic_arrays(300), root="b", plans=[envelope_plan("b", 1)])
+    hull = Contents(path).static["/world/b/auv/hull/hull"][0]
+    assert hull.column("Ellipsoids3D:labels").to_pylist()[0] == ["b"]
+    r, g, b = (hull.column("Ellipsoids3D:colors").to_pylist()[0][0] >> np.array([24, 16, 8])) \
+        & 0xFF
+    assert r > g and r > b, "tinted towards the second controller's red"
