@@ -1,4 +1,4 @@
-"""``auv-mj``: run, compare and validate scenario files headlessly; list what is available.
+"""``auv-mj``: run, compare and validate scenario files headlessly; plot outputs; list.
 
 Exit status: 0 when every run is ``ok``, 1 when a run diverged (everything is still
 written), 2 on bad input (nothing is written), 130 on Ctrl-C.
@@ -63,6 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated labels (or names) to compare; default: every entry")
     p.add_argument("--per-run-rrd", action="store_true",
                    help="also write one <controller>.rrd per run")
+    p.add_argument("--plot", action="store_true",
+                   help="also write the figures of `auv-mj plot` into <out>/figures (PNG)")
     p = sub.add_parser("sweep", help="run every controller over seeds x a grid of overrides")
     _common(p)
     p.add_argument("--seeds", default=None,
@@ -75,6 +77,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="worker processes (default: the number of CPUs)")
     p.add_argument("--npz", action="store_true", help="also write every run's arrays")
+    p = sub.add_parser("plot", help="paper-style figures of a run, compare or sweep output")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR",
+                   help="an output directory of run/compare (summary.json) or sweep (sweep.json)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="directory of the figures (default: RUN_DIR/figures)")
+    p.add_argument("--format", default="png", metavar="png,svg,pdf",
+                   help="comma-separated file formats (default: png)")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p = sub.add_parser("validate", help="check a scenario file without running it")
     p.add_argument("scenario", type=Path)
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -147,6 +157,13 @@ def _save_npz(path: Path, result: RunResult) -> None:
         raise
 
 
+def performance_dict(scenario: Scenario) -> dict[str, list[float]]:
+    """The scenario's prescribed envelope (``eta0``, ``eta_inf``, ``rate``, ``alpha``, ``beta``)."""
+    spec = scenario.performance_spec()
+    return {k: [float(v) for v in getattr(spec, k)]
+            for k in ("eta0", "eta_inf", "rate", "alpha", "beta")}
+
+
 def _execute(args: argparse.Namespace, compare: bool) -> int:
     scenario = _load(args)
     wanted = None
@@ -194,6 +211,8 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
             _save_npz(out / f"{label}.npz", result)
             entry = run_metrics(result, scenario.performance_spec(), run.plant.vehicle.u_min,
                                 run.plant.vehicle.u_max, gain=run.plant.vehicle.gain)
+            entry["limits"] = {"u_min": [float(v) for v in run.plant.vehicle.u_min],
+                               "u_max": [float(v) for v in run.plant.vehicle.u_max]}
             entries.append(entry)
             any_diverged |= result.status != "ok"
             n = result.arrays.n
@@ -206,13 +225,38 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
         if comparison is not None:
             comparison.close()
     summary = summary_dict(scenario.name, seed, entries)
+    summary["performance"] = performance_dict(scenario)  # for `auv-mj plot` (e/eta)
     write_summary(out / "summary.json", summary)
     write_table(out / "table.md", summary)
     write_table(out / "table.csv", summary)
     say("")
     say(markdown_report(summary))
+    if getattr(args, "plot", False):
+        from auv_mj.plots import plot_output
+
+        figures = plot_output(out, out / "figures", ["png"])
+        say(f"{len(figures)} figures in {out / 'figures'}")
     say(f"outputs in {out}")
     return EXIT_DIVERGED if any_diverged else EXIT_OK
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from auv_mj.plots import PlotError, parse_formats, plot_output
+
+    try:
+        formats = parse_formats(args.format)
+    except ValueError as exc:
+        print(f"error: --format: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        written = plot_output(args.run_dir, args.out, formats)
+    except PlotError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not args.quiet:
+        for path in written:
+            print(path)
+    return EXIT_OK
 
 
 def _sweep(args: argparse.Namespace) -> int:
@@ -307,6 +351,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _validate(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "plot":
+            return _plot(args)
         return _execute(args, compare=args.command == "compare")
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
