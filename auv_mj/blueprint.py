@@ -356,6 +356,7 @@ def build_blueprint(plans: Sequence[RunPlan]) -> rrb.Blueprint:
         tabs += group(plans)
     return rrb.Blueprint(
         rrb.Horizontal(left_column(plans), rrb.Tabs(*tabs, active_tab=0), column_shares=[2, 3]),
-        rrb.TimePanel(state="collapsed"),
+        # following: the 3-D view shows the latest state (the vehicles on the reference)
+        rrb.TimePanel(state="collapsed", timeline="sim_time", play_state="following"),
         collapse_panels=True,
     )

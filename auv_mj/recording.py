@@ -776,6 +776,9 @@ class Recording:
         self._log_axes()
         if self.plans:
             self._log_legend()
+        # rr.log goes through a batcher, send_columns does not: flush the static content
+        # so it precedes the data in the file (styles and legend show while it loads)
+        self._rec.flush()
 
     def __enter__(self) -> Recording:
         return self
@@ -847,6 +850,7 @@ class Recording:
         run._log_world_statics(model, body)
         if reference_path is not None:
             run.log_reference_path(reference_path)
+        self._rec.flush()  # the styles before the data (see __init__)
         self.runs.append(run)
         return run
 
