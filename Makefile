@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup test paper lint bench clean
+.PHONY: setup test paper figures lint bench clean
 
 setup: $(VENV)/.installed
 
@@ -19,6 +19,11 @@ test: setup
 
 paper: setup
 	$(BIN)/auv-mj compare scenarios/paper_nominal.yaml --out runs/paper_nominal
+
+# The README's figure: the paper's 60 s nominal comparison, e/eta of every controller.
+figures: setup
+	$(BIN)/auv-mj compare scenarios/paper_nominal.yaml --out runs/paper_nominal --quiet --plot
+	cp runs/paper_nominal/figures/normalised_error.png docs/figures/paper_nominal_normalised_error.png
 
 lint: setup
 	$(BIN)/ruff check .

@@ -612,3 +612,8 @@ def test_vehicles_are_tinted_and_labelled(tmp_path, model):
     r, g, b = (hull.column("Ellipsoids3D:colors").to_pylist()[0][0] >> np.array([24, 16, 8])) \
         & 0xFF
     assert r > g and r > b, "tinted towards the second controller's red"
+
+
+def test_docs_recordings_md_holds_the_entity_tree_of_the_module():
+    tree = entity_tree_markdown().split("\n", 2)[2].strip()
+    assert tree in (REPO / "docs" / "recordings.md").read_text(encoding="utf-8")
