@@ -99,6 +99,9 @@ class RunPlan:
     reference_box : (2, 3) NED min and max of the reference path (m), or None.
     velocity_range : (6, 2) y-range of each velocity panel, known only after the run
         (set by the recording at its end), or None (auto).
+    thrusters : names of the vehicle's placed thrusters (``/<root>/thrusters/<name>``), if
+        its allocation is not the identity; ``thruster_limits`` their (f_min, f_max) (N).
+    has_current : the run is in moving water (``/<root>/water/current``).
     """
 
     root: str
@@ -111,6 +114,9 @@ class RunPlan:
     error_range: np.ndarray | None = None
     reference_box: np.ndarray | None = None
     velocity_range: np.ndarray | None = field(default=None)
+    thrusters: tuple[str, ...] = ()
+    thruster_limits: tuple[np.ndarray, np.ndarray] | None = None
+    has_current: bool = False
 
     @property
     def rgb(self) -> tuple[int, int, int]:
@@ -262,6 +268,40 @@ def velocity_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
     return [rrb.Grid(*views, grid_columns=2, name="velocity (thick: true, thin: estimate)")]
 
 
+def thrusters_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
+    """Demanded vs applied force per placed thruster, limits drawn once, +-1.5x the limits."""
+    runs = [p for p in plans if p.thrusters]
+    if not runs:
+        return []
+    names = list(dict.fromkeys(n for p in runs for n in p.thrusters))
+    views = []
+    for name in names:
+        having = [p for p in runs if name in p.thrusters]
+        contents = [f"/{p.root}/thrusters/{name}/commanded_applied" for p in having]
+        contents += [f"/{having[0].root}/thrusters/{name}/limit_upper",
+                     f"/{having[0].root}/thrusters/{name}/limit_lower"]
+        y_range = None
+        lims = [(p.thruster_limits, p.thrusters.index(name)) for p in having
+                if p.thruster_limits is not None]
+        if lims:
+            y_range = (THRUST_RANGE_FACTOR * min(float(lo[j]) for (lo, _), j in lims),
+                       THRUST_RANGE_FACTOR * max(float(hi[j]) for (_, hi), j in lims))
+        views.append(_series_view(f"{name} force [N]", f"/{having[0].root}/thrusters/{name}",
+                                  contents, y_range))
+    return [rrb.Grid(*views, grid_columns=2, name="thrusters (thin: demanded, thick: applied)")]
+
+
+def water_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
+    """The water velocity at each vehicle in moving water (NED)."""
+    wet = [p for p in plans if p.has_current]
+    if not wet:
+        return []
+    return [rrb.Grid(_series_view("water velocity at the vehicle v_N, v_E, v_D [m/s]",
+                                  f"/{wet[0].root}/water",
+                                  [f"/{p.root}/water/current" for p in wet]),
+                     grid_columns=1, name="water")]
+
+
 def telemetry_groups(keys: Sequence[str]) -> dict[str, list[str]]:
     """Panel title -> the telemetry keys shown in it (see :data:`TELEMETRY_GROUPS`)."""
     groups: dict[str, list[str]] = {}
@@ -287,7 +327,8 @@ def telemetry_tabs(plans: Sequence[RunPlan]) -> list[rrb.Container]:
 
 #: The right-hand tabs, in order; each function returns zero or more tabs.
 TAB_GROUPS: list[Callable[[Sequence[RunPlan]], list[rrb.Container]]] = [
-    normalised_tab, tracking_tab, thrust_tab, velocity_tab, telemetry_tabs,
+    normalised_tab, tracking_tab, thrust_tab, thrusters_tab, velocity_tab, water_tab,
+    telemetry_tabs,
 ]
 
 

@@ -617,3 +617,22 @@ def test_vehicles_are_tinted_and_labelled(tmp_path, model):
 def test_docs_recordings_md_holds_the_entity_tree_of_the_module():
     tree = entity_tree_markdown().split("\n", 2)[2].strip()
     assert tree in (REPO / "docs" / "recordings.md").read_text(encoding="utf-8")
+
+
+def test_layout_has_thruster_and_water_tabs_only_when_planned(tmp_path, model):
+    plan = envelope_plan()
+    plan.thrusters = ("t1", "t2")
+    plan.thruster_limits = (np.array([-5.0, -6.0]), np.array([10.0, 12.0]))
+    plan.has_current = True
+    path = tmp_path / "run.rrd"
+    with Recording(path, "test-x-0", plans=[plan]):
+        pass
+    views = read_views(path, which=0)
+    assert views["t1 force [N]"].y_range == (-7.5, 15.0)
+    assert views["t2 force [N]"].contents[0] == "/ppc_nn/thrusters/t2/commanded_applied"
+    assert "/ppc_nn/water/current" in views[
+        "water velocity at the vehicle v_N, v_E, v_D [m/s]"].contents
+    path = tmp_path / "plain.rrd"
+    with Recording(path, "test-x-0", plans=[envelope_plan()]):
+        pass
+    assert not [n for n in read_views(path, which=0) if "force" in n or "water" in n]
