@@ -24,7 +24,9 @@ import contextlib
 import functools
 import http.server
 import json
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -146,6 +148,22 @@ def serve_file_dir(directory: Path, port: int) -> http.server.ThreadingHTTPServe
     return server
 
 
+def stop_group(proc: subprocess.Popen) -> None:
+    """SIGTERM, then SIGKILL, to the process group ``proc`` leads (started here)."""
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGTERM)
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        proc.wait(timeout=10)
+    with contextlib.suppress(ProcessLookupError):  # whatever of the group is left
+        os.killpg(proc.pid, signal.SIGKILL)
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        proc.wait(timeout=5)
+
+
+def _exit_on_sigterm(signum, frame) -> None:  # so `timeout` still runs the cleanup
+    raise SystemExit(128 + signum)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("rrd", type=Path, help="the .rrd file to show")
@@ -158,6 +176,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="click at pixel (X, Y) then take a screenshot (repeatable)")
     p.add_argument("--verbose", action="store_true", help="log the file server's requests")
     args = p.parse_args(argv)
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     global VERBOSE
     VERBOSE = args.verbose
     if not args.rrd.is_file():
@@ -172,28 +191,28 @@ def main(argv: list[str] | None = None) -> int:
     try:
         # the rerun CLI hosts the web viewer (its gRPC proxy stays unused); the viewer
         # fetches the file over HTTP, as it would from any web server
+        # own process groups: the `rerun` entry point is a wrapper that starts the real
+        # binary as a child, so stopping the wrapper alone would leave the server running
         procs.append(subprocess.Popen(
             [rerun_cli(), "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web),
-             "--port", str(grpc)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+             "--port", str(grpc)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            start_new_session=True))
         wait_http(f"http://127.0.0.1:{web}/", 60)
         rrd_url = urllib.request.quote(f"http://127.0.0.1:{files}/{args.rrd.name}", safe="")
         url = f"http://127.0.0.1:{web}/?url={rrd_url}&renderer=webgl"
         procs.append(subprocess.Popen(
             [chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
              f"--remote-debugging-port={devtools}", f"--window-size={width},{height}",
-             "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+             "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            start_new_session=True))
         wait_http(f"http://127.0.0.1:{devtools}/json/version", 60)
         shots = asyncio.run(capture(devtools, url, args.out, (width, height), args.wait, clicks,
                                     args.settle))
         for s in shots:
             print(s)
     finally:
-        for proc in reversed(procs):  # only the processes started here, by their handle
-            proc.terminate()
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                proc.wait(timeout=10)
-            if proc.poll() is None:
-                proc.kill()
+        for proc in reversed(procs):  # only the process groups started here
+            stop_group(proc)
         server.shutdown()
         shutil.rmtree(profile, ignore_errors=True)
     return 0
