@@ -148,13 +148,20 @@ def plan_of(scenario: Scenario, run: PreparedRun, index: int) -> RunPlan:
     if getattr(type(ctrl), "requires_envelope", False):
         normalised = (np.asarray(spec.alpha, dtype=np.float64).copy(),
                       np.asarray(spec.beta, dtype=np.float64).copy())
-    vehicle = run.plant.vehicle
+    plant = run.plant
+    thrusters, thruster_limits = (), None
+    layout = getattr(plant, "thrusters", None)
+    if layout is not None and not layout.identity:  # placed thrusters, B != I
+        thrusters = tuple(layout.names)
+        thruster_limits = (np.asarray(layout.f_min, dtype=np.float64).copy(),
+                           np.asarray(layout.f_max, dtype=np.float64).copy())
     return RunPlan(
         root=run.entry.label, index=index,
-        u_min=np.broadcast_to(np.asarray(vehicle.u_min, dtype=np.float64), (6,)).copy(),
-        u_max=np.broadcast_to(np.asarray(vehicle.u_max, dtype=np.float64), (6,)).copy(),
+        u_min=np.broadcast_to(np.asarray(plant.u_min, dtype=np.float64), (6,)).copy(),
+        u_max=np.broadcast_to(np.asarray(plant.u_max, dtype=np.float64), (6,)).copy(),
         normalised=normalised, has_nu_hat=has_nu_hat, telemetry=tuple(tel),
         error_range=error_range_of(lo[0], hi[0]), reference_box=box,
+        thrusters=thrusters, thruster_limits=thruster_limits,
     )
 
 

@@ -271,7 +271,8 @@ def _thrust(runs: Sequence[RunData]) -> Figure:
             if i == 0:
                 handles.append(h)
                 labels.append("limits")
-            ax.set_ylim(THRUST_RANGE_FACTOR * u_min[i], THRUST_RANGE_FACTOR * u_max[i])
+            if u_max[i] > u_min[i]:  # a DOF no thruster acts along has limits 0, 0
+                ax.set_ylim(THRUST_RANGE_FACTOR * u_min[i], THRUST_RANGE_FACTOR * u_max[i])
         ax.set_ylabel(f"{ACTUATOR_NAMES[i]} ${THRUST_SYMBOLS[i]}$ [{THRUST_UNITS[i]}]")
     _legend(fig, handles, labels)
     return fig

@@ -72,6 +72,13 @@ one of `u v w p q r`.
     limit it went past.
   - `limit_upper`, `limit_lower`: Scalars at the first and the last recorded row; the
     saturation limits `u_max`, `u_min` (constant; the two points draw a line).
+- `/<root>/thrusters/<thruster>/` (only for a vehicle with placed thrusters, B != I;
+  `<thruster>` is the actuator's name, e.g. `thruster1`)
+  - `commanded_applied`: Scalars per recorded row, 2 wide: `[thrust_cmd,
+    thrust_applied]`, the force the allocation demanded of that thruster and the force it
+    applied (N, after saturation and lag).
+  - `limit_upper`, `limit_lower`: Scalars at the first and the last recorded row; the
+    thruster's limits (its `ctrlrange`, N).
 - `/<root>/velocity/<nu>/` (only if the controller estimates the velocity, `nu_hat`)
   - `true_estimated`: Scalars per recorded row, 2 wide: `[nu, nu_hat]`, the true body
     velocity (m/s, rad/s) and the controller's estimate.
@@ -124,6 +131,8 @@ from auv_mj.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays
 
 if TYPE_CHECKING:
     import mujoco
+
+    from auv_mj.thrusters import ThrusterLayout
 
 __all__ = ["NU_NAMES", "PALETTE", "Recording", "RunPlan", "RunRecorder", "make_recording_id"]
 
@@ -406,6 +415,8 @@ class RunRecorder:
         self._torque_scale = 1.0 / max(float(np.max(lim[3:])), 1e-12)
         self._thrust_origin = np.asarray(thrust_origin, dtype=np.float64)
         self._tel_keys = tuple(arrays.telemetry)
+        self.thruster_names: tuple[str, ...] = ()
+        self._thrust_lo = self._thrust_hi = np.zeros(0)
         self._envelope_sent = 0  # rows of the envelope bounds already sent
         self._last_recorded = -1  # last row sent as a series row
         self.velocity_range: np.ndarray | None = None  # (6, 2) true nu span, at finish
@@ -560,6 +571,8 @@ class RunRecorder:
             v = np.asarray(a.telemetry[key][rows], dtype=np.float64).reshape(len(rows), -1)
             send(f"/{r}/telemetry/{key}", indexes=T, columns=[_scalars(v)])
         self._send_pose(rows, T)
+        if self.thruster_names:
+            self._send_thrusters(rows, T)
         self._last_recorded = int(rows[-1])
 
     def _send_saturation(self, rows: np.ndarray, loc: np.ndarray, tau: np.ndarray) -> None:
@@ -581,6 +594,50 @@ class RunRecorder:
                 value = np.where(hi_w[mark, i], self.u_max[i], self.u_min[i])
                 self._rec.send_columns(f"/{self.root}/thrust/{act}/saturated",
                                        indexes=_sim_time(t[mark]), columns=[_scalars(value)])
+
+    # -- placed thrusters (vehicles with B != I) ---------------------------------------------
+
+    def add_thrusters(self, layout: ThrusterLayout) -> None:
+        """Also record each thruster's demanded and applied force and its limits, under
+        ``/<root>/thrusters/<name>`` (call right after :meth:`Recording.add_run`)."""
+        self.thruster_names = tuple(layout.names)
+        self._thrust_lo = np.asarray(layout.f_min, dtype=np.float64).copy()
+        self._thrust_hi = np.asarray(layout.f_max, dtype=np.float64).copy()
+        if self.plan is not None:  # the final layout gets a thrusters tab
+            self.plan.thrusters = self.thruster_names
+            self.plan.thruster_limits = (self._thrust_lo.copy(), self._thrust_hi.copy())
+        c = self.color
+        faint = np.asarray(faint_rgb(tuple(int(v) for v in c)), dtype=np.uint8)
+        grey = np.asarray(BOUND_RGB, dtype=np.uint8)
+        r, log = self.root, self._rec.log
+        for name in self.thruster_names:
+            p = f"/{r}/thrusters/{name}"
+            log(f"{p}/commanded_applied", rr.SeriesLines(
+                names=[f"{r}: {name} commanded", f"{r}: {name} applied"], colors=[faint, c],
+                widths=[1.0, 2.5]), static=True)
+            for side in ("upper", "lower"):
+                log(f"{p}/limit_{side}", rr.SeriesLines(names="limit", colors=grey,
+                                                        widths=1.0), static=True)
+        self._rec.flush()  # the styles before the data
+
+    def _send_thrusters(self, rows: np.ndarray, T: list[rr.TimeColumn]) -> None:
+        a = self.arrays
+        pair = np.stack([a.thrust_cmd[rows], a.thrust_applied[rows]], axis=0).transpose(2, 1, 0)
+        pair = pair.copy()  # (N, rows, 2)
+        for i, name in enumerate(self.thruster_names):
+            self._rec.send_columns(f"/{self.root}/thrusters/{name}/commanded_applied", indexes=T,
+                                   columns=[_scalars(pair[i])])
+        if self._last_recorded < 0:
+            self._send_thruster_limits(int(rows[0]))
+
+    def _send_thruster_limits(self, k: int) -> None:
+        T = _sim_time(self.arrays.t[k : k + 1])
+        for i, name in enumerate(self.thruster_names):
+            p = f"/{self.root}/thrusters/{name}"
+            self._rec.send_columns(f"{p}/limit_upper", indexes=T,
+                                   columns=[_scalars(self._thrust_hi[i : i + 1])])
+            self._rec.send_columns(f"{p}/limit_lower", indexes=T,
+                                   columns=[_scalars(self._thrust_lo[i : i + 1])])
 
     def _send_planned_envelope(self) -> None:
         """Send the envelope bounds (and the e/eta bounds) of every planned row, up front.
@@ -722,6 +779,8 @@ class RunRecorder:
             t_end = float(a.t[n - 1]) if n > 0 and np.isfinite(a.t[n - 1]) else 0.0
             if n > 1:
                 self._send_limits(n - 1)
+                if self.thruster_names:
+                    self._send_thruster_limits(n - 1)
             w = f"/world/{self.root}/path"
             if n > 1:
                 self._rec.log(f"{w}/travelled", rr.LineStrips3D(
