@@ -1,4 +1,4 @@
-"""``auv-mj``: run, compare and validate scenario files headlessly; list what is available.
+"""``auv-mj``: run, compare and validate scenario files headlessly; plot outputs; list.
 
 Exit status: 0 when every run is ``ok``, 1 when a run diverged (everything is still
 written), 2 on bad input (nothing is written), 3 on an internal error (a bug: one line on
@@ -22,6 +22,7 @@ import numpy as np
 
 from auv_mj import __version__, limits
 from auv_mj.assembly import check_run_memory
+from auv_mj.blueprint import plan_of
 from auv_mj.metrics import run_metrics
 from auv_mj.recording import Recording, make_recording_id
 from auv_mj.report import markdown_report, new_file_mode, summary_dict, write_summary, write_table
@@ -53,6 +54,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=_out_path, default=None,
                    help="output directory (default: runs/<name>-<time>)")
     p.add_argument("--no-rrd", action="store_true", help="do not write Rerun recordings")
+    p.add_argument("--rrd-rate", default=None, metavar="HZ",
+                   help="rate of the recorded series in Hz, or 'full' for every step (default: "
+                        "the scenario's recording.rrd_rate, 100); the .npz keep every step")
     p.add_argument("--seed", type=int, default=None, help="override simulation.seed")
     p.add_argument("--duration", type=float, default=None,
                    help="override simulation.duration (s)")
@@ -77,6 +81,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated labels (or names) to compare; default: every entry")
     p.add_argument("--per-run-rrd", action="store_true",
                    help="also write one <controller>.rrd per run")
+    p.add_argument("--plot", action="store_true",
+                   help="also write the figures of `auv-mj plot` into <out>/figures (PNG)")
     p = sub.add_parser("sweep", help="run every controller over seeds x a grid of overrides")
     _common(p)
     p.add_argument("--seeds", default=None,
@@ -89,6 +95,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="worker processes (default: the number of CPUs)")
     p.add_argument("--npz", action="store_true", help="also write every run's arrays")
+    p = sub.add_parser("plot", help="paper-style figures of a run, compare or sweep output")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR",
+                   help="an output directory of run/compare (summary.json) or sweep (sweep.json)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="directory of the figures (default: RUN_DIR/figures)")
+    p.add_argument("--format", default="png", metavar="png,svg,pdf",
+                   help="comma-separated file formats (default: png)")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p = sub.add_parser("validate", help="check a scenario file without running it")
     p.add_argument("scenario", type=Path)
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -103,6 +117,8 @@ def _load(args: argparse.Namespace) -> Scenario:
         overrides.append(f"simulation.seed={args.seed}")
     if getattr(args, "duration", None) is not None:
         overrides.append(f"simulation.duration={args.duration!r}")
+    if getattr(args, "rrd_rate", None) is not None:
+        overrides.append(f"recording.rrd_rate={args.rrd_rate}")
     return load_scenario(args.scenario, overrides)
 
 
@@ -167,12 +183,19 @@ def _save_npz(path: Path, result: RunResult) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz")
     os.close(fd)
     try:
-        np.savez(tmp, **result.arrays.trimmed())
+        np.savez_compressed(tmp, **result.arrays.trimmed())
         os.chmod(tmp, new_file_mode())  # mkstemp makes 0600 files
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def performance_dict(scenario: Scenario) -> dict[str, list[float]]:
+    """The scenario's prescribed envelope (``eta0``, ``eta_inf``, ``rate``, ``alpha``, ``beta``)."""
+    spec = scenario.performance_spec()
+    return {k: [float(v) for v in getattr(spec, k)]
+            for k in ("eta0", "eta_inf", "rate", "alpha", "beta")}
 
 
 def _execute(args: argparse.Namespace, compare: bool) -> int:
@@ -191,16 +214,20 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     entries, any_diverged, interrupted = [], False, False
     comparison = None
+    rrd_rate = scenario.recording.rrd_rate_hz
+    plans = [plan_of(scenario, run, i) for i, run in enumerate(runs)]
     if compare and not args.no_rrd:
         comparison = Recording(out / "comparison.rrd",
-                               make_recording_id(scenario.name, "comparison", seed))
+                               make_recording_id(scenario.name, "comparison", seed),
+                               rrd_rate=rrd_rate, plans=plans)
     try:
-        for run in runs:
+        for run, plan in zip(runs, plans, strict=True):
             label = run.entry.label
             recs = [comparison] if comparison is not None else []
             own = None
             if not args.no_rrd and (not compare or args.per_run_rrd):
-                own = Recording(out / f"{label}.rrd", make_recording_id(scenario.name, label, seed))
+                own = Recording(out / f"{label}.rrd", make_recording_id(scenario.name, label, seed),
+                                rrd_rate=rrd_rate, plans=[plan])
                 recs.append(own)
             bar = None if args.quiet else progress_bar(scenario.simulation.n_steps, label)
             try:
@@ -220,6 +247,8 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
             _save_npz(out / f"{label}.npz", result)
             entry = run_metrics(result, scenario.performance_spec(), run.plant.u_min,
                                 run.plant.u_max, gain=run.plant.gain)
+            entry["limits"] = {"u_min": [float(v) for v in run.plant.u_min],
+                               "u_max": [float(v) for v in run.plant.u_max]}
             entries.append(entry)
             any_diverged |= result.status != "ok"
             n = result.arrays.n
@@ -240,17 +269,42 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
     if interrupted:
         summary["status"] = "interrupted"
         summary["runs_not_done"] = [r.entry.label for r in runs[len(entries):]]
+    summary["performance"] = performance_dict(scenario)  # for `auv-mj plot` (e/eta)
     write_summary(out / "summary.json", summary)
     write_table(out / "table.md", summary)
     write_table(out / "table.csv", summary)
     say("")
     say(markdown_report(summary))
+    if getattr(args, "plot", False):
+        from auv_mj.plots import plot_output
+
+        figures = plot_output(out, out / "figures", ["png"])
+        say(f"{len(figures)} figures in {out / 'figures'}")
     say(f"outputs in {out}")
     if interrupted:
         print(f"interrupted: the runs done are in {out}, marked \"status\": \"interrupted\"",
               file=sys.stderr)
         return EXIT_INTERRUPTED
     return EXIT_DIVERGED if any_diverged else EXIT_OK
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from auv_mj.plots import PlotError, parse_formats, plot_output
+
+    try:
+        formats = parse_formats(args.format)
+    except ValueError as exc:
+        print(f"error: --format: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        written = plot_output(args.run_dir, args.out, formats)
+    except PlotError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not args.quiet:
+        for path in written:
+            print(path)
+    return EXIT_OK
 
 
 def _sweep(args: argparse.Namespace) -> int:
@@ -260,6 +314,8 @@ def _sweep(args: argparse.Namespace) -> int:
     base = list(args.overrides)
     if args.duration is not None:
         base.append(f"simulation.duration={args.duration!r}")
+    if args.rrd_rate is not None:
+        base.append(f"recording.rrd_rate={args.rrd_rate}")
     try:
         seeds = sweep.parse_seeds(args.seeds) if args.seeds is not None else (
             [args.seed] if args.seed is not None else [scenario.simulation.seed])
@@ -410,6 +466,8 @@ def _dispatch(args: argparse.Namespace) -> int:
             return _validate(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "plot":
+            return _plot(args)
         return _execute(args, compare=args.command == "compare")
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -126,7 +126,7 @@ def test_recording_has_the_water_panel_and_arrow(tmp_path, capsys):
         "direction_sigma": 0.2}}})
     out = tmp_path / "out"
     assert main(["compare", str(path), "--out", str(out), "--duration", "0.05",
-                 "--controllers", "pid"]) == EXIT_OK
+                 "--controllers", "pid", "--rrd-rate", "full"]) == EXIT_OK
     with np.load(out / "pid.npz") as z:
         cur, q, t = z["current"], z["q"], z["t"]
     c = Contents(out / "comparison.rrd")
