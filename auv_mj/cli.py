@@ -44,6 +44,17 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
 
+def _scale_flags(p: argparse.ArgumentParser) -> None:
+    """Where many runs execute: the flags ``sweep`` and ``tune`` share."""
+    p.add_argument("--backend", choices=("process", "ray"), default="process",
+                   help="run on local worker processes (default) or on Ray")
+    p.add_argument("--address", default=None, metavar="ADDR",
+                   help="Ray cluster to join (HOST:PORT, ray://HOST:PORT or auto); default: "
+                        "start a local Ray instance with --jobs CPUs")
+    p.add_argument("--run-timeout", type=float, default=None, metavar="S",
+                   help="record a run that takes longer than S seconds as failed")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="auv-mj", description="MuJoCo testbed for AUV controllers: run scenario files.")
@@ -71,6 +82,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="worker processes (default: the number of CPUs)")
     p.add_argument("--npz", action="store_true", help="also write every run's arrays")
+    _scale_flags(p)
+    p.add_argument("--resume", action="store_true",
+                   help="skip the runs already finished in --out (see runs/ there)")
     p = sub.add_parser("validate", help="check a scenario file without running it")
     p.add_argument("scenario", type=Path)
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -228,25 +242,76 @@ def _sweep(args: argparse.Namespace) -> int:
     indices = _select(scenario, wanted, "--controllers")
     points = sweep.expand_points(seeds, grid)
     sweep.check_points(args.scenario, base, points, indices)  # all bad input before writing
+    if args.resume and args.out is None:
+        raise ScenarioError(args.scenario, "--resume",
+                            "expected --out DIR too: the directory of the sweep to resume")
+    jobs = sweep.plan_runs(args.scenario, base, points, indices, keep_arrays=args.npz)
+    backend = _make_backend(args)
+    try:
+        return _run_sweep(args, scenario, points, jobs, backend)
+    finally:
+        backend.close()
+
+
+def _make_backend(args: argparse.Namespace):
+    from auv_mj.backends import BackendError, make_backend
+
+    if args.run_timeout is not None and not args.run_timeout > 0:
+        raise ScenarioError(args.scenario, "--run-timeout",
+                            f"expected a positive number of seconds, got {args.run_timeout}")
+    try:
+        return make_backend(args.backend, args.jobs, args.run_timeout, args.address)
+    except BackendError as exc:
+        raise ScenarioError(args.scenario, exc.flag, str(exc)) from None
+
+
+def _resume_command(args: argparse.Namespace, out: Path) -> str:
+    import shlex
+
+    argv = list(getattr(args, "argv", None) or sys.argv[1:])
+    if args.out is None:
+        argv += ["--out", str(out)]
+    if "--resume" not in argv:
+        argv.append("--resume")
+    return "auv-mj " + " ".join(shlex.quote(a) for a in argv)
+
+
+def _run_sweep(args: argparse.Namespace, scenario: Scenario, points: list, jobs: list,
+               backend) -> int:
+    from auv_mj import sweep
+
     out = _make_out_dir(args, scenario)
+    cache = sweep.RunCache(out / "runs")
     npz_dir = out if args.npz else None
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
-    total = len(points) * len(indices)
-    bar = None if args.quiet else progress_bar(total, "sweep")
+    bar = None if args.quiet else progress_bar(len(jobs), "sweep")
+    finished = [0]
 
-    def done(entry: dict) -> None:
+    def done(entry: dict, from_cache: bool) -> None:
+        finished[0] += 1
         if bar is not None:
             bar.update(1)
-        elif entry["status"] != "ok":
+        elif entry["status"] != "ok" and not from_cache:
             say(f"{entry['controller']} seed {entry['seed']} {entry['overrides']}: "
                 f"{entry['status']} ({entry['reason']})")
 
     try:
-        result = sweep.run_sweep(args.scenario, base, points, indices, jobs=args.jobs,
+        result = sweep.run_sweep(jobs, backend, cache=cache, resume=args.resume,
                                  npz_dir=npz_dir, on_result=done)
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+            bar = None
+        print(f"interrupted: {finished[0]} of {len(jobs)} runs finished, kept in "
+              f"{out / 'runs'}; resume with:\n  {_resume_command(args, out)}",
+              file=sys.stderr, flush=True)
+        return 130
     finally:
         if bar is not None:
             bar.close()
+    if args.resume:
+        say(f"resumed: {len(jobs) - result.executed} of {len(jobs)} runs were already "
+            f"finished, {result.executed} run now")
     stats = sweep.aggregate(result.runs)
     summary = {"scenario": result.scenario, "seed": None,
                "points": [{"index": p.index, "seed": p.seed, "overrides": list(p.overrides)}
@@ -254,7 +319,7 @@ def _sweep(args: argparse.Namespace) -> int:
                "runs": result.runs, "statistics": stats}
     write_summary(out / "sweep.json", summary)
     write_table(out / "sweep.csv", summary)
-    report = sweep.markdown_summary(result.scenario, points, stats)
+    report = sweep.markdown_summary(result.scenario, points, stats, result.runs)
     (out / "sweep.md").write_text(report, encoding="utf-8")
     say(report)
     say(f"outputs in {out}")
@@ -288,6 +353,7 @@ def _list() -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``auv-mj`` console script; returns the exit status."""
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # for the resume hint
     try:
         if args.command == "list":
             return _list()

@@ -846,6 +846,33 @@ def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
     return scenario_from_dict(data, source=path, overrides=overrides, base_dir=path.parent)
 
 
+def scenario_data(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """The raw mapping of a scenario file with ``overrides`` applied, not yet validated.
+
+    The content :func:`load_scenario` validates: :func:`scenario_from_dict` of it gives the
+    same scenario without the file (e.g. on another machine), provided ``vehicle.model``
+    names a model the reader can resolve. Raises :class:`ScenarioError` like
+    :func:`load_scenario` for an unreadable file or a malformed override.
+    """
+    path = Path(path)
+    data = _read_yaml(path)
+    if not isinstance(data, dict):
+        raise ScenarioError(
+            path, "<top level>",
+            f"expected a mapping of scenario sections, got {type(data).__name__}",
+        )
+    return apply_overrides(data, overrides, path)
+
+
+def apply_overrides(data: dict[str, Any], overrides: Sequence[str],
+                    file: str | Path = "<dict>") -> dict[str, Any]:
+    """A deep copy of a raw scenario mapping with ``dotted.key=value`` overrides applied."""
+    data = _deep_copy(data)
+    for text in overrides:
+        _apply_override(data, text, file)
+    return data
+
+
 def list_scenarios(directory: str | Path) -> list[tuple[str, str, Path]]:
     """``(name, description, path)`` of every ``*.yaml``/``*.yml`` file, sorted by name.
 

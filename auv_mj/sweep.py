@@ -1,20 +1,31 @@
-"""Many runs of one scenario: seeds × a grid of overrides × controllers, on a process pool.
+"""Many runs of one scenario: seeds × a grid of overrides × controllers, and their statistics.
 
 A sweep point is one (seed, grid values) combination; every controller entry of the
 scenario runs at every point, so controllers are always compared on the same noise
-realisations and disturbances. Each run is independent and single-threaded (DESIGN §9);
-the pool uses the ``spawn`` start method so that no MuJoCo or Rerun state is inherited.
+realisations and disturbances. A run is a pure function of its :class:`RunJob` (resolved
+scenario with its one controller entry, seed, overrides): it executes on any backend of
+:mod:`auv_mj.backends` (``spawn`` processes, so no MuJoCo or Rerun state is inherited, or
+Ray) with the same result, bit for bit.
+
+Every finished run is stored as it arrives in a :class:`RunCache` (one JSON per run, named
+by :func:`run_key`), so an interrupted sweep resumes where it stopped. A run whose worker
+raised, died or timed out is an entry with status ``failed`` and the reason.
 
 Results: one entry per run (the summary entry of :func:`auv_mj.metrics.run_metrics` plus
-``seed`` and ``overrides``), and per controller statistics over the points of each
-metric (mean, std, min, max), the share of runs ``ok`` and the share inside every envelope.
+``point``, ``seed`` and ``overrides``), and per controller statistics over the points of
+each metric (mean, std, min, max), the share of runs ``ok``, the number failed and the
+share inside every envelope.
 """
 
 from __future__ import annotations
 
+import datetime as _dt
+import hashlib
 import itertools
-import multiprocessing as mp
+import json
+import os
 import re
+import tempfile
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,13 +34,28 @@ from typing import Any
 import numpy as np
 import yaml
 
-from auv_mj.metrics import run_metrics, to_jsonable
+from auv_mj.metrics import dof_metrics, run_metrics, to_jsonable
+from auv_mj.report import new_file_mode, write_summary
 from auv_mj.results import DOF_NAMES
-from auv_mj.scenario import Scenario, ScenarioError, load_scenario
+from auv_mj.scenario import (
+    MODELS_DIR,
+    Scenario,
+    ScenarioError,
+    apply_overrides,
+    load_scenario,
+    scenario_data,
+    scenario_from_dict,
+)
 from auv_mj.simulation import prepare, simulate
 
 #: Per-DOF metrics summarised over a sweep.
 SWEPT_METRICS = ("e_f", "rms", "rms_paper", "iae", "overshoot", "settling_time")
+#: Status of a run that produced no result (its worker raised, died or timed out).
+FAILED = "failed"
+#: Entry keys that differ between two executions of the same run (kept in the cache only).
+VOLATILE_KEYS = ("wall_time_s",)
+#: Version of a run's identity; bump it when a change makes old cached results wrong.
+RUN_FORMAT = 1
 
 
 @dataclass(frozen=True)
@@ -42,14 +68,21 @@ class SweepPoint:
 
 
 @dataclass(frozen=True)
-class SweepJob:
-    """Everything a worker process needs to run one controller at one point."""
+class RunJob:
+    """One controller entry at one point, self-contained so that it can run anywhere.
 
-    scenario_path: str
-    base_overrides: tuple[str, ...]
+    ``scenario`` is the resolved mapping (file, base overrides, the point's overrides and
+    seed applied; ``controllers`` reduced to this entry, its label explicit; ``name`` and a
+    portable ``vehicle.model`` filled in), so a worker needs neither the file nor our
+    filesystem. ``key`` identifies the run in the result cache (:func:`run_key`).
+    """
+
+    key: str
+    source: str
+    scenario: dict[str, Any]
+    label: str
     point: SweepPoint
-    controller_index: int
-    npz_path: str | None = None
+    keep_arrays: bool = False
 
 
 @dataclass
@@ -58,6 +91,8 @@ class SweepResult:
 
     scenario: str
     runs: list[dict[str, Any]] = field(default_factory=list)
+    executed: int = 0
+    """How many runs were executed (the others came from the cache)."""
 
     @property
     def any_diverged(self) -> bool:
@@ -141,51 +176,169 @@ def check_points(path: str | Path, base: Sequence[str], points: Sequence[SweepPo
             prepare(sc, sc.controllers[i], i, tables)
 
 
-def run_job(job: SweepJob) -> dict[str, Any]:
-    """Run one controller at one point (in a worker process); returns its summary entry."""
-    sc = point_scenario(job.scenario_path, job.base_overrides, job.point)
-    i = job.controller_index
-    run = prepare(sc, sc.controllers[i], i)
+def portable_data(path: str | Path, base: Sequence[str]) -> dict[str, Any]:
+    """The scenario file's mapping with ``base`` applied, readable without the file.
+
+    The name is made explicit (it defaults to the file's stem) and ``vehicle.model`` becomes
+    a bundled model's name or an absolute path (a relative one means nothing elsewhere).
+    """
+    sc = load_scenario(path, base)
+    data = scenario_data(path, base)
+    data["name"] = sc.name
+    vehicle = dict(data.get("vehicle") or {})
+    model = sc.model_path
+    vehicle["model"] = model.stem if model.parent == MODELS_DIR.resolve() else str(model)
+    data["vehicle"] = vehicle
+    return data
+
+
+def run_key(scenario: Mapping[str, Any], seed: int, overrides: Sequence[str]) -> str:
+    """Hash of a run: its resolved scenario (with its one controller entry), seed, overrides.
+
+    SHA-256 of canonical JSON (sorted keys), 24 hex digits; the free-text ``description``
+    is left out (it changes no result).
+    """
+    content = {k: v for k, v in scenario.items() if k != "description"}
+    text = json.dumps({"format": RUN_FORMAT, "scenario": content, "seed": int(seed),
+                       "overrides": list(overrides)}, sort_keys=True, default=str,
+                      separators=(",", ":"), ensure_ascii=True)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:24]
+
+
+def plan_runs(path: str | Path, base: Sequence[str], points: Sequence[SweepPoint],
+              controller_indices: Sequence[int], keep_arrays: bool = False) -> list[RunJob]:
+    """Every (point, controller) as a :class:`RunJob`, points outer, controllers inner."""
+    data = portable_data(path, base)
+    jobs = []
+    for point in points:
+        pdata = apply_overrides(data, [*point.overrides, f"simulation.seed={point.seed}"], path)
+        for i in controller_indices:
+            entry = dict(pdata["controllers"][i])
+            entry["label"] = entry.get("label") or entry.get("name")  # the default label
+            scenario = {**pdata, "controllers": [entry]}
+            jobs.append(RunJob(run_key(scenario, point.seed, point.overrides), str(path),
+                               scenario, str(entry["label"]), point, keep_arrays))
+    return jobs
+
+
+def execute_run(job: RunJob) -> dict[str, Any]:
+    """Run one job (in a worker): ``{"entry": summary entry, "arrays": dict or None}``.
+
+    The entry is :func:`auv_mj.metrics.run_metrics`'s plus ``point``, ``seed`` and
+    ``overrides``; ``arrays`` are the run's trimmed arrays when ``job.keep_arrays``.
+    """
+    sc = scenario_from_dict(job.scenario, source=job.source)
+    run = prepare(sc, sc.controllers[0], 0)
     result = simulate(sc, run)
     v = run.plant.vehicle
     entry = run_metrics(result, sc.performance_spec(), v.u_min, v.u_max, gain=v.gain)
     entry["point"] = job.point.index
     entry["seed"] = job.point.seed
     entry["overrides"] = list(job.point.overrides)
-    if job.npz_path is not None:
-        np.savez(job.npz_path, **result.arrays.trimmed())
-    return to_jsonable(entry)
+    arrays = result.arrays.trimmed() if job.keep_arrays else None
+    return {"entry": to_jsonable(entry), "arrays": arrays}
 
 
-def run_sweep(scenario_path: str | Path, base_overrides: Sequence[str],
-              points: Sequence[SweepPoint], controller_indices: Sequence[int], *,
-              jobs: int = 1, npz_dir: Path | None = None,
-              on_result: Callable[[dict[str, Any]], None] | None = None) -> SweepResult:
-    """Run every (point, controller) and collect the entries in a stable order.
+def failed_entry(job: RunJob, reason: str) -> dict[str, Any]:
+    """The summary entry of a run that produced nothing: status ``failed``, no metrics."""
+    controller = job.scenario["controllers"][0]
+    none = dof_metrics(np.zeros(0), np.zeros((0, 6)), np.zeros((0, 6)), np.zeros((0, 6)))
+    return {"controller": job.label, "controller_name": controller.get("name"),
+            "status": FAILED, "reason": reason, "steps": 0, "wall_time_s": None,
+            "time_final": None, "metrics": none, "notes": [], "point": job.point.index,
+            "seed": job.point.seed, "overrides": list(job.point.overrides)}
 
-    ``jobs`` > 1 uses a ``spawn`` process pool; results do not depend on it (every run is
-    seeded by its point alone).
+
+class RunCache:
+    """One small JSON file per finished run, ``<directory>/<key>.json``, written on arrival.
+
+    A record holds the run's entry (with its wall time), what it ran (scenario name,
+    controller, seed, overrides), when it finished and on which backend. Failed runs are
+    recorded too, but :meth:`load` does not return them, so a resumed sweep retries them.
     """
-    sc = load_scenario(scenario_path, base_overrides)
-    labels = [sc.controllers[i].label for i in controller_indices]
-    work = []
-    for point in points:
-        for i, label in zip(controller_indices, labels, strict=True):
-            npz = None if npz_dir is None else str(npz_dir / f"{label}-p{point.index:04d}.npz")
-            work.append(SweepJob(str(scenario_path), tuple(base_overrides), point, i, npz))
-    entries: list[dict[str, Any]] = []
-    if jobs <= 1 or len(work) <= 1:
-        for job in work:
-            entries.append(run_job(job))
+
+    def __init__(self, directory: str | Path) -> None:
+        self.directory = Path(directory)
+
+    def path(self, key: str) -> Path:
+        return self.directory / f"{key}.json"
+
+    def load(self, key: str) -> dict[str, Any] | None:
+        """The stored entry of a finished (not failed) run, or ``None``."""
+        try:
+            record = json.loads(self.path(key).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return None
+        entry = record.get("entry") if isinstance(record, dict) else None
+        if not isinstance(entry, dict) or entry.get("status") == FAILED:
+            return None
+        return entry
+
+    def store(self, job: RunJob, entry: Mapping[str, Any], backend: str) -> Path:
+        """Write the record of ``job`` atomically."""
+        record = {"key": job.key, "scenario": job.scenario.get("name"),
+                  "controller": job.label, "seed": job.point.seed,
+                  "overrides": list(job.point.overrides), "backend": backend,
+                  "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="milliseconds"),
+                  "entry": entry}
+        return write_summary(self.path(job.key), record)
+
+
+def sweep_entry(entry: Mapping[str, Any]) -> dict[str, Any]:
+    """A run's entry as ``sweep.json`` holds it: without the (varying) wall time, so that a
+    sweep's file does not depend on the backend, the workers or an interruption."""
+    return {k: v for k, v in entry.items() if k not in VOLATILE_KEYS}
+
+
+def run_sweep(jobs: Sequence[RunJob], backend: Any, *, cache: RunCache | None = None,
+              resume: bool = False, npz_dir: Path | None = None,
+              on_result: Callable[[dict[str, Any], bool], None] | None = None) -> SweepResult:
+    """Run every job on ``backend`` (see :mod:`auv_mj.backends`) and collect the entries.
+
+    With ``cache`` every finished run is stored as it arrives; with ``resume`` too, runs
+    already in the cache are not run again. ``on_result(entry, from_cache)`` is called for
+    each. Entries come back in job order, whatever the completion order, each as
+    :func:`sweep_entry` gives it. A ``KeyboardInterrupt`` propagates after the workers are
+    stopped; what finished before it is in the cache.
+    """
+    entries: list[dict[str, Any] | None] = [None] * len(jobs)
+    todo = []
+    for n, job in enumerate(jobs):
+        cached = cache.load(job.key) if (cache is not None and resume) else None
+        if cached is not None:
+            entries[n] = cached
             if on_result:
-                on_result(entries[-1])
-    else:
-        with mp.get_context("spawn").Pool(min(jobs, len(work))) as pool:
-            for entry in pool.imap(run_job, work):
-                entries.append(entry)
-                if on_result:
-                    on_result(entry)
-    return SweepResult(scenario=str(sc.name), runs=entries)
+                on_result(cached, True)
+        else:
+            todo.append(n)
+    for k, result, failure in backend.run(execute_run, [jobs[n] for n in todo]):
+        job = jobs[todo[k]]
+        if failure is None:
+            entry = result["entry"]
+            if npz_dir is not None and result["arrays"] is not None:
+                _save_arrays(npz_dir / f"{job.label}-p{job.point.index:04d}.npz", result["arrays"])
+        else:
+            entry = failed_entry(job, failure)
+        if cache is not None:
+            cache.store(job, entry, backend.name)
+        entries[todo[k]] = entry
+        if on_result:
+            on_result(entry, False)
+    name = str(jobs[0].scenario.get("name")) if jobs else ""
+    return SweepResult(scenario=name, runs=[sweep_entry(e) for e in entries if e is not None],
+                       executed=len(todo))
+
+
+def _save_arrays(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz")
+    os.close(fd)
+    try:
+        np.savez(tmp, **arrays)
+        os.chmod(tmp, new_file_mode())  # mkstemp makes 0600 files
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def _stats(values: list[float | None]) -> dict[str, float | int | None]:
@@ -211,6 +364,7 @@ def aggregate(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         out[label] = {
             "runs": len(rs),
             "ok_fraction": sum(r["status"] == "ok" for r in rs) / len(rs),
+            "failed_runs": sum(r["status"] == FAILED for r in rs),
             "inside_envelope_fraction": sum(inside) / len(rs),
             "metrics": {
                 dof: {key: _stats([r["metrics"][dof].get(key) for r in rs])
@@ -221,8 +375,10 @@ def aggregate(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def markdown_summary(scenario: str, points: Sequence[SweepPoint], stats: Mapping[str, Any]) -> str:
-    """A Markdown report: e_f mean ± std [min, max] per controller and DOF, and run shares."""
+def markdown_summary(scenario: str, points: Sequence[SweepPoint], stats: Mapping[str, Any],
+                     runs: Sequence[Mapping[str, Any]] | None = None) -> str:
+    """A Markdown report: e_f mean ± std [min, max] per controller and DOF, run shares, and
+    the failed ones among ``runs`` with their reasons."""
     lines = [f"# Sweep of `{scenario}`: {len(points)} points", ""]
     header = ["Tracking error", *stats]
     lines.append("## e_f (max |e| over the last 5 s): mean ± std [min, max]")
@@ -240,6 +396,12 @@ def markdown_summary(scenario: str, points: Sequence[SweepPoint], stats: Mapping
     for label, s in stats.items():
         lines.append(f"| {label} | {s['runs']} | {100 * s['ok_fraction']:.3g} % | "
                      f"{100 * s['inside_envelope_fraction']:.3g} % |")
+    failed = [r for r in runs if r["status"] == FAILED] if runs else []
+    if failed:
+        lines += ["", f"## Failed runs ({len(failed)})", ""]
+        lines += [f"- {r['controller']}, seed {r['seed']}"
+                  + (f", {'; '.join(r['overrides'])}" if r["overrides"] else "")
+                  + f": {r['reason']}" for r in failed]
     return "\n".join(lines) + "\n"
 
 

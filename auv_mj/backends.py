@@ -1,0 +1,351 @@
+"""Where independent runs execute: a pool of ``spawn`` worker processes, or a Ray cluster.
+
+Both backends take a top-level (importable) function and a list of picklable payloads and
+yield ``(index, result, failure)`` as runs complete, in completion order: ``failure`` is
+``None`` for a run that returned, else the reason it did not (the function raised, its
+worker process died — killed, or out of memory — or it ran past ``run_timeout``). A failed
+run never takes another one down with it, and the caller decides what a failure means.
+
+The process backend keeps one worker per slot and knows which payload each one holds, so a
+worker that dies is attributed to its own run and replaced (a ``ProcessPoolExecutor``
+breaks as a whole when one worker is killed, and cannot time out a single task). Workers
+ignore SIGINT: Ctrl-C reaches the driver only, which stops them.
+
+Ray is imported only by :class:`RayBackend`. Without an address it starts a light local
+instance (no dashboard, workers' output not forwarded, its own temporary directory) and
+shuts it down again; an instance already initialised in this process is used as it is.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+import shutil
+import signal
+import socket
+import tempfile
+import time
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
+from typing import Any
+
+#: Names of the backends, as the CLI's ``--backend`` takes them.
+BACKENDS = ("process", "ray")
+#: How long a plain ``HOST:PORT`` address may take to accept a TCP connection (s).
+ADDRESS_PROBE_TIMEOUT = 3.0
+#: Object store of a local Ray instance (bytes): runs return small summaries, and arrays
+#: only with ``--npz``, which Ray spills to disk beyond this.
+LOCAL_RAY_OBJECT_STORE = 256 * 2**20
+
+Outcome = tuple[int, Any, str | None]
+
+
+class BackendError(Exception):
+    """A backend cannot be used: ``flag`` names the CLI flag at fault."""
+
+    def __init__(self, flag: str, message: str) -> None:
+        super().__init__(message)
+        self.flag = flag
+
+
+def describe_exception(exc: BaseException) -> str:
+    """``"TypeName: message"`` (just the type name when the message is empty)."""
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def describe_exit(exitcode: int | None) -> str:
+    """Why a worker process ended, from its exit code (negative = killed by a signal)."""
+    if exitcode is None:
+        return "worker process vanished"
+    if exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = f"signal {-exitcode}"
+        hint = " (out of memory, or killed from outside)" if -exitcode == signal.SIGKILL else ""
+        return f"worker process killed by {name}{hint}"
+    return f"worker process exited with status {exitcode}"
+
+
+# ----------------------------------------------------------------------------- processes
+
+def _worker_main(conn: Connection, fn: Callable[[Any], Any]) -> None:
+    """Body of a worker process: run payloads from ``conn`` until it sends ``None``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver handles Ctrl-C
+    conn.send(("ready", None))
+    while True:
+        try:
+            payload = conn.recv()
+        except EOFError:  # the driver is gone
+            return
+        if payload is None:
+            return
+        try:
+            result = fn(payload)
+        except BaseException as exc:  # noqa: BLE001 - a run's failure is data, not a crash
+            conn.send(("error", describe_exception(exc)))
+        else:
+            conn.send(("ok", result))
+
+
+@dataclass
+class _Worker:
+    process: Any
+    conn: Connection
+    ready: bool = False
+    job: int | None = None
+    started: float = 0.0
+
+
+@dataclass
+class ProcessBackend:
+    """``workers`` spawn processes on this machine, each running one payload at a time.
+
+    ``run_timeout`` (s, wall clock, counted from the moment the worker takes the run; a
+    fresh worker's imports are not counted) kills the worker of a run that takes longer.
+    """
+
+    workers: int = 1
+    run_timeout: float | None = None
+    name: str = field(default="process", init=False)
+
+    def run(self, fn: Callable[[Any], Any], payloads: Sequence[Any]) -> Iterator[Outcome]:
+        """Yield ``(index, result, failure)`` for every payload, in completion order."""
+        ctx = mp.get_context("spawn")
+        todo = deque(range(len(payloads)))
+        pool: list[_Worker] = []
+        n_slots = max(1, min(self.workers, len(payloads)))
+
+        def start() -> _Worker:
+            mine, theirs = ctx.Pipe(duplex=True)
+            proc = ctx.Process(target=_worker_main, args=(theirs, fn), daemon=True)
+            proc.start()
+            theirs.close()
+            return _Worker(proc, mine)
+
+        def retire(w: _Worker) -> None:
+            pool.remove(w)
+            if w.process.is_alive():
+                w.process.kill()
+            w.process.join()
+            w.conn.close()
+
+        try:
+            while todo or any(w.job is not None for w in pool):
+                while len(pool) < n_slots and len(pool) < len(todo) + sum(
+                        w.job is not None for w in pool):
+                    pool.append(start())
+                for w in pool:  # hand out work to idle, ready workers
+                    if w.ready and w.job is None and todo:
+                        w.job = todo.popleft()
+                        w.started = time.monotonic()
+                        w.conn.send(payloads[w.job])
+                timeout = None
+                if self.run_timeout is not None:
+                    deadlines = [w.started + self.run_timeout for w in pool if w.job is not None]
+                    if deadlines:
+                        timeout = max(0.0, min(deadlines) - time.monotonic())
+                ready = set(wait([w.conn for w in pool] + [w.process.sentinel for w in pool],
+                                 timeout))
+                for w in list(pool):
+                    if w.conn in ready:
+                        try:
+                            kind, value = w.conn.recv()
+                        except (EOFError, OSError):
+                            kind, value = "died", None
+                        if kind == "ready":
+                            w.ready = True
+                            continue
+                        if kind in ("ok", "error"):
+                            job, w.job = w.job, None
+                            if job is not None:
+                                yield (job, value, None) if kind == "ok" else (job, None, value)
+                            continue
+                    if w.process.sentinel in ready or not w.process.is_alive():
+                        w.process.join()
+                        job = w.job
+                        reason = describe_exit(w.process.exitcode)
+                        retire(w)
+                        if job is not None:
+                            yield job, None, reason
+                        elif not w.ready and todo:  # died starting: do not loop forever
+                            yield todo.popleft(), None, f"{reason} while starting"
+                        continue
+                    if (self.run_timeout is not None and w.job is not None
+                            and time.monotonic() - w.started > self.run_timeout):
+                        job = w.job
+                        retire(w)
+                        yield job, None, (f"exceeded --run-timeout {self.run_timeout:g} s "
+                                          "(worker process killed)")
+        finally:
+            for w in pool:
+                if w.job is None and w.ready:
+                    try:
+                        w.conn.send(None)
+                    except OSError:
+                        pass
+            for w in pool:
+                if w.job is not None or not w.ready:
+                    w.process.kill()
+                w.process.join(timeout=5)
+                if w.process.is_alive():
+                    w.process.kill()
+                    w.process.join()
+                w.conn.close()
+
+    def close(self) -> None:
+        """Nothing outlives :meth:`run`."""
+
+
+# ----------------------------------------------------------------------------- Ray
+
+def _probe_address(address: str) -> None:
+    """Fail fast on a ``HOST:PORT`` (or ``ray://HOST:PORT``) nobody listens on."""
+    bare = address.removeprefix("ray://")
+    host, sep, port = bare.rpartition(":")
+    if not sep or not port.isdigit():
+        if address != "auto":
+            raise BackendError("--address", f"expected HOST:PORT, ray://HOST:PORT or auto, "
+                                            f"got {address!r}")
+        return
+    try:
+        with socket.create_connection((host or "127.0.0.1", int(port)),
+                                      timeout=ADDRESS_PROBE_TIMEOUT):
+            pass
+    except OSError as exc:
+        raise BackendError("--address", f"cannot reach a Ray cluster at {address}: "
+                                        f"{exc.strerror or exc}") from None
+
+
+def import_ray() -> Any:
+    """The ``ray`` module, or :class:`BackendError` saying how to install it."""
+    try:
+        import ray
+    except ImportError:
+        raise BackendError("--backend", "the ray backend needs Ray, which is not installed; "
+                                        "install it with: pip install 'auv-mj[ray]'") from None
+    return ray
+
+
+@dataclass
+class RayBackend:
+    """Runs as Ray tasks (one CPU each, never retried: a failure is reported, not hidden).
+
+    ``address`` joins an existing cluster; without it a local instance with ``workers``
+    CPUs is started (and stopped by :meth:`close`). ``run_timeout`` (s) counts from the
+    moment a run is handed to Ray (at most as many in flight as the cluster has CPUs, so
+    queueing is not counted; a fresh worker's start-up is) and cancels the task by force.
+    """
+
+    workers: int = 1
+    run_timeout: float | None = None
+    address: str | None = None
+    name: str = field(default="ray", init=False)
+
+    def __post_init__(self) -> None:
+        self._ray = import_ray()
+        self._started = False
+        self._temp_dir: str | None = None
+        ray = self._ray
+        if self.address is not None:
+            _probe_address(self.address)
+        if ray.is_initialized():
+            return
+        kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
+                                  "logging_level": logging.WARNING}
+        if self.address is None:
+            # a short path: Ray's unix sockets live under it (108-byte limit)
+            self._temp_dir = tempfile.mkdtemp(prefix="auvmj-ray-")
+            kwargs.update(num_cpus=self.workers, _temp_dir=self._temp_dir,
+                          object_store_memory=LOCAL_RAY_OBJECT_STORE)
+        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+        try:
+            ray.init(address=self.address, **kwargs)
+        except (ConnectionError, RuntimeError, ValueError, TimeoutError) as exc:
+            self._cleanup_temp()
+            flag = "--address" if self.address else "--backend"
+            raise BackendError(flag, f"cannot start Ray: {describe_exception(exc)}") from None
+        self._started = True
+
+    def _slots(self) -> int:
+        try:
+            cpus = int(self._ray.cluster_resources().get("CPU", 1))
+        except Exception:  # noqa: BLE001 - a best guess is enough for pacing
+            cpus = self.workers
+        return max(1, cpus)
+
+    def _failure(self, exc: BaseException) -> str:
+        exc_mod = self._ray.exceptions
+        if isinstance(exc, exc_mod.RayTaskError):
+            cause = getattr(exc, "cause", None)
+            return describe_exception(cause) if cause is not None else str(exc).splitlines()[0]
+        if isinstance(exc, exc_mod.OutOfMemoryError):
+            return "worker killed by Ray's memory monitor (out of memory)"
+        if isinstance(exc, exc_mod.WorkerCrashedError):
+            return "worker process died (killed, or out of memory)"
+        text = str(exc).strip().splitlines()
+        return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
+
+    def run(self, fn: Callable[[Any], Any], payloads: Sequence[Any]) -> Iterator[Outcome]:
+        """Yield ``(index, result, failure)`` for every payload, in completion order."""
+        ray = self._ray
+        task = ray.remote(num_cpus=1, max_retries=0)(fn)
+        todo = deque(range(len(payloads)))
+        in_flight: dict[Any, tuple[int, float]] = {}
+        slots = self._slots()
+        try:
+            while todo or in_flight:
+                while todo and len(in_flight) < slots:
+                    i = todo.popleft()
+                    in_flight[task.remote(payloads[i])] = (i, time.monotonic())
+                timeout = None
+                if self.run_timeout is not None:
+                    first = min(t for _, t in in_flight.values())
+                    timeout = max(0.0, first + self.run_timeout - time.monotonic())
+                done, _ = ray.wait(list(in_flight), num_returns=1, timeout=timeout)
+                for ref in done:
+                    i, _ = in_flight.pop(ref)
+                    try:
+                        yield i, ray.get(ref), None
+                    except ray.exceptions.RayError as exc:
+                        yield i, None, self._failure(exc)
+                if self.run_timeout is not None:
+                    now = time.monotonic()
+                    for ref, (i, t0) in list(in_flight.items()):
+                        if now - t0 > self.run_timeout:
+                            ray.cancel(ref, force=True)
+                            del in_flight[ref]
+                            yield i, None, (f"exceeded --run-timeout {self.run_timeout:g} s "
+                                            "(task cancelled)")
+        finally:
+            for ref in in_flight:
+                try:
+                    ray.cancel(ref, force=True)
+                except Exception:  # noqa: BLE001 - best effort on the way out
+                    pass
+
+    def _cleanup_temp(self) -> None:
+        if self._temp_dir is not None:
+            shutil.rmtree(self._temp_dir, ignore_errors=True)
+            self._temp_dir = None
+
+    def close(self) -> None:
+        """Shut down the Ray instance this backend started (a pre-initialised one stays)."""
+        if self._started:
+            self._ray.shutdown()
+            self._started = False
+        self._cleanup_temp()
+
+
+def make_backend(name: str, workers: int, run_timeout: float | None = None,
+                 address: str | None = None) -> ProcessBackend | RayBackend:
+    """The backend called ``name`` (see :data:`BACKENDS`); :class:`BackendError` if unusable."""
+    if name == "ray":
+        return RayBackend(workers=workers, run_timeout=run_timeout, address=address)
+    if address is not None:
+        raise BackendError("--address", "--address is for --backend ray")
+    return ProcessBackend(workers=workers, run_timeout=run_timeout)

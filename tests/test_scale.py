@@ -1,0 +1,125 @@
+"""Sweeps at scale: fault isolation and resuming (process backend), Ray equivalence."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main
+
+TESTS = Path(__file__).resolve().parent
+QUICK = TESTS.parent / "scenarios" / "quick_pid.yaml"
+
+
+def cli(capsys, *argv) -> tuple[int, str, str]:
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+@pytest.fixture
+def faulty(tmp_path, monkeypatch) -> Path:
+    """Register ``faulty`` (tests/faulty_controllers.py) through a temporary entry point.
+
+    The entry point is a ``dist-info`` directory on ``sys.path``; spawned workers inherit
+    ``sys.path``, so they find it too. Returns a scenario file with a ``faulty`` and a
+    ``pid`` entry.
+    """
+    site = tmp_path / "site"
+    dist = site / "auv_mj_faulty-0.dist-info"
+    dist.mkdir(parents=True)
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: auv-mj-faulty\nVersion: 0\n")
+    (dist / "entry_points.txt").write_text(
+        "[auv_mj.controllers]\nfaulty = faulty_controllers:FaultyController\n")
+    monkeypatch.syspath_prepend(str(TESTS))
+    monkeypatch.syspath_prepend(str(site))
+    text = QUICK.read_text().replace("  - name: openloop", "  - name: faulty")
+    path = tmp_path / "faulty.yaml"
+    path.write_text(text.replace("name: quick_pid", "name: faulty"))
+    return path
+
+
+def test_failing_workers_are_recorded_and_the_others_finish(faulty, tmp_path, capsys):
+    out = tmp_path / "sweep"
+    rc, _, err = cli(capsys, "sweep", faulty, "--duration", "0.3", "--jobs", "2",
+                     "--grid", "controllers.1.params.mode=[ok, raise, kill, hang]",
+                     "--run-timeout", "5", "--out", out, "--quiet")
+    assert rc == EXIT_DIVERGED, err
+    summary = json.loads((out / "sweep.json").read_text())
+    runs = {(r["controller"], r["overrides"][0].split("=")[1]): r for r in summary["runs"]}
+    assert len(runs) == 8
+    assert all(runs["pid", mode]["status"] == "ok" for mode in ("ok", "raise", "kill", "hang"))
+    assert runs["faulty", "ok"]["status"] == "ok"
+    raised, killed, hung = (runs["faulty", m] for m in ("raise", "kill", "hang"))
+    assert raised["status"] == killed["status"] == hung["status"] == "failed"
+    assert raised["reason"].startswith("RuntimeError: faulty controller raised")
+    assert "killed by SIGKILL" in killed["reason"]
+    assert "--run-timeout 5 s" in hung["reason"]
+    assert summary["statistics"]["faulty"]["failed_runs"] == 3
+    assert summary["statistics"]["pid"]["failed_runs"] == 0
+    assert "## Failed runs (3)" in (out / "sweep.md").read_text()
+    assert len(list((out / "runs").glob("*.json"))) == 8  # failed runs are recorded too
+
+
+def _sweep_cmd(out: Path) -> list[str]:
+    return ["sweep", str(QUICK), "--duration", "0.5", "--seeds", "0:3", "--jobs", "1",
+            "--out", str(out)]
+
+
+def test_an_interrupted_sweep_resumes_without_running_a_finished_run_again(tmp_path, capsys):
+    out = tmp_path / "resumed"
+    proc = subprocess.Popen([sys.executable, "-m", "auv_mj.cli", *_sweep_cmd(out), "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    runs = out / "runs"
+    deadline = time.monotonic() + 120
+    while len(list(runs.glob("*.json"))) < 2 and time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "--resume" in err and "Traceback" not in err
+    assert not (out / "sweep.json").exists()
+    kept = {p.name: p.read_bytes() for p in runs.glob("*.json")}
+    assert 2 <= len(kept) < 6
+    rc, stdout, err = cli(capsys, *_sweep_cmd(out), "--resume")
+    assert rc == EXIT_OK, err
+    assert f"{len(kept)} of 6 runs were already finished, {6 - len(kept)} run now" in stdout
+    assert {p.name: p.read_bytes() for p in runs.glob("*.json") if p.name in kept} == kept
+    whole = tmp_path / "whole"
+    rc, _, err = cli(capsys, *_sweep_cmd(whole), "--quiet")
+    assert rc == EXIT_OK, err
+    assert (out / "sweep.json").read_bytes() == (whole / "sweep.json").read_bytes()
+    assert len(list(runs.glob("*.json"))) == 6
+
+
+def test_resume_needs_the_output_directory(capsys):
+    rc, _, err = cli(capsys, "sweep", QUICK, "--duration", "0.1", "--resume")
+    assert rc == EXIT_BAD_INPUT and "--resume" in err
+
+
+def test_the_ray_backend_without_ray_is_refused(monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    out = tmp_path / "sweep"
+    rc, _, err = cli(capsys, "sweep", QUICK, "--duration", "0.1", "--backend", "ray",
+                     "--out", out)
+    assert rc == EXIT_BAD_INPUT
+    assert "--backend" in err and "pip install 'auv-mj[ray]'" in err and "Traceback" not in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("flags, key", [
+    (["--address", "127.0.0.1:1"], "--address"),  # needs --backend ray
+    (["--run-timeout", "0"], "--run-timeout"),
+])
+def test_bad_backend_flags_are_refused(tmp_path, capsys, flags, key):
+    out = tmp_path / "sweep"
+    rc, _, err = cli(capsys, "sweep", QUICK, "--duration", "0.1", "--out", out, *flags)
+    assert rc == EXIT_BAD_INPUT and key in err and "Traceback" not in err
+    assert not out.exists()
