@@ -85,6 +85,29 @@ def build_parser() -> argparse.ArgumentParser:
     _scale_flags(p)
     p.add_argument("--resume", action="store_true",
                    help="skip the runs already finished in --out (see runs/ there)")
+    p = sub.add_parser("tune", help="search a controller's parameters with Optuna (TPE)")
+    _common(p)
+    p.add_argument("--controller", required=True, help="the entry to tune (label or name)")
+    p.add_argument("--space", action="append", default=[], metavar="params.NAME=[LOW, HIGH]",
+                   help="a searched parameter and its range, optionally with flags log and/or "
+                        "int, e.g. --space 'params.kp=[1, 50, log]' (repeatable)")
+    p.add_argument("--objective", default="itae",
+                   help="per-DOF metric to minimise: itae (default), iae, ise, rms, rms_paper, "
+                        "e_f, overshoot, settling_time, settling_time_5pct")
+    p.add_argument("--weights", default=None, metavar="DOF=W,...",
+                   help="weights of the DOFs in the objective, e.g. 'x=1,y=1,psi=0.5' (the "
+                        "others 0); default: every DOF 1")
+    p.add_argument("--trials", type=int, default=30, help="number of trials (default 30)")
+    p.add_argument("--seeds", default=None,
+                   help="seeds every trial runs: START:STOP, N or N,M,... (default: the file's)")
+    p.add_argument("--sampler-seed", type=int, default=0,
+                   help="seed of the TPE sampler (default 0)")
+    p.add_argument("--penalty", type=float, default=None,
+                   help="score of a diverged run; half of it (per share of DOFs) is added for "
+                        "leaving the envelope (default 1e6)")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="parallel runs (default: the number of CPUs)")
+    _scale_flags(p)
     p = sub.add_parser("validate", help="check a scenario file without running it")
     p.add_argument("scenario", type=Path)
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -326,6 +349,77 @@ def _run_sweep(args: argparse.Namespace, scenario: Scenario, points: list, jobs:
     return EXIT_DIVERGED if result.any_diverged else EXIT_OK
 
 
+def _tune(args: argparse.Namespace) -> int:
+    from auv_mj import sweep, tune
+
+    scenario = _load(args)
+    base = list(args.overrides)
+    if args.duration is not None:
+        base.append(f"simulation.duration={args.duration!r}")
+    try:
+        seeds = sweep.parse_seeds(args.seeds) if args.seeds is not None else (
+            [args.seed] if args.seed is not None else [scenario.simulation.seed])
+    except ValueError as exc:
+        raise sweep.scenario_error(args.scenario, "--seeds", exc) from None
+    index = _select(scenario, [args.controller], "--controller")[0]
+    label = scenario.controllers[index].label
+    checks = [("--space", lambda: tune.parse_space(args.space)),
+              ("--weights", lambda: tune.parse_weights(args.weights)),
+              ("--objective", lambda: tune.Objective(args.objective)),
+              ("--penalty", lambda: tune.Objective(
+                  penalty=tune.DEFAULT_PENALTY if args.penalty is None else args.penalty))]
+    parsed = {}
+    for flag, parse in checks:
+        try:
+            parsed[flag] = parse()
+        except ValueError as exc:
+            raise sweep.scenario_error(args.scenario, flag, exc) from None
+    dims = parsed["--space"]
+    objective = tune.Objective(args.objective, parsed["--weights"], parsed["--penalty"].penalty)
+    for flag, value in (("--trials", args.trials), ("--jobs", args.jobs)):
+        if value < 1:
+            raise ScenarioError(args.scenario, flag, f"expected a positive count, got {value}")
+    tune.check_space(args.scenario, base, index, dims, seeds[0])
+    backend = _make_backend(args)
+    try:
+        out = _make_out_dir(args, scenario)
+        say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+        bar = None if args.quiet else progress_bar(args.trials, f"tune {label}")
+
+        def done(record: dict, best: float) -> None:
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix_str(f"best {best:.5g}")
+            else:
+                say(f"trial {record['number'] + 1}/{args.trials}: {record['value']:.6g} "
+                    f"({record['status']}), best {best:.6g}")
+
+        try:
+            result = tune.tune(args.scenario, base, index, dims, objective, seeds, args.trials,
+                               backend, sampler_seed=args.sampler_seed,
+                               batch=max(1, args.jobs // len(seeds)), on_trial=done)
+        finally:
+            if bar is not None:
+                bar.close()
+    finally:
+        backend.close()
+    tuned_name = f"{Path(args.scenario).stem}-tuned.yaml"
+    summary = {"scenario": scenario.name, "controller": label, "seeds": seeds,
+               "objective": objective.describe(), "space": [d.as_dict() for d in dims],
+               "sampler": {"name": "TPESampler", "seed": args.sampler_seed},
+               "trials": result.trials, "best": result.best, "best_value": result.best_value,
+               "history": result.history, "tuned_scenario": tuned_name}
+    write_summary(out / "tune.json", summary)
+    text = tune.tuned_scenario_text(args.scenario, base, index, dims, result, label, objective,
+                                    seeds)
+    (out / tuned_name).write_text(text, encoding="utf-8")
+    best = ", ".join(f"{k} = {v:.6g}" for k, v in result.best.items())
+    say(f"best of {len(result.trials)} trials: {best}, {objective.metric} = "
+        f"{result.best_value:.6g}")
+    say(f"outputs in {out} (tune.json, {tuned_name})")
+    return EXIT_OK
+
+
 def _validate(args: argparse.Namespace) -> int:
     scenario = _load(args)
     _prepare_all(scenario, list(range(len(scenario.controllers))))
@@ -361,6 +455,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _validate(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "tune":
+            return _tune(args)
         return _execute(args, compare=args.command == "compare")
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)

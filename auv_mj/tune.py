@@ -1,0 +1,286 @@
+"""Tuning a controller's parameters: Optuna's TPE sampler around the sweep's run function.
+
+A trial sets the searched parameters of one controller entry (``--space
+'params.kp=[1, 50, log]'``), runs it at every seed with :func:`auv_mj.sweep.execute_run` on
+a backend of :mod:`auv_mj.backends`, and scores it with an :class:`Objective`: a per-DOF
+metric of the run's summary entry (``itae``, ``iae``, ``rms``, ...) summed over the DOFs
+with weights, averaged over the seeds. A run that diverged or failed scores the penalty
+``P``; a run that left the prescribed envelope in ``k`` of the ``n`` weighted DOFs scores
+its metric plus ``P k / (2 n)``, so with ``P`` larger than twice any finite objective a
+trial inside the envelope always beats one outside, which beats one that diverged.
+
+Runs are deterministic and the sampler is seeded, so a tuning run is reproducible for a
+given ``--jobs`` (trials are asked ``max(1, jobs // seeds)`` at a time; with one worker
+they are strictly sequential). The first :func:`startup_trials` trials are random (Optuna's
+10, or a third of a budget under 30).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from auv_mj.results import DOF_NAMES
+from auv_mj.scenario import ScenarioError, apply_overrides
+from auv_mj.sweep import (
+    FAILED,
+    SweepPoint,
+    _yaml_value,
+    check_points,
+    execute_run,
+    plan_runs,
+    portable_data,
+)
+
+#: Per-DOF metrics an objective may use (smaller is better for every one).
+OBJECTIVE_METRICS = ("itae", "iae", "ise", "rms", "rms_paper", "e_f", "overshoot",
+                     "settling_time", "settling_time_5pct")
+#: Metrics for which ``None`` means "never happened within the run" (counted as its duration).
+_NEVER_KEYS = ("settling_time", "settling_time_5pct")
+#: Default penalty of a diverged or failed run (units of the objective).
+DEFAULT_PENALTY = 1e6
+#: Trial status, worst last.
+TRIAL_STATUSES = ("ok", "outside_envelope", "diverged", "failed")
+
+
+@dataclass(frozen=True)
+class SearchDim:
+    """One searched parameter: ``key`` inside the controller entry (``params.NAME``)."""
+
+    key: str
+    low: float
+    high: float
+    log: bool = False
+    integer: bool = False
+
+    @property
+    def name(self) -> str:
+        """The parameter's name (``kp`` for ``params.kp``), as trials and ``best`` list it."""
+        return self.key.removeprefix("params.")
+
+    def distribution(self) -> Any:
+        import optuna
+
+        if self.integer:
+            return optuna.distributions.IntDistribution(int(self.low), int(self.high),
+                                                        log=self.log)
+        return optuna.distributions.FloatDistribution(self.low, self.high, log=self.log)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"key": self.key, "low": self.low, "high": self.high, "log": self.log,
+                "int": self.integer}
+
+
+def parse_space(items: Iterable[str]) -> list[SearchDim]:
+    """``["params.kp=[1, 50, log]", "params.ki=[0, 5]", "params.n=[2, 8, int]"]`` -> dims.
+
+    Raises ``ValueError`` naming the item: not ``params.NAME=[LOW, HIGH(, log|int)...]``,
+    non-numeric or non-finite bounds, an empty range (``LOW >= HIGH``), ``log`` with
+    ``LOW <= 0``, or a parameter given twice.
+    """
+    dims: list[SearchDim] = []
+    for item in items:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        form = "expected params.NAME=[LOW, HIGH] with optional flags log, int"
+        try:
+            values = yaml.safe_load(raw) if sep else None
+        except yaml.YAMLError:
+            values = None
+        if (not key.startswith("params.") or len(key.split(".")) != 2 or not key[7:]
+                or not isinstance(values, list) or len(values) < 2):
+            raise ValueError(f"{form}, got {item!r}")
+        low, high, *flags = values
+        bad_flags = [f for f in flags if f not in ("log", "int")]
+        if bad_flags:
+            raise ValueError(f"{item!r}: unknown flag(s) {bad_flags}; expected log and/or int")
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                   for v in (low, high)):
+            raise ValueError(f"{item!r}: expected finite numbers LOW and HIGH")
+        if not low < high:
+            raise ValueError(f"{item!r}: empty range, expected LOW < HIGH")
+        if "log" in flags and low <= 0:
+            raise ValueError(f"{item!r}: a log range needs LOW > 0")
+        if "int" in flags and (int(low) != low or int(high) != high):
+            raise ValueError(f"{item!r}: an int range needs integer bounds")
+        if any(d.key == key for d in dims):  # noqa: B023 - evaluated at once
+            raise ValueError(f"{key} is searched twice")
+        dims.append(SearchDim(key, float(low), float(high), "log" in flags, "int" in flags))
+    if not dims:
+        raise ValueError("expected at least one --space params.NAME=[LOW, HIGH]")
+    return dims
+
+
+def parse_weights(text: str | None) -> dict[str, float]:
+    """``"x=1, y=1, psi=0.5"`` -> weights per DOF (the others 0); ``None`` -> every DOF 1."""
+    if text is None:
+        return dict.fromkeys(DOF_NAMES, 1.0)
+    weights = dict.fromkeys(DOF_NAMES, 0.0)
+    for part in text.split(","):
+        dof, sep, raw = part.partition("=")
+        dof = dof.strip()
+        try:
+            w = float(raw) if sep else float("nan")
+        except ValueError:
+            w = float("nan")
+        if dof not in weights or not math.isfinite(w) or w < 0:
+            raise ValueError(f"expected DOF=WEIGHT,... with DOF in {', '.join(DOF_NAMES)} and "
+                             f"WEIGHT >= 0, got {part.strip()!r}")
+        weights[dof] = w
+    if not any(weights.values()):
+        raise ValueError("expected at least one positive weight")
+    return weights
+
+
+@dataclass(frozen=True)
+class Objective:
+    """``sum_dof w_dof metric_dof`` of a run, with penalties (see the module docstring)."""
+
+    metric: str = "itae"
+    weights: Mapping[str, float] = field(default_factory=lambda: dict.fromkeys(DOF_NAMES, 1.0))
+    penalty: float = DEFAULT_PENALTY
+
+    def __post_init__(self) -> None:
+        if self.metric not in OBJECTIVE_METRICS:
+            raise ValueError(f"unknown objective {self.metric!r}; expected one of: "
+                             f"{', '.join(OBJECTIVE_METRICS)}")
+        if not (math.isfinite(self.penalty) and self.penalty > 0):
+            raise ValueError(f"expected a positive finite penalty, got {self.penalty}")
+
+    def run_value(self, entry: Mapping[str, Any]) -> tuple[float, str]:
+        """The score of one run's summary entry and its status (see :data:`TRIAL_STATUSES`)."""
+        status = entry.get("status")
+        if status != "ok":
+            return self.penalty, FAILED if status == FAILED else "diverged"
+        used = [d for d in DOF_NAMES if self.weights.get(d, 0.0) > 0]
+        total, outside = 0.0, 0
+        for dof in used:
+            m = entry["metrics"][dof]
+            value = m.get(self.metric)
+            if value is None and self.metric in _NEVER_KEYS:
+                value = entry.get("time_final")  # never settled: the whole run
+            if value is None:
+                return self.penalty, "diverged"
+            total += self.weights[dof] * float(value)
+            outside += m.get("envelope_inside") is False
+        if outside:
+            return total + self.penalty * outside / (2 * len(used)), "outside_envelope"
+        return total, "ok"
+
+    def describe(self) -> dict[str, Any]:
+        return {"metric": self.metric, "weights": dict(self.weights), "penalty": self.penalty}
+
+
+@dataclass
+class TuneResult:
+    """Every trial, the best parameters and value, and the best value after each trial."""
+
+    trials: list[dict[str, Any]]
+    best: dict[str, Any]
+    best_value: float
+    history: list[float]
+
+
+def trial_overrides(index: int, dims: Sequence[SearchDim], params: Mapping[str, Any]) -> list[str]:
+    """``--set``-style overrides putting a trial's parameters (by name) into entry ``index``."""
+    return [f"controllers.{index}.{d.key}={_yaml_value(params[d.name])}" for d in dims]
+
+
+def check_space(path: str | Path, base: Sequence[str], index: int, dims: Sequence[SearchDim],
+                seed: int) -> None:
+    """Prepare the controller at both ends of every range; a bad one is a ``--space`` error."""
+    point = SweepPoint(0, seed)
+    for d in dims:
+        for end in (d.low, d.high):
+            value = int(end) if d.integer else end
+            try:
+                check_points(path, [*base, *trial_overrides(index, [d], {d.name: value})],
+                             [point], [index])
+            except ScenarioError as exc:
+                raise ScenarioError(path, "--space",
+                                    f"{d.key}={_yaml_value(value)} is refused: {exc.key}: "
+                                    f"{exc.expected}") from None
+
+
+def startup_trials(trials: int) -> int:
+    """Random trials before TPE models the results: Optuna's 10, or a third of a small budget."""
+    return max(1, min(10, trials // 3))
+
+
+def tune(path: str | Path, base: Sequence[str], index: int, dims: Sequence[SearchDim],
+         objective: Objective, seeds: Sequence[int], trials: int, backend: Any, *,
+         sampler_seed: int = 0, batch: int = 1,
+         on_trial: Callable[[dict[str, Any], float], None] | None = None) -> TuneResult:
+    """Minimise ``objective`` over ``dims`` for controller entry ``index`` in ``trials`` trials.
+
+    Each trial runs the entry at every seed (``batch`` trials at a time, all their runs in
+    parallel on ``backend``) and is told the mean score. ``on_trial(record, best)`` is
+    called after each trial, in trial order.
+    """
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = optuna.samplers.TPESampler(seed=sampler_seed,
+                                         n_startup_trials=startup_trials(trials))
+    study = optuna.create_study(direction="minimize", sampler=sampler)
+    distributions = {d.name: d.distribution() for d in dims}
+    points = [SweepPoint(k, int(s)) for k, s in enumerate(seeds)]
+    records: list[dict[str, Any]] = []
+    history: list[float] = []
+    while len(records) < trials:
+        asked = [study.ask(distributions) for _ in range(min(batch, trials - len(records)))]
+        jobs = []
+        for trial in asked:
+            overrides = trial_overrides(index, dims, trial.params)
+            jobs.append(plan_runs(path, [*base, *overrides], points, [index]))
+        flat = [job for trial_jobs in jobs for job in trial_jobs]
+        entries: list[dict[str, Any] | None] = [None] * len(flat)
+        for k, result, failure in backend.run(execute_run, flat):
+            entries[k] = result["entry"] if failure is None else {"status": FAILED,
+                                                                 "reason": failure}
+        for n, trial in enumerate(asked):
+            runs = []
+            for k, job in enumerate(jobs[n]):
+                entry = entries[n * len(points) + k]
+                value, status = objective.run_value(entry)
+                runs.append({"seed": job.point.seed, "status": status, "value": value,
+                             "reason": entry.get("reason")})
+            value = sum(r["value"] for r in runs) / len(runs)
+            study.tell(trial, value)
+            status = max((r["status"] for r in runs), key=TRIAL_STATUSES.index)
+            record = {"number": trial.number, "params": dict(trial.params), "value": value,
+                      "status": status, "runs": runs}
+            records.append(record)
+            history.append(min(value, history[-1]) if history else value)
+            if on_trial:
+                on_trial(record, history[-1])
+    best = study.best_trial
+    return TuneResult(records, dict(best.params), float(best.value), history)
+
+
+def tuned_scenario_text(path: str | Path, base: Sequence[str], index: int,
+                        dims: Sequence[SearchDim], result: TuneResult, label: str,
+                        objective: Objective, seeds: Sequence[int]) -> str:
+    """The scenario with the best parameters filled in, as YAML with a header comment.
+
+    It is the file with ``base`` (the tuning's ``--set`` and ``--duration``) applied, so it
+    describes exactly the task the parameters were tuned on.
+    """
+    data = apply_overrides(portable_data(path, base),
+                           trial_overrides(index, dims, result.best), path)
+    best = ", ".join(f"{k} = {_yaml_value(v)}" for k, v in result.best.items())
+    header = [
+        f"# {data.get('name')}: controller {label!r} tuned by `auv-mj tune` from {Path(path).name}",
+        f"# objective: {objective.metric} weighted over DOFs, mean over seeds "
+        f"{', '.join(map(str, seeds))}; {len(result.trials)} trials (Optuna TPE)",
+        f"# best: {best} (value {result.best_value:.6g})",
+    ]
+    if base:
+        header.append(f"# with overrides: {'; '.join(base)}")
+    body = yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)
+    return "\n".join(header) + "\n" + body
