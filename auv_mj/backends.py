@@ -265,7 +265,11 @@ class RayBackend:
         os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
         try:
             ray.init(address=self.address, **kwargs)
-        except (ConnectionError, RuntimeError, ValueError, TimeoutError) as exc:
+        except Exception as exc:  # noqa: BLE001 - Ray raises bare Exception on a start-up timeout
+            try:
+                ray.shutdown()  # whatever part of a local instance did start
+            except Exception:  # noqa: BLE001
+                pass
             self._cleanup_temp()
             flag = "--address" if self.address else "--backend"
             raise BackendError(flag, f"cannot start Ray: {describe_exception(exc)}") from None

@@ -403,7 +403,7 @@ def _tune(args: argparse.Namespace) -> int:
                 bar.close()
     finally:
         backend.close()
-    tuned_name = f"{Path(args.scenario).stem}-tuned.yaml"
+    tuned_name = f"{Path(args.scenario).stem.removesuffix('-tuned')}-tuned.yaml"  # chainable
     summary = {"scenario": scenario.name, "controller": label, "seeds": seeds,
                "objective": objective.describe(), "space": [d.as_dict() for d in dims],
                "sampler": {"name": "TPESampler", "seed": args.sampler_seed},

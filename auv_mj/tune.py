@@ -152,24 +152,34 @@ class Objective:
         if not (math.isfinite(self.penalty) and self.penalty > 0):
             raise ValueError(f"expected a positive finite penalty, got {self.penalty}")
 
-    def run_value(self, entry: Mapping[str, Any]) -> tuple[float, str]:
-        """The score of one run's summary entry and its status (see :data:`TRIAL_STATUSES`)."""
-        status = entry.get("status")
-        if status != "ok":
-            return self.penalty, FAILED if status == FAILED else "diverged"
-        used = [d for d in DOF_NAMES if self.weights.get(d, 0.0) > 0]
+    def weighted_sum(self, entry: Mapping[str, Any]) -> tuple[float | None, int]:
+        """``sum_dof w_dof metric_dof`` of a run (``None`` if a term is not finite or the run
+        did not finish) and the number of weighted DOFs that left the envelope."""
+        if entry.get("status") != "ok":
+            return None, 0
         total, outside = 0.0, 0
-        for dof in used:
+        for dof in self.used_dofs():
             m = entry["metrics"][dof]
             value = m.get(self.metric)
             if value is None and self.metric in _NEVER_KEYS:
                 value = entry.get("time_final")  # never settled: the whole run
             if value is None:
-                return self.penalty, "diverged"
+                return None, 0
             total += self.weights[dof] * float(value)
             outside += m.get("envelope_inside") is False
+        return total, outside
+
+    def used_dofs(self) -> list[str]:
+        return [d for d in DOF_NAMES if self.weights.get(d, 0.0) > 0]
+
+    def run_value(self, entry: Mapping[str, Any]) -> tuple[float, str]:
+        """The score of one run's summary entry and its status (see :data:`TRIAL_STATUSES`)."""
+        total, outside = self.weighted_sum(entry)
+        if total is None:
+            return self.penalty, FAILED if entry.get("status") == FAILED else "diverged"
         if outside:
-            return total + self.penalty * outside / (2 * len(used)), "outside_envelope"
+            return (total + self.penalty * outside / (2 * len(self.used_dofs())),
+                    "outside_envelope")
         return total, "ok"
 
     def describe(self) -> dict[str, Any]:
@@ -249,6 +259,7 @@ def tune(path: str | Path, base: Sequence[str], index: int, dims: Sequence[Searc
                 entry = entries[n * len(points) + k]
                 value, status = objective.run_value(entry)
                 runs.append({"seed": job.point.seed, "status": status, "value": value,
+                             "metric": objective.weighted_sum(entry)[0],
                              "reason": entry.get("reason")})
             value = sum(r["value"] for r in runs) / len(runs)
             study.tell(trial, value)
