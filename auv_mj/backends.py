@@ -11,9 +11,11 @@ worker that dies is attributed to its own run and replaced (a ``ProcessPoolExecu
 breaks as a whole when one worker is killed, and cannot time out a single task). Workers
 ignore SIGINT: Ctrl-C reaches the driver only, which stops them.
 
-Ray is imported only by :class:`RayBackend`. Without an address it starts a light local
-instance (no dashboard, workers' output not forwarded, its own temporary directory) and
-shuts it down again; an instance already initialised in this process is used as it is.
+On Ray the same holds with one actor per slot (an actor is a worker process that keeps
+its imports between runs). Ray is imported only by :class:`RayBackend`. Without an address
+it starts a light local instance (no dashboard, workers' output not forwarded, its own
+temporary directory) and shuts it down again; an instance already initialised in this
+process is used as it is.
 """
 
 from __future__ import annotations
@@ -231,14 +233,35 @@ def import_ray() -> Any:
     return ray
 
 
+class RunActor:
+    """A Ray actor holding one worker process: imports paid once, one run at a time."""
+
+    def ready(self) -> bool:
+        return True
+
+    def run(self, fn: Callable[[Any], Any], payload: Any) -> Any:
+        return fn(payload)
+
+
+@dataclass
+class _Actor:
+    handle: Any
+    ref: Any = None
+    """The call in flight: ``ready`` while starting, then ``run``."""
+    ready: bool = False
+    job: int | None = None
+    started: float = 0.0
+
+
 @dataclass
 class RayBackend:
-    """Runs as Ray tasks (one CPU each, never retried: a failure is reported, not hidden).
+    """Runs on Ray actors, one CPU each, one run at a time, never retried (a failure is
+    reported, not hidden); an actor that dies or times out is replaced.
 
-    ``address`` joins an existing cluster; without it a local instance with ``workers``
-    CPUs is started (and stopped by :meth:`close`). ``run_timeout`` (s) counts from the
-    moment a run is handed to Ray (at most as many in flight as the cluster has CPUs, so
-    queueing is not counted; a fresh worker's start-up is) and cancels the task by force.
+    ``address`` joins an existing cluster (one actor per CPU of it); without it a local
+    instance with ``workers`` CPUs is started (and stopped by :meth:`close`).
+    ``run_timeout`` (s) counts from the moment a started actor takes the run (its start-up
+    is not counted), like :class:`ProcessBackend`, and kills the actor.
     """
 
     workers: int = 1
@@ -276,59 +299,95 @@ class RayBackend:
         self._started = True
 
     def _slots(self) -> int:
+        """Actors to keep: ``workers`` on a local instance, the cluster's CPUs on a cluster."""
+        if self.address is None and self._started:
+            return max(1, self.workers)
         try:
-            cpus = int(self._ray.cluster_resources().get("CPU", 1))
+            return max(1, int(self._ray.cluster_resources().get("CPU", 1)))
         except Exception:  # noqa: BLE001 - a best guess is enough for pacing
-            cpus = self.workers
-        return max(1, cpus)
+            return max(1, self.workers)
 
-    def _failure(self, exc: BaseException) -> str:
+    def _failure(self, exc: BaseException) -> tuple[str, bool]:
+        """The reason of a failed call and whether its actor is gone."""
         exc_mod = self._ray.exceptions
-        if isinstance(exc, exc_mod.RayTaskError):
+        if isinstance(exc, exc_mod.RayTaskError):  # the run raised; the actor lives on
             cause = getattr(exc, "cause", None)
-            return describe_exception(cause) if cause is not None else str(exc).splitlines()[0]
-        if isinstance(exc, exc_mod.OutOfMemoryError):
-            return "worker killed by Ray's memory monitor (out of memory)"
-        if isinstance(exc, exc_mod.WorkerCrashedError):
-            return "worker process died (killed, or out of memory)"
-        text = str(exc).strip().splitlines()
-        return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
+            return (describe_exception(cause) if cause is not None
+                    else str(exc).splitlines()[0]), False
+        text = " ".join(str(exc).split())
+        oom = ("low on memory", "memory monitor")  # Ray's own OOM kills, not its guesses
+        if isinstance(exc, exc_mod.OutOfMemoryError) or any(m in text.lower() for m in oom):
+            return "worker killed by Ray's memory monitor (out of memory)", True
+        if isinstance(exc, exc_mod.RayActorError):
+            return "worker process died (killed, or out of memory)", True
+        return f"{type(exc).__name__}: {text[:300]}", True
 
     def run(self, fn: Callable[[Any], Any], payloads: Sequence[Any]) -> Iterator[Outcome]:
         """Yield ``(index, result, failure)`` for every payload, in completion order."""
         ray = self._ray
-        task = ray.remote(num_cpus=1, max_retries=0)(fn)
+        actor_class = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(RunActor)
         todo = deque(range(len(payloads)))
-        in_flight: dict[Any, tuple[int, float]] = {}
-        slots = self._slots()
+        slots = max(1, min(self._slots(), len(payloads)))
+        actors: list[_Actor] = []
+
+        def start() -> _Actor:
+            handle = actor_class.remote()
+            return _Actor(handle, handle.ready.remote())
+
+        def retire(a: _Actor) -> None:
+            actors.remove(a)
+            ray.kill(a.handle, no_restart=True)
+
         try:
-            while todo or in_flight:
-                while todo and len(in_flight) < slots:
-                    i = todo.popleft()
-                    in_flight[task.remote(payloads[i])] = (i, time.monotonic())
+            while todo or any(a.job is not None for a in actors):
+                while len(actors) < slots and len(actors) < len(todo) + sum(
+                        a.job is not None for a in actors):
+                    actors.append(start())
+                for a in actors:
+                    if a.ref is None and a.job is None and todo and a.ready:
+                        a.job = todo.popleft()
+                        a.started = time.monotonic()
+                        a.ref = a.handle.run.remote(fn, payloads[a.job])
                 timeout = None
                 if self.run_timeout is not None:
-                    first = min(t for _, t in in_flight.values())
-                    timeout = max(0.0, first + self.run_timeout - time.monotonic())
-                done, _ = ray.wait(list(in_flight), num_returns=1, timeout=timeout)
-                for ref in done:
-                    i, _ = in_flight.pop(ref)
-                    try:
-                        yield i, ray.get(ref), None
-                    except ray.exceptions.RayError as exc:
-                        yield i, None, self._failure(exc)
-                if self.run_timeout is not None:
-                    now = time.monotonic()
-                    for ref, (i, t0) in list(in_flight.items()):
-                        if now - t0 > self.run_timeout:
-                            ray.cancel(ref, force=True)
-                            del in_flight[ref]
-                            yield i, None, (f"exceeded --run-timeout {self.run_timeout:g} s "
-                                            "(task cancelled)")
+                    deadlines = [a.started + self.run_timeout for a in actors if a.job is not None]
+                    if deadlines:
+                        timeout = max(0.0, min(deadlines) - time.monotonic())
+                refs = [a.ref for a in actors if a.ref is not None]
+                done, _ = ray.wait(refs, num_returns=1, timeout=timeout)
+                for a in list(actors):
+                    if a.ref is not None and a.ref in done:
+                        ref, a.ref = a.ref, None
+                        if a.job is None:  # the actor's start-up call
+                            try:
+                                ray.get(ref)
+                                a.ready = True
+                            except ray.exceptions.RayError as exc:
+                                reason, _ = self._failure(exc)
+                                retire(a)
+                                if todo:  # do not loop forever on actors that cannot start
+                                    yield todo.popleft(), None, f"{reason} while starting"
+                            continue
+                        job, a.job = a.job, None
+                        try:
+                            result = ray.get(ref)
+                        except ray.exceptions.RayError as exc:
+                            reason, gone = self._failure(exc)
+                            if gone:
+                                retire(a)
+                            yield job, None, reason
+                        else:
+                            yield job, result, None
+                    elif (self.run_timeout is not None and a.job is not None
+                          and time.monotonic() - a.started > self.run_timeout):
+                        job = a.job
+                        retire(a)
+                        yield job, None, (f"exceeded --run-timeout {self.run_timeout:g} s "
+                                          "(worker killed)")
         finally:
-            for ref in in_flight:
+            for a in actors:
                 try:
-                    ray.cancel(ref, force=True)
+                    ray.kill(a.handle, no_restart=True)
                 except Exception:  # noqa: BLE001 - best effort on the way out
                     pass
 

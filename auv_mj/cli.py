@@ -363,11 +363,11 @@ def _tune(args: argparse.Namespace) -> int:
         raise sweep.scenario_error(args.scenario, "--seeds", exc) from None
     index = _select(scenario, [args.controller], "--controller")[0]
     label = scenario.controllers[index].label
+    penalty = tune.DEFAULT_PENALTY if args.penalty is None else args.penalty
     checks = [("--space", lambda: tune.parse_space(args.space)),
               ("--weights", lambda: tune.parse_weights(args.weights)),
-              ("--objective", lambda: tune.Objective(args.objective)),
-              ("--penalty", lambda: tune.Objective(
-                  penalty=tune.DEFAULT_PENALTY if args.penalty is None else args.penalty))]
+              ("--objective", lambda: tune.check_metric(args.objective)),
+              ("--penalty", lambda: tune.check_penalty(penalty))]
     parsed = {}
     for flag, parse in checks:
         try:
@@ -375,7 +375,7 @@ def _tune(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise sweep.scenario_error(args.scenario, flag, exc) from None
     dims = parsed["--space"]
-    objective = tune.Objective(args.objective, parsed["--weights"], parsed["--penalty"].penalty)
+    objective = tune.Objective(args.objective, parsed["--weights"], penalty)
     for flag, value in (("--trials", args.trials), ("--jobs", args.jobs)):
         if value < 1:
             raise ScenarioError(args.scenario, flag, f"expected a positive count, got {value}")
@@ -385,6 +385,8 @@ def _tune(args: argparse.Namespace) -> int:
         out = _make_out_dir(args, scenario)
         say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
         bar = None if args.quiet else progress_bar(args.trials, f"tune {label}")
+        if bar is not None:
+            bar.unit, bar.unit_scale = "trial", False
 
         def done(record: dict, best: float) -> None:
             if bar is not None:

@@ -137,6 +137,21 @@ def parse_weights(text: str | None) -> dict[str, float]:
     return weights
 
 
+def check_metric(name: str) -> str:
+    """``name`` if it is one of :data:`OBJECTIVE_METRICS`, else ``ValueError`` listing them."""
+    if name not in OBJECTIVE_METRICS:
+        raise ValueError(f"unknown objective {name!r}; expected one of: "
+                         f"{', '.join(OBJECTIVE_METRICS)}")
+    return name
+
+
+def check_penalty(value: float) -> float:
+    """``value`` if it is a positive finite number, else ``ValueError``."""
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"expected a positive finite penalty, got {value}")
+    return value
+
+
 @dataclass(frozen=True)
 class Objective:
     """``sum_dof w_dof metric_dof`` of a run, with penalties (see the module docstring)."""
@@ -146,11 +161,8 @@ class Objective:
     penalty: float = DEFAULT_PENALTY
 
     def __post_init__(self) -> None:
-        if self.metric not in OBJECTIVE_METRICS:
-            raise ValueError(f"unknown objective {self.metric!r}; expected one of: "
-                             f"{', '.join(OBJECTIVE_METRICS)}")
-        if not (math.isfinite(self.penalty) and self.penalty > 0):
-            raise ValueError(f"expected a positive finite penalty, got {self.penalty}")
+        check_metric(self.metric)
+        check_penalty(self.penalty)
 
     def weighted_sum(self, entry: Mapping[str, Any]) -> tuple[float | None, int]:
         """``sum_dof w_dof metric_dof`` of a run (``None`` if a term is not finite or the run
@@ -203,18 +215,17 @@ def trial_overrides(index: int, dims: Sequence[SearchDim], params: Mapping[str, 
 
 def check_space(path: str | Path, base: Sequence[str], index: int, dims: Sequence[SearchDim],
                 seed: int) -> None:
-    """Prepare the controller at both ends of every range; a bad one is a ``--space`` error."""
-    point = SweepPoint(0, seed)
-    for d in dims:
-        for end in (d.low, d.high):
-            value = int(end) if d.integer else end
-            try:
-                check_points(path, [*base, *trial_overrides(index, [d], {d.name: value})],
-                             [point], [index])
-            except ScenarioError as exc:
-                raise ScenarioError(path, "--space",
-                                    f"{d.key}={_yaml_value(value)} is refused: {exc.key}: "
-                                    f"{exc.expected}") from None
+    """Prepare the controller with every range at its low end, then at its high end; a
+    parameter it refuses is a ``--space`` error naming the parameter and the value."""
+    for end in ("low", "high"):
+        values = {d.name: int(getattr(d, end)) if d.integer else getattr(d, end) for d in dims}
+        try:
+            check_points(path, [*base, *trial_overrides(index, dims, values)],
+                         [SweepPoint(0, seed)], [index])
+        except ScenarioError as exc:
+            ends = ", ".join(f"{d.key}={_yaml_value(values[d.name])}" for d in dims)
+            raise ScenarioError(path, "--space", f"refused at the {end} ends ({ends}): "
+                                                 f"{exc.key}: {exc.expected}") from None
 
 
 def startup_trials(trials: int) -> int:

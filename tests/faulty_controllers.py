@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import signal
 import time
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -54,3 +55,24 @@ class FaultyController:
             if self.mode == "hang":
                 time.sleep(HANG_S)
         return np.zeros(6)
+
+
+def write_entry_point(site: Path) -> Path:
+    """Make ``site`` a directory that registers ``faulty`` once it is on ``sys.path``.
+
+    It holds a minimal ``dist-info`` whose ``auv_mj.controllers`` entry point names this
+    module (which must be importable too: the tests put their own directory on the path).
+    """
+    dist = site / "auv_mj_faulty-0.dist-info"
+    dist.mkdir(parents=True, exist_ok=True)
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: auv-mj-faulty\nVersion: 0\n")
+    (dist / "entry_points.txt").write_text(
+        "[auv_mj.controllers]\nfaulty = faulty_controllers:FaultyController\n")
+    return site
+
+
+def faulty_scenario(quick: Path, path: Path) -> Path:
+    """``quick`` (quick_pid.yaml) with its open-loop entry replaced by ``faulty``, at ``path``."""
+    text = quick.read_text().replace("  - name: openloop", "  - name: faulty")
+    path.write_text(text.replace("name: quick_pid", "name: faulty"))
+    return path

@@ -31,25 +31,18 @@ def faulty(tmp_path, monkeypatch) -> Path:
     ``sys.path``, so they find it too. Returns a scenario file with a ``faulty`` and a
     ``pid`` entry.
     """
-    site = tmp_path / "site"
-    dist = site / "auv_mj_faulty-0.dist-info"
-    dist.mkdir(parents=True)
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: auv-mj-faulty\nVersion: 0\n")
-    (dist / "entry_points.txt").write_text(
-        "[auv_mj.controllers]\nfaulty = faulty_controllers:FaultyController\n")
+    from faulty_controllers import faulty_scenario, write_entry_point
+
     monkeypatch.syspath_prepend(str(TESTS))
-    monkeypatch.syspath_prepend(str(site))
-    text = QUICK.read_text().replace("  - name: openloop", "  - name: faulty")
-    path = tmp_path / "faulty.yaml"
-    path.write_text(text.replace("name: quick_pid", "name: faulty"))
-    return path
+    monkeypatch.syspath_prepend(str(write_entry_point(tmp_path / "site")))
+    return faulty_scenario(QUICK, tmp_path / "faulty.yaml")
 
 
 def test_failing_workers_are_recorded_and_the_others_finish(faulty, tmp_path, capsys):
     out = tmp_path / "sweep"
     rc, _, err = cli(capsys, "sweep", faulty, "--duration", "0.3", "--jobs", "2",
                      "--grid", "controllers.1.params.mode=[ok, raise, kill, hang]",
-                     "--run-timeout", "5", "--out", out, "--quiet")
+                     "--run-timeout", "4", "--out", out, "--quiet")
     assert rc == EXIT_DIVERGED, err
     summary = json.loads((out / "sweep.json").read_text())
     runs = {(r["controller"], r["overrides"][0].split("=")[1]): r for r in summary["runs"]}
@@ -60,7 +53,7 @@ def test_failing_workers_are_recorded_and_the_others_finish(faulty, tmp_path, ca
     assert raised["status"] == killed["status"] == hung["status"] == "failed"
     assert raised["reason"].startswith("RuntimeError: faulty controller raised")
     assert "killed by SIGKILL" in killed["reason"]
-    assert "--run-timeout 5 s" in hung["reason"]
+    assert "--run-timeout 4 s" in hung["reason"]
     assert summary["statistics"]["faulty"]["failed_runs"] == 3
     assert summary["statistics"]["pid"]["failed_runs"] == 0
     assert "## Failed runs (3)" in (out / "sweep.md").read_text()

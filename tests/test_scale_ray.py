@@ -8,24 +8,36 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 from pathlib import Path
 
 import pytest
+from faulty_controllers import faulty_scenario, write_entry_point
 
-from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main
 
 ray = pytest.importorskip("ray", reason="Ray is not installed (pip install 'auv-mj[ray]')")
 
-QUICK = Path(__file__).resolve().parents[1] / "scenarios" / "quick_pid.yaml"
+TESTS = Path(__file__).resolve().parent
+QUICK = TESTS.parent / "scenarios" / "quick_pid.yaml"
 SWEEP = ["--duration", "2", "--seeds", "0:2", "--grid", "sensors.pose_noise_std=[0, 0.02]",
          "--jobs", "2", "--quiet"]
 
 
 @pytest.fixture(scope="module")
-def local_ray(tmp_path_factory):
+def site(tmp_path_factory) -> Path:
+    """A directory registering the ``faulty`` test controller (see faulty_controllers.py)."""
+    return write_entry_point(tmp_path_factory.mktemp("site"))
+
+
+@pytest.fixture(scope="module")
+def local_ray(tmp_path_factory, site):
+    # Ray workers do not inherit the driver's sys.path: the test controller reaches them
+    # through PYTHONPATH
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
              logging_level=logging.WARNING, object_store_memory=100 * 2**20,
-             _temp_dir=str(tmp_path_factory.mktemp("ray")))
+             _temp_dir=str(tmp_path_factory.mktemp("ray")),
+             runtime_env={"env_vars": {"PYTHONPATH": os.pathsep.join([str(site), str(TESTS)])}})
     yield ray
     ray.shutdown()
 
@@ -58,3 +70,22 @@ def test_an_unreachable_address_is_refused(local_ray, tmp_path, capsys):
     assert rc == EXIT_BAD_INPUT
     assert "--address" in err and "127.0.0.1:1" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_failing_ray_tasks_are_recorded_and_the_others_finish(local_ray, site, tmp_path,
+                                                              monkeypatch, capsys):
+    monkeypatch.syspath_prepend(str(TESTS))
+    monkeypatch.syspath_prepend(str(site))
+    scenario = faulty_scenario(QUICK, tmp_path / "faulty.yaml")
+    out = tmp_path / "sweep"
+    rc, _, err = cli(capsys, "sweep", scenario, "--duration", "0.3", "--jobs", "2",
+                     "--grid", "controllers.1.params.mode=[ok, raise, kill, hang]",
+                     "--run-timeout", "20", "--backend", "ray", "--out", out, "--quiet")
+    assert rc == EXIT_DIVERGED, err
+    runs = {(r["controller"], r["overrides"][0].split("=")[1]): r
+            for r in json.loads((out / "sweep.json").read_text())["runs"]}
+    assert [runs["pid", m]["status"] for m in ("ok", "raise", "kill", "hang")] == ["ok"] * 4
+    assert runs["faulty", "ok"]["status"] == "ok"
+    assert runs["faulty", "raise"]["reason"].startswith("RuntimeError: faulty controller raised")
+    assert "worker process died" in runs["faulty", "kill"]["reason"]
+    assert "--run-timeout 20 s" in runs["faulty", "hang"]["reason"]

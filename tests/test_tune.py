@@ -117,6 +117,7 @@ def test_tune_with_a_fixed_seed_and_one_worker_is_reproducible(tmp_path, capsys)
     (["--space", "params.kp=[1, 2]", "--objective", "speed"], "--objective"),
     (["--space", "params.kp=[1, 2]", "--weights", "q=1"], "--weights"),
     (["--space", "params.kp=[1, 2]", "--trials", "0"], "--trials"),
+    (["--space", "params.kp=[1, 2]", "--penalty", "-1"], "--penalty"),
     (["--space", "params.kp=[1, 2]", "--controller", "lqr"], "--controller"),
     (["--space", "params.kp=[1, 2]", "--backend", "ray", "--address", "127.0.0.1:1"],
      "--address"),
