@@ -304,5 +304,11 @@ def tuned_scenario_text(path: str | Path, base: Sequence[str], index: int,
     ]
     if base:
         header.append(f"# with overrides: {'; '.join(base)}")
+    # the file's own leading comments (what the task is, earlier tunings) stay on top
+    kept = []
+    for line in Path(path).read_text(encoding="utf-8").splitlines():
+        if not line.startswith("#"):
+            break
+        kept.append(line)
     body = yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)
-    return "\n".join(header) + "\n" + body
+    return "\n".join([*header, *(["#"] if kept else []), *kept]) + "\n" + body
