@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from auv_mj.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main
+from auv_mj.sweep import SweepPoint, plan_runs
 
 TESTS = Path(__file__).resolve().parent
 QUICK = TESTS.parent / "scenarios" / "quick_pid.yaml"
@@ -116,3 +117,19 @@ def test_bad_backend_flags_are_refused(tmp_path, capsys, flags, key):
     rc, _, err = cli(capsys, "sweep", QUICK, "--duration", "0.1", "--out", out, *flags)
     assert rc == EXIT_BAD_INPUT and key in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_a_run_key_changes_with_what_changes_the_result():
+    points = [SweepPoint(0, 0), SweepPoint(1, 1), SweepPoint(2, 0, ("sensors.pose_noise_std=0.01",))]
+    base = plan_runs(QUICK, [], points, [0, 1])
+    keys = [job.key for job in base]
+    assert len(set(keys)) == 6  # seeds, overrides and controllers all count
+    assert keys == [job.key for job in plan_runs(QUICK, [], points, [0, 1])]  # stable
+    assert keys != [job.key for job in plan_runs(QUICK, ["controllers.0.params.kd=3"], points,
+                                                 [0, 1])]
+    described = plan_runs(QUICK, ["description=another text"], points, [0, 1])
+    assert [job.key for job in described] == keys  # free text changes no result
+    # each job carries its scenario's content with its one entry, not the file's path
+    assert all(len(job.scenario["controllers"]) == 1 for job in base)
+    assert base[1].scenario["controllers"][0]["label"] == "openloop"
+    assert base[0].scenario["vehicle"]["model"] == "elhaki2020"

@@ -89,3 +89,15 @@ def test_failing_ray_tasks_are_recorded_and_the_others_finish(local_ray, site, t
     assert runs["faulty", "raise"]["reason"].startswith("RuntimeError: faulty controller raised")
     assert "worker process died" in runs["faulty", "kill"]["reason"]
     assert "--run-timeout 20 s" in runs["faulty", "hang"]["reason"]
+
+
+def test_tune_on_ray_tries_what_it_tries_on_processes(local_ray, tmp_path, capsys):
+    results = []
+    for backend in ("process", "ray"):
+        out = tmp_path / f"tune-{backend}"
+        rc, _, err = cli(capsys, "tune", QUICK, "--controller", "pid", "--duration", "0.2",
+                         "--space", "params.kd=[1, 80, log]", "--trials", "2", "--jobs", "1",
+                         "--backend", backend, "--out", out, "--quiet")
+        assert rc == EXIT_OK, err
+        results.append(json.loads((out / "tune.json").read_text()))
+    assert results[0]["trials"] == results[1]["trials"]
