@@ -128,12 +128,15 @@ def make_task(scenario: Scenario, plant: Plant, q0_meas: np.ndarray) -> Task:
 
 
 def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
-            tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> PreparedRun:
+            tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+            reference_markers: bool = True) -> PreparedRun:
     """Build and check one run. Raises :class:`ScenarioError` on any bad input.
 
     The controller is built and reset once here (with the noise-free initial pose), so
     that a parameter it can only check against the task (e.g. ``wp`` against the
     envelope) is reported before anything is written; :func:`simulate` resets it again.
+    ``reference_markers`` draws the reference path into the model (visual sites, no
+    physics: the run is the same without them, and its model builds faster).
     """
     key = f"controllers.{index}"
     if tables is None:
@@ -143,7 +146,8 @@ def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
         raise ScenarioError(scenario.source, "reference", "the reference is not finite")
     check_initial_envelope(scenario, entry, index, q_d[0])
     check_initial_state(scenario)
-    plant = build_plant(scenario, reference_path=q_d[:, :3])
+    # the markers are visual only (no physics); a headless sweep run goes without them
+    plant = build_plant(scenario, reference_path=q_d[:, :3] if reference_markers else None)
     try:
         controller = make_controller(entry.name, entry.params)
         controller.reset(make_task(scenario, plant, scenario.initial_pose))

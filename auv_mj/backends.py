@@ -20,6 +20,7 @@ process is used as it is.
 
 from __future__ import annotations
 
+import importlib
 import logging
 import multiprocessing as mp
 import os
@@ -75,17 +76,22 @@ def describe_exit(exitcode: int | None) -> str:
 
 # ----------------------------------------------------------------------------- processes
 
-def _worker_main(conn: Connection, fn: Callable[[Any], Any]) -> None:
-    """Body of a worker process: run payloads from ``conn`` until it sends ``None``."""
+def _worker_main(conn: Connection, preload: str | None) -> None:
+    """Body of a worker process: import ``preload`` (the run function's module, so that its
+    imports are not timed as part of a run), then run ``(fn, payload)`` from ``conn`` until
+    it sends ``None``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver handles Ctrl-C
+    if preload:
+        importlib.import_module(preload)
     conn.send(("ready", None))
     while True:
         try:
-            payload = conn.recv()
+            message = conn.recv()
         except EOFError:  # the driver is gone
             return
-        if payload is None:
+        if message is None:
             return
+        fn, payload = message
         try:
             result = fn(payload)
         except BaseException as exc:  # noqa: BLE001 - a run's failure is data, not a crash
@@ -107,45 +113,52 @@ class _Worker:
 class ProcessBackend:
     """``workers`` spawn processes on this machine, each running one payload at a time.
 
-    ``run_timeout`` (s, wall clock, counted from the moment the worker takes the run; a
-    fresh worker's imports are not counted) kills the worker of a run that takes longer.
+    The workers are started on demand and kept (with their imports) from one :meth:`run`
+    to the next until :meth:`close`. ``run_timeout`` (s, wall clock, counted from the
+    moment the worker takes the run; a fresh worker's imports are not counted) kills the
+    worker of a run that takes longer.
     """
 
     workers: int = 1
     run_timeout: float | None = None
     name: str = field(default="process", init=False)
+    _pool: list[_Worker] = field(default_factory=list, init=False, repr=False)
+
+    def _start(self, preload: str | None) -> _Worker:
+        ctx = mp.get_context("spawn")
+        mine, theirs = ctx.Pipe(duplex=True)
+        proc = ctx.Process(target=_worker_main, args=(theirs, preload), daemon=True)
+        proc.start()
+        theirs.close()
+        worker = _Worker(proc, mine)
+        self._pool.append(worker)
+        return worker
+
+    def _retire(self, w: _Worker) -> None:
+        self._pool.remove(w)
+        if w.process.is_alive():
+            w.process.kill()
+        w.process.join()
+        w.conn.close()
 
     def run(self, fn: Callable[[Any], Any], payloads: Sequence[Any]) -> Iterator[Outcome]:
-        """Yield ``(index, result, failure)`` for every payload, in completion order."""
-        ctx = mp.get_context("spawn")
+        """Yield ``(index, result, failure)`` for every payload, in completion order.
+
+        Closing the iterator early (e.g. on Ctrl-C) kills the workers of unfinished runs.
+        """
         todo = deque(range(len(payloads)))
-        pool: list[_Worker] = []
+        pool = self._pool
         n_slots = max(1, min(self.workers, len(payloads)))
-
-        def start() -> _Worker:
-            mine, theirs = ctx.Pipe(duplex=True)
-            proc = ctx.Process(target=_worker_main, args=(theirs, fn), daemon=True)
-            proc.start()
-            theirs.close()
-            return _Worker(proc, mine)
-
-        def retire(w: _Worker) -> None:
-            pool.remove(w)
-            if w.process.is_alive():
-                w.process.kill()
-            w.process.join()
-            w.conn.close()
-
         try:
             while todo or any(w.job is not None for w in pool):
                 while len(pool) < n_slots and len(pool) < len(todo) + sum(
                         w.job is not None for w in pool):
-                    pool.append(start())
+                    self._start(getattr(fn, "__module__", None))
                 for w in pool:  # hand out work to idle, ready workers
                     if w.ready and w.job is None and todo:
                         w.job = todo.popleft()
                         w.started = time.monotonic()
-                        w.conn.send(payloads[w.job])
+                        w.conn.send((fn, payloads[w.job]))
                 timeout = None
                 if self.run_timeout is not None:
                     deadlines = [w.started + self.run_timeout for w in pool if w.job is not None]
@@ -171,7 +184,7 @@ class ProcessBackend:
                         w.process.join()
                         job = w.job
                         reason = describe_exit(w.process.exitcode)
-                        retire(w)
+                        self._retire(w)
                         if job is not None:
                             yield job, None, reason
                         elif not w.ready and todo:  # died starting: do not loop forever
@@ -180,27 +193,24 @@ class ProcessBackend:
                     if (self.run_timeout is not None and w.job is not None
                             and time.monotonic() - w.started > self.run_timeout):
                         job = w.job
-                        retire(w)
+                        self._retire(w)
                         yield job, None, (f"exceeded --run-timeout {self.run_timeout:g} s "
                                           "(worker process killed)")
         finally:
-            for w in pool:
-                if w.job is None and w.ready:
-                    try:
-                        w.conn.send(None)
-                    except OSError:
-                        pass
-            for w in pool:
-                if w.job is not None or not w.ready:
-                    w.process.kill()
-                w.process.join(timeout=5)
-                if w.process.is_alive():
-                    w.process.kill()
-                    w.process.join()
-                w.conn.close()
+            for w in [w for w in pool if w.job is not None]:  # runs nobody will collect
+                self._retire(w)
 
     def close(self) -> None:
-        """Nothing outlives :meth:`run`."""
+        """Stop every worker: idle ones are asked to exit, the others killed."""
+        for w in self._pool:
+            if w.ready and w.job is None:
+                try:
+                    w.conn.send(None)
+                except OSError:
+                    pass
+        for w in list(self._pool):
+            w.process.join(timeout=5)
+            self._retire(w)
 
 
 # ----------------------------------------------------------------------------- Ray
@@ -236,6 +246,10 @@ def import_ray() -> Any:
 class RunActor:
     """A Ray actor holding one worker process: imports paid once, one run at a time."""
 
+    def __init__(self, preload: str | None = None) -> None:
+        if preload:  # the run function's module, so that its imports are not timed
+            importlib.import_module(preload)
+
     def ready(self) -> bool:
         return True
 
@@ -256,7 +270,8 @@ class _Actor:
 @dataclass
 class RayBackend:
     """Runs on Ray actors, one CPU each, one run at a time, never retried (a failure is
-    reported, not hidden); an actor that dies or times out is replaced.
+    reported, not hidden); an actor that dies or times out is replaced, the others are
+    kept from one :meth:`run` to the next until :meth:`close`.
 
     ``address`` joins an existing cluster (one actor per CPU of it); without it a local
     instance with ``workers`` CPUs is started (and stopped by :meth:`close`).
@@ -271,6 +286,8 @@ class RayBackend:
 
     def __post_init__(self) -> None:
         self._ray = import_ray()
+        self._actors: list[_Actor] = []
+        self._actor_class: Any = None
         self._started = False
         self._temp_dir: str | None = None
         ray = self._ray
@@ -325,14 +342,17 @@ class RayBackend:
     def run(self, fn: Callable[[Any], Any], payloads: Sequence[Any]) -> Iterator[Outcome]:
         """Yield ``(index, result, failure)`` for every payload, in completion order."""
         ray = self._ray
-        actor_class = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(RunActor)
+        if self._actor_class is None:
+            self._actor_class = ray.remote(num_cpus=1, max_restarts=0,
+                                           max_task_retries=0)(RunActor)
         todo = deque(range(len(payloads)))
         slots = max(1, min(self._slots(), len(payloads)))
-        actors: list[_Actor] = []
+        actors = self._actors
 
         def start() -> _Actor:
-            handle = actor_class.remote()
-            return _Actor(handle, handle.ready.remote())
+            handle = self._actor_class.remote(getattr(fn, "__module__", None))
+            actors.append(_Actor(handle, handle.ready.remote()))
+            return actors[-1]
 
         def retire(a: _Actor) -> None:
             actors.remove(a)
@@ -342,7 +362,7 @@ class RayBackend:
             while todo or any(a.job is not None for a in actors):
                 while len(actors) < slots and len(actors) < len(todo) + sum(
                         a.job is not None for a in actors):
-                    actors.append(start())
+                    start()
                 for a in actors:
                     if a.ref is None and a.job is None and todo and a.ready:
                         a.job = todo.popleft()
@@ -385,9 +405,9 @@ class RayBackend:
                         yield job, None, (f"exceeded --run-timeout {self.run_timeout:g} s "
                                           "(worker killed)")
         finally:
-            for a in actors:
+            for a in [a for a in actors if a.job is not None]:  # runs nobody will collect
                 try:
-                    ray.kill(a.handle, no_restart=True)
+                    retire(a)
                 except Exception:  # noqa: BLE001 - best effort on the way out
                     pass
 
@@ -397,7 +417,14 @@ class RayBackend:
             self._temp_dir = None
 
     def close(self) -> None:
-        """Shut down the Ray instance this backend started (a pre-initialised one stays)."""
+        """Stop the actors; shut down the Ray instance this backend started (one that was
+        initialised before stays)."""
+        for a in self._actors:
+            try:
+                self._ray.kill(a.handle, no_restart=True)
+            except Exception:  # noqa: BLE001 - best effort on the way out
+                pass
+        self._actors.clear()
         if self._started:
             self._ray.shutdown()
             self._started = False

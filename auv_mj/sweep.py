@@ -173,7 +173,7 @@ def check_points(path: str | Path, base: Sequence[str], points: Sequence[SweepPo
         sc = point_scenario(path, base, point)
         tables = sc.reference_table()
         for i in controller_indices:
-            prepare(sc, sc.controllers[i], i, tables)
+            prepare(sc, sc.controllers[i], i, tables, reference_markers=False)
 
 
 def portable_data(path: str | Path, base: Sequence[str]) -> dict[str, Any]:
@@ -228,7 +228,7 @@ def execute_run(job: RunJob) -> dict[str, Any]:
     ``overrides``; ``arrays`` are the run's trimmed arrays when ``job.keep_arrays``.
     """
     sc = scenario_from_dict(job.scenario, source=job.source)
-    run = prepare(sc, sc.controllers[0], 0)
+    run = prepare(sc, sc.controllers[0], 0, reference_markers=False)  # nothing is drawn
     result = simulate(sc, run)
     v = run.plant.vehicle
     entry = run_metrics(result, sc.performance_spec(), v.u_min, v.u_max, gain=v.gain)

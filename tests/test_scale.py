@@ -68,8 +68,10 @@ def _sweep_cmd(out: Path) -> list[str]:
 
 def test_an_interrupted_sweep_resumes_without_running_a_finished_run_again(tmp_path, capsys):
     out = tmp_path / "resumed"
+    # (a shell starting us in the background makes SIGINT ignored: the child restores it)
     proc = subprocess.Popen([sys.executable, "-m", "auv_mj.cli", *_sweep_cmd(out), "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     runs = out / "runs"
     deadline = time.monotonic() + 120
     while len(list(runs.glob("*.json"))) < 2 and time.monotonic() < deadline:

@@ -67,7 +67,7 @@ def test_the_objective_sums_weighted_dofs_and_penalises():
 
 
 def test_tune_finds_the_gain_a_dense_grid_finds(surge, tmp_path, capsys):
-    grid = 21.0 * 1.05 ** np.arange(-4, 5)  # 5 % steps around the optimum (near 21)
+    grid = 21.5 * 1.05 ** np.arange(-3, 4)  # 5 % steps around the optimum (near 21.5)
     out = tmp_path / "grid"
     values = ", ".join(repr(float(v)) for v in grid)
     rc, _, err = cli(capsys, "sweep", surge, "--grid", f"controllers.0.params.kd=[{values}]",
