@@ -66,6 +66,17 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
 
+def _scale_flags(p: argparse.ArgumentParser) -> None:
+    """Where many runs execute: the flags ``sweep`` and ``tune`` share."""
+    p.add_argument("--backend", choices=("process", "ray"), default="process",
+                   help="run on local worker processes (default) or on Ray")
+    p.add_argument("--address", default=None, metavar="ADDR",
+                   help="Ray cluster to join (HOST:PORT, ray://HOST:PORT or auto); default: "
+                        "start a local Ray instance with --jobs CPUs")
+    p.add_argument("--run-timeout", type=float, default=None, metavar="S",
+                   help="record a run that takes longer than S seconds as failed")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="auv-mj", description="MuJoCo testbed for AUV controllers: run scenario files.")
@@ -95,6 +106,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="worker processes (default: the number of CPUs)")
     p.add_argument("--npz", action="store_true", help="also write every run's arrays")
+    _scale_flags(p)
+    p.add_argument("--resume", action="store_true",
+                   help="skip the runs already finished in --out (see runs/ there)")
+    p = sub.add_parser("tune", help="search a controller's parameters with Optuna (TPE)")
+    _common(p)
+    p.add_argument("--controller", required=True, help="the entry to tune (label or name)")
+    p.add_argument("--space", action="append", default=[], metavar="params.NAME=[LOW, HIGH]",
+                   help="a searched parameter and its range, optionally with flags log and/or "
+                        "int, e.g. --space 'params.kp=[1, 50, log]' (repeatable)")
+    p.add_argument("--objective", default="itae",
+                   help="per-DOF metric to minimise: itae (default), iae, ise, rms, rms_paper, "
+                        "e_f, overshoot, settling_time, settling_time_5pct")
+    p.add_argument("--weights", default=None, metavar="DOF=W,...",
+                   help="weights of the DOFs in the objective, e.g. 'x=1,y=1,psi=0.5' (the "
+                        "others 0); default: every DOF 1")
+    p.add_argument("--trials", type=int, default=30, help="number of trials (default 30)")
+    p.add_argument("--seeds", default=None,
+                   help="seeds every trial runs: START:STOP, N or N,M,... (default: the file's)")
+    p.add_argument("--sampler-seed", type=int, default=0,
+                   help="seed of the TPE sampler (default 0)")
+    p.add_argument("--penalty", type=float, default=None,
+                   help="score of a diverged run; half of it (per share of DOFs) is added for "
+                        "leaving the envelope (default 1e6)")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="parallel runs (default: the number of CPUs)")
+    _scale_flags(p)
     p = sub.add_parser("plot", help="paper-style figures of a run, compare or sweep output")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR",
                    help="an output directory of run/compare (summary.json) or sweep (sweep.json)")
@@ -339,38 +376,79 @@ def _sweep(args: argparse.Namespace) -> int:
     # all bad input before writing
     sweep.check_points(args.scenario, base, points, indices,
                        jobs=min(args.jobs, len(points) * len(indices)))
-    labels = [scenario.controllers[i].label for i in indices]
+    if args.resume and args.out is None:
+        raise ScenarioError(args.scenario, "--resume",
+                            "expected --out DIR too: the directory of the sweep to resume")
+    jobs = sweep.plan_runs(args.scenario, base, points, indices, keep_arrays=args.npz)
+    backend = _make_backend(args)
+    try:
+        return _run_sweep(args, scenario, points, jobs, backend)
+    finally:
+        backend.close()
+
+
+def _make_backend(args: argparse.Namespace):
+    from auv_mj.backends import BackendError, make_backend
+
+    if args.run_timeout is not None and not args.run_timeout > 0:
+        raise ScenarioError(args.scenario, "--run-timeout",
+                            f"expected a positive number of seconds, got {args.run_timeout}")
+    try:
+        return make_backend(args.backend, args.jobs, args.run_timeout, args.address)
+    except BackendError as exc:
+        raise ScenarioError(args.scenario, exc.flag, str(exc)) from None
+
+
+def _resume_command(args: argparse.Namespace, out: Path) -> str:
+    import shlex
+
+    argv = list(getattr(args, "argv", None) or sys.argv[1:])
+    if args.out is None:
+        argv += ["--out", str(out)]
+    if "--resume" not in argv:
+        argv.append("--resume")
+    return "auv-mj " + " ".join(shlex.quote(a) for a in argv)
+
+
+def _run_sweep(args: argparse.Namespace, scenario: Scenario, points: list, jobs: list,
+               backend) -> int:
+    from auv_mj import sweep
+
     files = ["sweep.json", "sweep.csv", "sweep.md"]
     if args.npz:
-        files += [f"{lb}-p{p.index:04d}.npz" for p in points for lb in labels]
+        files += [f"{j.label}-p{j.point.index:04d}.npz" for j in jobs]
     out = _make_out_dir(args, scenario, files)
+    cache = sweep.RunCache(out / "runs")
     npz_dir = out if args.npz else None
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
-    total = len(points) * len(indices)
-    bar = None if args.quiet else progress_bar(total, "sweep")
+    bar = None if args.quiet else progress_bar(len(jobs), "sweep")
+    finished = [0]
 
-    finished: list[dict] = []
-
-    def done(entry: dict) -> None:
-        finished.append(entry)
+    def done(entry: dict, from_cache: bool) -> None:
+        finished[0] += 1
         if bar is not None:
             bar.update(1)
-        elif entry["status"] != "ok":
+        elif entry["status"] != "ok" and not from_cache:
             say(f"{entry['controller']} seed {entry['seed']} {entry['overrides']}: "
                 f"{entry['status']} ({entry['reason']})")
 
     try:
-        result = sweep.run_sweep(args.scenario, base, points, indices, jobs=args.jobs,
+        result = sweep.run_sweep(jobs, backend, cache=cache, resume=args.resume,
                                  npz_dir=npz_dir, on_result=done)
-    except KeyboardInterrupt:  # keep what finished, marked as such
-        write_summary(out / "sweep.json", {"scenario": scenario.name, "seed": None,
-                                           "status": "interrupted", "runs": finished})
-        print(f"interrupted: {len(finished)} of {total} runs done, in {out / 'sweep.json'}",
-              file=sys.stderr)
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+            bar = None
+        print(f"interrupted: {finished[0]} of {len(jobs)} runs finished, kept in "
+              f"{out / 'runs'}; resume with:\n  {_resume_command(args, out)}",
+              file=sys.stderr, flush=True)
         return EXIT_INTERRUPTED
     finally:
         if bar is not None:
             bar.close()
+    if args.resume:
+        say(f"resumed: {len(jobs) - result.executed} of {len(jobs)} runs were already "
+            f"finished, {result.executed} run now")
     stats = sweep.aggregate(result.runs)
     summary = {"scenario": result.scenario, "seed": None,
                "points": [{"index": p.index, "seed": p.seed, "overrides": list(p.overrides)}
@@ -378,11 +456,84 @@ def _sweep(args: argparse.Namespace) -> int:
                "runs": result.runs, "statistics": stats}
     write_summary(out / "sweep.json", summary)
     write_table(out / "sweep.csv", summary)
-    report = sweep.markdown_summary(result.scenario, points, stats)
+    report = sweep.markdown_summary(result.scenario, points, stats, result.runs)
     (out / "sweep.md").write_text(report, encoding="utf-8")
     say(report)
     say(f"outputs in {out}")
     return EXIT_DIVERGED if result.any_diverged else EXIT_OK
+
+
+def _tune(args: argparse.Namespace) -> int:
+    from auv_mj import sweep, tune
+
+    scenario = _load(args)
+    base = list(args.overrides)
+    if args.duration is not None:
+        base.append(f"simulation.duration={args.duration!r}")
+    try:
+        seeds = sweep.parse_seeds(args.seeds) if args.seeds is not None else (
+            [args.seed] if args.seed is not None else [scenario.simulation.seed])
+    except ValueError as exc:
+        raise sweep.scenario_error(args.scenario, "--seeds", exc) from None
+    index = _select(scenario, [args.controller], "--controller")[0]
+    label = scenario.controllers[index].label
+    penalty = tune.DEFAULT_PENALTY if args.penalty is None else args.penalty
+    checks = [("--space", lambda: tune.parse_space(args.space)),
+              ("--weights", lambda: tune.parse_weights(args.weights)),
+              ("--objective", lambda: tune.check_metric(args.objective)),
+              ("--penalty", lambda: tune.check_penalty(penalty))]
+    parsed = {}
+    for flag, parse in checks:
+        try:
+            parsed[flag] = parse()
+        except ValueError as exc:
+            raise sweep.scenario_error(args.scenario, flag, exc) from None
+    dims = parsed["--space"]
+    objective = tune.Objective(args.objective, parsed["--weights"], penalty)
+    for flag, value in (("--trials", args.trials), ("--jobs", args.jobs)):
+        if value < 1:
+            raise ScenarioError(args.scenario, flag, f"expected a positive count, got {value}")
+    tune.check_space(args.scenario, base, index, dims, seeds[0])
+    backend = _make_backend(args)
+    try:
+        out = _make_out_dir(args, scenario)
+        say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+        bar = None if args.quiet else progress_bar(args.trials, f"tune {label}")
+        if bar is not None:
+            bar.unit, bar.unit_scale = "trial", False
+
+        def done(record: dict, best: float) -> None:
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix_str(f"best {best:.5g}")
+            else:
+                say(f"trial {record['number'] + 1}/{args.trials}: {record['value']:.6g} "
+                    f"({record['status']}), best {best:.6g}")
+
+        try:
+            result = tune.tune(args.scenario, base, index, dims, objective, seeds, args.trials,
+                               backend, sampler_seed=args.sampler_seed,
+                               batch=max(1, args.jobs // len(seeds)), on_trial=done)
+        finally:
+            if bar is not None:
+                bar.close()
+    finally:
+        backend.close()
+    tuned_name = f"{Path(args.scenario).stem.removesuffix('-tuned')}-tuned.yaml"  # chainable
+    summary = {"scenario": scenario.name, "controller": label, "seeds": seeds,
+               "objective": objective.describe(), "space": [d.as_dict() for d in dims],
+               "sampler": {"name": "TPESampler", "seed": args.sampler_seed},
+               "trials": result.trials, "best": result.best, "best_value": result.best_value,
+               "history": result.history, "tuned_scenario": tuned_name}
+    write_summary(out / "tune.json", summary)
+    text = tune.tuned_scenario_text(args.scenario, base, index, dims, result, label, objective,
+                                    seeds)
+    (out / tuned_name).write_text(text, encoding="utf-8")
+    best = ", ".join(f"{k} = {v:.6g}" for k, v in result.best.items())
+    say(f"best of {len(result.trials)} trials: {best}, {objective.metric} = "
+        f"{result.best_value:.6g}")
+    say(f"outputs in {out} (tune.json, {tuned_name})")
+    return EXIT_OK
 
 
 def _validate(args: argparse.Namespace) -> int:
@@ -447,6 +598,7 @@ def _internal_error(exc: BaseException) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``auv-mj`` console script; returns the exit status."""
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # for the resume hint
     try:
         previous = signal.signal(signal.SIGTERM, _terminate)
     except ValueError:  # not the main thread: leave SIGTERM alone
@@ -468,6 +620,8 @@ def _dispatch(args: argparse.Namespace) -> int:
             return _sweep(args)
         if args.command == "plot":
             return _plot(args)
+        if args.command == "tune":
+            return _tune(args)
         return _execute(args, compare=args.command == "compare")
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
