@@ -1,7 +1,8 @@
 """Controllers for auv-mj.
 
 A controller sees only time, the *measured* pose and the reference (DESIGN §6). This
-package imports numpy and the standard library only: never mujoco, never ``auv_mj``.
+package imports numpy, numba (its compiled steps, :mod:`controllers._kernels`) and the
+standard library only: never mujoco, never ``auv_mj``.
 """
 
 from controllers.base import (

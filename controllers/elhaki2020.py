@@ -62,6 +62,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import _kernels
 from controllers.base import (
     ControllerParameterError,
     ParameterSpec,
@@ -74,6 +75,7 @@ from controllers.kinematics import fill_jacobians
 from controllers.networks import SigmoidNetwork, TauInput, network_parameters
 from controllers.observers import HighGainObserver, observer_parameters
 from controllers.performance import N_POSITION, PrescribedPerformance
+from controllers.state import FlatState
 
 #: Default k3 (the paper only requires k3 > 1; project decision).
 DEFAULT_K3 = 1.1
@@ -127,6 +129,10 @@ class PPCNNController:
     (6,) and ``S_norm``, ``F_norm``, ``gamma_hat``, ``h_bar`` (1,). The adaptive states
     (``S_norm``, ``F_norm``, ``gamma_hat``, ``P_hat``) are the values *used* for the
     command just returned, i.e. before this step's update.
+
+    All state lives in one :class:`~controllers.state.FlatState`; :meth:`step` runs the
+    compiled :func:`controllers._kernels.ppc_nn_step` on it when :attr:`compiled` is True
+    (the default unless ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference.
     """
 
     name: ClassVar[str] = "ppc_nn"
@@ -144,29 +150,52 @@ class PPCNNController:
         self.wp = p["wp"]
         self.observer_init = p["observer_init"]
         self.nn_tau_input = p["nn_tau_input"]
-        self.observer = HighGainObserver(p["o"], p["lambda1"])
-        self.net = SigmoidNetwork.from_parameters(p)  # eqs. (26), (28)-(29)
+        #: Run the compiled step (True unless ``AUV_MJ_NO_JIT=1``); False: the numpy code.
+        self.compiled = _kernels.enabled()
+        st = self._state = FlatState(512 + SigmoidNetwork.state_size(30, p["Nh"], 6))
+        self.observer = HighGainObserver(p["o"], p["lambda1"], state=st)
+        self.net = SigmoidNetwork.from_parameters(p, state=st)  # eqs. (26), (28)-(29)
         self.pp: PrescribedPerformance | None = None
         # state and buffers (all (6,) unless noted)
-        self.q = np.zeros(6)
-        self.e1 = np.zeros(6)
-        self.J = np.zeros((6, 6))
-        self.J_inv = np.zeros((6, 6))
-        self.nu_hat = np.zeros(6)
-        self.z_d = np.zeros(6)
-        self.dsc = CommandFilter(self.tau_b)  # eq. (13)
+        self.q = st.take("q", 6)
+        self.e1 = st.take("e1", 6)
+        self.J = st.take("J", (6, 6))
+        self.J_inv = st.take("J_inv", (6, 6))
+        self.nu_hat = st.take("nu_hat", 6)
+        self.z_d = st.take("z_d", 6)
+        self.dsc = CommandFilter(self.tau_b, state=st)  # eq. (13)
         self.z_df, self.dz_df = self.dsc.z_f, self.dsc.dz_f
-        self.z2_hat = np.zeros(6)
-        self.H_P = np.zeros(6)
-        self.P_hat = np.zeros(6)
-        self.tau = np.zeros(6)
-        self.tau_in = TauInput(self.nn_tau_input)
+        self.z2_hat = st.take("z2_hat", 6)
+        self.H_P = st.take("H_P", 6)
+        self.P_hat = st.take("P_hat", 6)
+        self.tau = st.take("tau", 6)
+        self.tau_in = TauInput(self.nn_tau_input, state=st)
         self.tau_prev = self.tau_in.value
-        self.gamma_hat = 0.0
-        self._dt = 0.0
-        self._w1 = np.zeros(6)
-        self._w2 = np.zeros(6)
+        self._w1 = st.take("w1", 6)
+        self._w2 = st.take("w2", 6)
+        for name in ("k1", "k2", "m"):
+            st.take(name, 6)[:] = p[name]
+        self._P_decay = st.take("P_decay", 6)
+        self._P_drive = st.take("P_drive", 6)
+        self._dt_Q = st.take("dt_Q", 6)
+        # k3, gamma_d, gamma_max, Gamma_gamma, delta_gamma, dt, gamma_hat
+        self._c = st.take("ppc.c", 7)
+        self._c[:5] = self.k3, self.gamma_d, self.gamma_max, self.Gamma_gamma, self.delta_gamma
         self._tel: dict[str, np.ndarray] = {}
+        self._ix = np.zeros(0, dtype=np.int64)
+
+    @property
+    def gamma_hat(self) -> float:
+        """Kinematic disturbance bound estimate (eq. 17)."""
+        return float(self._c[6])
+
+    @gamma_hat.setter
+    def gamma_hat(self, value: float) -> None:
+        self._c[6] = value
+
+    @property
+    def _dt(self) -> float:
+        return float(self._c[5])
 
     # ------------------------------------------------------------------ protocol
     def reset(self, task: Task) -> None:
@@ -178,15 +207,15 @@ class PPCNNController:
             If ``wp`` is not inside ``(0, alpha + beta)`` of the task's envelope.
         """
         try:
-            self.pp = PrescribedPerformance(task.performance, self.wp)
+            self.pp = PrescribedPerformance(task.performance, self.wp, state=self._state)
         except ValueError as exc:
             raise ControllerParameterError(f"{self.name}: parameter 'wp': {exc}", "wp") from exc
         dt = float(task.control_period)
-        self._dt = dt
+        self._c[5] = dt
         self.dsc.reset(dt)
-        self._P_decay = 1.0 - dt * self.Q * self.Theta_P
-        self._P_drive = dt * self.Q * self.Theta_P * self.P0
-        self._dt_Q = dt * self.Q
+        self._P_decay[:] = 1.0 - dt * self.Q * self.Theta_P
+        self._P_drive[:] = dt * self.Q * self.Theta_P * self.P0
+        self._dt_Q[:] = dt * self.Q
         self.observer.reset(dt, np.asarray(task.q0_meas, dtype=float), self.observer_init)
         self.net.reset()
         for buf in (self.nu_hat, self.z_d, self.z_df, self.dz_df, self.z2_hat, self.H_P):
@@ -197,17 +226,18 @@ class PPCNNController:
         self.tau_in.reset(task.u_min, task.u_max, task.gain)  # tau_{-1} = 0
         pp = self.pp
         pp.update(0.0, np.zeros(6))  # fills the envelope bounds at t = 0
+        st = self._state
         self._tel = {
             "nu_hat": self.nu_hat,
             "z1": pp.eps,
             "z2_hat": self.z2_hat,
             "envelope_lower": pp.lower,
             "envelope_upper": pp.upper,
-            "S_norm": np.zeros(1),
-            "F_norm": np.zeros(1),
-            "gamma_hat": np.zeros(1),
-            "h_bar": np.zeros(1),
-            "P_hat": np.zeros(6),
+            "S_norm": st.take("tel.S_norm", 1),
+            "F_norm": st.take("tel.F_norm", 1),
+            "gamma_hat": st.take("tel.gamma_hat", 1),
+            "h_bar": st.take("tel.h_bar", 1),
+            "P_hat": st.take("tel.P_hat", 6),
             "envelope_violated": pp.violated,
         }
         pp.eps.fill(0.0)
@@ -216,6 +246,7 @@ class PPCNNController:
         self._tel_g = self._tel["gamma_hat"]
         self._tel_h = self._tel["h_bar"]
         self._tel_P = self._tel["P_hat"]
+        self._ix = st.index(_kernels.PPC_SLOTS)
 
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
@@ -236,6 +267,9 @@ class PPCNNController:
         pp = self.pp
         if pp is None:
             raise RuntimeError("reset(task) must be called before step()")
+        if self.compiled:
+            _kernels.ppc_nn_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d)
+            return self.tau.copy()
         q, e1, w1, w2 = self.q, self.e1, self._w1, self._w2
         q[:] = q_meas
         np.subtract(q, ref.q_d, out=e1)

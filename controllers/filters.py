@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from controllers.state import FlatState, detached
+
 
 class CommandFilter:
     """Six-channel first-order filter with exact zero-order-hold update.
@@ -22,14 +24,35 @@ class CommandFilter:
         Filtered signal ``z_df`` (units of the input).
     dz_f : ndarray (6,)
         Its derivative ``(z_d - z_df) / tau_b``, from the last :meth:`derivative`.
+
+    ``state`` (optional) holds the buffers: slots ``dsc.z_f``, ``dsc.dz_f`` and ``dsc.c``
+    = [1/tau_b, exp(-dt/tau_b), first-input flag], read by the compiled controller steps.
     """
 
-    def __init__(self, time_constant: float) -> None:
+    def __init__(self, time_constant: float, state: FlatState | None = None) -> None:
+        state = state or detached()
         self.time_constant = float(time_constant)
-        self.z_f = np.zeros(6)
-        self.dz_f = np.zeros(6)
-        self._decay = 0.0
+        self.z_f = state.take("dsc.z_f", 6)
+        self.dz_f = state.take("dsc.dz_f", 6)
+        self._c = state.take("dsc.c", 3)
+        self._c[0] = 1.0 / self.time_constant
         self._first = True
+
+    @property
+    def _decay(self) -> float:
+        return float(self._c[1])
+
+    @_decay.setter
+    def _decay(self, value: float) -> None:
+        self._c[1] = value
+
+    @property
+    def _first(self) -> bool:
+        return bool(self._c[2])
+
+    @_first.setter
+    def _first(self, value: bool) -> None:
+        self._c[2] = 1.0 if value else 0.0
 
     def reset(self, dt: float) -> None:
         """Forget the state; the next input initialises it (``z_df(0) = z_d(0)``)."""

@@ -33,6 +33,7 @@ import math
 import numpy as np
 
 from controllers.base import ParameterSpec
+from controllers.state import FlatState, detached
 
 
 def sigmoid(s: np.ndarray) -> np.ndarray:
@@ -91,6 +92,9 @@ class SigmoidNetwork:
         Leakage (sigma-modification) constants.
     S_radius, F_radius : float
         Frobenius radii of the constraint balls.
+    state : FlatState, optional
+        Where the weights and buffers live (slots ``net.*``), so that a compiled controller
+        step can update them; detached by default.
 
     Attributes
     ----------
@@ -120,27 +124,32 @@ class SigmoidNetwork:
         delta_f: float = 0.7,
         S_radius: float = 100.0,
         F_radius: float = 10.0,
+        state: FlatState | None = None,
     ):
+        state = state or detached()
         self.n_inputs, self.n_hidden, self.n_outputs = n_inputs, n_hidden, n_outputs
         self.Gamma_s, self.Gamma_f = float(Gamma_s), float(Gamma_f)
         self.delta_s, self.delta_f = float(delta_s), float(delta_f)
         self.S_radius, self.F_radius = float(S_radius), float(F_radius)
-        self.x_hat = np.zeros(n_inputs + 1)
-        self.S_hat = np.zeros((n_hidden + 1, n_outputs))
-        self.F_hat = np.zeros((n_inputs + 1, n_hidden))
-        self.s = np.zeros(n_hidden)
-        self.sigma = np.zeros(n_hidden + 1)
-        self.dsigma = np.zeros(n_hidden)
-        self.output = np.zeros(n_outputs)
-        self.h_bar = 0.0
-        self.S_norm = 0.0
-        self.F_norm = 0.0
+        # the constants and the dimensions, for the compiled step
+        self._k = state.take("net.k", 9)
+        self._k[:] = (self.Gamma_s, self.Gamma_f, self.delta_s, self.delta_f, self.S_radius,
+                      self.F_radius, n_inputs, n_hidden, n_outputs)
+        self.x_hat = state.take("net.x_hat", n_inputs + 1)
+        self.S_hat = state.take("net.S_hat", (n_hidden + 1, n_outputs))
+        self.F_hat = state.take("net.F_hat", (n_inputs + 1, n_hidden))
+        self.s = state.take("net.s", n_hidden)
+        self.sigma = state.take("net.sigma", n_hidden + 1)
+        self.dsigma = state.take("net.dsigma", n_hidden)
+        self.output = state.take("net.output", n_outputs)
+        self._c = state.take("net.c", 3)  # h_bar, S_norm, F_norm
         # work buffers and views (no allocation per step)
         self._g_hidden = self.sigma[1:]
         self._S_hidden = self.S_hat[1:]
         self._dg_col = self.dsigma[:, None]
         self._dS = np.zeros((n_hidden, n_outputs))
-        self._ds_s = np.zeros(n_hidden)  # sigmoid'(s) * s = the nonzero part of sigma' F^T x
+        # sigmoid'(s) * s = the nonzero part of sigma' F^T x
+        self._ds_s = state.take("net.ds_s", n_hidden)
         self._Sz = np.zeros(n_hidden + 1)
         self._Sz_hidden = self._Sz[1:]
         self._w = np.zeros(n_hidden)
@@ -150,13 +159,43 @@ class SigmoidNetwork:
         self._a_hidden = self._a[1:]
         self.reset()
 
+    @property
+    def h_bar(self) -> float:
+        return float(self._c[0])
+
+    @h_bar.setter
+    def h_bar(self, value: float) -> None:
+        self._c[0] = value
+
+    @property
+    def S_norm(self) -> float:
+        return float(self._c[1])
+
+    @S_norm.setter
+    def S_norm(self, value: float) -> None:
+        self._c[1] = value
+
+    @property
+    def F_norm(self) -> float:
+        return float(self._c[2])
+
+    @F_norm.setter
+    def F_norm(self, value: float) -> None:
+        self._c[2] = value
+
+    @staticmethod
+    def state_size(n_inputs: int, n_hidden: int, n_outputs: int) -> int:
+        """Float64 entries the ``net.*`` slots take in a :class:`FlatState`."""
+        return (9 + n_inputs + 1 + (n_hidden + 1) * n_outputs + (n_inputs + 1) * n_hidden
+                + 4 * n_hidden + 1 + n_outputs + 3)
+
     @classmethod
-    def from_parameters(cls, p: dict) -> SigmoidNetwork:
+    def from_parameters(cls, p: dict, state: FlatState | None = None) -> SigmoidNetwork:
         """The paper's network (30 inputs, ``Nh`` hidden, 6 outputs) from parsed
         :func:`network_parameters` values (both ``ppc_nn`` and ``nppofc`` build it so)."""
         return cls(N_INPUTS, p["Nh"], 6, Gamma_s=p["Gamma_s"], Gamma_f=p["Gamma_f"],
                    delta_s=p["delta_s"], delta_f=p["delta_f"], S_radius=p["S_radius"],
-                   F_radius=p["F_radius"])
+                   F_radius=p["F_radius"], state=state)
 
     def reset(self) -> None:
         """Zero weights (``S_hat(0) = F_hat(0) = 0``, as printed) and the input buffer."""
@@ -286,20 +325,28 @@ class TauInput:
 
     MODES = ("command", "applied", "none")
 
-    def __init__(self, mode: str) -> None:
+    def __init__(self, mode: str, state: FlatState | None = None) -> None:
         if mode not in self.MODES:
             raise ValueError(f"expected one of {self.MODES}, got {mode!r}")
+        state = state or detached()
         self.mode = mode
-        self.value = np.zeros(6)
-        self._u_min = np.full(6, -np.inf)
-        self._u_max = np.full(6, np.inf)
-        self._gain = 1.0
+        self.value = state.take("tin.value", 6)
+        self._u_min = state.take("tin.u_min", 6)
+        self._u_max = state.take("tin.u_max", 6)
+        self._u_min.fill(-np.inf)
+        self._u_max.fill(np.inf)
+        self._c = state.take("tin.c", 2)  # mode index, gain l (for the compiled step)
+        self._c[:] = self.MODES.index(mode), 1.0
+
+    @property
+    def _gain(self) -> float:
+        return float(self._c[1])
 
     def reset(self, u_min: np.ndarray, u_max: np.ndarray, gain: float) -> None:
         """``tau_{-1} = 0``; the actuator limits and gain define ``sat(l tau)``."""
-        self._u_min = np.asarray(u_min, dtype=float).copy()
-        self._u_max = np.asarray(u_max, dtype=float).copy()
-        self._gain = float(gain)
+        self._u_min[:] = np.asarray(u_min, dtype=float)
+        self._u_max[:] = np.asarray(u_max, dtype=float)
+        self._c[1] = float(gain)
         self.value.fill(0.0)
 
     def store(self, tau: np.ndarray) -> None:

@@ -23,6 +23,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import _kernels
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
 from controllers.elhaki2020 import DEFAULT_K3, DEFAULT_TAU_B
 from controllers.elhaki2020 import PARAMETERS as PPC_PARAMETERS
@@ -30,6 +31,7 @@ from controllers.filters import CommandFilter
 from controllers.kinematics import fill_jacobians
 from controllers.networks import SigmoidNetwork, TauInput, network_parameters
 from controllers.observers import HighGainObserver, observer_parameters
+from controllers.state import FlatState
 
 PARAMETERS: dict[str, ParameterSpec] = {
     "k1": ParameterSpec(3.0, size=6, positive=True, doc="K1 (1/s)"),
@@ -53,7 +55,9 @@ class NPPOFCController:
     Notes
     -----
     Telemetry: ``nu_hat``, ``z1``, ``z2_hat`` (6,), ``S_norm``, ``F_norm``, ``h_bar`` (1,);
-    the norms are those used for the command just returned.
+    the norms are those used for the command just returned. :meth:`step` runs the
+    compiled :func:`controllers._kernels.nppofc_step` when :attr:`compiled` is True (the
+    default unless ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference.
     """
 
     name: ClassVar[str] = "nppofc"
@@ -66,28 +70,39 @@ class NPPOFCController:
         self.k1, self.k2, self.k3, self.tau_b = p["k1"], p["k2"], p["k3"], p["tau_b"]
         self.observer_init = p["observer_init"]
         self.nn_tau_input = p["nn_tau_input"]
-        self.observer = HighGainObserver(p["o"], p["lambda1"])
-        self.net = SigmoidNetwork.from_parameters(p)  # eqs. (26), (28)-(29)
-        self.q = np.zeros(6)
-        self.z1 = np.zeros(6)
-        self.J = np.zeros((6, 6))
-        self.J_inv = np.zeros((6, 6))
-        self.nu_hat = np.zeros(6)
-        self.z_d = np.zeros(6)
-        self.dsc = CommandFilter(self.tau_b)  # eq. (13)
+        #: Run the compiled step (True unless ``AUV_MJ_NO_JIT=1``); False: the numpy code.
+        self.compiled = _kernels.enabled()
+        st = self._state = FlatState(384 + SigmoidNetwork.state_size(30, p["Nh"], 6))
+        self.observer = HighGainObserver(p["o"], p["lambda1"], state=st)
+        self.net = SigmoidNetwork.from_parameters(p, state=st)  # eqs. (26), (28)-(29)
+        self.q = st.take("q", 6)
+        self.z1 = st.take("z1", 6)
+        self.J = st.take("J", (6, 6))
+        self.J_inv = st.take("J_inv", (6, 6))
+        self.nu_hat = st.take("nu_hat", 6)
+        self.z_d = st.take("z_d", 6)
+        self.dsc = CommandFilter(self.tau_b, state=st)  # eq. (13)
         self.z_df, self.dz_d = self.dsc.z_f, self.dsc.dz_f
-        self.z2_hat = np.zeros(6)
-        self.tau = np.zeros(6)
-        self.tau_in = TauInput(self.nn_tau_input)
+        self.z2_hat = st.take("z2_hat", 6)
+        self.tau = st.take("tau", 6)
+        self.tau_in = TauInput(self.nn_tau_input, state=st)
         self.tau_prev = self.tau_in.value
-        self._w = np.zeros(6)
-        self._dt = 0.0
+        self._w = st.take("w", 6)
+        st.take("k1", 6)[:] = self.k1
+        st.take("k2", 6)[:] = self.k2
+        self._c = st.take("npp.c", 2)  # k3, dt
+        self._c[0] = self.k3
         self._tel: dict[str, np.ndarray] = {}
+        self._ix = np.zeros(0, dtype=np.int64)
+
+    @property
+    def _dt(self) -> float:
+        return float(self._c[1])
 
     def reset(self, task: Task) -> None:
         """Prepare a run: period, actuator limits, observer start, zero NN weights."""
         dt = float(task.control_period)
-        self._dt = dt
+        self._c[1] = dt
         self.dsc.reset(dt)
         self.observer.reset(dt, np.asarray(task.q0_meas, dtype=float), self.observer_init)
         self.net.reset()
@@ -99,12 +114,13 @@ class NPPOFCController:
             "nu_hat": self.nu_hat,
             "z1": self.z1,
             "z2_hat": self.z2_hat,
-            "S_norm": np.zeros(1),
-            "F_norm": np.zeros(1),
-            "h_bar": np.zeros(1),
+            "S_norm": self._state.take("tel.S_norm", 1),
+            "F_norm": self._state.take("tel.F_norm", 1),
+            "h_bar": self._state.take("tel.h_bar", 1),
         }
         self._tel_S, self._tel_F = self._tel["S_norm"], self._tel["F_norm"]
         self._tel_h = self._tel["h_bar"]
+        self._ix = self._state.index(_kernels.NPP_SLOTS)
 
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
@@ -112,6 +128,9 @@ class NPPOFCController:
 
     def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
         """One control period: the commanded ``tau`` (6,), N and N m, body frame."""
+        if self.compiled:
+            _kernels.nppofc_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d)
+            return self.tau.copy()
         q, z1, w = self.q, self.z1, self._w
         q[:] = q_meas
         np.subtract(q, ref.q_d, out=z1)

@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from controllers.base import ParameterSpec
+from controllers.state import FlatState, detached
 
 #: Default observer gain ``o`` (s), Section 4 of the paper.
 DEFAULT_O = 0.02
@@ -107,6 +108,9 @@ class HighGainObserver:
         Coefficient ``lambda1`` (-), > 0; the poles are real for ``lambda1 >= 2``.
     n : int
         Number of channels (6 for the pose).
+    state : FlatState, optional
+        Where the buffers live (slots ``obs.x``, ``obs.aug``, ``obs.rate``, ``obs.inv_o``),
+        so that a compiled controller step can update them; detached by default.
 
     Attributes
     ----------
@@ -117,19 +121,24 @@ class HighGainObserver:
         and :meth:`reset`.
     """
 
-    def __init__(self, o: float = DEFAULT_O, lambda1: float = DEFAULT_LAMBDA1, n: int = 6):
+    def __init__(self, o: float = DEFAULT_O, lambda1: float = DEFAULT_LAMBDA1, n: int = 6,
+                 state: FlatState | None = None):
         if not o > 0 or not lambda1 > 0:
             raise ValueError(f"o and lambda1 must be > 0, got o={o}, lambda1={lambda1}")
+        state = state or detached()
         self.o = float(o)
         self.lambda1 = float(lambda1)
         self.n = int(n)
         # rows: rho1, rho2 and the held measurement q (so one 2x3 @ 3xn product updates both)
-        self._x = np.ones((3, self.n))
-        self._x[2] = 0.0
+        self._x = state.take("obs.x", (3, self.n))
+        self._x[:2] = 1.0
         self.rho1 = self._x[0]
         self.rho2 = self._x[1]
-        self.rate = self.rho2 / self.o
-        self._aug = np.zeros((2, 3))  # [Phi | Gamma]
+        self.rate = state.take("obs.rate", self.n)
+        np.multiply(self.rho2, 1.0 / self.o, out=self.rate)
+        self._inv_o = state.take("obs.inv_o", 1)  # 1/o, for the compiled update
+        self._inv_o[0] = 1.0 / self.o
+        self._aug = state.take("obs.aug", (2, 3))  # [Phi | Gamma]
         self._next = np.zeros((2, self.n))
         self.dt = 0.0
 

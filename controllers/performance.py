@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.base import PerformanceSpec
+from controllers.state import FlatState, detached
 
 #: Guard margin: an out-of-band normalised error is clipped this fraction inside the band.
 KAPPA = 0.05
@@ -167,6 +168,9 @@ class PrescribedPerformance:
         The envelope.
     wp : ndarray (3,)
         Offsets ℘ of x, y, z (in ``(0, alpha + beta)``).
+    state : FlatState, optional
+        Where the buffers live (slots ``pp.*``, reused when rebuilt on the same state), so
+        that a compiled controller step can update them; detached by default.
 
     Attributes (updated in place by :meth:`update`)
     ----------
@@ -184,30 +188,44 @@ class PrescribedPerformance:
         1.0 where the guard clipped this step, else 0.0.
     """
 
-    def __init__(self, spec: PerformanceSpec, wp: np.ndarray):
-        self.alpha = np.array(spec.alpha, dtype=float)
-        self.beta = np.array(spec.beta, dtype=float)
-        self.rate = np.array(spec.rate, dtype=float)
-        self.eta_inf = np.array(spec.eta_inf, dtype=float)
-        self.span = np.array(spec.eta0, dtype=float) - self.eta_inf
-        self.v = offsets(spec, wp)
-        self.lo = -self.alpha * (1.0 - KAPPA)
-        self.hi = self.beta * (1.0 - KAPPA)
-        self.minus_alpha = -self.alpha
-        self.eta = np.zeros(6)
-        self.eta_dot = np.zeros(6)
-        self.theta_eta = np.zeros(6)
-        self.lower = np.zeros(6)
-        self.upper = np.zeros(6)
-        self.e_bar = np.zeros(6)
-        self.eps = np.zeros(6)
-        self.zeta = np.zeros(6)
-        self.violated = np.zeros(6)
-        self._a = np.zeros(6)
-        self._b = np.zeros(6)
-        self._minus_rate_span = -self.rate * self.span
-        self._half_width = 0.5 * (self.alpha + self.beta)
-        self._any_flag = False
+    #: Slots of the (6,) buffers, in the order the compiled step reads them.
+    SLOTS = ("alpha", "beta", "rate", "eta_inf", "span", "v", "lo", "hi", "minus_alpha",
+             "eta", "eta_dot", "theta_eta", "lower", "upper", "e_bar", "eps", "zeta",
+             "violated", "a", "b", "minus_rate_span", "half_width", "flag")
+
+    def __init__(self, spec: PerformanceSpec, wp: np.ndarray, state: FlatState | None = None):
+        v = offsets(spec, wp)  # raises before any slot is touched
+        state = state or detached()
+        buf = {name: state.take(f"pp.{name}", 6) for name in self.SLOTS}
+        self.alpha, self.beta, self.rate = buf["alpha"], buf["beta"], buf["rate"]
+        self.eta_inf, self.span, self.v = buf["eta_inf"], buf["span"], buf["v"]
+        self.alpha[:] = spec.alpha
+        self.beta[:] = spec.beta
+        self.rate[:] = spec.rate
+        self.eta_inf[:] = spec.eta_inf
+        np.subtract(np.asarray(spec.eta0, dtype=float), self.eta_inf, out=self.span)
+        self.v[:] = v
+        self.lo, self.hi, self.minus_alpha = buf["lo"], buf["hi"], buf["minus_alpha"]
+        self.lo[:] = -self.alpha * (1.0 - KAPPA)
+        self.hi[:] = self.beta * (1.0 - KAPPA)
+        self.minus_alpha[:] = -self.alpha
+        self.eta, self.eta_dot, self.theta_eta = buf["eta"], buf["eta_dot"], buf["theta_eta"]
+        self.lower, self.upper, self.e_bar = buf["lower"], buf["upper"], buf["e_bar"]
+        self.eps, self.zeta, self.violated = buf["eps"], buf["zeta"], buf["violated"]
+        self._a, self._b = buf["a"], buf["b"]
+        self._minus_rate_span = buf["minus_rate_span"]
+        self._minus_rate_span[:] = -self.rate * self.span
+        self._half_width = buf["half_width"]
+        self._half_width[:] = 0.5 * (self.alpha + self.beta)
+        self._flag = buf["flag"]  # [0]: the last update clipped (guard active)
+
+    @property
+    def _any_flag(self) -> bool:
+        return bool(self._flag[0])
+
+    @_any_flag.setter
+    def _any_flag(self, value: bool) -> None:
+        self._flag[0] = 1.0 if value else 0.0
 
     def update(self, t: float, e1: np.ndarray) -> bool:
         """Evaluate everything at time ``t`` (s) for ``e1 = q_meas - q_d`` (6,).

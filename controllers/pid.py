@@ -29,9 +29,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import _kernels
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
 from controllers.kinematics import fill_jacobians
 from controllers.observers import HighGainObserver, observer_parameters
+from controllers.state import FlatState
 
 #: Anti-windup schemes.
 ANTI_WINDUP = ("conditional", "back_calculation", "none")
@@ -64,7 +66,9 @@ class PIDController:
     Notes
     -----
     Telemetry: ``nu_hat`` (6,) body velocity estimate, ``integral`` (6,) the integrator
-    state ``I`` after this step (m s, rad s in body axes).
+    state ``I`` after this step (m s, rad s in body axes). :meth:`step` runs the compiled
+    :func:`controllers._kernels.pid_step` when :attr:`compiled` is True (the default unless
+    ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference.
     """
 
     name: ClassVar[str] = "pid"
@@ -77,30 +81,48 @@ class PIDController:
         self.kp, self.ki, self.kd = p["kp"], p["ki"], p["kd"]
         self.anti_windup, self.kb = p["anti_windup"], p["kb"]
         self.observer_init = p["observer_init"]
-        self.observer = HighGainObserver(p["o"], p["lambda1"])
-        self.J = np.zeros((6, 6))
-        self.J_inv = np.zeros((6, 6))
-        self.q = np.zeros(6)
-        self.e_b = np.zeros(6)
-        self.de_b = np.zeros(6)
-        self.nu_hat = np.zeros(6)
-        self.integral = np.zeros(6)
-        self.tau = np.zeros(6)
-        self._w = np.zeros(6)
-        self._u = np.zeros(6)
-        self._u_min = np.full(6, -np.inf)
-        self._u_max = np.full(6, np.inf)
-        self._gain = 1.0
-        self._dt = 0.0
-        self._ki_safe = np.where(self.ki > 0, self.ki, 1.0)
+        #: Run the compiled step (True unless ``AUV_MJ_NO_JIT=1``); False: the numpy code.
+        self.compiled = _kernels.enabled()
+        st = self._state = FlatState(384)
+        self.observer = HighGainObserver(p["o"], p["lambda1"], state=st)
+        self.q = st.take("q", 6)
+        self.J = st.take("J", (6, 6))
+        self.J_inv = st.take("J_inv", (6, 6))
+        self.e_b = st.take("e_b", 6)
+        self.de_b = st.take("de_b", 6)
+        self.nu_hat = st.take("nu_hat", 6)
+        self.integral = st.take("integral", 6)
+        self.tau = st.take("tau", 6)
+        self._w = st.take("w", 6)
+        self._u = st.take("u", 6)
+        for name in ("kp", "ki", "kd"):
+            st.take(name, 6)[:] = p[name]
+        st.take("kb", 1)[0] = self.kb
+        self._ki_safe = st.take("ki_safe", 6)
+        self._ki_safe[:] = np.where(self.ki > 0, self.ki, 1.0)
+        self._u_min = st.take("u_min", 6)
+        self._u_max = st.take("u_max", 6)
+        self._u_min.fill(-np.inf)
+        self._u_max.fill(np.inf)
+        self._c = st.take("pid.c", 3)  # anti-windup scheme index, gain l, dt
+        self._c[:] = ANTI_WINDUP.index(self.anti_windup), 1.0, 0.0
         self._tel: dict[str, np.ndarray] = {}
+        self._ix = st.index(_kernels.PID_SLOTS)
+
+    @property
+    def _gain(self) -> float:
+        return float(self._c[1])
+
+    @property
+    def _dt(self) -> float:
+        return float(self._c[2])
 
     def reset(self, task: Task) -> None:
         """Prepare a run: period, actuator limits, observer start, zero integral."""
-        self._dt = float(task.control_period)
-        self._u_min = np.asarray(task.u_min, dtype=float).copy()
-        self._u_max = np.asarray(task.u_max, dtype=float).copy()
-        self._gain = float(task.gain)
+        self._c[2] = float(task.control_period)
+        self._u_min[:] = np.asarray(task.u_min, dtype=float)
+        self._u_max[:] = np.asarray(task.u_max, dtype=float)
+        self._c[1] = float(task.gain)
         self.observer.reset(self._dt, np.asarray(task.q0_meas, dtype=float), self.observer_init)
         self.integral.fill(0.0)
         self.nu_hat.fill(0.0)
@@ -113,6 +135,9 @@ class PIDController:
 
     def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
         """One control period: the commanded ``tau`` (6,), N and N m, body frame."""
+        if self.compiled:
+            _kernels.pid_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d)
+            return self.tau.copy()
         q, w, u = self.q, self._w, self._u
         q[:] = q_meas
         fill_jacobians(q, self.J, self.J_inv)
