@@ -23,6 +23,7 @@ from auv_mj.environment import Environment
 from auv_mj.frames import euler_zyx_to_quat, quat_to_euler_zyx, unwrap_near
 from auv_mj.hydrodynamics import Hydrodynamics
 from auv_mj.sensors import PoseSensor, RandomStreams
+from auv_mj.stepper import PlantKernels
 from auv_mj.vehicle import Vehicle
 
 _FATAL_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -85,6 +86,8 @@ class Plant:
         self.pose_sensor = PoseSensor(
             d.sensordata, self.vehicle.pos_sensor_adr, self.vehicle.quat_sensor_adr,
             self._noise_std, self._streams.stream("pose_noise"), self._hold, q0)
+        # compiled begin_step/end_step when every term of this plant has a kernel
+        self.kernels = PlantKernels.for_plant(self)
 
     def truth(self, q_out: np.ndarray, nu_out: np.ndarray) -> float:
         """Write the true pose (angles unwrapped) and body velocity into the given (6,) arrays.
@@ -131,6 +134,9 @@ class Plant:
 
     def begin_step(self) -> None:
         """First half of a step: dynamics quantities of the current state and custom forces."""
+        if self.kernels is not None:
+            self.kernels.begin_step(self.t)
+            return
         m, d = self.model, self.data
         mujoco.mj_step1(m, d)
         R = d.xmat[self._bid].tolist()
@@ -148,6 +154,10 @@ class Plant:
 
     def end_step(self, tau: np.ndarray) -> None:
         """Second half: apply the command ``tau`` (6,), integrate, apply the drift δ."""
+        if self.kernels is not None:
+            self.kernels.end_step(tau, self.t)
+            self.t += self.dt
+            return
         m, d = self.model, self.data
         d.ctrl[:] = tau
         mujoco.mj_step2(m, d)

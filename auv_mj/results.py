@@ -69,6 +69,36 @@ class RunArrays:
             nu_hat=six() if with_nu_hat else None, telemetry=tel,
         )
 
+    @classmethod
+    def allocate_table(
+        cls, steps: int, telemetry_shapes: dict[str, tuple[int, ...]] | None = None,
+        with_nu_hat: bool = False,
+    ) -> tuple[RunArrays, np.ndarray]:
+        """Like :meth:`allocate`, but the per-step columns are views of one NaN table.
+
+        Returns the arrays and the table (steps, 30 + W): columns ``q`` 0-5, ``nu`` 6-11,
+        ``q_meas`` 12-17, ``tau_cmd`` 18-23, ``u_applied`` 24-29, then ``nu_hat`` (if any)
+        and the telemetry in the order of ``telemetry_shapes``, each flattened; a compiled
+        loop writes one row per step in one call (:func:`auv_mj._kernels.loop_end_record`).
+        """
+        shapes = dict(telemetry_shapes or {})
+        sizes = [int(np.prod(s, dtype=np.int64)) for s in shapes.values()]
+        width = 30 + (6 if with_nu_hat else 0) + sum(sizes)
+        table = np.full((steps, width), np.nan)
+        arrays = cls(
+            t=np.full(steps, np.nan), q=table[:, 0:6], nu=table[:, 6:12],
+            q_meas=table[:, 12:18], q_ref=np.full((steps, 6), np.nan),
+            tau_cmd=table[:, 18:24], u_applied=table[:, 24:30],
+            lower=np.full((steps, 6), np.nan), upper=np.full((steps, 6), np.nan))
+        col = 30
+        if with_nu_hat:
+            arrays.nu_hat = table[:, 30:36]
+            col = 36
+        for (k, shape), size in zip(shapes.items(), sizes, strict=True):
+            arrays.telemetry[k] = table[:, col:col + size].reshape((steps, *shape))
+            col += size
+        return arrays, table
+
     @property
     def error(self) -> np.ndarray:
         """True tracking error ``q - q_ref`` of the valid rows, (n, 6)."""

@@ -99,3 +99,35 @@ class PoseSensor:
             out += self._current
         self._calls += 1
         return out
+
+    def compiled_inputs(self, n_calls: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """What a compiled loop needs to make the next ``n_calls`` measurements itself.
+
+        Returns the noise-free angles of the last reading (3,) (the unwrapping state) and
+        the noise each of those calls adds, (n_calls, 6), or None without noise. The draws
+        are those :meth:`measure` would make (same stream, same order: the realisation
+        does not depend on the block size), and this sensor's state advances as if the
+        calls had been made.
+        """
+        prev = np.array(self._prev, dtype=float)
+        if not self._noisy or n_calls <= 0:
+            self._calls += max(n_calls, 0)
+            return prev, None
+        calls = self._calls + np.arange(n_calls)
+        fresh = calls % self.hold_steps == 0  # a new sample at these calls
+        n_new = int(fresh.sum())
+        left = self._BLOCK - self._row  # samples already drawn, not used yet
+        take = min(left, n_new)
+        draws = [self._noise[self._row:self._row + take]]
+        self._row += take
+        if n_new > take:
+            more = np.empty((n_new - take, 6))
+            self._rng.standard_normal(out=more)
+            draws.append(more)
+            self._row = self._BLOCK  # the next measure() draws a fresh block
+        samples = np.concatenate([self._current[None, :]] + [d * self.noise_std for d in draws])
+        table = samples[np.cumsum(fresh)]  # row 0: the sample held from before
+        self._current[:] = table[-1]
+        self._calls += n_calls
+        return prev, table
+

@@ -22,13 +22,16 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 
+import mujoco
 import numpy as np
 
+from auv_mj import _kernels
 from auv_mj.assembly import PreparedRun, make_task, prepare
 from auv_mj.metrics import envelope_bounds
 from auv_mj.recording import Recording
 from auv_mj.results import RunArrays, RunResult
 from auv_mj.scenario import Scenario
+from auv_mj.stepper import LoopKernels
 from controllers.base import ReferenceSample
 
 __all__ = ["PreparedRun", "prepare", "simulate", "progress_bar"]
@@ -59,8 +62,13 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     ctrl.reset(make_task(scenario, plant, q_meas))
     tel = dict(ctrl.telemetry())
     nu_hat_src = tel.pop("nu_hat", None)
-    arrays = RunArrays.allocate(n_steps, {k: np.shape(v) for k, v in tel.items()},
-                                with_nu_hat=nu_hat_src is not None)
+    # the compiled loop (_run_compiled) when every plant term has a kernel, else the one below
+    compiled = plant.kernels is not None
+    allocate = RunArrays.allocate_table if compiled else RunArrays.allocate
+    arrays = allocate(n_steps, {k: np.shape(v) for k, v in tel.items()},
+                      with_nu_hat=nu_hat_src is not None)
+    if compiled:
+        arrays, table = arrays
     t_grid = np.arange(n_steps) * dt
     arrays.t[:] = t_grid
     arrays.q_ref[:] = q_d[:n_steps]
@@ -80,8 +88,13 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     warnings = plant.engine_warnings
     n_warn = sum(w.number for w in warnings)
     t0 = time.perf_counter()
+    if compiled:
+        tel_list = ([nu_hat_src] if nu_hat_src is not None else []) + list(tel.values())
+        status, reason = _run_compiled(sim, plant, ctrl, arrays, table, tel_list, q_meas,
+                                       (q_d, dq_d, ddq_d), recs, block, progress)
+    # the Python loop: the reference of _run_compiled (keep the two in step)
     with np.errstate(all="ignore"):
-        for k in range(n_steps):
+        for k in range(0 if compiled else n_steps):
             t = k * dt
             # Rows [0, n) are committed; a bad state or command stops before its row.
             q_row, nu_row = Q[k], NU[k]
@@ -128,6 +141,74 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
         progress(arrays.n)
     return RunResult(label=run.entry.label, controller=run.entry.name, arrays=arrays,
                      status=status, reason=reason, wall_time_s=wall)
+
+
+def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
+                  telemetry: list[np.ndarray], q_meas: np.ndarray, reference, recs, block: int,
+                  progress: ProgressFn | None) -> tuple[str, str]:
+    """The loop of :func:`simulate` with its per-step parts compiled
+    (:mod:`auv_mj._kernels`): same order, same rows, same divergence reasons.
+
+    Per step: the controller (every control period), ``mj_step2``, one kernel (drift and
+    row k), ``mj_step1``, one kernel (custom forces, truth of state k + 1, divergence test,
+    measurement), ``mj_factorM``, MuJoCo's warnings. Returns ``(status, reason)``.
+    """
+    dt, n_steps, every = sim.dt, sim.n_steps, sim.control_every
+    q_d, dq_d, ddq_d = reference
+    m, d = plant.model, plant.data
+    Q, NU = arrays.q, arrays.nu
+    # state 0 is begun and measured by the caller; its truth row in Python
+    nu_max = plant.truth(Q[0], NU[0])
+    pb, vb = sim.bounds.position, sim.bounds.velocity
+    x, y, z = Q[0, 0], Q[0, 1], Q[0, 2]
+    ok0 = abs(x) <= pb and abs(y) <= pb and abs(z) <= pb and nu_max <= vb
+    sensor_angles, noise = plant.pose_sensor.compiled_inputs(n_steps)
+    lk = LoopKernels(plant.kernels, table, telemetry, noise, sensor_angles, Q[0, 3:6].copy(),
+                     plant.t, q_meas, pb, vb)
+    flags = 0 if ok0 else _kernels.BAD_STATE
+    mj, mix, pv, noise, tel_src, tel_idx = lk.mj, lk.mix, lk.pv, lk.noise, lk.tel_src, lk.tel_idx
+    begin_observe, end_record = _kernels.loop_begin_observe, _kernels.loop_end_record
+    step1, step2, factor_m = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_factorM
+    tau, ctrl_in, qm, copies = lk.tau, lk.ctrl, lk.q_meas, lk.copies
+    warnings = plant.engine_warnings
+    n_warn = sum(w.number for w in warnings)
+    status, reason = "ok", ""
+    with np.errstate(all="ignore"):
+        for k in range(n_steps):
+            t = k * dt
+            if flags & _kernels.BAD_STATE:
+                status, reason = "diverged", _state_reason(t, Q[k], NU[k], sim)
+                break
+            if k % every == 0:
+                out = ctrl.step(t, qm, ReferenceSample(q_d[k], dq_d[k], ddq_d[k]))
+                if not all(map(math.isfinite, out.tolist())):
+                    status, reason = "diverged", f"non-finite command at t = {t:.4f} s"
+                    break
+                tau[:] = out
+                ctrl_in[:] = out
+            step2(m, d)
+            end_record(mj, mix, pv, table, k, tel_src, tel_idx)  # drift, row k
+            if copies:
+                for dst, src in copies:
+                    dst[k] = src
+            arrays.n = k + 1
+            if arrays.n % block == 0:
+                for r in recs:
+                    r.flush(arrays.n)
+                if progress is not None:
+                    progress(arrays.n)
+            step1(m, d)
+            flags = begin_observe(mj, mix, pv, table, k + 1, noise)  # forces, truth, q_meas
+            factor_m(m, d)
+            w = warnings[0].number + warnings[1].number + warnings[2].number + warnings[3].number
+            if w != n_warn:
+                status, reason = "diverged", plant.engine_warning_text(t + dt)
+                break
+            if flags & _kernels.BAD_MEASUREMENT:
+                status, reason = "diverged", f"non-finite measured pose at t = {t + dt:.4f} s"
+                break
+    lk.finish(plant)
+    return status, reason
 
 
 def _state_reason(t: float, q: np.ndarray, nu: np.ndarray, sim) -> str:

@@ -109,8 +109,9 @@ def test_compiled_telemetry_buffers_are_the_same_objects_over_steps(name, params
     assert any(not np.array_equal(before[k], tel[k]) for k in tel)
 
 
-def test_closed_loop_compiled_equals_numpy_through_the_observer_peaking():
-    """5 s of the paper's nominal case on the MuJoCo plant: state and command to 1e-9."""
+def test_closed_loop_compiled_equals_numpy_through_the_observer_peaking(monkeypatch):
+    """5 s of the paper's nominal case on the MuJoCo plant, everything compiled (controller,
+    plant, loop) against everything in Python: state and command agree to 1e-9."""
     from auv_mj.scenario import load_scenario
     from auv_mj.simulation import prepare, simulate
 
@@ -120,13 +121,21 @@ def test_closed_loop_compiled_equals_numpy_through_the_observer_peaking():
     for i, entry in enumerate(sc.controllers):
         out = {}
         for compiled in (False, True):
+            if compiled:
+                monkeypatch.delenv("AUV_MJ_NO_JIT", raising=False)
+            else:
+                monkeypatch.setenv("AUV_MJ_NO_JIT", "1")
             run = prepare(sc, entry, i)
-            run.controller.compiled = compiled
+            assert run.controller.compiled is compiled
             out[compiled] = simulate(sc, run)
+            assert (run.plant.kernels is not None) is compiled
             assert out[compiled].status == "ok"
         a, b = out[True].arrays, out[False].arrays
         assert a.n == b.n == 5000
-        for field in ("q", "nu", "tau_cmd", "u_applied"):
+        for field in ("q", "nu", "q_meas", "tau_cmd", "u_applied", "nu_hat"):
             x, y = getattr(a, field), getattr(b, field)
             dev = np.abs(x - y).max(axis=0) / np.abs(y).max(axis=0).clip(1e-12)
             assert dev.max() <= 1e-9, (entry.name, field, dev)
+        for key, y in b.telemetry.items():
+            x = a.telemetry[key]
+            assert np.abs(x - y).max() <= 1e-9 * max(np.abs(y).max(), 1.0), (entry.name, key)

@@ -1,0 +1,301 @@
+"""Compiled (numba) per-step physics of the plant and bookkeeping of the loop.
+
+Each kernel mirrors the Python code it replaces, which stays the readable reference the
+tests compare against:
+
+* :func:`plant_begin` - :meth:`Hydrodynamics.inject_added_mass` and the custom body wrench
+  of :meth:`Plant.begin_step` (``-D nu + H(nu) - g(q) + M_A (w x v) + Delta``, written to
+  ``qfrc_applied``); the caller runs ``mj_step1`` before and ``mj_factorM`` after;
+* :func:`plant_end` - the kinematic drift of :meth:`Plant._drift` after ``mj_step2``
+  (including ``mj_integratePos`` of the free joint, written out: position ``+= dt v``,
+  quaternion times the rotation of ``dt w``) and ``t += dt``;
+* :func:`loop_begin_observe` - the above plus :meth:`Plant.truth` into row ``k`` of the
+  run's table, the divergence test, and :meth:`PoseSensor.measure` (noise from a table);
+* :func:`loop_end_record` - the above plus row ``k``: measurement, command, applied
+  thrust and the controller's telemetry.
+
+MuJoCo's arrays reach a kernel as one float64 view ``mj`` over the span of ``MjData``'s
+buffer holding them, with their offsets ``mix`` (slots ``MJ_*``); the plant's constants
+and state are one float64 vector ``pv`` (offsets ``PV_*``). One call per step part.
+``AUV_MJ_NO_JIT=1`` turns compilation off (the plant and loop then run their Python code).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controllers._kernels import enabled, njit
+
+__all__ = ["enabled"]
+
+# --- offsets into ``mix`` (MjData arrays, see auv_mj.stepper.MJ_FIELDS) --------------------
+MJ_QPOS, MJ_QVEL, MJ_XMAT, MJ_M, MJ_QFRC, MJ_SPOS, MJ_SQUAT, MJ_FORCE = range(8)
+
+# --- layout of the plant vector ``pv`` -----------------------------------------------------
+PV_MA = 0  # (3,) translational added mass
+PV_DAMP = 3  # (6,) linear damping D
+PV_H = 9  # (3,) unmodeled H(nu) coefficients a, b, c
+PV_C1, PV_C2 = 12, 13  # restoring coefficients
+PV_DT = 14
+PV_T = 15  # plant time t (s), advanced by dt after each step
+PV_KIN, PV_KIN_A, PV_KIN_W = 16, 17, 18  # drift on (1/0), amplitude, frequency
+PV_DYN, PV_COULOMB, PV_NWAVES = 19, 20, 21  # wrench disturbance on, A_f, number of waves
+PV_TRUTH_PREV = 22  # (3,) last true angles (unwrapping)
+PV_SENS_PREV = 25  # (3,) last noise-free sensor angles (unwrapping)
+PV_CALL = 28  # measurements made so far by the loop kernels
+PV_NOISY = 29  # 1: add noise table rows
+PV_POS_BOUND, PV_VEL_BOUND = 30, 31
+PV_QMEAS = 32  # (6,) last measured pose
+PV_TAU = 38  # (6,) command held by the loop
+PV_WAVES = 44  # (3 n,) amplitude, frequency, phase of each wave
+PV_SIZE = PV_WAVES  # plus 3 per wave
+
+# columns of the loop's row table (auv_mj.results.RunArrays.allocate_table)
+COL_Q, COL_NU, COL_QM, COL_TAU, COL_UA, COL_TEL = 0, 6, 12, 18, 24, 30
+
+#: Flags returned by :func:`loop_begin_observe`.
+BAD_STATE = 1  # non-finite state or beyond the bounds
+BAD_MEASUREMENT = 2  # non-finite measured pose
+_TWO_PI = 2.0 * math.pi
+_PHASES = (math.pi / 1, math.pi / 2, math.pi / 3, math.pi / 4, math.pi / 5, math.pi / 6)
+_MINVAL = 1e-15  # mjMINVAL
+
+
+@njit(cache=True)
+def _unwrap_near(angle, previous):
+    """frames.unwrap_near."""
+    return angle + _TWO_PI * round((previous - angle) / _TWO_PI)
+
+
+@njit(cache=True)
+def _euler(w, x, y, z):
+    """frames.quat_to_euler_zyx."""
+    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    s = 2.0 * (w * y - z * x)
+    theta = math.asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
+    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return phi, theta, psi
+
+
+@njit(cache=True)
+def quat_to_mat(w, x, y, z, R):
+    """MuJoCo's mju_quat2Mat into the (9,) row-major ``R``."""
+    if w == 1.0 and x == 0.0 and y == 0.0 and z == 0.0:
+        R[:] = 0.0
+        R[0] = R[4] = R[8] = 1.0
+        return
+    q00, q01, q02, q03 = w * w, w * x, w * y, w * z
+    q11, q12, q13 = x * x, x * y, x * z
+    q22, q23, q33 = y * y, y * z, z * z
+    R[0] = q00 + q11 - q22 - q33
+    R[4] = q00 - q11 + q22 - q33
+    R[8] = q00 - q11 - q22 + q33
+    R[1] = 2.0 * (q12 - q03)
+    R[2] = 2.0 * (q13 + q02)
+    R[3] = 2.0 * (q12 + q03)
+    R[5] = 2.0 * (q23 - q01)
+    R[6] = 2.0 * (q13 - q02)
+    R[7] = 2.0 * (q23 + q01)
+
+
+@njit(cache=True)
+def quat_integrate(quat, wx, wy, wz, scale):
+    """MuJoCo's mju_quatIntegrate: quat <- normalize(quat) * rot(scale w), in place."""
+    norm = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if norm < _MINVAL:
+        ax, ay, az = 1.0, 0.0, 0.0
+    else:
+        inv = 1.0 / norm
+        ax, ay, az = wx * inv, wy * inv, wz * inv
+    angle = scale * norm
+    if angle == 0.0:
+        r0, r1, r2, r3 = 1.0, 0.0, 0.0, 0.0
+    else:
+        s = math.sin(angle * 0.5)
+        r0, r1, r2, r3 = math.cos(angle * 0.5), ax * s, ay * s, az * s
+    q0, q1, q2, q3 = quat[0], quat[1], quat[2], quat[3]
+    n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    if n < _MINVAL:
+        q0, q1, q2, q3 = 1.0, 0.0, 0.0, 0.0
+    elif abs(n - 1.0) > _MINVAL:
+        inv = 1.0 / n
+        q0, q1, q2, q3 = q0 * inv, q1 * inv, q2 * inv, q3 * inv
+    quat[0] = q0 * r0 - q1 * r1 - q2 * r2 - q3 * r3
+    quat[1] = q0 * r1 + q1 * r0 + q2 * r3 - q3 * r2
+    quat[2] = q0 * r2 - q1 * r3 + q2 * r0 + q3 * r1
+    quat[3] = q0 * r3 + q1 * r2 - q2 * r1 + q3 * r0
+
+
+@njit(cache=True)
+def _body_velocity(R, qvel, nu):
+    """Plant._nu: body velocity from the world-frame linear velocity and R (9,)."""
+    vx, vy, vz = qvel[0], qvel[1], qvel[2]
+    nu[0] = R[0] * vx + R[3] * vy + R[6] * vz
+    nu[1] = R[1] * vx + R[4] * vy + R[7] * vz
+    nu[2] = R[2] * vx + R[5] * vy + R[8] * vz
+    nu[3], nu[4], nu[5] = qvel[3], qvel[4], qvel[5]
+
+
+@njit(cache=True)
+def plant_begin(mj, mix, pv):
+    """Added mass into d.M and the custom wrench into d.qfrc_applied (after mj_step1)."""
+    R = mj[mix[MJ_XMAT]:mix[MJ_XMAT] + 9]
+    qvel = mj[mix[MJ_QVEL]:mix[MJ_QVEL] + 6]
+    M = mj[mix[MJ_M]:mix[MJ_M] + 6]
+    qfrc = mj[mix[MJ_QFRC]:mix[MJ_QFRC] + 6]
+    a0, a1, a2 = pv[PV_MA], pv[PV_MA + 1], pv[PV_MA + 2]
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8]
+    # Hydrodynamics.inject_added_mass: R diag(M_A) R^T, lower triangle (0,0) (1,0) (1,1) ...
+    M[0] = M[0] + (a0 * r00 * r00 + a1 * r01 * r01 + a2 * r02 * r02)
+    M[1] = M[1] + (a0 * r10 * r00 + a1 * r11 * r01 + a2 * r12 * r02)
+    M[2] = M[2] + (a0 * r10 * r10 + a1 * r11 * r11 + a2 * r12 * r12)
+    M[3] = M[3] + (a0 * r20 * r00 + a1 * r21 * r01 + a2 * r22 * r02)
+    M[4] = M[4] + (a0 * r20 * r10 + a1 * r21 * r11 + a2 * r22 * r12)
+    M[5] = M[5] + (a0 * r20 * r20 + a1 * r21 * r21 + a2 * r22 * r22)
+    vx, vy, vz = qvel[0], qvel[1], qvel[2]
+    u = r00 * vx + r10 * vy + r20 * vz
+    v = r01 * vx + r11 * vy + r21 * vz
+    w = r02 * vx + r12 * vy + r22 * vz
+    p, q, r = qvel[3], qvel[4], qvel[5]
+    # Hydrodynamics.body_wrench: -D nu + H(nu) - g(q) + M_A (w x v)
+    ha, hb, hc = pv[PV_H], pv[PV_H + 1], pv[PV_H + 2]
+    f0 = -pv[PV_DAMP] * u + ha * u + hb * u * abs(u) + hc * u * u * u
+    f1 = -pv[PV_DAMP + 1] * v + ha * v + hb * v * abs(v) + hc * v * v * v
+    f2 = -pv[PV_DAMP + 2] * w + ha * w + hb * w * abs(w) + hc * w * w * w
+    f3 = -pv[PV_DAMP + 3] * p + ha * p + hb * p * abs(p) + hc * p * p * p
+    f4 = -pv[PV_DAMP + 4] * q + ha * q + hb * q * abs(q) + hc * q * q * q
+    f5 = -pv[PV_DAMP + 5] * r + ha * r + hb * r * abs(r) + hc * r * r * r
+    f3 += pv[PV_C1] * r21
+    f4 -= pv[PV_C2] * r20
+    f0 += a0 * (q * w - r * v)
+    f1 += a1 * (r * u - p * w)
+    f2 += a2 * (p * v - q * u)
+    if pv[PV_DYN] != 0.0:  # WrenchDisturbance.value
+        t = pv[PV_T]
+        s = 0.0
+        for j in range(int(pv[PV_NWAVES])):
+            o = PV_WAVES + 3 * j
+            s += pv[o] * math.sin(pv[o + 1] * t + pv[o + 2])
+        fc = pv[PV_COULOMB]
+        f0 += s + (fc if u > 0 else (-fc if u < 0 else 0.0))
+        f1 += s + (fc if v > 0 else (-fc if v < 0 else 0.0))
+        f2 += s + (fc if w > 0 else (-fc if w < 0 else 0.0))
+        f3 += s + (fc if p > 0 else (-fc if p < 0 else 0.0))
+        f4 += s + (fc if q > 0 else (-fc if q < 0 else 0.0))
+        f5 += s + (fc if r > 0 else (-fc if r < 0 else 0.0))
+    qfrc[0] = r00 * f0 + r01 * f1 + r02 * f2
+    qfrc[1] = r10 * f0 + r11 * f1 + r12 * f2
+    qfrc[2] = r20 * f0 + r21 * f1 + r22 * f2
+    qfrc[3], qfrc[4], qfrc[5] = f3, f4, f5
+
+
+@njit(cache=True)
+def plant_end(mj, mix, pv):
+    """The drift delta after mj_step2 (Plant._drift), then t += dt."""
+    if pv[PV_KIN] != 0.0:
+        qpos = mj[mix[MJ_QPOS]:mix[MJ_QPOS] + 7]
+        qvel = mj[mix[MJ_QVEL]:mix[MJ_QVEL] + 6]
+        t, dt = pv[PV_T], pv[PV_DT]
+        A, om = pv[PV_KIN_A], pv[PV_KIN_W]
+        R = np.empty(9)
+        quat_to_mat(qpos[3], qpos[4], qpos[5], qpos[6], R)  # the post-step pose
+        u = R[0] * qvel[0] + R[3] * qvel[1] + R[6] * qvel[2]
+        v = R[1] * qvel[0] + R[4] * qvel[1] + R[7] * qvel[2]
+        w = R[2] * qvel[0] + R[5] * qvel[1] + R[8] * qvel[2]
+        sth = -R[6]
+        cth = math.sqrt(max(0.0, 1.0 - sth * sth))
+        phi = math.atan2(R[7], R[8])
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        dphi = A * math.sin(om * t + _PHASES[3])
+        dth = A * math.sin(om * t + _PHASES[4])
+        dpsi = A * math.sin(om * t + _PHASES[5])
+        # mj_integratePos of the free joint with [delta_lin, T(Theta)^-1 delta_ang]
+        qpos[0] += dt * (A * math.sin(om * t + _PHASES[0]))
+        qpos[1] += dt * (A * math.sin(om * t + _PHASES[1]))
+        qpos[2] += dt * (A * math.sin(om * t + _PHASES[2]))
+        quat_integrate(qpos[3:7], dphi - sth * dpsi, cphi * dth + cth * sphi * dpsi,
+                       -sphi * dth + cth * cphi * dpsi, dt)
+        quat_to_mat(qpos[3], qpos[4], qpos[5], qpos[6], R)
+        qvel[0] = R[0] * u + R[1] * v + R[2] * w
+        qvel[1] = R[3] * u + R[4] * v + R[5] * w
+        qvel[2] = R[6] * u + R[7] * v + R[8] * w
+    pv[PV_T] += pv[PV_DT]
+
+
+@njit(cache=True)
+def _truth(mj, mix, pv, q_out, nu_out):
+    """Plant.truth; returns True when the state is non-finite or beyond the bounds."""
+    qpos = mj[mix[MJ_QPOS]:mix[MJ_QPOS] + 7]
+    qvel = mj[mix[MJ_QVEL]:mix[MJ_QVEL] + 6]
+    phi, theta, psi = _euler(qpos[3], qpos[4], qpos[5], qpos[6])
+    phi = _unwrap_near(phi, pv[PV_TRUTH_PREV])
+    psi = _unwrap_near(psi, pv[PV_TRUTH_PREV + 2])
+    pv[PV_TRUTH_PREV], pv[PV_TRUTH_PREV + 1], pv[PV_TRUTH_PREV + 2] = phi, theta, psi
+    q_out[0], q_out[1], q_out[2] = qpos[0], qpos[1], qpos[2]
+    q_out[3], q_out[4], q_out[5] = phi, theta, psi
+    R = np.empty(9)
+    quat_to_mat(qpos[3], qpos[4], qpos[5], qpos[6], R)
+    _body_velocity(R, qvel, nu_out)
+    pb, vb = pv[PV_POS_BOUND], pv[PV_VEL_BOUND]
+    bad = not (abs(q_out[0]) <= pb and abs(q_out[1]) <= pb and abs(q_out[2]) <= pb)
+    for i in range(6):
+        if not abs(nu_out[i]) <= vb:  # NaN fails every comparison
+            bad = True
+    return bad
+
+
+@njit(cache=True)
+def _measure(mj, mix, pv, noise):
+    """PoseSensor.measure into pv[PV_QMEAS]; returns True when it is not finite."""
+    o, a = mix[MJ_SPOS], mix[MJ_SQUAT]
+    phi, theta, psi = _euler(mj[a], mj[a + 1], mj[a + 2], mj[a + 3])
+    phi = _unwrap_near(phi, pv[PV_SENS_PREV])
+    psi = _unwrap_near(psi, pv[PV_SENS_PREV + 2])
+    pv[PV_SENS_PREV], pv[PV_SENS_PREV + 1], pv[PV_SENS_PREV + 2] = phi, theta, psi
+    out = pv[PV_QMEAS:PV_QMEAS + 6]
+    out[0], out[1], out[2] = mj[o], mj[o + 1], mj[o + 2]
+    out[3], out[4], out[5] = phi, theta, psi
+    if pv[PV_NOISY] != 0.0:
+        row = noise[int(pv[PV_CALL])]
+        for i in range(6):
+            out[i] += row[i]
+    pv[PV_CALL] += 1.0
+    acc = 0.0
+    for i in range(6):
+        acc += out[i] * out[i]
+    return not math.isfinite(acc)
+
+
+@njit(cache=True)
+def loop_begin_observe(mj, mix, pv, table, k, noise):
+    """After mj_step1 of state ``k``: plant_begin, truth into row k, measurement.
+
+    Returns the flags BAD_STATE | BAD_MEASUREMENT that apply (the caller runs mj_factorM
+    and checks MuJoCo's warnings first, then these in that order).
+    """
+    plant_begin(mj, mix, pv)
+    flags = 0
+    if _measure(mj, mix, pv, noise):
+        flags |= BAD_MEASUREMENT
+    if k < table.shape[0]:
+        row = table[k]
+        if _truth(mj, mix, pv, row[COL_Q:COL_Q + 6], row[COL_NU:COL_NU + 6]):
+            flags |= BAD_STATE
+    return flags
+
+
+@njit(cache=True)
+def loop_end_record(mj, mix, pv, table, k, tel_src, tel_idx):
+    """After mj_step2 of step ``k``: the drift, then row k's measurement, command,
+    applied thrust and telemetry (``tel_src[tel_idx]``)."""
+    plant_end(mj, mix, pv)
+    row = table[k]
+    f = mix[MJ_FORCE]
+    for i in range(6):
+        row[COL_QM + i] = pv[PV_QMEAS + i]
+        row[COL_TAU + i] = pv[PV_TAU + i]
+        row[COL_UA + i] = mj[f + i]
+    for j in range(tel_idx.shape[0]):
+        row[COL_TEL + j] = tel_src[tel_idx[j]]

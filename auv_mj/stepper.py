@@ -1,0 +1,208 @@
+"""Compiled stepping: a :class:`~auv_mj.plant.Plant` and the loop's per-step bookkeeping
+handed to the kernels of :mod:`auv_mj._kernels`, one compiled call per step part.
+
+Only a configuration whose every term has a kernel is compiled: the plant, its
+hydrodynamics and its environment must be exactly the known classes holding exactly the
+known attributes (:func:`unsupported_reason`). Anything else (a new plant term, a thruster
+model, a water current...) makes the plant and the loop run their Python code, which is
+the reference, until the kernels learn the new term. ``AUV_MJ_NO_JIT=1`` does the same.
+
+MjData's arrays are reached through one float64 view over the span of MjData's buffer
+that holds them (MuJoCo allocates them in one block that never moves for the life of the
+MjData, which this object keeps alive).
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import mujoco
+import numpy as np
+
+from auv_mj import _kernels as K
+from auv_mj.environment import Environment, KinematicDisturbance, WrenchDisturbance
+from auv_mj.hydrodynamics import Hydrodynamics
+
+#: Attributes of the plant classes the kernels cover (a new one disables compilation).
+_PLANT_ATTRS = frozenset((
+    "vehicle", "model", "data", "dt", "environment", "hydro", "_noise_std", "_streams",
+    "_hold", "_dq", "_mat", "_bid", "_truth_prev", "t", "pose_sensor", "kernels"))
+_HYDRO_ATTRS = frozenset(("ma", "damping", "h_a", "h_b", "h_c", "c1", "c2", "body_id",
+                          "_m_adr", "_m_slice"))
+#: The span of MjData may not exceed this many bytes (a sanity bound, not a limit in use).
+_MAX_SPAN = 1 << 26
+
+
+def unsupported_reason(plant) -> str | None:
+    """Why ``plant`` cannot be stepped by the kernels, or None if it can."""
+    from auv_mj.plant import Plant
+
+    if not K.enabled():
+        return "AUV_MJ_NO_JIT is set"
+    if type(plant) is not Plant or not set(vars(plant)) <= _PLANT_ATTRS:
+        return "the plant has terms the kernels do not cover"
+    h = plant.hydro
+    if type(h) is not Hydrodynamics or set(vars(h)) != _HYDRO_ATTRS or h._m_slice is None:
+        return "the hydrodynamics have terms the kernels do not cover"
+    env = plant.environment
+    if (type(env) is not Environment
+            or type(env.kinematic) not in (KinematicDisturbance, type(None))
+            or type(env.dynamic) not in (WrenchDisturbance, type(None))):
+        return "the environment has terms the kernels do not cover"
+    m = plant.model
+    if m.njnt != 1 or m.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE or m.nv != 6:
+        return "the model is not one free body"
+    return None
+
+
+def _mjdata_span(d: mujoco.MjData, views: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """One float64 array over the memory of ``views`` (all inside ``d``) and their offsets."""
+    addr = [v.ctypes.data for v in views]
+    lo = min(addr)
+    hi = max(a + v.nbytes for a, v in zip(addr, views, strict=True))
+    if any((a - lo) % 8 for a in addr) or hi - lo > _MAX_SPAN:
+        raise ValueError("MjData arrays are not in one float64-aligned block")
+    span = np.ctypeslib.as_array((ctypes.c_double * ((hi - lo) // 8)).from_address(lo))
+    return span, np.array([(a - lo) // 8 for a in addr], dtype=np.int64)
+
+
+class PlantKernels:
+    """The compiled halves of :meth:`Plant.begin_step` and :meth:`Plant.end_step`.
+
+    Build with :meth:`for_plant` (None when the plant is not covered). The constants are
+    read from the plant when built (the plant rebuilds this at every ``reset``).
+    """
+
+    def __init__(self, plant) -> None:
+        m, d = plant.model, plant.data
+        h, env, v = plant.hydro, plant.environment, plant.vehicle
+        self.model, self.data = m, d
+        views = [d.qpos, d.qvel, d.xmat[v.body_id], d.M[h._m_slice], d.qfrc_applied,
+                 d.sensordata[v.pos_sensor_adr:v.pos_sensor_adr + 3],
+                 d.sensordata[v.quat_sensor_adr:v.quat_sensor_adr + 4], d.actuator_force]
+        self.mj, self.mix = _mjdata_span(d, views)
+        dyn = env.dynamic
+        waves = dyn.waves if dyn is not None else ()
+        pv = self.pv = np.zeros(K.PV_SIZE + 3 * len(waves))
+        pv[K.PV_MA:K.PV_MA + 3] = h.ma
+        pv[K.PV_DAMP:K.PV_DAMP + 6] = h.damping
+        pv[K.PV_H:K.PV_H + 3] = h.h_a, h.h_b, h.h_c
+        pv[K.PV_C1], pv[K.PV_C2] = h.c1, h.c2
+        pv[K.PV_DT] = plant.dt
+        kin = env.kinematic
+        if kin is not None:
+            pv[K.PV_KIN], pv[K.PV_KIN_A], pv[K.PV_KIN_W] = 1.0, kin.amplitude, kin.frequency
+        if dyn is not None:
+            pv[K.PV_DYN], pv[K.PV_COULOMB], pv[K.PV_NWAVES] = 1.0, dyn.coulomb, len(waves)
+            for j, wave in enumerate(waves):
+                pv[K.PV_WAVES + 3 * j:K.PV_WAVES + 3 * j + 3] = wave
+        self.ctrl = d.ctrl
+
+    @classmethod
+    def for_plant(cls, plant) -> PlantKernels | None:
+        """The kernels of ``plant``, or None if it has a term they do not cover."""
+        if unsupported_reason(plant) is not None:
+            return None
+        try:
+            return cls(plant)
+        except ValueError:
+            return None
+
+    def begin_step(self, t: float) -> None:
+        """``mj_step1``, added mass and custom wrench at time ``t``, ``mj_factorM``."""
+        m, d = self.model, self.data
+        mujoco.mj_step1(m, d)
+        self.pv[K.PV_T] = t
+        K.plant_begin(self.mj, self.mix, self.pv)
+        mujoco.mj_factorM(m, d)
+
+    def end_step(self, tau: np.ndarray, t: float) -> None:
+        """``d.ctrl = tau``, ``mj_step2``, the drift at time ``t``."""
+        self.ctrl[:] = tau
+        mujoco.mj_step2(self.model, self.data)
+        self.pv[K.PV_T] = t
+        K.plant_end(self.mj, self.mix, self.pv)
+
+
+def _gather_index(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
+    """(root, idx) with ``concat(a.ravel() for a in arrays) == root[idx]``, when every array
+    is a C-contiguous float64 view of the same 1-D root array (else None)."""
+    root = None
+    idx = []
+    for a in arrays:
+        r = a
+        while isinstance(r.base, np.ndarray):
+            r = r.base
+        if root is None:
+            root = r
+        if (r is not root or a.dtype != np.float64 or not a.flags.c_contiguous
+                or root.ndim != 1 or root.dtype != np.float64 or not root.flags.c_contiguous):
+            return None
+        off = (a.ctypes.data - root.ctypes.data) // 8
+        idx.append(np.arange(off, off + a.size))
+    if root is None:
+        return np.zeros(0), np.zeros(0, dtype=np.int64)
+    return root, np.concatenate(idx).astype(np.int64)
+
+
+class LoopKernels:
+    """The compiled per-step bookkeeping of :func:`auv_mj.simulation.simulate`.
+
+    Parameters
+    ----------
+    plant_kernels : PlantKernels
+        Of the run's plant (after its ``reset`` and first ``begin_step``).
+    table : ndarray (N, W)
+        The run's row table (:meth:`RunArrays.allocate_table`).
+    telemetry : list of ndarray
+        The controller's telemetry buffers in the table's column order (``nu_hat`` first).
+    noise : (N + 1, 6) noise rows of the measurements to come, or None.
+    sensor_angles : (3,) noise-free angles of the last measurement (unwrapping state).
+    truth_angles : (3,) true angles of the current state (unwrapping state).
+    """
+
+    def __init__(self, plant_kernels: PlantKernels, table: np.ndarray,
+                 telemetry: list[np.ndarray], noise: np.ndarray | None,
+                 sensor_angles: np.ndarray, truth_angles: np.ndarray, t: float,
+                 q_meas: np.ndarray, pos_bound: float, vel_bound: float) -> None:
+        pk = plant_kernels
+        self.mj, self.mix, self.pv = pk.mj, pk.mix, pk.pv
+        self.table = table
+        pv = self.pv
+        pv[K.PV_T] = t
+        pv[K.PV_TRUTH_PREV:K.PV_TRUTH_PREV + 3] = truth_angles
+        pv[K.PV_SENS_PREV:K.PV_SENS_PREV + 3] = sensor_angles
+        pv[K.PV_CALL] = 0.0
+        pv[K.PV_NOISY] = 0.0 if noise is None else 1.0
+        pv[K.PV_POS_BOUND], pv[K.PV_VEL_BOUND] = pos_bound, vel_bound
+        pv[K.PV_QMEAS:K.PV_QMEAS + 6] = q_meas
+        self.noise = np.zeros((1, 6)) if noise is None else np.ascontiguousarray(noise)
+        #: The measured pose (a view the kernels overwrite) and the held command.
+        self.q_meas = pv[K.PV_QMEAS:K.PV_QMEAS + 6]
+        self.tau = pv[K.PV_TAU:K.PV_TAU + 6]
+        self.tau[:] = 0.0
+        self.ctrl = pk.ctrl
+        gathered = _gather_index(telemetry)
+        #: Telemetry the kernel cannot gather (not views of one array): copied in Python.
+        self.copies: list[tuple[np.ndarray, np.ndarray]] = []
+        if gathered is None:
+            self.tel_src, self.tel_idx = np.zeros(0), np.zeros(0, dtype=np.int64)
+            col = 30
+            for a in telemetry:
+                self.copies.append((table[:, col:col + a.size], a.reshape(-1)))
+                col += a.size
+        else:
+            self.tel_src, self.tel_idx = gathered
+
+    @property
+    def t(self) -> float:
+        """The plant time after the last step (s)."""
+        return float(self.pv[K.PV_T])
+
+    def finish(self, plant) -> None:
+        """Hand the state back to the plant's Python code (time, unwrapping of the truth
+        and of the sensor), so that it can go on stepping from here."""
+        pv = self.pv
+        plant.t = float(pv[K.PV_T])
+        plant._truth_prev = pv[K.PV_TRUTH_PREV:K.PV_TRUTH_PREV + 3].tolist()
+        plant.pose_sensor._prev = pv[K.PV_SENS_PREV:K.PV_SENS_PREV + 3].tolist()
