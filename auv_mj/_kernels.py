@@ -49,7 +49,9 @@ PV_NOISY = 29  # 1: add noise table rows
 PV_POS_BOUND, PV_VEL_BOUND = 30, 31
 PV_QMEAS = 32  # (6,) last measured pose
 PV_TAU = 38  # (6,) command held by the loop
-PV_WAVES = 44  # (3 n,) amplitude, frequency, phase of each wave
+PV_WARN = 44  # (4,) indices of MuJoCo's fatal warnings (bad qpos, qvel, qacc, ctrl)
+PV_WARN_BASE = 48  # their count when the loop started
+PV_WAVES = 49  # (3 n,) amplitude, frequency, phase of each wave
 PV_SIZE = PV_WAVES  # plus 3 per wave
 
 # columns of the loop's row table (auv_mj.results.RunArrays.allocate_table)
@@ -58,6 +60,7 @@ COL_Q, COL_NU, COL_QM, COL_TAU, COL_UA, COL_TEL = 0, 6, 12, 18, 24, 30
 #: Flags returned by :func:`loop_begin_observe`.
 BAD_STATE = 1  # non-finite state or beyond the bounds
 BAD_MEASUREMENT = 2  # non-finite measured pose
+BAD_ENGINE = 4  # MuJoCo raised a fatal warning (and reset the state or zeroed the command)
 _TWO_PI = 2.0 * math.pi
 _PHASES = (math.pi / 1, math.pi / 2, math.pi / 3, math.pi / 4, math.pi / 5, math.pi / 6)
 _MINVAL = 1e-15  # mjMINVAL
@@ -269,14 +272,20 @@ def _measure(mj, mix, pv, noise):
 
 
 @njit(cache=True)
-def loop_begin_observe(mj, mix, pv, table, k, noise):
+def loop_begin_observe(mj, mix, pv, table, k, noise, warnings):
     """After mj_step1 of state ``k``: plant_begin, truth into row k, measurement.
 
-    Returns the flags BAD_STATE | BAD_MEASUREMENT that apply (the caller runs mj_factorM
-    and checks MuJoCo's warnings first, then these in that order).
+    Returns the flags BAD_ENGINE | BAD_MEASUREMENT | BAD_STATE that apply (in that order
+    of precedence); ``warnings`` is MjData's live ``warning.number`` array. The caller
+    runs mj_factorM.
     """
     plant_begin(mj, mix, pv)
     flags = 0
+    count = 0
+    for j in range(4):
+        count += warnings[int(pv[PV_WARN + j])]
+    if count != pv[PV_WARN_BASE]:
+        flags |= BAD_ENGINE
     if _measure(mj, mix, pv, noise):
         flags |= BAD_MEASUREMENT
     if k < table.shape[0]:

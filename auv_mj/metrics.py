@@ -335,9 +335,11 @@ def run_metrics(
     -------
     dict
         ``{"controller": label, "controller_name", "status", "reason", "steps",
-        "wall_time_s", "time_final", "final_window_s", "final_window_complete",
-        "metrics": {dof: {...}}, "saturation_fraction", "max_abs_command",
-        "control_energy"}``, plain Python values only (no NaN).
+        "wall_time_s", "steps_per_second", "realtime_factor", "time_final",
+        "final_window_s", "final_window_complete", "metrics": {dof: {...}},
+        "saturation_fraction", "max_abs_command", "control_energy"}``, plain Python values
+        only (no NaN). ``steps_per_second`` = steps / wall time of the loop and
+        ``realtime_factor`` = simulated time / wall time (None when no time was measured).
     """
     a = result.arrays
     n = int(a.n)
@@ -355,6 +357,7 @@ def run_metrics(
         "reason": result.reason,
         "steps": n,
         "wall_time_s": _num(result.wall_time_s),
+        **loop_speed(n, float(t[1] - t[0]) if n > 1 else 0.0, result.wall_time_s),
         "time_final": _num(t[-1]) if n else None,
         "final_window_s": float(final_window),
         "final_window_complete": bool(duration >= final_window - _WINDOW_TOL),
@@ -368,6 +371,15 @@ def run_metrics(
     }
     entry["notes"] = run_notes(entry)
     return entry
+
+
+def loop_speed(steps: int, dt: float, wall_time_s: float) -> dict[str, float | None]:
+    """``steps_per_second`` and ``realtime_factor`` (simulated s per wall s) of a run of
+    ``steps`` steps of ``dt`` s that took ``wall_time_s`` s (None if that is not > 0)."""
+    if not wall_time_s > 0:
+        return {"steps_per_second": None, "realtime_factor": None}
+    return {"steps_per_second": _num(steps / wall_time_s),
+            "realtime_factor": _num(steps * dt / wall_time_s)}
 
 
 def run_notes(entry: Mapping[str, Any]) -> list[str]:

@@ -149,9 +149,10 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     """The loop of :func:`simulate` with its per-step parts compiled
     (:mod:`auv_mj._kernels`): same order, same rows, same divergence reasons.
 
-    Per step: the controller (every control period), ``mj_step2``, one kernel (drift and
-    row k), ``mj_step1``, one kernel (custom forces, truth of state k + 1, divergence test,
-    measurement), ``mj_factorM``, MuJoCo's warnings. Returns ``(status, reason)``.
+    Per step: the controller (every control period; a built-in's compiled step reads the
+    reference tables directly), ``mj_step2``, one kernel (drift and row k), ``mj_step1``,
+    one kernel (custom forces, MuJoCo's warnings, measurement, truth of state k + 1 and
+    its divergence test), ``mj_factorM``. Returns ``(status, reason)``.
     """
     dt, n_steps, every = sim.dt, sim.n_steps, sim.control_every
     q_d, dq_d, ddq_d = reference
@@ -167,25 +168,28 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                      plant.t, q_meas, pb, vb)
     flags = 0 if ok0 else _kernels.BAD_STATE
     mj, mix, pv, noise, tel_src, tel_idx = lk.mj, lk.mix, lk.pv, lk.noise, lk.tel_src, lk.tel_idx
+    warnings = lk.warnings
     begin_observe, end_record = _kernels.loop_begin_observe, _kernels.loop_end_record
     step1, step2, factor_m = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_factorM
     tau, ctrl_in, qm, copies = lk.tau, lk.ctrl, lk.q_meas, lk.copies
-    warnings = plant.engine_warnings
-    n_warn = sum(w.number for w in warnings)
-    status, reason = "ok", ""
+    compiled_step = getattr(ctrl, "compiled_step", None)
+    fast_step = compiled_step() if compiled_step is not None else None
     with np.errstate(all="ignore"):
         for k in range(n_steps):
-            t = k * dt
-            if flags & _kernels.BAD_STATE:
-                status, reason = "diverged", _state_reason(t, Q[k], NU[k], sim)
+            if flags:
                 break
             if k % every == 0:
-                out = ctrl.step(t, qm, ReferenceSample(q_d[k], dq_d[k], ddq_d[k]))
-                if not all(map(math.isfinite, out.tolist())):
-                    status, reason = "diverged", f"non-finite command at t = {t:.4f} s"
-                    break
-                tau[:] = out
-                ctrl_in[:] = out
+                if fast_step is not None:
+                    finite = fast_step(k * dt, qm, q_d, dq_d, k, tau)
+                else:
+                    out = ctrl.step(k * dt, qm, ReferenceSample(q_d[k], dq_d[k], ddq_d[k]))
+                    finite = all(map(math.isfinite, out.tolist()))
+                    if finite:
+                        tau[:] = out
+                if not finite:
+                    lk.finish(plant)
+                    return "diverged", f"non-finite command at t = {k * dt:.4f} s"
+                ctrl_in[:] = tau
             step2(m, d)
             end_record(mj, mix, pv, table, k, tel_src, tel_idx)  # drift, row k
             if copies:
@@ -198,17 +202,18 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                 if progress is not None:
                     progress(arrays.n)
             step1(m, d)
-            flags = begin_observe(mj, mix, pv, table, k + 1, noise)  # forces, truth, q_meas
+            flags = begin_observe(mj, mix, pv, table, k + 1, noise, warnings)
             factor_m(m, d)
-            w = warnings[0].number + warnings[1].number + warnings[2].number + warnings[3].number
-            if w != n_warn:
-                status, reason = "diverged", plant.engine_warning_text(t + dt)
-                break
-            if flags & _kernels.BAD_MEASUREMENT:
-                status, reason = "diverged", f"non-finite measured pose at t = {t + dt:.4f} s"
-                break
     lk.finish(plant)
-    return status, reason
+    # the checks of the state reached by the last step made (k = arrays.n - 1), in order
+    t_next = (arrays.n - 1) * dt + dt if arrays.n else 0.0
+    if flags & _kernels.BAD_ENGINE:
+        return "diverged", plant.engine_warning_text(t_next)
+    if flags & _kernels.BAD_MEASUREMENT:
+        return "diverged", f"non-finite measured pose at t = {t_next:.4f} s"
+    if flags & _kernels.BAD_STATE and arrays.n < n_steps:
+        return "diverged", _state_reason(arrays.n * dt, Q[arrays.n], NU[arrays.n], sim)
+    return "ok", ""
 
 
 def _state_reason(t: float, q: np.ndarray, nu: np.ndarray, sim) -> str:

@@ -176,6 +176,13 @@ class LoopKernels:
         pv[K.PV_NOISY] = 0.0 if noise is None else 1.0
         pv[K.PV_POS_BOUND], pv[K.PV_VEL_BOUND] = pos_bound, vel_bound
         pv[K.PV_QMEAS:K.PV_QMEAS + 6] = q_meas
+        from auv_mj.plant import _FATAL_WARNINGS
+
+        d = pk.data
+        #: MjData's live warning counters (read by the kernel after every mj_step1).
+        self.warnings = d.warning.number
+        pv[K.PV_WARN:K.PV_WARN + 4] = [int(w) for w in _FATAL_WARNINGS]
+        pv[K.PV_WARN_BASE] = sum(int(self.warnings[int(w)]) for w in _FATAL_WARNINGS)
         self.noise = np.zeros((1, 6)) if noise is None else np.ascontiguousarray(noise)
         #: The measured pose (a view the kernels overwrite) and the held command.
         self.q_meas = pv[K.PV_QMEAS:K.PV_QMEAS + 6]

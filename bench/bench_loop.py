@@ -1,14 +1,25 @@
 """Step rates: MuJoCo's own ``mj_step`` on the vehicle model vs the testbed's loop.
 
-Usage: ``python bench/bench_loop.py [STEPS]`` from the repository root. Prints steps per
-second for: bare ``mj_step`` (MuJoCo alone, same MJCF, fluid model on), the plant (split
-step + custom hydrodynamics + disturbances), and the closed loop of
-``scenarios/paper_nominal.yaml`` with each controller (no recording).
+Usage, from the repository root::
+
+    python bench/bench_loop.py [--steps N] [--repeats R] [--json]
+
+Measures, in one process and ``R`` times over (default 5) so that every ratio compares
+rates taken moments apart: bare ``mj_step`` (MuJoCo alone, same MJCF, fluid model on), the
+plant alone (split step + custom hydrodynamics + disturbances, :meth:`Plant.step`), and the
+closed loop of ``scenarios/paper_nominal.yaml`` for each controller (no recording), plus
+``ppc_nn`` with a Rerun recording to a temporary file. Prints the median steps/s and the
+median of the per-repeat ratio ``bare rate / rate`` ("x slower than bare mj_step"); with
+``--json``, the same as one JSON object. ``AUV_MJ_NO_JIT=1`` measures the numpy path.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -17,54 +28,104 @@ import numpy as np
 
 from auv_mj.environment import Environment
 from auv_mj.plant import Plant
+from auv_mj.recording import Recording
 from auv_mj.scenario import load_scenario
 from auv_mj.simulation import prepare, simulate
 from auv_mj.vehicle import Vehicle, resolve_model
+from controllers import _kernels
 
 ROOT = Path(__file__).resolve().parents[1]
+CONTROLLERS = ("openloop", "pid", "nppofc", "ppc_nn")
 
 
-def rate(fn, steps: int) -> float:
-    t0 = time.perf_counter()
-    fn(steps)
-    return steps / (time.perf_counter() - t0)
-
-
-def bare_mujoco(steps: int) -> None:
+def bare_mujoco(steps: int) -> float:
     v = Vehicle(resolve_model("elhaki2020"))
     m, d = v.model, v.data
     d.qvel[:] = [0.5, 0.1, 0.0, 0.0, 0.0, 0.1]
+    t0 = time.perf_counter()
     for _ in range(steps):
         mujoco.mj_step(m, d)
+    return steps / (time.perf_counter() - t0)
 
 
-def plant_only(steps: int) -> None:
+def plant_only(steps: int) -> float:
     p = Plant(Vehicle(resolve_model("elhaki2020")), Environment.paper(), dt=1e-3)
     tau = np.full(6, 10.0)
+    p.step(tau)  # first call: compiled code loaded
+    t0 = time.perf_counter()
     for _ in range(steps):
         p.step(tau)
+    return steps / (time.perf_counter() - t0)
 
 
-def closed_loop(label: str, steps: int) -> float:
+def closed_loop(label: str, steps: int, record_to: Path | None = None) -> float:
     sc = load_scenario(ROOT / "scenarios/paper_nominal.yaml",
                        [f"simulation.duration={steps * 1e-3}",
                         "controllers=[{name: ppc_nn}, {name: nppofc}, {name: pid}, "
                         "{name: openloop}]"])
     i = sc.controller_labels().index(label)
-    res = simulate(sc, prepare(sc, sc.controllers[i], i))
+    run = prepare(sc, sc.controllers[i], i)
+    recs = []
+    if record_to is not None:
+        recs = [Recording(record_to / f"{label}.rrd", f"bench-{label}")]
+    try:
+        res = simulate(sc, run, recs)
+    finally:
+        for r in recs:
+            r.close()
     return res.arrays.n / res.wall_time_s
 
 
-def main() -> None:
-    steps = int(sys.argv[1]) if len(sys.argv) > 1 else 20_000
-    base = rate(bare_mujoco, steps)
-    print(f"{'bare mj_step (MuJoCo alone)':<40} {base:>10,.0f} steps/s")
-    r = rate(plant_only, steps)
-    print(f"{'plant (hydrodynamics + disturbances)':<40} {r:>10,.0f} steps/s  ({base / r:.1f}x slower)")
-    for label in ("openloop", "pid", "nppofc", "ppc_nn"):
-        r = closed_loop(label, steps)
-        print(f"{'closed loop, ' + label:<40} {r:>10,.0f} steps/s  ({base / r:.1f}x slower)")
+def measure(steps: int, repeats: int) -> dict:
+    """Median rates and ratios over ``repeats`` rounds (all parts measured each round)."""
+    for label in CONTROLLERS:  # load (or compile) every kernel before timing
+        closed_loop(label, 50)
+    rounds: list[dict[str, float]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats):
+            r = {"bare": bare_mujoco(steps), "plant": plant_only(steps)}
+            for label in CONTROLLERS:
+                r[label] = closed_loop(label, steps)
+            r["ppc_nn+recording"] = closed_loop("ppc_nn", steps, Path(tmp))
+            rounds.append(r)
+
+    def row(key: str) -> dict:
+        rates = [r[key] for r in rounds]
+        return {"steps_per_second": round(statistics.median(rates)),
+                "ratio_to_bare": round(statistics.median(r["bare"] / r[key] for r in rounds), 2)}
+
+    return {
+        "steps": steps, "repeats": repeats, "compiled": _kernels.enabled(),
+        "bare_mj_step": {"steps_per_second": round(statistics.median(r["bare"] for r in rounds))},
+        "plant": row("plant"),
+        "closed_loop": {label: row(label) for label in CONTROLLERS},
+        "closed_loop_recording": {"ppc_nn": row("ppc_nn+recording")},
+        "recording_overhead": round(statistics.median(
+            r["ppc_nn"] / r["ppc_nn+recording"] - 1.0 for r in rounds), 3),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("steps_pos", nargs="?", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--steps", type=int, default=20_000, help="steps per measurement")
+    ap.add_argument("--repeats", type=int, default=5, help="rounds (medians are reported)")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    a = ap.parse_args(argv)
+    out = measure(a.steps_pos or a.steps, a.repeats)
+    if a.json:
+        print(json.dumps(out, indent=2))
+        return
+    print(f"{out['steps']} steps, median of {out['repeats']} rounds, "
+          f"{'compiled' if out['compiled'] else 'numpy path (AUV_MJ_NO_JIT)'}")
+    print(f"{'bare mj_step (MuJoCo alone)':<40} {out['bare_mj_step']['steps_per_second']:>10,} steps/s")
+    rows = [("plant (hydrodynamics + disturbances)", out["plant"])]
+    rows += [(f"closed loop, {k}", v) for k, v in out["closed_loop"].items()]
+    rows += [("closed loop, ppc_nn, recording on", out["closed_loop_recording"]["ppc_nn"])]
+    for name, r in rows:
+        print(f"{name:<40} {r['steps_per_second']:>10,} steps/s  ({r['ratio_to_bare']:.1f}x bare)")
+    print(f"recording overhead on ppc_nn: {100 * out['recording_overhead']:+.1f} %")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

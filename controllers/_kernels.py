@@ -15,6 +15,7 @@ Compiled code is cached on disk (``cache=True``; numba's ``NUMBA_CACHE_DIR`` app
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 
@@ -541,3 +542,42 @@ def pid_step(x, ix, t, q_meas, q_d, dq_d):
         for i in range(6):
             integral[i] += e_b[i] * dt
     observer_update(x, ix, _OBS, q)
+
+
+# --- entries for a loop that holds the reference as tables -----------------------------------
+@njit(cache=True)
+def _finite_copy(tau, out):
+    acc = 0.0
+    for i in range(6):
+        out[i] = tau[i]
+        acc += tau[i] - tau[i]  # NaN for a NaN or an infinity
+    return acc == 0.0
+
+
+@njit(cache=True)
+def ppc_nn_step_row(x, ix, t, q_meas, q_d, dq_d, k, out):
+    """ppc_nn_step with the reference at row ``k`` of the tables ``q_d``, ``dq_d`` (N, 6);
+    copies the command to ``out`` and returns True when it is finite."""
+    ppc_nn_step(x, ix, t, q_meas, q_d[k], dq_d[k])
+    return _finite_copy(_v(x, ix, _PPC + 9, 6), out)
+
+
+@njit(cache=True)
+def nppofc_step_row(x, ix, t, q_meas, q_d, dq_d, k, out):
+    """nppofc_step with the reference at row ``k`` (see ppc_nn_step_row)."""
+    nppofc_step(x, ix, t, q_meas, q_d[k], dq_d[k])
+    return _finite_copy(_v(x, ix, _NPP + 7, 6), out)
+
+
+@njit(cache=True)
+def pid_step_row(x, ix, t, q_meas, q_d, dq_d, k, out):
+    """pid_step with the reference at row ``k`` (see ppc_nn_step_row)."""
+    pid_step(x, ix, t, q_meas, q_d[k], dq_d[k])
+    return _finite_copy(_v(x, ix, _PID + 7, 6), out)
+
+
+def row_stepper(kernel, state, ix):
+    """``f(t, q_meas, q_d, dq_d, k, out) -> bool``: one compiled control step with the
+    reference at row ``k`` of the (N, 6) tables, the command copied to ``out`` (6,);
+    False when the command is not finite. For loops that hold the reference as tables."""
+    return functools.partial(kernel, state.flat, ix)

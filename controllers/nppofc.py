@@ -122,6 +122,14 @@ class NPPOFCController:
         self._tel_h = self._tel["h_bar"]
         self._ix = self._state.index(_kernels.NPP_SLOTS)
 
+    def compiled_step(self):
+        """The compiled step for loops holding the reference as tables, or None when
+        :attr:`compiled` is False; see :func:`controllers._kernels.row_stepper`. Valid
+        until the next :meth:`reset`."""
+        if not self.compiled:
+            return None
+        return _kernels.row_stepper(_kernels.nppofc_step_row, self._state, self._ix)
+
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
         return self._tel

@@ -129,6 +129,14 @@ class PIDController:
         self.tau.fill(0.0)
         self._tel = {"nu_hat": self.nu_hat, "integral": self.integral}
 
+    def compiled_step(self):
+        """The compiled step for loops holding the reference as tables, or None when
+        :attr:`compiled` is False; see :func:`controllers._kernels.row_stepper`. Valid
+        until the next :meth:`reset`."""
+        if not self.compiled:
+            return None
+        return _kernels.row_stepper(_kernels.pid_step_row, self._state, self._ix)
+
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
         return self._tel

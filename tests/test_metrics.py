@@ -218,3 +218,14 @@ def test_empty_run_gives_all_none():
 def test_to_jsonable_replaces_nan_and_numpy_types():
     out = to_jsonable({"a": np.float64("nan"), "b": np.arange(3), "c": (np.bool_(True), 2.0)})
     assert out == {"a": None, "b": [0, 1, 2], "c": [True, 2.0]}
+
+
+def test_run_metrics_states_the_loop_speed():
+    res = _result(n_rows=150, capacity=1000, status="ok")
+    entry = run_metrics(res, PerformanceSpec.paper(), -np.full(6, 5.0), np.full(6, 50.0))
+    dt = res.arrays.t[1] - res.arrays.t[0]
+    assert entry["steps_per_second"] == pytest.approx(150 / 0.5)
+    assert entry["realtime_factor"] == pytest.approx(150 * dt / 0.5)
+    res.wall_time_s = 0.0
+    entry = run_metrics(res, PerformanceSpec.paper(), -np.full(6, 5.0), np.full(6, 50.0))
+    assert entry["steps_per_second"] is None and entry["realtime_factor"] is None
