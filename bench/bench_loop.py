@@ -11,6 +11,10 @@ closed loop of ``scenarios/paper_nominal.yaml`` for each controller (no recordin
 ``ppc_nn`` with a Rerun recording to a temporary file. Prints the median steps/s and the
 median of the per-repeat ratio ``bare rate / rate`` ("x slower than bare mj_step"); with
 ``--json``, the same as one JSON object. ``AUV_MJ_NO_JIT=1`` measures the numpy path.
+
+Rates are steps per second of this process's CPU time (``time.process_time``, which also
+counts the recorder's threads), not of wall time: on a shared machine the wall clock
+mostly measures the other processes.
 """
 
 from __future__ import annotations
@@ -20,8 +24,8 @@ import json
 import statistics
 import sys
 import tempfile
-import time
 from pathlib import Path
+from time import process_time as clock
 
 import mujoco
 import numpy as np
@@ -42,20 +46,20 @@ def bare_mujoco(steps: int) -> float:
     v = Vehicle(resolve_model("elhaki2020"))
     m, d = v.model, v.data
     d.qvel[:] = [0.5, 0.1, 0.0, 0.0, 0.0, 0.1]
-    t0 = time.perf_counter()
+    t0 = clock()
     for _ in range(steps):
         mujoco.mj_step(m, d)
-    return steps / (time.perf_counter() - t0)
+    return steps / (clock() - t0)
 
 
 def plant_only(steps: int) -> float:
     p = Plant(Vehicle(resolve_model("elhaki2020")), Environment.paper(), dt=1e-3)
     tau = np.full(6, 10.0)
     p.step(tau)  # first call: compiled code loaded
-    t0 = time.perf_counter()
+    t0 = clock()
     for _ in range(steps):
         p.step(tau)
-    return steps / (time.perf_counter() - t0)
+    return steps / (clock() - t0)
 
 
 def closed_loop(label: str, steps: int, record_to: Path | None = None) -> float:
@@ -68,12 +72,13 @@ def closed_loop(label: str, steps: int, record_to: Path | None = None) -> float:
     recs = []
     if record_to is not None:
         recs = [Recording(record_to / f"{label}.rrd", f"bench-{label}")]
+    t0 = clock()
     try:
         res = simulate(sc, run, recs)
     finally:
         for r in recs:
-            r.close()
-    return res.arrays.n / res.wall_time_s
+            r.close()  # the recorder's remaining work counts
+    return res.arrays.n / (clock() - t0)
 
 
 def measure(steps: int, repeats: int) -> dict:
