@@ -1,0 +1,168 @@
+"""The compiled plant and loop (auv_mj._kernels, auv_mj.stepper) against MuJoCo and the
+Python code they mirror."""
+
+from __future__ import annotations
+
+import math
+import pathlib
+
+import mujoco
+import numpy as np
+import pytest
+
+from auv_mj import _kernels as K
+from auv_mj.environment import Environment
+from auv_mj.plant import Plant
+from auv_mj.scenario import load_scenario
+from auv_mj.simulation import prepare, simulate
+from auv_mj.stepper import unsupported_reason
+from auv_mj.vehicle import Vehicle, resolve_model
+
+pytestmark = pytest.mark.skipif(not K.enabled(), reason="AUV_MJ_NO_JIT is set")
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def test_quaternion_kernels_equal_mujoco():
+    """quat_to_mat = mju_quat2Mat and the free-joint update = mj_integratePos (1e-15)."""
+    m = Vehicle(resolve_model("elhaki2020")).model
+    rng = np.random.default_rng(0)
+    for i in range(300):
+        q = rng.normal(size=7)
+        q[3:] /= np.linalg.norm(q[3:]) * (1.0 + (1e-9 if i % 3 == 0 else 0.0))
+        v = rng.normal(size=6) * 10.0 ** rng.uniform(-9, 1)
+        expected = q.copy()
+        mujoco.mj_integratePos(m, expected, v, 1e-3)
+        got = q.copy()
+        got[:3] += 1e-3 * v[:3]
+        K.quat_integrate(got[3:7], v[3], v[4], v[5], 1e-3)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-15)
+        R_mj, R_k = np.zeros(9), np.zeros(9)
+        mujoco.mju_quat2Mat(R_mj, q[3:])
+        K.quat_to_mat(q[3], q[4], q[5], q[6], R_k)
+        np.testing.assert_allclose(R_k, R_mj, rtol=0, atol=1e-15)
+    R_k = np.full(9, 7.0)
+    K.quat_to_mat(1.0, 0.0, 0.0, 0.0, R_k)
+    np.testing.assert_array_equal(R_k, np.eye(3).ravel())
+
+
+def _plant(environment, compiled):
+    p = Plant(Vehicle(resolve_model("elhaki2020")), environment, dt=1e-3)
+    p.reset(np.array([1.0, 2.0, 3.0, 0.2, -0.1, 0.7]), np.array([0.5, 0.1, -0.2, 0.05, 0.1, -0.2]))
+    assert (p.kernels is not None) is True
+    if not compiled:
+        p.kernels = None  # the Python begin_step/end_step
+    return p
+
+
+@pytest.mark.parametrize("environment", [Environment(), Environment.paper(),
+                                         Environment.paper(td=3.0)])
+def test_compiled_plant_steps_equal_the_python_plant(environment):
+    """2000 open-loop steps with random commands: pose, velocity and time to 1e-12."""
+    a, b = _plant(environment, True), _plant(environment, False)
+    rng = np.random.default_rng(1)
+    for _ in range(2000):
+        tau = rng.normal(0.0, 30.0, 6)
+        a.step(tau)
+        b.step(tau)
+    for x, y in ((a.data.qpos, b.data.qpos), (a.data.qvel, b.data.qvel)):
+        np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(a.data.qfrc_applied, b.data.qfrc_applied, rtol=1e-12, atol=1e-12)
+    assert a.t == b.t
+
+
+def test_only_plants_whose_every_term_has_a_kernel_are_compiled(monkeypatch):
+    p = Plant(Vehicle(resolve_model("elhaki2020")), Environment.paper(), dt=1e-3)
+    assert unsupported_reason(p) is None and p.kernels is not None
+    p.some_new_term = 1.0  # e.g. a thruster model or a water field added to the plant
+    assert "plant" in unsupported_reason(p)
+    p.reset(np.zeros(6), np.zeros(6))
+    assert p.kernels is None
+    del p.some_new_term
+    p.hydro.extra = 2.0
+    assert "hydrodynamics" in unsupported_reason(p)
+    del p.hydro.extra
+    monkeypatch.setenv("AUV_MJ_NO_JIT", "1")
+    assert unsupported_reason(p) == "AUV_MJ_NO_JIT is set"
+
+
+class PlainController:
+    """A third-party controller in plain Python, telemetry in separate arrays."""
+
+    name = "plain"
+    requires_envelope = False
+    estimates_velocity = False
+
+    def reset(self, task):
+        self.gain_a, self.gain_b = np.zeros(3), np.zeros((2, 2))
+
+    def telemetry(self):
+        return {"a": self.gain_a, "b": self.gain_b}
+
+    def step(self, t, q_meas, ref):
+        e = q_meas - ref.q_d
+        self.gain_a[:] = e[:3]
+        self.gain_b[:] = t
+        return -20.0 * e
+
+
+def _runs(monkeypatch, scenario, overrides, controller=None):
+    sc = load_scenario(ROOT / scenario, overrides)
+    out = {}
+    for compiled in (False, True):
+        if compiled:
+            monkeypatch.delenv("AUV_MJ_NO_JIT", raising=False)
+        else:
+            monkeypatch.setenv("AUV_MJ_NO_JIT", "1")
+        run = prepare(sc, sc.controllers[0], 0)
+        if controller is not None:
+            run.controller = controller()
+        out[compiled] = simulate(sc, run)
+        assert (run.plant.kernels is not None) is compiled
+    return out[True], out[False]
+
+
+def _assert_same_rows(a, b, tol):
+    assert (a.status, a.reason, a.arrays.n) == (b.status, b.reason, b.arrays.n)
+    ta, tb = a.arrays.trimmed(), b.arrays.trimmed()
+    assert ta.keys() == tb.keys()
+    for key in ta:
+        x, y = ta[key], tb[key]
+        assert x.shape == y.shape, key
+        scale = max(float(np.abs(y).max()), 1.0) if y.size else 1.0
+        np.testing.assert_allclose(x, y, rtol=0, atol=tol * scale, err_msg=key)
+
+
+def test_compiled_loop_with_sensor_noise_and_a_plain_python_controller(monkeypatch):
+    """Noise held for several steps (paper_noise), a controller the kernels know nothing
+    about, telemetry the loop cannot gather in one call: the same rows as the Python loop."""
+    a, b = _runs(monkeypatch, "scenarios/paper_noise.yaml",
+                 ["simulation.duration=1.5", "sensors.rate=250", "controllers=[{name: pid}]"],
+                 PlainController)
+    assert a.status == "ok"
+    _assert_same_rows(a, b, 1e-10)
+    noise = a.arrays.q_meas[: a.arrays.n] - a.arrays.q[: a.arrays.n]
+    assert np.abs(noise).max() > 1e-3  # noise is on
+    assert np.array_equal(noise[0] != 0, noise[1] != 0)
+
+
+@pytest.mark.parametrize("override, reason", [
+    ("simulation.bounds.position=10.5", "exceeds simulation.bounds.position"),
+    ("simulation.bounds.velocity=1.5", "exceeds simulation.bounds.velocity"),
+])
+def test_compiled_loop_stops_like_the_python_loop(monkeypatch, override, reason):
+    a, b = _runs(monkeypatch, "scenarios/paper_nominal.yaml", [
+        "simulation.duration=3", override,
+        "controllers=[{name: openloop, params: {offset: [80, 0, 0, 0, 0, 0]}}]"])
+    _assert_same_rows(a, b, 1e-10)
+    assert a.status == "diverged" and reason in a.reason, a.reason
+
+
+def test_compiled_loop_stops_on_a_non_finite_command(monkeypatch):
+    class Bad(PlainController):
+        def step(self, t, q_meas, ref):
+            return np.full(6, math.nan if t > 0.0105 else 1.0)
+
+    a, b = _runs(monkeypatch, "scenarios/paper_nominal.yaml",
+                 ["simulation.duration=0.1", "controllers=[{name: pid}]"], Bad)
+    _assert_same_rows(a, b, 1e-10)
+    assert a.status == "diverged" and "non-finite command at t = 0.0110 s" in a.reason
