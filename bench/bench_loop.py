@@ -36,7 +36,12 @@ from auv_mj.recording import Recording
 from auv_mj.scenario import load_scenario
 from auv_mj.simulation import prepare, simulate
 from auv_mj.vehicle import Vehicle, resolve_model
-from controllers import _kernels
+
+try:
+    from controllers._kernels import enabled as _compiled
+except ImportError:  # a checkout from before the compiled steps (for "before" figures)
+    def _compiled() -> bool:
+        return False
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ("openloop", "pid", "nppofc", "ppc_nn")
@@ -100,7 +105,7 @@ def measure(steps: int, repeats: int) -> dict:
                 "ratio_to_bare": round(statistics.median(r["bare"] / r[key] for r in rounds), 2)}
 
     return {
-        "steps": steps, "repeats": repeats, "compiled": _kernels.enabled(),
+        "steps": steps, "repeats": repeats, "compiled": _compiled(),
         "bare_mj_step": {"steps_per_second": round(statistics.median(r["bare"] for r in rounds))},
         "plant": row("plant"),
         "closed_loop": {label: row(label) for label in CONTROLLERS},
