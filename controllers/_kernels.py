@@ -581,3 +581,17 @@ def row_stepper(kernel, state, ix):
     reference at row ``k`` of the (N, 6) tables, the command copied to ``out`` (6,);
     False when the command is not finite. For loops that hold the reference as tables."""
     return functools.partial(kernel, state.flat, ix)
+
+
+#: openloop's buffers (controllers.openloop).
+OPENLOOP_SLOTS = ("offset", "amplitude", "frequency", "phase", "tau")
+
+
+@njit(cache=True)
+def openloop_step_row(x, ix, t, q_meas, q_d, dq_d, k, out):
+    """OpenLoopController.step: tau = offset + amplitude sin(frequency t + phase), copied to
+    ``out``; returns True when it is finite (the reference is not used)."""
+    o, a, f, p, tau = ix[0], ix[1], ix[2], ix[3], ix[4]
+    for i in range(6):
+        x[tau + i] = math.sin(x[f + i] * t + x[p + i]) * x[a + i] + x[o + i]
+    return _finite_copy(x[tau:tau + 6], out)

@@ -14,7 +14,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import _kernels
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
+from controllers.state import FlatState
 
 PARAMETERS: dict[str, ParameterSpec] = {
     "offset": ParameterSpec(0.0, size=6, doc="N, N m"),
@@ -36,10 +38,23 @@ class OpenLoopController:
         self.params = p
         self.offset, self.amplitude = p["offset"], p["amplitude"]
         self.frequency, self.phase = p["frequency"], p["phase"]
-        self._tau = np.zeros(6)
+        #: Offer the compiled step (True unless ``AUV_MJ_NO_JIT=1``).
+        self.compiled = _kernels.enabled()
+        st = self._state = FlatState(32)
+        for name in ("offset", "amplitude", "frequency", "phase"):
+            st.take(name, 6)[:] = p[name]
+        self._tau = st.take("tau", 6)
+        self._ix = st.index(_kernels.OPENLOOP_SLOTS)
 
     def reset(self, task: Task) -> None:
         """Nothing to prepare (the command depends on time only)."""
+
+    def compiled_step(self):
+        """The compiled step for loops holding the reference as tables, or None when
+        :attr:`compiled` is False; see :func:`controllers._kernels.row_stepper`."""
+        if not self.compiled:
+            return None
+        return _kernels.row_stepper(_kernels.openloop_step_row, self._state, self._ix)
 
     def telemetry(self) -> dict[str, np.ndarray]:
         """No internal signals."""

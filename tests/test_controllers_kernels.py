@@ -139,3 +139,18 @@ def test_closed_loop_compiled_equals_numpy_through_the_observer_peaking(monkeypa
         for key, y in b.telemetry.items():
             x = a.telemetry[key]
             assert np.abs(x - y).max() <= 1e-9 * max(np.abs(y).max(), 1.0), (entry.name, key)
+
+
+def test_compiled_openloop_step_equals_the_numpy_step():
+    params = {"offset": [1.0, -2.0, 0.0, 0.5, 0.0, 3.0], "amplitude": [2.0, 1.0, 0.0, 0.2, 4.0, 1.0],
+              "frequency": 0.7, "phase": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]}
+    ctrl = make_controller("openloop", params)
+    step = ctrl.compiled_step()
+    table = np.zeros((3, 6))
+    for t in (0.0, 0.37, 2.5, 11.0):
+        expected = ctrl.step(t, np.zeros(6), ReferenceSample(table[0], table[0]))
+        out = np.full(6, np.nan)
+        assert step(t, np.zeros(6), table, table, 1, out)
+        np.testing.assert_allclose(out, expected, rtol=1e-12, atol=1e-12)
+    ctrl.compiled = False
+    assert ctrl.compiled_step() is None
