@@ -164,7 +164,7 @@ def test_controllers_package_source_never_imports_the_simulator():
         assert not bad, f"{path.name} imports {bad}"
         assert _imported_names(path) <= {"__future__", "collections", "dataclasses",
                                          "importlib", "typing", "math", "numpy",
-                                         "numba", "os", "controllers"}, path.name
+                                         "numba", "os", "functools", "controllers"}, path.name
 
 
 def test_importing_every_controllers_module_loads_no_mujoco_dm_control_or_auv_mj():
