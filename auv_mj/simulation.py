@@ -7,7 +7,10 @@ Per physics step ``k`` (period ``dt``, ``t = k dt``):
 2. every control period: ``tau = controller.step(t, q_meas, ref(t))`` (held in between);
 3. row ``k`` of the preallocated arrays: truth, measurement, command, telemetry;
 4. ``d.ctrl = tau`` (MuJoCo saturates it), ``mj_step2``, kinematic drift δ
-   (:meth:`Plant.end_step`); the applied thrust is read back from ``d.actuator_force``;
+   (:meth:`Plant.end_step`); the applied thrust is read back from ``d.actuator_force``
+   (a vehicle with placed thrusters: ``d.ctrl`` = the allocated thrust vector, and the
+   applied wrench is ``B d.actuator_force``; per-thruster rows ``thrust_cmd``,
+   ``thrust_applied``);
 5. divergence check (non-finite state or command, state beyond the scenario's bounds).
 
 A diverged run stops with ``status="diverged"``, the time and the reason; the rows up to
@@ -66,7 +69,8 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     compiled = plant.kernels is not None
     allocate = RunArrays.allocate_table if compiled else RunArrays.allocate
     arrays = allocate(n_steps, {k: np.shape(v) for k, v in tel.items()},
-                      with_nu_hat=nu_hat_src is not None)
+                      with_nu_hat=nu_hat_src is not None,
+                      n_thrusters=plant.thrusters.n)
     if compiled:
         arrays, table = arrays
     t_grid = np.arange(n_steps) * dt
@@ -76,15 +80,20 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     copies = [(arrays.telemetry[k], v) for k, v in tel.items()]
     if nu_hat_src is not None:
         copies.append((arrays.nu_hat, nu_hat_src))
-    recs = [r.add_run(run.entry.label, arrays, model=vehicle.model, u_min=vehicle.u_min,
-                      u_max=vehicle.u_max, reference_path=q_d[:n_steps, :3])
+    recs = [r.add_run(run.entry.label, arrays, model=vehicle.model, u_min=plant.u_min,
+                      u_max=plant.u_max, reference_path=q_d[:n_steps, :3])
             for r in recordings]
+    if not plant.thrusters.identity:
+        for r in recs:
+            r.add_thrusters(plant.thrusters)
     block = min((r.block for r in recs), default=1000)
 
     Q, NU, QM, TAU, UA = arrays.q, arrays.nu, arrays.q_meas, arrays.tau_cmd, arrays.u_applied
     tau = np.zeros(6)
     status, reason = "ok", ""
     applied = plant.applied_thrust()
+    TC, TA, thrust_cmd = arrays.thrust_cmd, arrays.thrust_applied, plant.thrust_command
+    placed = plant.allocator is not None
     warnings = plant.engine_warnings
     n_warn = sum(w.number for w in warnings)
     t0 = time.perf_counter()
@@ -116,7 +125,12 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
             for dst, src in copies:
                 dst[k] = src
             plant.end_step(tau)
-            UA[k] = applied
+            if placed:
+                plant.applied_wrench(UA[k])
+            else:
+                UA[k] = applied
+            TC[k] = thrust_cmd
+            TA[k] = applied
             arrays.n = k + 1
             if arrays.n % block == 0:
                 for r in recs:
@@ -174,6 +188,7 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     tau, ctrl_in, qm, copies = lk.tau, lk.ctrl, lk.q_meas, lk.copies
     compiled_step = getattr(ctrl, "compiled_step", None)
     fast_step = compiled_step() if compiled_step is not None else None
+    bad_command = ""
     with np.errstate(all="ignore"):
         for k in range(n_steps):
             if flags:
@@ -187,8 +202,8 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                     if finite:
                         tau[:] = out
                 if not finite:
-                    lk.finish(plant)
-                    return "diverged", f"non-finite command at t = {k * dt:.4f} s"
+                    bad_command = f"non-finite command at t = {k * dt:.4f} s"
+                    break
                 ctrl_in[:] = tau
             step2(m, d)
             end_record(mj, mix, pv, table, k, tel_src, tel_idx)  # drift, row k
@@ -205,6 +220,12 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
             flags = begin_observe(mj, mix, pv, table, k + 1, noise, warnings)
             factor_m(m, d)
     lk.finish(plant)
+    n = arrays.n
+    if plant.allocator is None:  # B = I: what the Python loop writes row by row
+        np.multiply(arrays.tau_cmd[:n], plant.thrusters.gain, out=arrays.thrust_cmd[:n])
+        arrays.thrust_applied[:n] = arrays.u_applied[:n]
+    if bad_command:
+        return "diverged", bad_command
     # the checks of the state reached by the last step made (k = arrays.n - 1), in order
     t_next = (arrays.n - 1) * dt + dt if arrays.n else 0.0
     if flags & _kernels.BAD_ENGINE:

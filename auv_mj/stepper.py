@@ -26,9 +26,14 @@ from auv_mj.hydrodynamics import Hydrodynamics
 #: Attributes of the plant classes the kernels cover (a new one disables compilation).
 _PLANT_ATTRS = frozenset((
     "vehicle", "model", "data", "dt", "environment", "hydro", "_noise_std", "_streams",
-    "_hold", "_dq", "_mat", "_bid", "_truth_prev", "t", "pose_sensor", "kernels"))
+    "_hold", "_dq", "_mat", "_bid", "_truth_prev", "t", "pose_sensor", "kernels",
+    # the thruster layout, covered when it is the identity (B = I: d.ctrl = tau)
+    "thrusters", "allocator", "_inv_gain", "_last_tau", "thrust_command"))
 _HYDRO_ATTRS = frozenset(("ma", "damping", "h_a", "h_b", "h_c", "c1", "c2", "body_id",
-                          "_m_adr", "_m_slice"))
+                          "_m_adr", "_m_slice",
+                          # fluid-model vehicle terms, covered when all inactive
+                          "ia", "_has_ia", "quadratic", "_has_quadratic", "buoyancy",
+                          "_f_buoy_world", "cb", "_rot_adr"))
 #: The span of MjData may not exceed this many bytes (a sanity bound, not a limit in use).
 _MAX_SPAN = 1 << 26
 
@@ -41,8 +46,11 @@ def unsupported_reason(plant) -> str | None:
         return "AUV_MJ_NO_JIT is set"
     if type(plant) is not Plant or not set(vars(plant)) <= _PLANT_ATTRS:
         return "the plant has terms the kernels do not cover"
+    if getattr(plant, "allocator", None) is not None:
+        return "placed thrusters (allocation) are not compiled"
     h = plant.hydro
-    if type(h) is not Hydrodynamics or set(vars(h)) != _HYDRO_ATTRS or h._m_slice is None:
+    if (type(h) is not Hydrodynamics or not set(vars(h)) <= _HYDRO_ATTRS or h._m_slice is None
+            or getattr(h, "fluid_vehicle_terms", False)):
         return "the hydrodynamics have terms the kernels do not cover"
     env = plant.environment
     if (type(env) is not Environment
@@ -97,6 +105,8 @@ class PlantKernels:
             for j, wave in enumerate(waves):
                 pv[K.PV_WAVES + 3 * j:K.PV_WAVES + 3 * j + 3] = wave
         self.ctrl = d.ctrl
+        self._thrust_command = getattr(plant, "thrust_command", None)
+        self._gain = plant.thrusters.gain if hasattr(plant, "thrusters") else 1.0
 
     @classmethod
     def for_plant(cls, plant) -> PlantKernels | None:
@@ -119,6 +129,8 @@ class PlantKernels:
     def end_step(self, tau: np.ndarray, t: float) -> None:
         """``d.ctrl = tau``, ``mj_step2``, the drift at time ``t``."""
         self.ctrl[:] = tau
+        if self._thrust_command is not None:  # as Plant.end_step for B = I
+            np.multiply(self.ctrl, self._gain, out=self._thrust_command)
         mujoco.mj_step2(self.model, self.data)
         self.pv[K.PV_T] = t
         K.plant_end(self.mj, self.mix, self.pv)
@@ -210,6 +222,8 @@ class LoopKernels:
         """Hand the state back to the plant's Python code (time, unwrapping of the truth
         and of the sensor), so that it can go on stepping from here."""
         pv = self.pv
+        if getattr(plant, "thrust_command", None) is not None:
+            np.multiply(self.ctrl, plant.thrusters.gain, out=plant.thrust_command)
         plant.t = float(pv[K.PV_T])
         plant._truth_prev = pv[K.PV_TRUTH_PREV:K.PV_TRUTH_PREV + 3].tolist()
         plant.pose_sensor._prev = pv[K.PV_SENS_PREV:K.PV_SENS_PREV + 3].tolist()
