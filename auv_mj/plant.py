@@ -26,6 +26,7 @@ from auv_mj.environment import Environment
 from auv_mj.frames import euler_zyx_to_quat, quat_to_euler_zyx, unwrap_near
 from auv_mj.hydrodynamics import Hydrodynamics
 from auv_mj.sensors import PoseSensor, RandomStreams
+from auv_mj.stepper import PlantKernels
 from auv_mj.thrusters import Allocator, ThrusterLayout
 from auv_mj.vehicle import Vehicle
 from auv_mj.water import WaterField, displaced_volume
@@ -122,6 +123,8 @@ class Plant:
         self.pose_sensor = PoseSensor(
             d.sensordata, self.vehicle.pos_sensor_adr, self.vehicle.quat_sensor_adr,
             self._noise_std, self._streams.stream("pose_noise"), self._hold, q0)
+        # compiled begin_step/end_step when every term of this plant has a kernel
+        self.kernels = PlantKernels.for_plant(self)
 
     def truth(self, q_out: np.ndarray, nu_out: np.ndarray) -> float:
         """Write the true pose (angles unwrapped) and body velocity into the given (6,) arrays.
@@ -194,6 +197,9 @@ class Plant:
 
     def begin_step(self) -> None:
         """First half of a step: dynamics quantities of the current state and custom forces."""
+        if self.kernels is not None:
+            self.kernels.begin_step(self.t)
+            return
         m, d = self.model, self.data
         if self.water is not None:
             self._sample_water()  # opt.wind must be set before mj_step1 (fluid forces)
@@ -268,6 +274,10 @@ class Plant:
 
         With placed thrusters ``tau`` is allocated (:class:`~auv_mj.thrusters.Allocator`).
         """
+        if self.kernels is not None:
+            self.kernels.end_step(tau, self.t)
+            self.t += self.dt
+            return
         m, d = self.model, self.data
         if self.allocator is None:
             d.ctrl[:] = tau

@@ -25,13 +25,16 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 
+import mujoco
 import numpy as np
 
+from auv_mj import _kernels
 from auv_mj.assembly import PreparedRun, make_task, prepare
 from auv_mj.metrics import envelope_bounds
 from auv_mj.recording import Recording
 from auv_mj.results import RunArrays, RunResult
 from auv_mj.scenario import Scenario
+from auv_mj.stepper import LoopKernels
 from controllers.base import ReferenceSample
 
 __all__ = ["PreparedRun", "prepare", "simulate", "progress_bar"]
@@ -62,10 +65,17 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     ctrl.reset(make_task(scenario, plant, q_meas))
     tel = dict(ctrl.telemetry())
     nu_hat_src = tel.pop("nu_hat", None)
-    arrays = RunArrays.allocate(n_steps, {k: np.shape(v) for k, v in tel.items()},
-                                with_nu_hat=nu_hat_src is not None,
-                                n_thrusters=plant.thrusters.n,
-                                with_current=plant.water is not None)
+    # the compiled loop (_run_compiled) when every plant term has a kernel, else the one below
+    compiled = plant.kernels is not None
+    if compiled:
+        arrays, table = RunArrays.allocate_table(
+            n_steps, {k: np.shape(v) for k, v in tel.items()},
+            with_nu_hat=nu_hat_src is not None, n_thrusters=plant.thrusters.n)
+    else:
+        arrays = RunArrays.allocate(n_steps, {k: np.shape(v) for k, v in tel.items()},
+                                    with_nu_hat=nu_hat_src is not None,
+                                    n_thrusters=plant.thrusters.n,
+                                    with_current=plant.water is not None)
     t_grid = np.arange(n_steps) * dt
     arrays.t[:] = t_grid
     arrays.q_ref[:] = q_d[:n_steps]
@@ -92,7 +102,12 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     n_warn = sum(w.number for w in warnings)
     t0 = time.perf_counter()
     with np.errstate(all="ignore"), _interruption() as interrupted:
-        for k in range(n_steps):
+        if compiled:
+            tel_list = ([nu_hat_src] if nu_hat_src is not None else []) + list(tel.values())
+            status, reason = _run_compiled(sim, plant, ctrl, arrays, table, tel_list, q_meas,
+                                           (q_d, dq_d, ddq_d), recs, block, progress)
+        # the Python loop: the reference of _run_compiled (keep the two in step)
+        for k in range(0 if compiled else n_steps):
             t = k * dt
             # Rows [0, n) are committed; a bad state or command stops before its row.
             q_row, nu_row = Q[k], NU[k]
@@ -166,6 +181,86 @@ class _interruption:
     def __exit__(self, kind: type | None, exc: BaseException | None, tb: object) -> bool:
         self.hit = kind is not None and issubclass(kind, KeyboardInterrupt)
         return self.hit
+
+
+def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
+                  telemetry: list[np.ndarray], q_meas: np.ndarray, reference, recs, block: int,
+                  progress: ProgressFn | None) -> tuple[str, str]:
+    """The loop of :func:`simulate` with its per-step parts compiled
+    (:mod:`auv_mj._kernels`): same order, same rows, same divergence reasons.
+
+    Per step: the controller (every control period; a built-in's compiled step reads the
+    reference tables directly), ``mj_step2``, one kernel (drift and row k), ``mj_step1``,
+    one kernel (custom forces, MuJoCo's warnings, measurement, truth of state k + 1 and
+    its divergence test), ``mj_factorM``. Returns ``(status, reason)``.
+    """
+    dt, n_steps, every = sim.dt, sim.n_steps, sim.control_every
+    q_d, dq_d, ddq_d = reference
+    m, d = plant.model, plant.data
+    Q, NU = arrays.q, arrays.nu
+    # state 0 is begun and measured by the caller; its truth row in Python
+    nu_max = plant.truth(Q[0], NU[0])
+    pb, vb = sim.bounds.position, sim.bounds.velocity
+    x, y, z = Q[0, 0], Q[0, 1], Q[0, 2]
+    ok0 = abs(x) <= pb and abs(y) <= pb and abs(z) <= pb and nu_max <= vb
+    sensor_angles, noise = plant.pose_sensor.compiled_inputs(n_steps)
+    lk = LoopKernels(plant.kernels, table, telemetry, noise, sensor_angles, Q[0, 3:6].copy(),
+                     plant.t, q_meas, pb, vb)
+    flags = 0 if ok0 else _kernels.BAD_STATE
+    mj, mix, pv, noise, tel_src, tel_idx = lk.mj, lk.mix, lk.pv, lk.noise, lk.tel_src, lk.tel_idx
+    warnings = lk.warnings
+    begin_observe, end_record = _kernels.loop_begin_observe, _kernels.loop_end_record
+    step1, step2, factor_m = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_factorM
+    tau, ctrl_in, qm, copies = lk.tau, lk.ctrl, lk.q_meas, lk.copies
+    compiled_step = getattr(ctrl, "compiled_step", None)
+    fast_step = compiled_step() if compiled_step is not None else None
+    bad_command = ""
+    with np.errstate(all="ignore"):
+        for k in range(n_steps):
+            if flags:
+                break
+            if k % every == 0:
+                if fast_step is not None:
+                    finite = fast_step(k * dt, qm, q_d, dq_d, k, tau)
+                else:
+                    out = ctrl.step(k * dt, qm, ReferenceSample(q_d[k], dq_d[k], ddq_d[k]))
+                    finite = all(map(math.isfinite, out.tolist()))
+                    if finite:
+                        tau[:] = out
+                if not finite:
+                    bad_command = f"non-finite command at t = {k * dt:.4f} s"
+                    break
+                ctrl_in[:] = tau
+            step2(m, d)
+            end_record(mj, mix, pv, table, k, tel_src, tel_idx)  # drift, row k
+            if copies:
+                for dst, src in copies:
+                    dst[k] = src
+            arrays.n = k + 1
+            if arrays.n % block == 0:
+                for r in recs:
+                    r.flush(arrays.n)
+                if progress is not None:
+                    progress(arrays.n)
+            step1(m, d)
+            flags = begin_observe(mj, mix, pv, table, k + 1, noise, warnings)
+            factor_m(m, d)
+    lk.finish(plant)
+    n = arrays.n
+    if plant.allocator is None:  # B = I: what the Python loop writes row by row
+        np.multiply(arrays.tau_cmd[:n], plant.thrusters.gain, out=arrays.thrust_cmd[:n])
+        arrays.thrust_applied[:n] = arrays.u_applied[:n]
+    if bad_command:
+        return "diverged", bad_command
+    # the checks of the state reached by the last step made (k = arrays.n - 1), in order
+    t_next = (arrays.n - 1) * dt + dt if arrays.n else 0.0
+    if flags & _kernels.BAD_ENGINE:
+        return "diverged", plant.engine_warning_text(t_next)
+    if flags & _kernels.BAD_MEASUREMENT:
+        return "diverged", f"non-finite measured pose at t = {t_next:.4f} s"
+    if flags & _kernels.BAD_STATE and arrays.n < n_steps:
+        return "diverged", _state_reason(arrays.n * dt, Q[arrays.n], NU[arrays.n], sim)
+    return "ok", ""
 
 
 def _state_reason(t: float, q: np.ndarray, nu: np.ndarray, sim) -> str:
