@@ -137,6 +137,9 @@ def _builtin_controllers() -> dict[str, str]:
         "nppofc": "controllers.nppofc:NPPOFCController",
         "pid": "controllers.pid:PIDController",
         "openloop": "controllers.openloop:OpenLoopController",
+        "lcppc": "controllers.lcppc:LowComplexityPPCController",
+        "stsmc": "controllers.stsmc:SuperTwistingController",
+        "fbl": "controllers.fbl:FeedbackLinearizationController",
     }
 
 

@@ -103,3 +103,48 @@ def fill_jacobians(q: np.ndarray, J: np.ndarray, J_inv: np.ndarray) -> None:
     J_inv[3, 3], J_inv[3, 4], J_inv[3, 5] = 1.0, 0.0, -sth
     J_inv[4, 3], J_inv[4, 4], J_inv[4, 5] = 0.0, cphi, cth * sphi
     J_inv[5, 3], J_inv[5, 4], J_inv[5, 5] = 0.0, -sphi, cth * cphi
+
+
+def jacobian_rate_product(q: np.ndarray, nu: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``J̇(q) ν`` along the motion ``q̇ = J(q) ν``, written into ``out`` (6,), in place.
+
+    Differentiating ``q̇ = J(q) ν`` gives ``q̈ = J(q) ν̇ + J̇(q) ν``. With ``ν = (v, ω)``:
+
+    * linear block: ``Ṙ v = R S(ω) v = R (ω × v)`` (Fossen 2002, eq. 2.31);
+    * angular block: ``Ṫ ω = (φ̇ ∂T/∂φ + θ̇ ∂T/∂θ) ω`` with ``[φ̇, θ̇, ψ̇] = T ω``.
+
+    Parameters
+    ----------
+    q : ndarray (6,)
+        Pose (m, rad). Singular at theta = ±pi/2.
+    nu : ndarray (6,)
+        Body velocity (m/s, rad/s).
+    out : ndarray (6,)
+        Output, NED (m/s², rad/s²).
+    """
+    phi, theta, psi = float(q[3]), float(q[4]), float(q[5])
+    u, v, w, p, qr, r = (float(x) for x in nu)
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    cth, sth = math.cos(theta), math.sin(theta)
+    cpsi, spsi = math.cos(psi), math.sin(psi)
+    tth = sth / cth
+    # ω × v in the body frame, then rotated to NED
+    a0, a1, a2 = qr * w - r * v, r * u - p * w, p * v - qr * u
+    out[0] = cpsi * cth * a0 + (-spsi * cphi + cpsi * sth * sphi) * a1 \
+        + (spsi * sphi + cpsi * cphi * sth) * a2
+    out[1] = spsi * cth * a0 + (cpsi * cphi + sphi * sth * spsi) * a1 \
+        + (-cpsi * sphi + sth * spsi * cphi) * a2
+    out[2] = -sth * a0 + cth * sphi * a1 + cth * cphi * a2
+    dphi = p + sphi * tth * qr + cphi * tth * r
+    dtheta = cphi * qr - sphi * r
+    sec2 = 1.0 / (cth * cth)
+    # (∂T/∂φ) ω and (∂T/∂θ) ω
+    tp0 = cphi * tth * qr - sphi * tth * r
+    tp1 = -sphi * qr - cphi * r
+    tp2 = (cphi * qr - sphi * r) / cth
+    tt0 = (sphi * qr + cphi * r) * sec2
+    tt2 = (sphi * qr + cphi * r) * tth / cth
+    out[3] = dphi * tp0 + dtheta * tt0
+    out[4] = dphi * tp1
+    out[5] = dphi * tp2 + dtheta * tt2
+    return out

@@ -23,12 +23,12 @@ from controllers import (
     make_controller,
 )
 
-BUILTINS = ["nppofc", "openloop", "pid", "ppc_nn"]
+BUILTINS = ["fbl", "lcppc", "nppofc", "openloop", "pid", "ppc_nn", "stsmc"]
 PACKAGE_DIR = pathlib.Path(controllers.__file__).parent
 FORBIDDEN = ("mujoco", "dm_control", "auv_mj")
 
 
-def test_registry_lists_the_four_builtin_controllers():
+def test_registry_lists_every_builtin_controller():
     assert set(BUILTINS) <= set(available_controllers())
 
 
@@ -50,6 +50,10 @@ def test_unknown_parameter_name_raises_naming_it_and_listing_the_valid_ones(name
         "nppofc": ["k1", "k3", "tau_b", "Gamma_s", "F_radius", "observer_init"],
         "pid": ["kp", "ki", "kd", "anti_windup"],
         "openloop": ["offset", "amplitude", "frequency", "phase"],
+        "lcppc": ["k1", "k2", "rho2_0", "rho2_inf", "rho2_rate", "rho2_margin", "o"],
+        "stsmc": ["surface_slope", "sqrt_gain", "integral_gain", "linear_gain",
+                  "integral_limit", "observer_init"],
+        "fbl": ["mass_matrix", "linear_damping", "unmodeled", "restoring", "kp", "kd", "o"],
     }[name]
     for param in valid:
         assert param in msg
@@ -115,6 +119,11 @@ def test_scalars_broadcast_to_per_axis_gains():
         ("nppofc", {"nu_hat": 6, "z1": 6, "z2_hat": 6, "S_norm": 1, "F_norm": 1, "h_bar": 1}),
         ("pid", {"nu_hat": 6, "integral": 6}),
         ("openloop", {}),
+        ("lcppc", {"nu_hat": 6, "eps1": 6, "nu_r": 6, "e2": 6, "eps2": 6, "rho2": 6,
+                   "envelope_lower": 6, "envelope_upper": 6, "envelope_violated": 6,
+                   "velocity_envelope_violated": 6}),
+        ("stsmc", {"nu_hat": 6, "s": 6, "w": 6, "u_eta": 6}),
+        ("fbl", {"nu_hat": 6, "a_q": 6, "a_nu": 6}),
     ],
 )
 def test_telemetry_keys_and_shapes_are_fixed_from_reset(name, keys):

@@ -1,0 +1,127 @@
+"""Super-twisting sliding-mode control on observer velocities (``stsmc``).
+
+Levant's second-order sliding-mode algorithm (Levant 1993, "Sliding order and sliding
+accuracy in sliding mode control", Int. J. Control 58(6), the super-twisting algorithm),
+with the linear term of the generalised form of Moreno & Osorio (2008, "A Lyapunov approach
+to second-order sliding mode controllers and observers", CDC), on the sliding surface of
+the NED tracking error, the form of the BlueROV2 benchmark of von Benzon et al. (2022)::
+
+    e      = q - q_d,   e_dot = J(q) nu_hat - q_d'                 NED (m, rad; m/s, rad/s)
+    s      = e_dot + Lambda e                                                         [S]
+    u_eta  = -k1 |s|^(1/2) sign(s) - k3 s + w                                         [ST1]
+    w'     = -k2 sign(s),   |w_i| <= w_max_i                                           [ST2]
+    tau    = J(q)^T u_eta                                                              [J]
+
+per DOF (all gains diagonal). ``u_eta`` is a generalized force in NED pose coordinates and
+[J] maps it to the body wrench (Fossen's ``tau = J^T tau_eta``). ``nu_hat = J^-1 rho2 / o``
+is the shared high-gain observer (:mod:`controllers.observers`). With ``k3 = 0`` and
+no clamp it is Levant's algorithm; ``k3 > 0`` adds the linear term that gives robustness
+far from the surface; the clamp on ``w`` is anti-windup against the ±80 N saturation
+during the transient (project choice; ``integral_limit`` large disables it). [ST2] is
+integrated by explicit Euler over the control period, after the command is formed.
+
+Gains by role -> names: Lambda ``surface_slope`` (1/s), k1 ``sqrt_gain``
+(N/(m/s)^(1/2), N m/(rad/s)^(1/2)), k2 ``integral_gain`` (N/s, N m/s), k3 ``linear_gain``
+(N s/m, N m s/rad), w_max ``integral_limit`` (N, N m).
+
+Defaults (tuned by hand on the paper's nominal task, numpy and MuJoCo plants): k2 above
+the Lipschitz bound of the lumped perturbation seen through M (disturbance rates of a
+few N/s on the paper's vehicle), k1 = 1.5 sqrt(M k2)-like sizing, Lambda = 1 1/s.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+
+from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
+from controllers.kinematics import fill_jacobians
+from controllers.observers import HighGainObserver, observer_parameters
+
+PARAMETERS: dict[str, ParameterSpec] = {
+    "surface_slope": ParameterSpec(1.0, size=6, positive=True, doc="Lambda of [S] (1/s)"),
+    "sqrt_gain": ParameterSpec((30.0, 30.0, 30.0, 30.0, 30.0, 20.0), size=6, nonnegative=True,
+                               doc="k1 of [ST1]"),
+    "integral_gain": ParameterSpec((20.0, 20.0, 20.0, 20.0, 20.0, 15.0), size=6,
+                                   nonnegative=True, doc="k2 of [ST2]"),
+    "linear_gain": ParameterSpec((20.0, 20.0, 20.0, 20.0, 20.0, 15.0), size=6,
+                                 nonnegative=True, doc="k3 of [ST1]"),
+    "integral_limit": ParameterSpec(20.0, size=6, positive=True, doc="w_max of [ST2] (N, N m)"),
+    **observer_parameters("measurement"),
+}
+
+
+class SuperTwistingController:
+    """Super-twisting SMC through ``J(q)`` (``stsmc``), see the module docstring.
+
+    Parameters
+    ----------
+    **params
+        Any of :data:`PARAMETERS`.
+
+    Notes
+    -----
+    Telemetry: ``nu_hat``, ``s`` (the surface used for the command), ``w`` (the integral
+    state used for the command), ``u_eta`` (NED generalized force), all (6,).
+    """
+
+    name: ClassVar[str] = "stsmc"
+    requires_envelope: ClassVar[bool] = False
+    estimates_velocity: ClassVar[bool] = True
+
+    def __init__(self, **params: Any):
+        p = parse_parameters(self.name, PARAMETERS, params)
+        self.params = p
+        self.slope, self.k1 = p["surface_slope"], p["sqrt_gain"]
+        self.k2, self.k3, self.w_max = p["integral_gain"], p["linear_gain"], p["integral_limit"]
+        self.observer_init = p["observer_init"]
+        self.observer = HighGainObserver(p["o"], p["lambda1"])
+        self.q = np.zeros(6)
+        self.e = np.zeros(6)
+        self.J = np.zeros((6, 6))
+        self.J_inv = np.zeros((6, 6))
+        self.nu_hat = np.zeros(6)
+        self.s = np.zeros(6)
+        self.w = np.zeros(6)
+        self.w_used = np.zeros(6)
+        self.u_eta = np.zeros(6)
+        self.tau = np.zeros(6)
+        self._dt = 0.0
+        self._tel: dict[str, np.ndarray] = {}
+
+    def reset(self, task: Task) -> None:
+        """Prepare a run: period, observer start, zero integral state."""
+        self._dt = float(task.control_period)
+        self.observer.reset(self._dt, np.asarray(task.q0_meas, dtype=float), self.observer_init)
+        for buf in (self.nu_hat, self.s, self.w, self.w_used, self.u_eta, self.tau):
+            buf.fill(0.0)
+        self._tel = {"nu_hat": self.nu_hat, "s": self.s, "w": self.w_used, "u_eta": self.u_eta}
+
+    def telemetry(self) -> dict[str, np.ndarray]:
+        """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
+        return self._tel
+
+    def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
+        """One control period: the commanded ``tau`` (6,), N and N m, body frame."""
+        q, e, s, u, w = self.q, self.e, self.s, self.u_eta, self.w
+        q[:] = q_meas
+        fill_jacobians(q, self.J, self.J_inv)
+        np.dot(self.J_inv, self.observer.rate, out=self.nu_hat)
+        np.subtract(q, ref.q_d, out=e)
+        np.subtract(self.observer.rate, ref.dq_d, out=s)  # e_dot: J nu_hat = rho2 / o
+        np.multiply(self.slope, e, out=u)
+        s += u  # [S]
+        self.w_used[:] = w
+        dt = self._dt
+        for i in range(6):
+            si = s[i]
+            sgn = 1.0 if si > 0.0 else (-1.0 if si < 0.0 else 0.0)
+            u[i] = -self.k1[i] * math.sqrt(abs(si)) * sgn - self.k3[i] * si + w[i]  # [ST1]
+            wi = w[i] - dt * self.k2[i] * sgn  # [ST2], explicit Euler
+            lim = self.w_max[i]
+            w[i] = lim if wi > lim else (-lim if wi < -lim else wi)
+        np.dot(u, self.J, out=self.tau)  # [J]: J^T u_eta
+        self.observer.update(q)
+        return self.tau.copy()
