@@ -51,6 +51,11 @@ Project choices (the paper is a state-feedback, unsaturated design):
   and ``envelope_violated`` (position level) or ``velocity_envelope_violated`` is raised;
 * the observer starts from the first measurement (``observer_init = "measurement"``).
 
+Default gains (by hand, paper's nominal task on the MuJoCo plant): ``K1`` = 1 m/s on x, y, z
+(the envelope's upper bound on z, ``15 eta(t)``, closes at 3 m/s from ``e_z(0) = 12 m``:
+with 0.5 m/s the vehicle is too slow and z leaves it), 0.5 rad/s on the angles; ``K2`` of
+the order of the thrust limit over the log's typical magnitude.
+
 Symbols -> names: K1 ``k1`` (m/s, rad/s), K2 ``k2`` (N, N m), rho2_0 ``rho2_0``, rho2_inf
 ``rho2_inf`` (m/s, rad/s), rho2 rate ``rho2_rate`` (1/s), o ``o``, lambda1 ``lambda1``.
 """
@@ -74,7 +79,7 @@ from controllers.observers import HighGainObserver, observer_parameters
 from controllers.performance import KAPPA
 
 PARAMETERS: dict[str, ParameterSpec] = {
-    "k1": ParameterSpec((0.5, 0.5, 0.5, 0.5, 0.5, 0.5), size=6, positive=True,
+    "k1": ParameterSpec((1.0, 1.0, 1.0, 0.5, 0.5, 0.5), size=6, positive=True,
                         doc="K1 of [A1] (m/s, rad/s per unit eps1)"),
     "k2": ParameterSpec((30.0, 30.0, 30.0, 20.0, 20.0, 20.0), size=6, positive=True,
                         doc="K2 of [U] (N, N m per unit eps2)"),

@@ -24,9 +24,13 @@ Gains by role -> names: Lambda ``surface_slope`` (1/s), k1 ``sqrt_gain``
 (N/(m/s)^(1/2), N m/(rad/s)^(1/2)), k2 ``integral_gain`` (N/s, N m/s), k3 ``linear_gain``
 (N s/m, N m s/rad), w_max ``integral_limit`` (N, N m).
 
-Defaults (tuned by hand on the paper's nominal task, numpy and MuJoCo plants): k2 above
-the Lipschitz bound of the lumped perturbation seen through M (disturbance rates of a
-few N/s on the paper's vehicle), k1 = 1.5 sqrt(M k2)-like sizing, Lambda = 1 1/s.
+Defaults (tuned by hand on the paper's nominal task, numpy and MuJoCo plants, 15 s runs):
+k2 above the Lipschitz bound of the lumped perturbation seen through M (disturbance rates
+of a few N/s on the paper's vehicle), k1 of the order of 1.5 sqrt(M k2), Lambda = 1 1/s;
+roll and pitch (whose printed restoring term is destabilising and which the saturated
+translational transient excites) get Lambda = 3 1/s and larger k1, k3, which keeps them
+inside the paper's angle envelope during the transient (with the x, y, z values they
+leave it at t ~ 2-3 s).
 """
 
 from __future__ import annotations
@@ -41,12 +45,13 @@ from controllers.kinematics import fill_jacobians
 from controllers.observers import HighGainObserver, observer_parameters
 
 PARAMETERS: dict[str, ParameterSpec] = {
-    "surface_slope": ParameterSpec(1.0, size=6, positive=True, doc="Lambda of [S] (1/s)"),
-    "sqrt_gain": ParameterSpec((30.0, 30.0, 30.0, 30.0, 30.0, 20.0), size=6, nonnegative=True,
+    "surface_slope": ParameterSpec((1.0, 1.0, 1.0, 3.0, 3.0, 1.0), size=6, positive=True,
+                                   doc="Lambda of [S] (1/s)"),
+    "sqrt_gain": ParameterSpec((30.0, 30.0, 30.0, 60.0, 60.0, 20.0), size=6, nonnegative=True,
                                doc="k1 of [ST1]"),
     "integral_gain": ParameterSpec((20.0, 20.0, 20.0, 20.0, 20.0, 15.0), size=6,
                                    nonnegative=True, doc="k2 of [ST2]"),
-    "linear_gain": ParameterSpec((20.0, 20.0, 20.0, 20.0, 20.0, 15.0), size=6,
+    "linear_gain": ParameterSpec((20.0, 20.0, 20.0, 80.0, 80.0, 15.0), size=6,
                                  nonnegative=True, doc="k3 of [ST1]"),
     "integral_limit": ParameterSpec(20.0, size=6, positive=True, doc="w_max of [ST2] (N, N m)"),
     **observer_parameters("measurement"),
