@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup test paper lint bench clean
+.PHONY: setup test paper league lint bench clean
 
 setup: $(VENV)/.installed
 
@@ -19,6 +19,9 @@ test: setup
 
 paper: setup
 	$(BIN)/auv-mj compare scenarios/paper_nominal.yaml --out runs/paper_nominal
+
+league: setup
+	$(BIN)/auv-mj league scenarios/league --seeds 0:5 --out runs/league
 
 lint: setup
 	$(BIN)/ruff check .

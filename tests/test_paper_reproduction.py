@@ -68,3 +68,25 @@ def test_td3_leaves_ppc_nn_inside_every_envelope():
     ppc = run_all("paper_td3", ("ppc_nn",))["ppc_nn"]
     assert ppc["status"] == "ok"
     assert all(m["envelope_inside"] for m in ppc["metrics"].values())
+
+
+@pytest.fixture(scope="module")
+def fbl_runs() -> dict[str, dict]:
+    """fbl told the exact model and told a model 30 % off, on the nominal task (60 s)."""
+    return run_all("fbl_model_mismatch", ("fbl", "fbl_mismatch30"))
+
+
+def test_fbl_with_the_exact_model_is_at_least_as_accurate_as_ppc_nn_on_every_dof(
+        nominal, fbl_runs):
+    """What knowing the model is worth: e_f of fbl <= e_f of ppc_nn, DOF by DOF."""
+    exact = fbl_runs["fbl"]
+    assert exact["status"] == "ok" and exact["steps"] == 60_000
+    for dof in POSITIONS + ANGLES:
+        assert exact["metrics"][dof]["e_f"] <= nominal["ppc_nn"]["metrics"][dof]["e_f"], dof
+
+
+def test_fbl_final_error_grows_with_a_30_percent_model_mismatch(fbl_runs):
+    exact, off = fbl_runs["fbl"], fbl_runs["fbl_mismatch30"]
+    assert off["status"] == "ok"
+    for dof in POSITIONS + ANGLES:
+        assert off["metrics"][dof]["e_f"] > exact["metrics"][dof]["e_f"], dof

@@ -1,0 +1,148 @@
+"""The league: every controller on every task of a directory, over seeds, with tables.
+
+The end-to-end test runs a 2-task x short-duration league (the noise task over 2 seeds, the
+noise-free task once) and checks the tables against numpy over the runs it wrote.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.league import overall_ranking, run_scalars, seed_dependent, task_table
+from auv_mj.scenario import load_scenario
+
+LEAGUE = Path(__file__).resolve().parents[1] / "scenarios" / "league"
+NOMINAL, NOISE = "10_paper_nominal.yaml", "30_paper_noise.yaml"
+LABELS = ["ppc_nn", "nppofc", "pid", "lcppc", "stsmc", "fbl", "fbl_mismatch30"]
+#: The CI-sized league: 2 tasks x 1 seed x 0.2 s x these controllers (building a MuJoCo
+#: vehicle costs about a second per run, so the full set would dominate the test time).
+PICKED = ["ppc_nn", "lcppc", "stsmc", "fbl"]
+
+
+def cli(capsys, *argv) -> tuple[int, str, str]:
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+@pytest.fixture()
+def two_tasks(tmp_path) -> Path:
+    d = tmp_path / "tasks"
+    d.mkdir()
+    for name in (NOMINAL, NOISE):
+        shutil.copy(LEAGUE / name, d / name)
+    return d
+
+
+def test_every_league_task_lists_every_comparator():
+    for path in sorted(LEAGUE.glob("*.yaml")):
+        sc = load_scenario(path)
+        assert sc.controller_labels() == LABELS, path.name
+        assert sc.simulation.duration == 60.0
+
+
+def test_seed_dependence_is_the_sensor_noise():
+    assert seed_dependent(load_scenario(LEAGUE / NOISE))
+    assert not seed_dependent(load_scenario(LEAGUE / NOMINAL))
+
+
+def test_a_short_two_task_league_regenerates_with_consistent_tables(two_tasks, tmp_path, capsys):
+    out = tmp_path / "out"
+    rc, _, err = cli(capsys, "league", two_tasks, "--seeds", "0", "--duration", "0.2",
+                     "--controllers", ",".join(PICKED), "--jobs", "1", "--out", out, "--quiet")
+    assert rc == EXIT_OK, err
+    data = json.loads((out / "league.json").read_text())
+    tasks = {t["file"]: t for t in data["tasks"]}
+    assert tasks[NOMINAL]["seeds"] == [0] and tasks[NOISE]["seeds"] == [0]
+    assert len(tasks[NOMINAL]["runs"]) == 4 and len(tasks[NOISE]["runs"]) == 4
+    assert {r["status"] for t in tasks.values() for r in t["runs"]} == {"ok"}
+    # table = numpy over the runs' own per-DOF figures
+    for label in PICKED:
+        runs = [r for r in tasks[NOISE]["runs"] if r["controller"] == label]
+        e_f_pos = [max(r["metrics"][d]["e_f"] for d in ("x", "y", "z")) for r in runs]
+        iae_ang = [sum(r["metrics"][d]["iae"] for d in ("phi", "theta", "psi")) for r in runs]
+        row = next(r for r in tasks[NOISE]["table"] if r["controller"] == label)
+        assert row["stats"]["e_f_pos"]["mean"] == pytest.approx(np.mean(e_f_pos), rel=1e-12)
+        assert row["stats"]["e_f_pos"]["std"] == pytest.approx(np.std(e_f_pos), abs=1e-15)
+        assert row["stats"]["iae_ang"]["mean"] == pytest.approx(np.mean(iae_ang), rel=1e-12)
+        assert row["runs"] == row["ok"] == 1
+    # Markdown: the ranking and one table per task; CSV: one row per task x controller
+    md = (out / "league.md").read_text()
+    assert md.count("## Task `") == 2 and "## Overall ranking" in md
+    rows = list(csv.DictReader((out / "league.csv").open()))
+    assert len(rows) == 8 and {r["controller"] for r in rows} == set(PICKED)
+    assert sorted(r["place"] for r in data["ranking"]) == list(range(1, 5))
+    assert (out / "league.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("flags, key", [
+    (["--seeds", "x"], "--seeds"),
+    (["--controllers", "lqr"], "--controllers"),
+    (["--set", "simulation.dt=fast"], "simulation.dt"),
+    (["--jobs", "0"], "--jobs"),
+])
+def test_bad_league_input_is_reported_before_anything_runs(two_tasks, tmp_path, capsys, flags,
+                                                           key):
+    out = tmp_path / "out"
+    rc, _, err = cli(capsys, "league", two_tasks, "--duration", "0.1", "--out", out, *flags)
+    assert rc == EXIT_BAD_INPUT
+    assert key in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_a_bad_task_file_is_named_and_nothing_is_written(two_tasks, tmp_path, capsys):
+    text = (two_tasks / NOMINAL).read_text()
+    assert "params: {k1: [1, 1, 1, 0.5, 0.5, 0.5]" in text
+    (two_tasks / "20_bad.yaml").write_text(text.replace(
+        "params: {k1: [1, 1, 1, 0.5, 0.5, 0.5]", "params: {k1: [1, 2]", 1))
+    out = tmp_path / "out"
+    rc, _, err = cli(capsys, "league", two_tasks, "--jobs", "1", "--out", out)
+    assert rc == EXIT_BAD_INPUT, err
+    assert "20_bad.yaml" in err and "controllers.3.params.k1" in err
+    assert not out.exists()
+    rc, _, err = cli(capsys, "league", tmp_path / "nowhere", "--out", out)
+    assert rc == EXIT_BAD_INPUT and not out.exists()
+
+
+def _entry(label, status, e_f, energy=1.0):
+    metrics = {d: {"e_f": e_f, "iae": 1.0, "envelope_inside": True}
+               for d in ("x", "y", "z", "phi", "theta", "psi")}
+    return {"controller": label, "status": status, "reason": "" if status == "ok" else "boom",
+            "metrics": metrics, "control_energy": energy, "saturation_fraction": {"any": 0.5},
+            "seed": 0}
+
+
+def test_task_table_is_mean_and_std_over_the_ok_runs():
+    runs = [_entry("a", "ok", v) for v in (0.1, 0.2, 0.6)] + [_entry("a", "diverged", 9.0)]
+    row = task_table(runs, ["a"], ["a"])[0]
+    assert (row["runs"], row["ok"]) == (4, 3)
+    assert row["stats"]["e_f_pos"]["mean"] == pytest.approx(0.3)
+    assert row["stats"]["e_f_pos"]["std"] == pytest.approx(np.std([0.1, 0.2, 0.6]))
+    assert row["stats"]["iae_ang"]["mean"] == pytest.approx(3.0)
+    assert [f["status"] for f in row["failures"]] == ["diverged"]
+
+
+def test_ranking_puts_a_failed_controller_last_and_orders_by_final_error():
+    runs = [_entry("a", "ok", 0.3), _entry("b", "ok", 0.1), _entry("c", "diverged", 0.01)]
+    table = task_table(runs, ["a", "b", "c"], ["a", "b", "c"])
+    assert [r["rank"] for r in table] == [2.0, 1.0, 3.0]
+    assert table[2]["failures"][0]["reason"] == "boom"
+    assert run_scalars(runs[0])["saturation"] == 50.0
+
+    class Task:
+        pass
+
+    t1, t2 = Task(), Task()
+    t1.table = table
+    t2.table = task_table([_entry("a", "ok", 0.05), _entry("b", "ok", 0.2),
+                           _entry("c", "ok", 0.1)], ["a", "b", "c"], ["a", "b", "c"])
+    ranking = overall_ranking([t1, t2])
+    assert [r["controller"] for r in ranking] == ["a", "b", "c"]  # 1.5, 1.5 (energy tie), 2.5
+    assert [r["tasks_ok"] for r in ranking] == [2, 2, 1]
