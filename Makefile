@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup test paper figures lint bench clean
+.PHONY: setup test paper figures league lint bench clean
 
 setup: $(VENV)/.installed
 
@@ -24,6 +24,9 @@ paper: setup
 figures: setup
 	$(BIN)/auv-mj compare scenarios/paper_nominal.yaml --out runs/paper_nominal --quiet --plot
 	cp runs/paper_nominal/figures/normalised_error.png docs/figures/paper_nominal_normalised_error.png
+
+league: setup
+	$(BIN)/auv-mj league scenarios/league --seeds 0:5 --out runs/league
 
 lint: setup
 	$(BIN)/ruff check .

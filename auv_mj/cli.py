@@ -140,6 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", default="png", metavar="png,svg,pdf",
                    help="comma-separated file formats (default: png)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    from auv_mj import league
+
+    league.add_parser(sub)
     p = sub.add_parser("validate", help="check a scenario file without running it")
     p.add_argument("scenario", type=Path)
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -622,6 +625,10 @@ def _dispatch(args: argparse.Namespace) -> int:
             return _plot(args)
         if args.command == "tune":
             return _tune(args)
+        if args.command == "league":
+            from auv_mj import league
+
+            return league.command(args)
         return _execute(args, compare=args.command == "compare")
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
