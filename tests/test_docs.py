@@ -1,0 +1,104 @@
+"""The repository documents itself: generated reference pages are current and complete, and
+nothing points outside the repository."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from pydantic import BaseModel
+
+from auv_mj import docgen
+from auv_mj.scenario import Scenario
+from controllers.base import available_controllers, controller_class
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+
+
+@pytest.mark.parametrize("page", sorted(docgen.PAGES))
+def test_generated_reference_page_is_current(page):
+    committed = (DOCS / page).read_text(encoding="utf-8")
+    assert committed == docgen.PAGES[page](), (
+        f"docs/{page} is out of date: run `python -m auv_mj.docgen`")
+
+
+def _schema_keys(model: type[BaseModel], prefix: str = "") -> set[str]:
+    """Every dotted key of the schema, walked independently of docgen's own walk."""
+    keys = set()
+    for name, info in model.model_fields.items():
+        key = prefix + name
+        keys.add(key)
+        found = []
+        stack = [info.annotation]
+        while stack:  # every pydantic model anywhere inside the annotation
+            tp = stack.pop()
+            if isinstance(tp, type) and issubclass(tp, BaseModel):
+                found.append(tp)
+            stack.extend(getattr(tp, "__args__", ()) or ())
+            origin = getattr(tp, "__origin__", None)
+            if origin is not None and origin is not tp:
+                stack.append(origin)
+        list_like = "list[" in str(info.annotation)
+        for sub in found:
+            keys |= _schema_keys(sub, key + ("[i]." if list_like else "."))
+    return keys
+
+
+def test_every_scenario_key_is_documented():
+    text = (DOCS / "scenarios.md").read_text(encoding="utf-8")
+    documented = set(re.findall(r"^\| `([^`]+)` \|", text, flags=re.M))
+    missing = sorted(_schema_keys(Scenario) - documented)
+    assert not missing, f"keys missing from docs/scenarios.md: {missing}"
+
+
+def test_every_controller_parameter_is_documented():
+    text = (DOCS / "controllers.md").read_text(encoding="utf-8")
+    sections = dict(re.findall(r"^## `([^`]+)`\n(.*?)(?=^## |\Z)", text, flags=re.M | re.S))
+    for name in available_controllers():
+        assert name in sections, f"controller {name} missing from docs/controllers.md"
+        module = sys.modules[controller_class(name).__module__]
+        for param in getattr(module, "PARAMETERS", {}):
+            assert f"| `{param}` |" in sections[name], f"{name}.{param} is not documented"
+
+
+def test_docgen_check_mode_agrees():
+    out = subprocess.run([sys.executable, "-m", "auv_mj.docgen", "--check"], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+
+
+#: What may not appear in the repository: the developers' private paper notes, paths outside
+#: the repository, absolute paths of a developer's machine.
+FORBIDDEN = [
+    (re.compile(r"digest[ §(,.\"]", re.I), "a mention of a paper digest"),
+    (re.compile(r"\.\./shared"), "a path outside the repository"),
+    (re.compile(r"/work/|/root/|/home/\w+"), "an absolute path of a developer's machine"),
+    (re.compile(r"DESIGN(\.md| §)"), "a reference to a design document outside the repository"),
+]
+SUFFIXES = {".py", ".md", ".yaml", ".yml", ".xml", ".toml", ".txt", ".cfg", ".sh"}
+
+
+def _repository_files() -> list[Path]:
+    out = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard"],
+                         cwd=ROOT, capture_output=True, text=True, check=True)
+    files = [ROOT / line for line in out.stdout.splitlines()]
+    return [p for p in files if p.is_file() and (p.suffix in SUFFIXES or p.name in {"Makefile", "run"})]
+
+
+def test_nothing_refers_outside_the_repository():
+    this = Path(__file__).resolve()
+    problems = []
+    for path in _repository_files():
+        if path.resolve() == this:
+            continue
+        for n, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+            if "hexdigest" in line or "digest_size" in line:
+                continue  # hashing, not the paper
+            for pattern, what in FORBIDDEN:
+                if pattern.search(line):
+                    problems.append(f"{path.relative_to(ROOT)}:{n}: {what}: {line.strip()[:90]}")
+    assert not problems, "\n".join(problems)
