@@ -1,7 +1,7 @@
 """Conversions between MuJoCo's quaternions and the ZYX Euler pose of the paper.
 
 MuJoCo stores quaternions scalar first ``(w, x, y, z)``; the world frame is NED and the
-body frame FRD, so no axis permutation is needed (DESIGN §3).
+body frame FRD, so no axis permutation is needed (docs/physics.md).
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Target (Fossen's form, the paper's eq. 1), body frame, ``nu = (v, w)``::
 
     M nu_dot + C(nu) nu + D nu + g(q) = u_a + H(nu) + Delta,   M = M_RB + M_A
 
-How each term is carried (DESIGN §4; every piece is exact, none is lagged):
+How each term is carried (docs/physics.md; every piece is exact, none is lagged):
 
 * rotational inertia (rigid + added) and its gyroscopic term ``w x (M2 w)``: MuJoCo's
   rigid body (``diaginertia`` = the rotational diagonal of ``M``);

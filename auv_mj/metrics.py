@@ -5,7 +5,7 @@ values (``float``, ``int``, ``bool``, ``None``) so that the result goes straight
 JSON summary. A quantity that cannot be computed (no samples, a non-finite value in a
 diverged run, a settling time that never happens) is ``None``, never NaN or inf.
 
-Definitions (Elhaki & Shojaei 2020, Section 4; project digest §12 and "Project decisions"),
+Definitions (Elhaki & Shojaei 2020, Section 4; docs/paper.md §8, P20-P22),
 for each DOF ``i`` with tracking error ``e_i(t) = q_i(t) - q_d,i(t)`` over ``[t_0, T_f]``:
 
 =========================  ===================================================================

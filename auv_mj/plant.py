@@ -1,7 +1,7 @@
 """The plant the runner drives: one vehicle in MuJoCo with its hydrodynamics and disturbances.
 
-One physics step of period ``dt`` (DESIGN §5) is split in two so that the pose sensors are
-read on the current state and the command can depend on them:
+One physics step of period ``dt`` (docs/physics.md, "One physics step") is split in two so
+that the pose sensors are read on the current state and the command can depend on them:
 
 1. :meth:`Plant.begin_step` - ``mj_step1`` (positions, velocities, sensors, mass matrix),
    added mass into ``d.M`` + ``mj_factorM``, custom terms and Δ into ``d.qfrc_applied``;

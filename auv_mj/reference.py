@@ -12,10 +12,10 @@ type           q_d(t)                                                          d
 ``constant``   a fixed pose                                                    zero
 ``helix``      ``[cx + R cos wt, cy + R sin wt, cz - A sin(w_z t), 0, 0, 0]``  analytic
 ``lissajous``  ``c_i + a_i sin(w_i t + phi_i)`` for x, y, z; angles 0          analytic
-``vehicle``    the virtual reference AUV of the digest, §3 (RK4 on the grid)    analytic
+``vehicle``    the virtual reference AUV (docs/paper.md, P2; RK4 on the grid)  analytic
 =============  ==============================================================  ===========
 
-The virtual reference vehicle (Do's convention; digest §3) is the paper's nominal model
+The virtual reference vehicle (Do's convention; docs/paper.md, P2) is the paper's nominal model
 driven by a constant input ``tau_d``, without unmodelled dynamics, disturbances or
 saturation::
 
@@ -25,8 +25,8 @@ saturation::
     g4 = −c1 sin(phi) cos(theta),  g5 = −c2 sin(theta)   (the paper's printed form)
 
 With ``restoring = [c1, c2] = [1, 5]`` (the sign as printed) the reference vehicle capsizes
-(digest §2.4: phi_d -> 3.7 rad), so its default here is ``[-1, -5]``, the physical
-restoring sign, which reproduces the digest's §3 table.
+(docs/paper.md, P3: phi_d -> 3.7 rad), so its default here is ``[-1, -5]``, the physical
+restoring sign, which reproduces the table of the first reproduction (tests/test_reference.py).
 """
 
 from __future__ import annotations
@@ -155,7 +155,7 @@ class LissajousReference(Reference):
 
 
 class VehicleReference(Reference):
-    """The virtual reference AUV of digest §3, integrated by RK4 at the grid step.
+    """The virtual reference AUV (docs/paper.md, P2), integrated by RK4 at the grid step.
 
     Parameters
     ----------

@@ -52,7 +52,7 @@ _SETTLING_KEYS = frozenset({"settling_time", "settling_time_5pct"})
 
 #: Elhaki & Shojaei (2020), Table 2, the proposed controller (``ppc_nn``), as printed.
 #: Settling time ``None`` = "inf". Units: m and rad, s. The "RMS" column is comparable with
-#: our ``rms_paper`` (√(2 ISE)), not with the true RMS (digest §12.4).
+#: our ``rms_paper`` (√(2 ISE)), not with the true RMS (docs/paper.md, P21).
 PAPER_TABLE_2: dict[str, dict[str, float | None]] = {
     "x": {"overshoot": 9, "peak_time": 0, "settling_time": 31, "rms": 22.91, "e_f": 0.0243},
     "y": {"overshoot": 9, "peak_time": 0, "settling_time": 31.96, "rms": 24.42, "e_f": 0.0252},
@@ -298,7 +298,7 @@ def paper_comparison_table(
     Notes
     -----
     The paper's "RMS" column is set beside our ``rms_paper`` = √(2 ISE), the figure it
-    matches (digest §12.4); our true RMS is shown as well.
+    matches (docs/paper.md, P21); our true RMS is shown as well.
     """
     if paper is None:
         paper = (paper_table_for(run_entry.get("controller_name"))

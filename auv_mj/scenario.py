@@ -1,12 +1,12 @@
 """Scenario files: YAML -> a validated, typed :class:`Scenario` (pydantic v2).
 
-One file is one experiment (DESIGN §7). The file is read with ``yaml.safe_load`` and
-validated once; every model forbids unknown keys, and every problem is reported as a
-:class:`ScenarioError` naming the file, the dotted key and what was expected::
+One file is one experiment; every key is listed in docs/scenarios.md. The file is read
+with ``yaml.safe_load`` and validated once; every model forbids unknown keys, and every
+problem is reported as a :class:`ScenarioError` naming the file, the dotted key and what was expected::
 
     scenarios/x.yaml: simulation.dt: expected a number, got 'fast'
 
-Value rules (YAML 1.1 pitfalls, ``notes/rerun.md`` §6):
+Value rules (YAML 1.1 pitfalls):
 
 - A number written ``1e-3`` is a *string* under YAML 1.1. Every numeric field accepts a
   string holding a plain decimal number (``"1e-3"``, ``" 2.5 "``) and converts it to float
@@ -379,11 +379,11 @@ class LissajousReferenceSpec(_Model):
 
 
 class VehicleReferenceSpec(_Model):
-    """Virtual reference AUV (digest §3), integrated by RK4 at the physics step.
+    """Virtual reference AUV (docs/paper.md, P2), integrated by RK4 at the physics step.
 
     ``restoring`` defaults to ``[-1, -5]``: the physical restoring sign in the printed
     convention (``g4 = -c1 sin(phi) cos(theta)``). The printed ``[1, 5]`` capsizes the
-    reference vehicle (digest §2.4), so it is not the default here even though the plant
+    reference vehicle (docs/paper.md, P3), so it is not the default here even though the plant
     ``elhaki2020`` uses it.
     """
 

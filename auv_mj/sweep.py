@@ -2,7 +2,7 @@
 
 A sweep point is one (seed, grid values) combination; every controller entry of the
 scenario runs at every point, so controllers are always compared on the same noise
-realisations and disturbances. Each run is independent and single-threaded (DESIGN §9);
+realisations and disturbances. Each run is independent and single-threaded;
 the pool uses the ``spawn`` start method so that no MuJoCo or Rerun state is inherited.
 
 Results: one entry per run (the summary entry of :func:`auv_mj.metrics.run_metrics` plus

@@ -1,6 +1,6 @@
 """Controllers for auv-mj.
 
-A controller sees only time, the *measured* pose and the reference (DESIGN §6). This
+A controller sees only time, the *measured* pose and the reference. This
 package imports numpy and the standard library only: never mujoco, never ``auv_mj``.
 """
 

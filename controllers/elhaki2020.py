@@ -4,7 +4,8 @@ Output-feedback prescribed-performance control with a high-gain observer, dynami
 control (DSC), an adaptive robust term for the kinematic disturbance, a three-layer NN for
 the lumped uncertainty (including the saturation error ``d_tau``) and an adaptive robust
 (ARC) upper-bound estimate. Registered as ``ppc_nn``. The implementation follows the
-paper digest (``/work/shared/paper/DIGEST.md``, §4-§8, computation order §10).
+project's account of the paper (``docs/paper.md``: §3 for Table 1 and the computation
+order, P4-P12 and P24 for the choices the paper leaves open).
 
 Symbols -> names
 ----------------
@@ -46,7 +47,7 @@ Note on ℘ (``wp``) versus ``alpha``: ``Y(0) = wp - alpha`` for x, y, z, so dri
 The paper's ``wp = 20`` with ``alpha = 10`` gives ``e1 -> 10 eta(t) -> 0.02 m``; set
 ``wp = alpha`` to target zero position error.
 
-Choices the paper leaves open (project decisions, digest "Project decisions" and §14):
+Choices the paper leaves open (docs/paper.md, P4-P12):
 ``||zeta|| = max_i zeta_i`` (induced 2-norm), ``k3 = 1.1``, ``tau_b = 0.01 s``, Frobenius
 projection radii ``||S_hat||_F <= 100``, ``||F_hat||_F <= 10`` with a post-step rescale,
 gamma_hat projection that blocks only outward steps plus a clamp to ``[0, gamma_max]``,
@@ -101,7 +102,7 @@ PARAMETERS: dict[str, ParameterSpec] = {
     **observer_parameters("paper"),
     "wp": ParameterSpec(20.0, size=N_POSITION, positive=True, doc="offsets ℘ of x, y, z"),
 }
-# The order of the digest's table (also the order listed in error messages).
+# The order of docs/paper.md §3 (also the order listed in error messages).
 _ORDER = (
     "k1 k2 k3 tau_b gamma_d gamma_max Gamma_gamma delta_gamma Q Theta_P m P0 Nh Gamma_s "
     "Gamma_f delta_s delta_f S_radius F_radius o lambda1 wp observer_init nn_tau_input"
@@ -115,7 +116,7 @@ class PPCNNController:
     Parameters
     ----------
     **params
-        Any of :data:`PARAMETERS` (names as in the digest's table; 6-vectors for per-axis
+        Any of :data:`PARAMETERS` (names as in docs/controllers.md; 6-vectors for per-axis
         gains, scalars broadcast; ``wp`` has 3 values for x, y, z). Unknown names or wrong
         shapes raise :class:`~controllers.base.ControllerParameterError`.
 

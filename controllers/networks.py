@@ -1,6 +1,6 @@
 """Three-layer sigmoid network with projection-type adaptive laws, eqs. (26), (28)-(29).
 
-Structure (digest §8.2)::
+Structure (docs/paper.md §3 item 8, P8)::
 
     x_hat = [1, x_1 .. x_Ni]                   in R^(Ni+1)  (bias first)
     s     = F_hat^T x_hat                      in R^Nh      F_hat (Ni+1, Nh)
@@ -18,7 +18,7 @@ Weight laws (eqs. 28-29) with the error signal ``z`` (here ``z2_hat``)::
     xi_f = Gamma_f x_hat z^T S_hat^T sigma' - delta_f Gamma_f F_hat
     W_hat' = Proj_W(xi)
 
-``Proj`` is the projection onto the Frobenius ball ``||W||_F <= r`` (digest §8.5; the gains
+``Proj`` is the projection onto the Frobenius ball ``||W||_F <= r`` (docs/paper.md, P10; the gains
 are scalar multiples of I, so the projection reduces to removing the outward normal
 component on the boundary), followed by the discrete-time safeguard: after the Euler step,
 ``W <- r W / ||W||_F`` if the step left the ball.
@@ -256,12 +256,12 @@ class SigmoidNetwork:
 N_INPUTS = 30
 #: What the tau slot of the NN input holds: the previous unsaturated command (default,
 #: the paper's tau), the previous applied (saturated) command, or zeros ("without
-#: saturation compensation", digest §11.4).
+#: saturation compensation", docs/paper.md, P18).
 NN_TAU_INPUTS = ("command", "applied", "none")
 
 
 def network_parameters() -> dict[str, ParameterSpec]:
-    """Parameter declarations of the NN shared by ``ppc_nn`` and ``nppofc`` (digest §8)."""
+    """Parameter declarations of the NN shared by ``ppc_nn`` and ``nppofc`` (docs/paper.md §3 item 8)."""
     return {
         "Nh": ParameterSpec(5, integer=True, positive=True, doc="hidden units Nh"),
         "Gamma_s": ParameterSpec(1.5, positive=True, doc="S_hat adaptation gain, eq. (28)"),
@@ -277,7 +277,7 @@ def network_parameters() -> dict[str, ParameterSpec]:
 
 
 class TauInput:
-    """The thrust entry of the network input: the previous step's command (digest §8.2).
+    """The thrust entry of the network input: the previous step's command (docs/paper.md, P9).
 
     ``mode`` is ``"command"`` (the unsaturated ``tau_{k-1}``, as printed), ``"applied"``
     (the saturated ``sat(l tau_{k-1})`` the vehicle received) or ``"none"`` (always zero:

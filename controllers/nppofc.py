@@ -1,6 +1,6 @@
 """NPPOFC: the paper's non-prescribed-performance output-feedback comparator (§4.2).
 
-Digest §9 ("inspired by Tee & Ge 2006 and Peng et al. 2013"), registered as ``nppofc``::
+docs/paper.md §4 and P19 ("inspired by Tee & Ge 2006 and Peng et al. 2013"), registered as ``nppofc``::
 
     z1     = e1 = q - q_d                                   (no transformation, zeta = I)
     z_d    = J(q)^-1 (-K1 z1 + q_d')

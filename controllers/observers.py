@@ -7,7 +7,7 @@ Per measured channel (six independent copies, one per pose component)::
     nu_hat  = J(q)^-1 rho2 / o                      # eq. (10): rho2/o -> q'
 
 so ``rho1 -> q`` and ``rho2 / o -> q'`` (NED pose rates, m/s and rad/s). The observer is
-discretised by an exact zero-order hold on the measurement (digest §5)::
+discretised by an exact zero-order hold on the measurement (docs/paper.md §3 item 4, P24)::
 
     [rho1; rho2]_{k+1} = Phi [rho1; rho2]_k + Gamma q_k,
     Phi = expm(A dt),  Gamma = A^-1 (Phi - I) B,

@@ -1,6 +1,6 @@
 """Prescribed performance: envelope (eq. 2), error transformation (eqs. 3-6).
 
-Per DOF ``i`` (digest §4), with ``e1 = q - q_d`` (NED, m or rad)::
+Per DOF ``i`` (docs/paper.md §3 items 1-3), with ``e1 = q - q_d`` (NED, m or rad)::
 
     eta_i(t)   = (eta0_i - eta_inf_i) exp(-a_i t) + eta_inf_i              # performance fn
     -alpha_i eta_i(t) < e1_i(t) < beta_i eta_i(t)                          # eq. (2)
@@ -15,7 +15,7 @@ with the offsets ``v_i = 0.5 ln(wp_i / (alpha_i + beta_i - wp_i))`` for x, y, z 
 the paper's ℘) and ``v_i = 0.5 ln(alpha_i / beta_i)`` for the angles, so that
 ``Y(0) = wp - alpha`` for positions and ``Y(0) = 0`` for angles (property C4).
 
-Domain guard (digest §4.4, project decision): when ``e_bar_i`` leaves ``(-alpha_i, beta_i)``
+Domain guard (docs/paper.md, P12): when ``e_bar_i`` leaves ``(-alpha_i, beta_i)``
 (the transform is undefined there), it is clipped to ``[-alpha_i (1 - KAPPA),
 beta_i (1 - KAPPA)]`` before ``eps`` and ``zeta`` are computed, and a violation flag is
 raised for that DOF. Values strictly inside the band are never modified. Nothing here

@@ -2,10 +2,10 @@
   The AUV of Elhaki & Shojaei (2020), Section 4, as an MJCF vehicle.
 
   Frames: the MuJoCo world IS the NED frame (x north, y east, z down) and the body frame is
-  FRD, so poses need no conversion (DESIGN §3). Gravity is off: the paper's restoring vector
+  FRD, so poses need no conversion (docs/physics.md). Gravity is off: the paper's restoring vector
   g(q) is applied by auv_mj.hydrodynamics from the coefficients below.
 
-  Inertia (DESIGN §4): the rigid body carries mass 17.5 kg (the sway entry of the total M,
+  Inertia (docs/physics.md): the rigid body carries mass 17.5 kg (the sway entry of the total M,
   the smallest translational mass) and the full rotational inertia diag(22.5, 22.5, 15).
   The translational added mass M_A = diag(7.5, 0, 12.5) is split in two exact parts:
     * MuJoCo's ellipsoid fluid model applies its velocity terms (Kirchhoff/Munk); its

@@ -1,9 +1,9 @@
 # Elhaki & Shojaei (2020), Section 4.1, noisy measurement case (Fig. 12): paper_nominal
 # plus zero-mean Gaussian noise of std 0.01 on all six measured pose components (m, rad).
-# Choices (the paper is silent; digest §11 S2 and §14 #16): the noise is sampled at
+# Choices (the paper is silent; docs/paper.md, P16): the noise is sampled at
 # 100 Hz (every 0.01 s) and held in between, seeded by simulation.seed; only the
 # measurement is noisy, the true state is not.
-# Known incompatibility (digest §11.2): std 0.01 exceeds the steady angle half-bands
+# Known incompatibility (docs/paper.md, D4): std 0.01 exceeds the steady angle half-bands
 # (0.006 rad), so the measured errors leave the prescribed envelope; the controller's
 # guard keeps it running, and the run must finish with an honest status.
 # Otherwise as paper_nominal.yaml (helix reference, T_f = 60 s, k3 = 1.1, tau_b = 0.01 s).
@@ -32,7 +32,7 @@ disturbances:
       - {amplitude: 1.0, frequency: 0.5}                # T_d = 1
 sensors:
   pose_noise_std: 0.01   # all six pose components (m, rad), zero-mean Gaussian
-  rate: 100.0            # Hz: a new sample every 0.01 s, held in between (digest §11 S2)
+  rate: 100.0            # Hz: a new sample every 0.01 s, held in between (docs/paper.md, P16)
 performance:
   eta0: [1, 1, 1, 1, 1, 2]
   eta_inf: [0.002, 0.002, 0.002, 0.02, 0.02, 0.02]

@@ -1,12 +1,12 @@
 # Elhaki & Shojaei (2020), Section 4, saturation test (Fig. 19): the proposed controller
 # with saturation compensation (tau in the NN input, as designed) against the same
-# controller without it (nn_tau_input: none, the NN cannot model d_tau(tau); digest §11.4
+# controller without it (nn_tau_input: none, the NN cannot model d_tau(tau); docs/paper.md, P18
 # and §14 #18). q(0) = [-10, 10, 10, 0, 0, 45 deg]; otherwise as paper_nominal.yaml.
-# Deviations (digest §11.4):
+# Deviations (docs/paper.md, P17):
 # - Assumption 4 fails at t = 0 as printed: e_x(0) = -10 - 1 = -11 < -alpha_x eta_x(0) = -10,
 #   so the transformed error is undefined. eta0 for x is widened to 1.2 (lower bound -12),
 #   the smallest change that makes it defined. Other DOFs keep the paper's envelope.
-# - S_radius = 10 (projection radius of S_hat) for both controllers, as the digest allows
+# - S_radius = 10 (projection radius of S_hat) for both controllers (docs/paper.md, P10)
 #   for this scenario; it tames the post-peaking NN kick.
 # The compensated run stays inside its envelopes only just; the uncompensated one is
 # expected to leave them and may diverge: report the margins, do not hide it.

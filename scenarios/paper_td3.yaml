@@ -1,7 +1,7 @@
 # Elhaki & Shojaei (2020), Section 4.2, high-disturbance case: paper_nominal with the
 # amplitude of the 0.5 rad/s wave of the dynamic disturbance (T_d) raised from 1 to 3.
 # Otherwise as paper_nominal.yaml (helix reference of the project decisions instead of the
-# unprinted q_d(t), T_f = 60 s, k3 = 1.1, tau_b = 0.01 s; digest "Project decisions").
+# unprinted q_d(t), T_f = 60 s, k3 = 1.1, tau_b = 0.01 s; docs/paper.md, P1, P4, P5, P15).
 name: paper_td3
 description: Elhaki & Shojaei (2020), Section 4.2 - high disturbance, T_d = 3
 vehicle:

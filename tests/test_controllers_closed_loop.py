@@ -1,6 +1,6 @@
 """Each controller closed around an independent numpy model of the paper's vehicle (eq. 1).
 
-The plant is written here from the paper digest §2 (it shares no code with
+The plant is written here from the paper's eq. (1) (docs/paper.md §2) (it shares no code with
 ``controllers``): ``q' = J(q) nu``, ``M nu' = -C(nu) nu - D nu - g(q) + sat(tau)``, with the
 printed (destabilising) restoring sign, no disturbances, RK4 at dt = 1 ms, the command
 held over each step.
@@ -43,7 +43,7 @@ def plant_jacobian(q: np.ndarray) -> np.ndarray:
 
 
 def coriolis(nu: np.ndarray) -> np.ndarray:
-    """C(nu) of digest §2.3 (skew-symmetric)."""
+    """C(nu) of the paper's Section 4 (skew-symmetric)."""
     u, v, w, p, qr, r = nu
     c1 = np.array([[0, 30 * w, -17.5 * v], [-30 * w, 0, 25 * u], [17.5 * v, -25 * u, 0]])
     c2 = np.array([[0, 15 * r, -22.5 * qr], [-15 * r, 0, 22.5 * p], [22.5 * qr, -22.5 * p, 0]])

@@ -28,7 +28,7 @@ PAPER = {
 
 
 class LiteralTable1:
-    """The proposed controller written out directly from Table 1 and the digest."""
+    """The proposed controller written out directly from Table 1 and docs/paper.md §3."""
 
     def __init__(self, spec: PerformanceSpec, tau_input: str = "command"):
         self.spec, self.p, self.tau_input = spec, PAPER, tau_input

@@ -24,7 +24,7 @@ def reference_forward(S, F, x):
 
 
 def reference_update(S, F, x, z, dt, gs=1.5, gf=1.0, ds=0.6, df=0.7, rs=100.0, rf=10.0):
-    """Eqs. (28)-(29), digest §8.5 projection and post-step rescale, written literally."""
+    """Eqs. (28)-(29), the projection and post-step rescale of docs/paper.md, P10, written literally."""
     _, _, sigma, dsigma = reference_forward(S, F, x)
     xi_s = gs * np.outer(sigma - dsigma @ F.T @ x, z) - ds * gs * S
     xi_f = gf * np.outer(x, z) @ S.T @ dsigma - df * gf * F

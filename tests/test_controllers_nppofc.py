@@ -1,4 +1,4 @@
-"""nppofc against a literal transcription of digest §9.
+"""nppofc against a literal transcription of its law (docs/paper.md §4).
 
 400 steps of the paper start, during which ||S_hat||_F reaches its radius (step ~350), so
 the projection and the post-step rescale are exercised too.

@@ -23,7 +23,7 @@ def taylor_expm(a: np.ndarray, terms: int = 60) -> np.ndarray:
     return out
 
 
-def test_zoh_matrices_equal_the_digests_printed_values_at_1_ms():
+def test_zoh_matrices_equal_the_closed_form_values_at_1_ms():
     phi, gamma = zoh_matrices(0.02, 4.0, 1e-3)
     np.testing.assert_allclose(
         phi, [[0.99882957, 0.04529844], [-0.04529844, 0.81763579]], atol=5e-9

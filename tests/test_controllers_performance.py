@@ -83,8 +83,9 @@ def test_zeta_matches_a_finite_difference_of_the_transformed_error(fr, t):
     np.testing.assert_allclose(zeta(e1 / eta, eta, SPEC.alpha, SPEC.beta), fd, rtol=1e-5)
 
 
-def test_initial_values_match_the_digest_for_the_paper_start():
-    """Digest §4.3: eps(0) and zeta(0) for q(0) = [10, 10, 10, 0, 0, pi/4], q_d(0) = [1, 1, -2, 0...]."""
+def test_initial_values_match_the_closed_form_for_the_paper_start():
+    """eps(0) and zeta(0) for q(0) = [10, 10, 10, 0, 0, pi/4], q_d(0) = [1, 1, -2, 0, 0, 0],
+    worked out by hand from eqs. (2)-(6) (docs/paper.md §3)."""
     e1 = np.array([9.0, 9.0, 12.0, 0.0, 0.0, np.pi / 4])
     eps, z, _, violated = transformed_error(SPEC, WP, 0.0, e1)
     np.testing.assert_allclose(eps, [-0.1168, -0.1168, 0.3031, 0, 0, 1.0593], atol=1e-4)

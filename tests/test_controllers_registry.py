@@ -55,7 +55,7 @@ def test_unknown_parameter_name_raises_naming_it_and_listing_the_valid_ones(name
         assert param in msg
 
 
-def test_ppc_nn_accepts_exactly_the_digest_parameter_names():
+def test_ppc_nn_accepts_exactly_the_documented_parameter_names():
     from controllers.elhaki2020 import PARAMETERS
 
     names = (

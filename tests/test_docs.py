@@ -74,7 +74,7 @@ def test_docgen_check_mode_agrees():
 #: What may not appear in the repository: the developers' private paper notes, paths outside
 #: the repository, absolute paths of a developer's machine.
 FORBIDDEN = [
-    (re.compile(r"digest[ §(,.\"]", re.I), "a mention of a paper digest"),
+    (re.compile(r"(?<!hex)digest(?!\()", re.I), "a mention of a paper digest"),
     (re.compile(r"\.\./shared"), "a path outside the repository"),
     (re.compile(r"/work/|/root/|/home/\w+"), "an absolute path of a developer's machine"),
     (re.compile(r"DESIGN(\.md| §)"), "a reference to a design document outside the repository"),
@@ -96,8 +96,6 @@ def test_nothing_refers_outside_the_repository():
         if path.resolve() == this:
             continue
         for n, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
-            if "hexdigest" in line or "digest_size" in line:
-                continue  # hashing, not the paper
             for pattern, what in FORBIDDEN:
                 if pattern.search(line):
                     problems.append(f"{path.relative_to(ROOT)}:{n}: {what}: {line.strip()[:90]}")

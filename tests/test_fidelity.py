@@ -1,4 +1,4 @@
-"""The fidelity contract (DESIGN §4): the MuJoCo plant matches an independent RK4 of eq. (1).
+"""The fidelity contract (docs/physics.md): the MuJoCo plant matches an independent RK4 of eq. (1).
 
 Both are driven open loop by the same sinusoidal thrust on all six axes (below saturation)
 and the same δ(t), Δ(t) for 20 s. ``python bench/fidelity.py`` prints the same figures.

@@ -38,7 +38,7 @@ def test_envelope_bounds_match_eq_2_of_the_paper():
     assert lower.shape == upper.shape == (3, 6)
     np.testing.assert_allclose(lower[0], -spec.alpha * spec.eta0)
     np.testing.assert_allclose(upper[0], spec.beta * spec.eta0)
-    # digest §4.1: position band at t = 30 s is (-0.045, 0.067) m, (-0.02, 0.03) at the end
+    # the envelope of Section 4: position band at t = 30 s is (-0.045, 0.067) m, (-0.02, 0.03) at the end
     eta30 = (1 - 0.002) * math.exp(-6.0) + 0.002
     np.testing.assert_allclose(lower[1, :3], -10 * eta30)
     np.testing.assert_allclose(upper[1, :3], 15 * eta30)

@@ -85,8 +85,9 @@ def test_vehicle_reference_velocity_is_J_times_nu() -> None:
         np.testing.assert_allclose(dq[k], jacobian(q[k]) @ ref.nu_d[k], atol=1e-12)
 
 
-# Digest §3 table (physical restoring sign, RK4 at 1 ms).
-DIGEST_TABLE = {
+# The virtual reference vehicle of docs/paper.md, P2 (physical restoring sign, RK4 at 1 ms),
+# tabulated by an independent RK4 written when the paper was first reproduced.
+FIRST_REPRODUCTION_TABLE = {
     10: [3.110, 1.878, -2.530, 0.223, 0.339, 0.962],
     20: [3.517, 4.267, -3.327, 0.436, 0.251, 2.017],
     40: [-0.642, 4.700, -4.382, 0.574, 0.160, 4.273],
@@ -94,11 +95,11 @@ DIGEST_TABLE = {
 }
 
 
-def test_vehicle_reference_reproduces_the_digest_table() -> None:
+def test_vehicle_reference_reproduces_the_first_reproduction_table() -> None:
     ref = build_reference({"type": "vehicle", "input": [8, 0, 0, 0, 2, 2]})
     q, _, _ = ref.tabulate(np.arange(60_001) * DT)
     np.testing.assert_allclose(q[0], [1, 1, -2, 0, 0, 0])
-    for t_s, expected in DIGEST_TABLE.items():
+    for t_s, expected in FIRST_REPRODUCTION_TABLE.items():
         np.testing.assert_allclose(q[t_s * 1000], expected, atol=2e-3, err_msg=f"t = {t_s}")
     # angles are never wrapped: psi_d keeps growing past 2 pi
     assert q[-1, 5] > 2 * math.pi
@@ -107,7 +108,7 @@ def test_vehicle_reference_reproduces_the_digest_table() -> None:
 
 
 def test_vehicle_reference_with_the_printed_restoring_sign_capsizes() -> None:
-    # why the reference vehicle defaults to restoring = [-1, -5] (digest §2.4)
+    # why the reference vehicle defaults to restoring = [-1, -5] (docs/paper.md, P3)
     printed = VehicleReference(restoring=[1, 5])
     q, _, _ = printed.tabulate(np.arange(60_001) * DT)
     assert np.abs(q[:, 3]).max() > 1.5

@@ -101,7 +101,7 @@ def test_write_table_picks_the_format_from_the_suffix(summary, tmp_path):
     assert write_table(tmp_path / "t.csv", summary).read_text().startswith("scenario,")
 
 
-def test_paper_tables_are_copied_from_the_digest():
+def test_paper_tables_are_copied_from_the_paper():
     assert set(PAPER_TABLE_2) == set(PAPER_TABLE_3) == set(DOF_NAMES)
     assert PAPER_TABLE_2["x"]["rms"] == 22.91 and PAPER_TABLE_2["phi"]["e_f"] == 2.845e-4
     assert PAPER_TABLE_3["psi"]["e_f"] == 0.0847

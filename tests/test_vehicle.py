@@ -60,7 +60,7 @@ def test_quaternion_euler_round_trip():
 
 # --- C(ν) -------------------------------------------------------------------------------
 def printed_c(nu):
-    """The paper's printed C1, C2 (Section 4), typed from the digest §2.3."""
+    """The paper's printed C1, C2 (Section 4), typed from the paper (docs/paper.md §2)."""
     u, v, w, p, q, r = nu
     c1 = np.array([[0, 30 * w, -17.5 * v], [-30 * w, 0, 25 * u], [17.5 * v, -25 * u, 0]])
     c2 = np.array([[0, 15 * r, -22.5 * q], [-15 * r, 0, 22.5 * p], [22.5 * q, -22.5 * p, 0]])
