@@ -10,7 +10,7 @@
 # Deviations / choices (paper/DIGEST.md "Project decisions"):
 # - the paper never prints q_d(t); the reference is the project's analytic helix, which
 #   meets the printed q_d(0) = [1, 1, -2, 0, 0, 0] exactly (the virtual-vehicle
-#   reconstruction of digest §3 is in paper_nominal_virtual_reference.yaml);
+#   reconstruction of docs/paper.md, P2 is in paper_nominal_virtual_reference.yaml);
 # - T_f = 60 s; k3 = 1.1 and tau_b = 0.01 s (not printed).
 name: paper_current
 description: The paper's nominal helix in a 0.2 m/s constant cross-current, PPC-NN vs NPPOFC vs PID
