@@ -7,7 +7,7 @@
 # Reproduces: q(0) = [10, 10, 10, 0, 0, 45 deg], nu(0) = 0, the paper's plant with its
 # printed restoring sign (vehicle elhaki2020), disturbances of Section 4 with T_d = 1, no
 # measurement noise, actuator limits +-80, the paper's prescribed envelope, dt = 1 ms.
-# Deviations / choices (paper/DIGEST.md "Project decisions"):
+# Deviations / choices (docs/paper.md, P1-P27):
 # - the paper never prints q_d(t); the reference is the project's analytic helix, which
 #   meets the printed q_d(0) = [1, 1, -2, 0, 0, 0] exactly (the virtual-vehicle
 #   reconstruction of docs/paper.md, P2 is in paper_nominal_virtual_reference.yaml);
