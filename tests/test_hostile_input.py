@@ -393,6 +393,8 @@ def test_interrupt_inside_the_loop_keeps_the_rows_done(tmp_path, capsys, monkeyp
         return step(self, t, q_meas, ref)
 
     monkeypatch.setattr(PIDController, "step", interrupted_at_k_100)
+    # the compiled loop calls the compiled step, not step(): make it call this one
+    monkeypatch.setattr(PIDController, "compiled_step", lambda self: None)
     out = tmp_path / "out"
     status = main(["compare", str(QUICK), "--out", str(out), "--duration", "0.5", "--quiet"])
     assert status == EXIT_INTERRUPTED
