@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from auv_mj import sweep
+from auv_mj.backends import make_backend
 from auv_mj.metrics import to_jsonable
 from auv_mj.report import new_file_mode
 from auv_mj.scenario import Scenario, ScenarioError, load_scenario
@@ -206,8 +207,14 @@ def run_league(directory: str | Path, seeds: Sequence[int], *,
     for task, indices in planned:
         if indices:
             points = sweep.expand_points(task.seeds, [])
-            result = sweep.run_sweep(task.path, base_overrides, points, indices, jobs=jobs,
-                                     on_result=on_result)
+            run_jobs = sweep.plan_runs(task.path, base_overrides, points, indices)
+            backend = make_backend("process", jobs)
+            try:
+                result = sweep.run_sweep(
+                    run_jobs, backend,
+                    on_result=None if on_result is None else (lambda e, _cached: on_result(e)))
+            finally:
+                backend.close()
             task.runs = result.runs
         task.table = task_table(task.runs, task.labels, task.controller_names)
         league.tasks.append(task)

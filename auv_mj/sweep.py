@@ -56,7 +56,7 @@ SWEPT_METRICS = ("e_f", "rms", "rms_paper", "iae", "overshoot", "settling_time")
 #: Status of a run that produced no result (its worker raised, died or timed out).
 FAILED = "failed"
 #: Entry keys that differ between two executions of the same run (kept in the cache only).
-VOLATILE_KEYS = ("wall_time_s",)
+VOLATILE_KEYS = ("wall_time_s", "steps_per_second", "realtime_factor")
 #: Version of a run's identity; bump it when a change makes old cached results wrong.
 RUN_FORMAT = 1
 

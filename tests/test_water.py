@@ -178,7 +178,10 @@ def test_same_seed_same_water_and_independent_of_the_noise_stream():
     assert np.abs(a["q_meas"] - a["q"]).max() > 1e-3
 
 
-def test_no_water_is_bit_identical_to_the_still_water_plant():
+def test_no_water_is_bit_identical_to_the_still_water_plant(monkeypatch):
+    # moving water runs the Python loop (the compiled one covers still water only), so the
+    # bit-for-bit comparison is of the Python loop with and without the water path
+    monkeypatch.setenv("AUV_MJ_NO_JIT", "1")
     sc = load_scenario(ROOT / "scenarios/paper_nominal.yaml", ["simulation.duration=0.3"])
     out = run(sc)
     plant = Plant(Vehicle(resolve_model("elhaki2020")), Environment.paper(td=1.0), dt=1e-3)
