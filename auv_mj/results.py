@@ -99,7 +99,7 @@ class RunArrays:
     @classmethod
     def allocate_table(
         cls, steps: int, telemetry_shapes: dict[str, tuple[int, ...]] | None = None,
-        with_nu_hat: bool = False, n_thrusters: int = 6,
+        with_nu_hat: bool = False, n_thrusters: int = 6, thrusters_in_table: bool = False,
     ) -> tuple[RunArrays, np.ndarray]:
         """Like :meth:`allocate`, but the per-step columns are views of one NaN table.
 
@@ -107,18 +107,23 @@ class RunArrays:
         ``q_meas`` 12-17, ``tau_cmd`` 18-23, ``u_applied`` 24-29, then ``nu_hat`` (if any)
         and the telemetry in the order of ``telemetry_shapes``, each flattened; a compiled
         loop writes one row per step in one call (:func:`auv_mj._kernels.loop_end_record`).
+        With ``thrusters_in_table`` the last ``2 n_thrusters`` columns are ``thrust_cmd`` and
+        ``thrust_applied`` (placed thrusters, :func:`auv_mj._vehicle_kernels.loop_end_record`).
         """
         shapes = dict(telemetry_shapes or {})
         sizes = [int(np.prod(s, dtype=np.int64)) for s in shapes.values()]
         width = 30 + (6 if with_nu_hat else 0) + sum(sizes)
-        table = np.full((steps, width), np.nan)
+        n_th = n_thrusters if thrusters_in_table else 0
+        table = np.full((steps, width + 2 * n_th), np.nan)
         arrays = cls(
             t=np.full(steps, np.nan), q=table[:, 0:6], nu=table[:, 6:12],
             q_meas=table[:, 12:18], q_ref=np.full((steps, 6), np.nan),
             tau_cmd=table[:, 18:24], u_applied=table[:, 24:30],
             lower=np.full((steps, 6), np.nan), upper=np.full((steps, 6), np.nan),
-            thrust_cmd=np.full((steps, n_thrusters), np.nan),
-            thrust_applied=np.full((steps, n_thrusters), np.nan))
+            thrust_cmd=(table[:, width:width + n_th] if n_th
+                        else np.full((steps, n_thrusters), np.nan)),
+            thrust_applied=(table[:, width + n_th:] if n_th
+                            else np.full((steps, n_thrusters), np.nan)))
         col = 30
         if with_nu_hat:
             arrays.nu_hat = table[:, 30:36]

@@ -28,7 +28,7 @@ from collections.abc import Callable, Sequence
 import mujoco
 import numpy as np
 
-from auv_mj import _kernels
+from auv_mj import _kernels, _vehicle_kernels
 from auv_mj.assembly import PreparedRun, make_task, prepare
 from auv_mj.metrics import envelope_bounds
 from auv_mj.recording import Recording
@@ -70,7 +70,8 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     if compiled:
         arrays, table = RunArrays.allocate_table(
             n_steps, {k: np.shape(v) for k, v in tel.items()},
-            with_nu_hat=nu_hat_src is not None, n_thrusters=plant.thrusters.n)
+            with_nu_hat=nu_hat_src is not None, n_thrusters=plant.thrusters.n,
+            thrusters_in_table=plant.allocator is not None)
     else:
         arrays = RunArrays.allocate(n_steps, {k: np.shape(v) for k, v in tel.items()},
                                     with_nu_hat=nu_hat_src is not None,
@@ -210,6 +211,10 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     mj, mix, pv, noise, tel_src, tel_idx = lk.mj, lk.mix, lk.pv, lk.noise, lk.tel_src, lk.tel_idx
     warnings = lk.warnings
     begin_observe, end_record = _kernels.loop_begin_observe, _kernels.loop_end_record
+    if lk.vehicle_terms:  # fluid-model vehicle terms, placed thrusters and their rows
+        begin_observe = _vehicle_kernels.loop_begin_observe
+        end_record = _vehicle_kernels.loop_end_record
+    command = _vehicle_kernels.command_thrusters if lk.allocation else None
     step1, step2, factor_m = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_factorM
     tau, ctrl_in, qm, copies = lk.tau, lk.ctrl, lk.q_meas, lk.copies
     compiled_step = getattr(ctrl, "compiled_step", None)
@@ -230,7 +235,10 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                 if not finite:
                     bad_command = f"non-finite command at t = {k * dt:.4f} s"
                     break
-                ctrl_in[:] = tau
+                if command is None:
+                    ctrl_in[:] = tau
+                else:  # allocated into d.ctrl (when tau changed, as Plant._command_thrusters)
+                    command(mj, mix, pv)
             step2(m, d)
             end_record(mj, mix, pv, table, k, tel_src, tel_idx)  # drift, row k
             if copies:

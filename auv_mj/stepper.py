@@ -1,11 +1,14 @@
 """Compiled stepping: a :class:`~auv_mj.plant.Plant` and the loop's per-step bookkeeping
-handed to the kernels of :mod:`auv_mj._kernels`, one compiled call per step part.
+handed to the kernels of :mod:`auv_mj._kernels`, one compiled call per step part; a
+vehicle with placed thrusters or fluid-model terms (the BlueROV2s) gets those of
+:mod:`auv_mj._vehicle_kernels` instead (same arguments, plus the allocation per command).
 
 Only a configuration whose every term has a kernel is compiled: the plant, its
 hydrodynamics and its environment must be exactly the known classes holding exactly the
-known attributes (:func:`unsupported_reason`). Anything else (a new plant term, a thruster
-model, a water current...) makes the plant and the loop run their Python code, which is
-the reference, until the kernels learn the new term. ``AUV_MJ_NO_JIT=1`` does the same.
+known attributes (:func:`unsupported_reason`). Anything else (a new plant term, a water
+current, an allocation too large to tabulate...) makes the plant and the loop run their
+Python code, which is the reference, until the kernels learn the new term.
+``AUV_MJ_NO_JIT=1`` does the same.
 
 MjData's arrays are reached through one float64 view over the span of MjData's buffer
 that holds them (MuJoCo allocates them in one block that never moves for the life of the
@@ -20,6 +23,7 @@ import mujoco
 import numpy as np
 
 from auv_mj import _kernels as K
+from auv_mj import _vehicle_kernels as V
 from auv_mj.environment import Environment, KinematicDisturbance, WrenchDisturbance
 from auv_mj.hydrodynamics import Hydrodynamics
 
@@ -27,13 +31,13 @@ from auv_mj.hydrodynamics import Hydrodynamics
 _PLANT_ATTRS = frozenset((
     "vehicle", "model", "data", "dt", "environment", "hydro", "_noise_std", "_streams",
     "_hold", "_dq", "_mat", "_bid", "_truth_prev", "t", "pose_sensor", "kernels",
-    # the thruster layout, covered when it is the identity (B = I: d.ctrl = tau)
+    # the thruster layout: B = I (d.ctrl = tau) or placed thrusters (auv_mj._vehicle_kernels)
     "thrusters", "allocator", "_inv_gain", "_last_tau", "thrust_command",
     # moving water (auv_mj.water), covered when absent
     "water", "water_velocity"))
 _HYDRO_ATTRS = frozenset(("ma", "damping", "h_a", "h_b", "h_c", "c1", "c2", "body_id",
                           "_m_adr", "_m_slice",
-                          # fluid-model vehicle terms, covered when all inactive
+                          # fluid-model vehicle terms (auv_mj._vehicle_kernels)
                           "ia", "_has_ia", "quadratic", "_has_quadratic", "buoyancy",
                           "_f_buoy_world", "cb", "_rot_adr"))
 #: The span of MjData may not exceed this many bytes (a sanity bound, not a limit in use).
@@ -48,13 +52,13 @@ def unsupported_reason(plant) -> str | None:
         return "AUV_MJ_NO_JIT is set"
     if type(plant) is not Plant or not set(vars(plant)) <= _PLANT_ATTRS:
         return "the plant has terms the kernels do not cover"
-    if getattr(plant, "allocator", None) is not None:
-        return "placed thrusters (allocation) are not compiled"
+    alloc = getattr(plant, "allocator", None)
+    if alloc is not None and not alloc.compiled:
+        return "the thrust allocation has more thrusters than the compiled solver tabulates"
     if getattr(plant, "water", None) is not None:
         return "moving water is not compiled"
     h = plant.hydro
-    if (type(h) is not Hydrodynamics or not set(vars(h)) <= _HYDRO_ATTRS or h._m_slice is None
-            or getattr(h, "fluid_vehicle_terms", False)):
+    if type(h) is not Hydrodynamics or not set(vars(h)) <= _HYDRO_ATTRS or h._m_slice is None:
         return "the hydrodynamics have terms the kernels do not cover"
     env = plant.environment
     if (type(env) is not Environment
@@ -92,7 +96,7 @@ class PlantKernels:
         views = [d.qpos, d.qvel, d.xmat[v.body_id], d.M[h._m_slice], d.qfrc_applied,
                  d.sensordata[v.pos_sensor_adr:v.pos_sensor_adr + 3],
                  d.sensordata[v.quat_sensor_adr:v.quat_sensor_adr + 4], d.actuator_force]
-        self.mj, self.mix = _mjdata_span(d, views)
+        self.mj, self.mix = _mjdata_span(d, views + V.extra_views(d))
         dyn = env.dynamic
         waves = dyn.waves if dyn is not None else ()
         pv = self.pv = np.zeros(K.PV_SIZE + 3 * len(waves))
@@ -108,6 +112,15 @@ class PlantKernels:
             pv[K.PV_DYN], pv[K.PV_COULOMB], pv[K.PV_NWAVES] = 1.0, dyn.coulomb, len(waves)
             for j, wave in enumerate(waves):
                 pv[K.PV_WAVES + 3 * j:K.PV_WAVES + 3 * j + 3] = wave
+        #: the plant has fluid-vehicle terms or placed thrusters: auv_mj._vehicle_kernels,
+        #: whose block follows the waves in pv
+        self.vehicle_terms = plant.allocator is not None or h.fluid_vehicle_terms
+        self.allocation = plant.allocator is not None
+        self.vb: np.ndarray | None = None
+        if self.vehicle_terms:
+            self.pv = pv = np.concatenate([pv, V.vehicle_block(plant, self.mix)])
+            self.vb = pv[len(pv) - V.block_size(plant.allocator.n if self.allocation else 0):]
+        self.plant = plant
         self.ctrl = d.ctrl
         self._thrust_command = getattr(plant, "thrust_command", None)
         self._gain = plant.thrusters.gain if hasattr(plant, "thrusters") else 1.0
@@ -127,14 +140,23 @@ class PlantKernels:
         m, d = self.model, self.data
         mujoco.mj_step1(m, d)
         self.pv[K.PV_T] = t
-        K.plant_begin(self.mj, self.mix, self.pv)
+        if self.vehicle_terms:
+            V.fluid_begin(self.mj, self.mix, self.pv)
+        else:
+            K.plant_begin(self.mj, self.mix, self.pv)
         mujoco.mj_factorM(m, d)
 
     def end_step(self, tau: np.ndarray, t: float) -> None:
-        """``d.ctrl = tau``, ``mj_step2``, the drift at time ``t``."""
-        self.ctrl[:] = tau
-        if self._thrust_command is not None:  # as Plant.end_step for B = I
-            np.multiply(self.ctrl, self._gain, out=self._thrust_command)
+        """``d.ctrl = tau`` (placed thrusters: its allocation), ``mj_step2``, the drift
+        at time ``t``."""
+        if self.allocation:
+            self.pv[K.PV_TAU:K.PV_TAU + 6] = tau[:6]  # (the Python allocator reads 6 too)
+            if V.command_thrusters(self.mj, self.mix, self.pv) >= 0:
+                V.sync_plant(self.plant, self.vb)  # allocated: as Plant._command_thrusters
+        else:
+            self.ctrl[:] = tau
+            if self._thrust_command is not None:  # as Plant.end_step for B = I
+                np.multiply(self.ctrl, self._gain, out=self._thrust_command)
         mujoco.mj_step2(self.model, self.data)
         self.pv[K.PV_T] = t
         K.plant_end(self.mj, self.mix, self.pv)
@@ -185,6 +207,11 @@ class LoopKernels:
         self.mj, self.mix, self.pv = pk.mj, pk.mix, pk.pv
         self.table = table
         pv = self.pv
+        self.vehicle_terms, self.allocation = pk.vehicle_terms, pk.allocation
+        if pk.allocation:  # thrust_cmd and thrust_applied: the table's last 2 N columns
+            n = int(pk.vb[V.VB_N])
+            pk.vb[V.VB_COL_TC], pk.vb[V.VB_COL_TA] = table.shape[1] - 2 * n, table.shape[1] - n
+        self.vb = pk.vb if pk.vehicle_terms else None
         pv[K.PV_T] = t
         pv[K.PV_TRUTH_PREV:K.PV_TRUTH_PREV + 3] = truth_angles
         pv[K.PV_SENS_PREV:K.PV_SENS_PREV + 3] = sensor_angles
@@ -226,7 +253,9 @@ class LoopKernels:
         """Hand the state back to the plant's Python code (time, unwrapping of the truth
         and of the sensor), so that it can go on stepping from here."""
         pv = self.pv
-        if getattr(plant, "thrust_command", None) is not None:
+        if self.allocation:
+            V.sync_plant(plant, self.vb)
+        elif getattr(plant, "thrust_command", None) is not None:
             np.multiply(self.ctrl, plant.thrusters.gain, out=plant.thrust_command)
         plant.t = float(pv[K.PV_T])
         plant._truth_prev = pv[K.PV_TRUTH_PREV:K.PV_TRUTH_PREV + 3].tolist()
