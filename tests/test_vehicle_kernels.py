@@ -1,0 +1,181 @@
+"""The compiled terms of the thruster / fluid-model vehicles (auv_mj._vehicle_kernels)
+against the Python plant and loop they mirror, on both BlueROV2s."""
+
+from __future__ import annotations
+
+import pathlib
+
+import mujoco
+import numpy as np
+import pytest
+
+from auv_mj import _kernels as K
+from auv_mj import _vehicle_kernels as V
+from auv_mj.environment import Environment
+from auv_mj.plant import Plant
+from auv_mj.scenario import load_scenario
+from auv_mj.simulation import prepare, simulate
+from auv_mj.stepper import unsupported_reason
+from auv_mj.vehicle import Vehicle, resolve_model
+
+pytestmark = pytest.mark.skipif(not K.enabled(), reason="AUV_MJ_NO_JIT is set")
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+VEHICLES = ("bluerov2", "bluerov2_heavy")
+
+
+def _twins(model: str, environment: Environment | None = None) -> tuple[Plant, Plant]:
+    """Two plants of ``model``: compiled, and the Python reference (kernels off)."""
+    a, b = (Plant(Vehicle(resolve_model(model)), environment, dt=1e-3) for _ in range(2))
+    assert unsupported_reason(a) is None and a.kernels is not None
+    b.kernels = None
+    return a, b
+
+
+def _random_state(rng, plants: tuple[Plant, ...]) -> float:
+    q = rng.normal(size=7)
+    q[3:] /= np.linalg.norm(q[3:])
+    qvel = rng.normal(size=6) * rng.choice([0.01, 0.3, 2.0])
+    t = float(rng.uniform(0, 60))
+    for p in plants:
+        p.data.qpos[:] = q
+        p.data.qvel[:] = qvel
+        p.t = t
+    return t
+
+
+def _close(x, y, rtol=1e-12):
+    scale = max(float(np.abs(y).max()), 1e-300)
+    np.testing.assert_allclose(x, y, rtol=0, atol=rtol * scale)
+
+
+@pytest.mark.parametrize("model", VEHICLES)
+@pytest.mark.parametrize("environment", [Environment(), Environment.paper(td=3.0)])
+def test_fluid_begin_equals_the_python_begin_step(model, environment):
+    """Added mass and inertia in d.M (and its factor), the custom wrench with quadratic
+    damping, buoyancy at cb and Delta in qfrc_applied, on random states: 1e-12."""
+    a, b = _twins(model, environment)
+    assert b.hydro.fluid_vehicle_terms and a.kernels.vehicle_terms
+    rng = np.random.default_rng(3)
+    rot = b.hydro._rot_adr
+    for _ in range(200):
+        t = _random_state(rng, (a, b))
+        a.kernels.begin_step(t)
+        b.begin_step()
+        for name in ("M", "qLD", "qfrc_applied"):
+            _close(getattr(a.data, name), getattr(b.data, name))
+    # the rotational added inertia is on d.M's diagonal (not folded into the body inertia)
+    ia = np.asarray(b.hydro.ia)
+    assert ia.min() > 0
+    rigid = mujoco.MjData(a.model)
+    rigid.qpos[:], rigid.qvel[:] = a.data.qpos, a.data.qvel
+    mujoco.mj_step1(a.model, rigid)
+    np.testing.assert_allclose(a.data.M[rot] - rigid.M[rot], ia, rtol=1e-12)
+
+
+@pytest.mark.parametrize("model", VEHICLES)
+def test_allocation_kernel_equals_plant_command_thrusters(model):
+    """A wandering command, often saturating, often held: the same d.ctrl, thrust command,
+    warm start and iteration count as Plant._command_thrusters, and nothing done on a
+    held command."""
+    a, b = _twins(model)
+    pv, vb = a.kernels.pv, a.kernels.vb
+    rng = np.random.default_rng(4)
+    tau = np.zeros(6)
+    saturated = 0
+    for i in range(600):
+        if i % 3:
+            tau = rng.normal(size=6) * rng.choice([2.0, 100.0])  # within or beyond reach
+        pv[K.PV_TAU:K.PV_TAU + 6] = tau
+        it = V.command_thrusters(a.kernels.mj, a.kernels.mix, pv)
+        held = b._last_tau == tau.tolist()
+        b._command_thrusters(tau)
+        assert (it == -1) is held
+        np.testing.assert_array_equal(a.data.ctrl, b.data.ctrl)
+        np.testing.assert_array_equal(V.vehicle_view(vb, V.VB_TCMD), b.thrust_command)
+        np.testing.assert_array_equal(V.vehicle_view(vb, V.VB_STATE), b.allocator._state)
+        assert int(vb[V.VB_ITER]) == b.allocator.iterations
+        saturated += b.allocator.saturated
+    assert 50 < saturated < 350  # both branches of the allocation are exercised
+    V.sync_plant(a, vb)
+    assert a._last_tau == b._last_tau
+    np.testing.assert_array_equal(a.allocator.f, b.allocator.f)
+    np.testing.assert_array_equal(a.thrust_command, b.thrust_command)
+
+
+@pytest.mark.parametrize("model", VEHICLES)
+def test_thrust_rows_are_b_times_the_applied_thrust(model):
+    a, _ = _twins(model)
+    rng = np.random.default_rng(5)
+    n = a.thrusters.n
+    u, tc, ta = np.zeros(6), np.zeros(n), np.zeros(n)
+    for _ in range(100):
+        a.data.actuator_force[:] = rng.normal(size=n) * 30
+        V.vehicle_view(a.kernels.vb, V.VB_TCMD)[:] = rng.normal(size=n)
+        V.thrust_rows(a.kernels.mj, a.kernels.mix, a.kernels.pv, u, tc, ta)
+        _close(u, a.thrusters.B @ a.data.actuator_force)
+        np.testing.assert_array_equal(ta, a.data.actuator_force)
+        np.testing.assert_array_equal(tc, V.vehicle_view(a.kernels.vb, V.VB_TCMD))
+
+
+@pytest.mark.parametrize("model", VEHICLES)
+def test_compiled_vehicle_plant_steps_equal_the_python_plant(model):
+    """1500 open-loop steps (drift and Delta on) with a command held 5 steps at a time."""
+    a, b = _twins(model, Environment.paper())
+    for p in (a, b):
+        p.reset(np.array([1.0, 2.0, 3.0, 0.2, -0.1, 0.7]), np.array([0.5, 0.1, -0.2, 0.05, 0.1, -0.2]))
+    rng = np.random.default_rng(6)
+    for i in range(1500):
+        if i % 5 == 0:
+            tau = rng.normal(0.0, 40.0, 6)
+        a.step(tau)
+        b.step(tau)
+    for name in ("qpos", "qvel", "act", "ctrl"):
+        _close(getattr(a.data, name), getattr(b.data, name))
+    np.testing.assert_allclose(a.thrust_command, b.thrust_command, rtol=0, atol=1e-9)
+    assert a.allocator.saturated == b.allocator.saturated and a.t == b.t
+
+
+def test_what_stays_on_the_python_path():
+    p = Plant(Vehicle(resolve_model("bluerov2")), Environment.paper(), dt=1e-3)
+    assert unsupported_reason(p) is None
+    p.allocator.compiled = False  # e.g. more thrusters than the solver tabulates
+    assert "allocation" in unsupported_reason(p)
+    p.allocator.compiled = True
+    p.water = object()  # moving water (its relative-velocity terms have no kernel yet)
+    assert "water" in unsupported_reason(p)
+
+
+def _loops(monkeypatch, scenario: str, label: str, overrides: list[str]):
+    sc = load_scenario(ROOT / "scenarios" / scenario, overrides)
+    i = sc.controller_labels().index(label)
+    out = {}
+    for compiled in (False, True):
+        if compiled:
+            monkeypatch.delenv("AUV_MJ_NO_JIT", raising=False)
+        else:
+            monkeypatch.setenv("AUV_MJ_NO_JIT", "1")
+        run = prepare(sc, sc.controllers[i], i)
+        out[compiled] = simulate(sc, run)
+        assert (run.plant.kernels is not None) is compiled
+    return out[True], out[False]
+
+
+@pytest.mark.parametrize("scenario", ["bluerov2_helix.yaml", "bluerov2_heavy_helix.yaml"])
+@pytest.mark.parametrize("label", ["ppc_nn", "pid"])
+def test_compiled_vehicle_loop_equals_the_numpy_loop(monkeypatch, scenario, label):
+    """5 s of the helix: every row (state, command, thrust, telemetry) within 1e-9.
+
+    The vehicle starts moving (1 cm/s, 0.01 rad/s on every axis): started at rest, a
+    velocity component that is zero in exact arithmetic one step later (surge, behind the
+    thruster lag) is 1e-25 instead of 0 in one of the two codes (the kinematic drift's
+    quaternion update agrees with MuJoCo's to the last bit or two, not bit for bit), and
+    Delta's sign(nu) turns that into 0.3 N, a 1e-5 difference after 5 s."""
+    a, b = _loops(monkeypatch, scenario, label, [
+        "simulation.duration=5", "initial.velocity=[0.01, 0.01, 0.01, 0.01, 0.01, 0.01]"])
+    assert a.status == b.status == "ok" and a.arrays.n == b.arrays.n == 5000
+    ta, tb = a.arrays.trimmed(), b.arrays.trimmed()
+    assert ta.keys() == tb.keys() and {"thrust_cmd", "thrust_applied"} <= ta.keys()
+    for key in ta:
+        scale = max(float(np.abs(tb[key]).max()), 1.0)
+        np.testing.assert_allclose(ta[key], tb[key], rtol=0, atol=1e-9 * scale, err_msg=key)
+    assert np.abs(tb["thrust_cmd"]).max() > 1.0  # the thrusters work
