@@ -286,7 +286,8 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
                     own.close()
             _save_npz(out / f"{label}.npz", result)
             entry = run_metrics(result, scenario.performance_spec(), run.plant.u_min,
-                                run.plant.u_max, gain=run.plant.gain)
+                                run.plant.u_max, gain=run.plant.gain,
+                                thrusters=run.plant.thrusters)
             entry["limits"] = {"u_min": [float(v) for v in run.plant.u_min],
                                "u_max": [float(v) for v in run.plant.u_max]}
             entries.append(entry)

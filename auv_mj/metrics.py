@@ -225,8 +225,17 @@ def _dof_metrics(
 
 def saturation_fraction(
     tau_cmd: np.ndarray, u_min: np.ndarray, u_max: np.ndarray, *, gain: float = 1.0,
+    actuated: np.ndarray | None = None, thrust_cmd: np.ndarray | None = None,
+    f_min: np.ndarray | None = None, f_max: np.ndarray | None = None,
 ) -> dict[str, float | None]:
     """Fraction of steps at which the command lies outside the actuator limits.
+
+    For six generalized actuators (the paper's vehicle, B = I) each channel is its own
+    actuator. For a vehicle with placed thrusters, a DOF the layout cannot produce alone
+    (``actuated`` False, e.g. the BlueROV2's pitch) has no bound to exceed: its value is
+    ``None`` and it does not count in ``"any"``; and ``"any"`` is then judged on the
+    thrusters themselves (``thrust_cmd``, the allocated thrust): a step counts when at least
+    one thruster is at its limit, i.e. the allocation had to clip the commanded wrench.
 
     Parameters
     ----------
@@ -236,14 +245,20 @@ def saturation_fraction(
         Limits ``B_m``, ``B_M`` of the applied thrust, N and N m.
     gain : float
         Actuator gain ``l``; the applied thrust is ``sat(l tau)``, so ``l tau`` is compared.
+    actuated : ndarray (6,) of bool, optional
+        The DOFs the layout produces alone (:attr:`ThrusterLayout.actuated`); default all.
+    thrust_cmd : ndarray (N, n_thrusters), optional
+        Thrust allocated to each thruster, N. Given with ``f_min``, ``f_max`` ((n,) limits,
+        N), ``"any"`` is the fraction of steps with a thruster within
+        :data:`THRUST_LIMIT_RTOL` of the thruster's range from a limit, or beyond it.
 
     Returns
     -------
     dict
         ``{actuator: fraction}`` for each name of :data:`~auv_mj.results.ACTUATOR_NAMES`
         plus ``"any"`` (fraction of steps with at least one actuator outside), each in
-        [0, 1]; ``None`` for every key when there are no steps. A non-finite command counts
-        as saturated.
+        [0, 1] or ``None`` (an un-actuated DOF); ``None`` for every key when there are no
+        steps. A non-finite command counts as saturated.
     """
     tau = gain * np.asarray(tau_cmd, dtype=float).reshape(-1, len(ACTUATOR_NAMES))
     keys = (*ACTUATOR_NAMES, "any")
@@ -253,9 +268,25 @@ def saturation_fraction(
     hi = np.broadcast_to(np.asarray(u_max, dtype=float), (len(ACTUATOR_NAMES),))
     sat = ~((tau >= lo) & (tau <= hi))
     frac = sat.mean(axis=0)
-    out: dict[str, float | None] = {k: float(v) for k, v in zip(ACTUATOR_NAMES, frac, strict=True)}
-    out["any"] = float(sat.any(axis=1).mean())
+    act = (np.ones(len(ACTUATOR_NAMES), dtype=bool) if actuated is None
+           else np.asarray(actuated, dtype=bool).reshape(len(ACTUATOR_NAMES)))
+    out: dict[str, float | None] = {
+        k: float(v) if a else None for k, v, a in zip(ACTUATOR_NAMES, frac, act, strict=True)}
+    if thrust_cmd is not None and f_min is not None and f_max is not None:
+        f = np.asarray(thrust_cmd, dtype=float)
+        f = f.reshape(tau.shape[0], -1)
+        lo_f, hi_f = np.asarray(f_min, dtype=float), np.asarray(f_max, dtype=float)
+        tol = THRUST_LIMIT_RTOL * (hi_f - lo_f)
+        inside = (f > lo_f + tol) & (f < hi_f - tol)  # NaN: not inside, so saturated
+        out["any"] = float((~inside).any(axis=1).mean())
+    else:
+        out["any"] = float(sat[:, act].any(axis=1).mean())
     return out
+
+
+#: A thruster this share of its range from a limit counts as at the limit (the allocator's
+#: box-constrained solution lands on a bound only up to rounding).
+THRUST_LIMIT_RTOL = 1e-9
 
 
 def max_abs_command(tau_cmd: np.ndarray) -> dict[str, float | None]:
@@ -309,7 +340,7 @@ def control_energy(t: np.ndarray, u: np.ndarray) -> float | None:
 def run_metrics(
     result: RunResult, spec: PerformanceSpec | None, u_min: np.ndarray, u_max: np.ndarray,
     *, gain: float = 1.0, final_window: float = FINAL_WINDOW,
-    settle_band: float = SETTLE_BAND,
+    settle_band: float = SETTLE_BAND, thrusters: Any = None,
 ) -> dict[str, Any]:
     """Summary entry of one run, ready for JSON.
 
@@ -330,6 +361,10 @@ def run_metrics(
         Actuator gain ``l`` (see :func:`saturation_fraction`).
     final_window, settle_band
         As in :func:`dof_metrics`.
+    thrusters : ThrusterLayout, optional
+        The plant's layout (``plant.thrusters``). With placed thrusters (not B = I) the
+        saturation is judged per thruster and un-actuated DOFs are left out
+        (:func:`saturation_fraction`).
 
     Returns
     -------
@@ -364,13 +399,21 @@ def run_metrics(
         "metrics": dof_metrics(
             t, e, lower, upper, final_window=final_window, settle_band=settle_band,
         ),
-        "saturation_fraction": saturation_fraction(a.tau_cmd[:n], u_min, u_max, gain=gain),
+        "saturation_fraction": _saturation(a, n, u_min, u_max, gain, thrusters),
         "max_abs_command": max_abs_command(a.tau_cmd[:n]),
         "control_energy": control_energy(t, a.u_applied[:n]),
         "measured_envelope": measured_envelope_guard(t, a.telemetry.get("envelope_violated")),
     }
     entry["notes"] = run_notes(entry)
     return entry
+
+
+def _saturation(a, n: int, u_min, u_max, gain: float, thrusters) -> dict[str, float | None]:
+    if thrusters is None or thrusters.identity:
+        return saturation_fraction(a.tau_cmd[:n], u_min, u_max, gain=gain)
+    return saturation_fraction(a.tau_cmd[:n], u_min, u_max, gain=gain,
+                               actuated=thrusters.actuated, thrust_cmd=a.thrust_cmd[:n],
+                               f_min=thrusters.f_min, f_max=thrusters.f_max)
 
 
 def loop_speed(steps: int, dt: float, wall_time_s: float) -> dict[str, float | None]:

@@ -255,7 +255,8 @@ def execute_run(job: RunJob) -> dict[str, Any]:
     run = prepare(sc, sc.controllers[0], 0, reference_markers=False)  # nothing is drawn
     result = simulate(sc, run)
     v = run.plant  # per-DOF wrench bounds (the vehicle's limits when B = I)
-    entry = run_metrics(result, sc.performance_spec(), v.u_min, v.u_max, gain=v.gain)
+    entry = run_metrics(result, sc.performance_spec(), v.u_min, v.u_max, gain=v.gain,
+                        thrusters=v.thrusters)
     entry["point"] = job.point.index
     entry["seed"] = job.point.seed
     entry["overrides"] = list(job.point.overrides)

@@ -229,3 +229,28 @@ def test_run_metrics_states_the_loop_speed():
     res.wall_time_s = 0.0
     entry = run_metrics(res, PerformanceSpec.paper(), -np.full(6, 5.0), np.full(6, 50.0))
     assert entry["steps_per_second"] is None and entry["realtime_factor"] is None
+
+
+def test_saturation_of_placed_thrusters_is_judged_per_thruster():
+    # 4 thrusters, limits [-10, 20] N; counted by hand, row by row
+    n = 8
+    f = np.zeros((n, 4))
+    f[1, 0] = 20.0          # at the upper limit
+    f[2, 3] = -10.0         # at the lower limit
+    f[3, 2] = 20.0 - 1e-12  # at the limit up to rounding
+    f[4, 1] = 19.99         # inside
+    f[5, 1] = np.nan        # non-finite counts as saturated
+    tau = np.zeros((n, 6))
+    tau[:, 4] = 5.0  # a pitch command the layout cannot produce (bounds 0, 0)
+    u_max = np.array([100.0, 100, 100, 50, 0, 50])
+    actuated = np.array([True, True, True, True, False, True])
+    frac = saturation_fraction(tau, -u_max, u_max, actuated=actuated, thrust_cmd=f,
+                               f_min=np.full(4, -10.0), f_max=np.full(4, 20.0))
+    hand = sum(1 for row in f if any(not (-10.0 + 3e-8 < x < 20.0 - 3e-8) for x in row))
+    assert hand == 4
+    assert frac["any"] == pytest.approx(hand / n)
+    assert frac["pitch"] is None  # no bound to exceed on an un-actuated DOF
+    assert frac["surge"] == 0.0
+    # without the thrusters, "any" leaves the un-actuated DOF out
+    assert saturation_fraction(tau, -u_max, u_max, actuated=actuated)["any"] == 0.0
+    assert saturation_fraction(tau, -u_max, u_max)["any"] == 1.0

@@ -498,3 +498,23 @@ def test_step_thrust_bypasses_the_allocation():
     tau = np.array([10.0, 0, 0, 0, 0, 0])
     plant.step(tau)  # back to allocating a wrench
     np.testing.assert_allclose(plant.thrusters.B @ plant.thrust_command, tau, atol=1e-9)
+
+
+def test_standard_bluerov2_saturation_leaves_out_its_unactuated_pitch():
+    from auv_mj.metrics import run_metrics
+    from auv_mj.simulation import prepare, simulate
+
+    sc = _scenario("bluerov2_station", "simulation.duration=2.0")
+    run = prepare(sc, sc.controllers[0], 0)
+    result = simulate(sc, run)
+    th = run.plant.thrusters
+    entry = run_metrics(result, sc.performance_spec(), run.plant.u_min, run.plant.u_max,
+                        thrusters=th)
+    sat = entry["saturation_fraction"]
+    assert sat["pitch"] is None
+    a = result.arrays
+    f = a.thrust_cmd[:a.n]
+    span = th.f_max - th.f_min
+    at_limit = ((f <= th.f_min + 1e-9 * span) | (f >= th.f_max - 1e-9 * span)).any(axis=1)
+    assert sat["any"] == pytest.approx(at_limit.mean())
+    assert sat["any"] < 1.0  # was 100 % when the zero pitch bounds counted
