@@ -14,6 +14,7 @@ generates. Regenerate with::
 from __future__ import annotations
 
 import argparse
+import functools
 import inspect
 import sys
 import types
@@ -215,6 +216,7 @@ def _field_doc(model: type[BaseModel], name: str, info: FieldInfo) -> str:
     return " ".join(doc.split())
 
 
+@functools.cache  # inspect.getsource re-parses the module: once per model, not per field
 def _attribute_docstrings(model: type[BaseModel]) -> dict[str, str]:
     """``name -> docstring`` of the string literals that follow each field in the class body."""
     import ast

@@ -255,7 +255,7 @@ class Hydrodynamics(_Model):
     mass_matrix: PosVec6 | None = None
     """Diagonal of the total ``M = M_RB + M_A`` (kg, kg m^2)."""
     linear_damping: NonNegVec6 | None = None
-    """Diagonal of ``D``."""
+    """Diagonal of ``D`` (N s/m, N m s/rad)."""
     unmodeled: Vec3 | None = None
     """``[a, b, c]`` of ``H_i(x) = a x + b x|x| + c x^3`` (enters with +, as printed)."""
     restoring: Vec2 | None = None
@@ -296,6 +296,8 @@ class Allocation(_Model):
 
 
 class Vehicle(_Model):
+    """The simulated vehicle: an MJCF model and optional overrides of its coefficients."""
+
     model: str = Field(min_length=1)
     """A model name in ``models/`` (``models/<name>.xml``) or a path relative to the file."""
     hydrodynamics: Hydrodynamics | None = None
@@ -313,6 +315,8 @@ class Bounds(_Model):
 
 
 class Simulation(_Model):
+    """Time span, steps and seed of the run."""
+
     duration: PosFloat
     """Simulated time (s)."""
     dt: PosFloat
@@ -322,6 +326,7 @@ class Simulation(_Model):
     seed: Int = Field(default=0, ge=0)
     """Seed of every random stream of the run (sensor noise, ...)."""
     bounds: Bounds = Field(default_factory=Bounds)
+    """Divergence limits on the true state (default: 1000 m, 100 m/s or rad/s)."""
 
     @model_validator(mode="after")
     def _period_multiple_of_dt(self) -> Simulation:
@@ -362,6 +367,8 @@ class Simulation(_Model):
 
 
 class Initial(_Model):
+    """The true initial state of the vehicle (before any sensor noise)."""
+
     pose: Pose
     """``q(0)`` (m, rad; angles may be written ``"45deg"``)."""
     velocity: Vec6 = (0.0,) * 6
@@ -369,29 +376,46 @@ class Initial(_Model):
 
 
 class ConstantReferenceSpec(_Model):
+    """A fixed desired pose (set-point regulation); its derivatives are zero."""
+
     type: Literal["constant"]
+    """Selects this reference: ``constant``."""
     pose: Pose
+    """The desired pose ``q_d = [x, y, z, phi, theta, psi]``, NED (m, rad; ``"45deg"`` allowed)."""
 
 
 class HelixReferenceSpec(_Model):
     """``x = cx + R cos(wt)``, ``y = cy + R sin(wt)``, ``z = cz - A sin(w_z t)``, angles 0."""
 
     type: Literal["helix"]
+    """Selects this reference: ``helix``."""
     center: Vec3
+    """``[cx, cy, cz]``, NED (m): the axis of the helix and its mean depth ``cz`` (z down)."""
     radius: NonNegFloat
+    """``R``, radius of the horizontal circle (m)."""
     omega: Float
+    """``w``, angular rate around the circle (rad/s; positive: north to east, clockwise seen
+    from above)."""
     depth_amplitude: Float = 0.0
+    """``A`` (m) of ``z = cz - A sin(w_z t)``: positive rises first (NED z is down); 0: a
+    circle at depth ``cz``."""
     depth_omega: Float = 0.0
+    """``w_z``, angular frequency of the depth oscillation (rad/s); 0: constant depth."""
 
 
 class LissajousReferenceSpec(_Model):
     """``x_i = c_i + a_i sin(w_i t + phi_i)`` for x, y, z (w in rad/s); angles 0."""
 
     type: Literal["lissajous"]
+    """Selects this reference: ``lissajous``."""
     center: Vec3
+    """``c = [cx, cy, cz]``, NED (m): the centre of the figure."""
     amplitude: Vec3
+    """``a`` for x, y, z (m)."""
     frequency: Vec3
+    """``w`` for x, y, z (rad/s)."""
     phase: Angles3 = (0.0, 0.0, 0.0)
+    """``phi`` for x, y, z (rad, or ``"90deg"``); 0: each axis starts at its centre."""
 
 
 class VehicleReferenceSpec(_Model):
@@ -404,15 +428,20 @@ class VehicleReferenceSpec(_Model):
     """
 
     type: Literal["vehicle"]
+    """Selects this reference: ``vehicle``."""
     input: Vec6 = PAPER_REFERENCE_INPUT
-    """``tau_d`` (N, N m), constant."""
+    """``tau_d`` (N, N m), constant, body frame; default the paper's."""
     initial: Pose = PAPER_REFERENCE_INITIAL
-    """``q_d(0)``."""
+    """``q_d(0)`` (m, rad), NED; default the paper's."""
     initial_velocity: Vec6 = (0.0,) * 6
-    """``nu_d(0)``."""
+    """``nu_d(0)``, body frame (m/s, rad/s)."""
     mass_matrix: PosVec6 = PAPER_MASS_MATRIX
+    """Diagonal of the reference vehicle's total ``M`` (kg, kg m^2); default the paper's."""
     linear_damping: NonNegVec6 = PAPER_LINEAR_DAMPING
+    """Diagonal of its ``D`` (N s/m, N m s/rad); default the paper's."""
     restoring: Vec2 = PHYSICAL_RESTORING
+    """``[c1, c2]`` (N m) of ``g4 = -c1 sin(phi) cos(theta)``, ``g5 = -c2 sin(theta)``;
+    default ``[-1, -5]``, the physical sign (the printed ``[1, 5]`` capsizes it, P3)."""
 
 
 ReferenceSpec = Annotated[
@@ -427,6 +456,8 @@ class KinematicDisturbance(_Model):
     """``delta_k(t) = amplitude sin(frequency t + pi/k)``, k = 1..6 (paper §4)."""
 
     amplitude: Float
+    """Drift amplitude added to ``q_dot``: m/s on x, y, z (NED), rad/s on the Euler angles
+    (the paper's 0.1)."""
     frequency: Float
     """rad/s."""
 
@@ -435,15 +466,19 @@ class Wave(_Model):
     """One term ``amplitude sin(frequency t + phase)`` of the wrench disturbance, all DOF."""
 
     amplitude: Float
+    """Amplitude on every DOF, body frame (N on surge/sway/heave, N m on roll/pitch/yaw)."""
     frequency: Float
     """rad/s."""
     phase: Angle = 0.0
+    """Phase at t = 0 (rad, or ``"90deg"``); 0 as in the paper."""
 
 
 class DynamicDisturbance(_Model):
     """``Delta_k = coulomb sign(nu_k) + sum_j A_j sin(w_j t + phase_j)`` (paper §4)."""
 
     coulomb: NonNegFloat = 0.0
+    """``A_f`` of ``A_f sign(nu_k)`` on every DOF, body frame (N, N m; the paper's 0.3); 0:
+    none."""
     waves: list[Wave] = Field(default_factory=list)
 
 
@@ -477,6 +512,8 @@ class GaussMarkovCurrent(_Model):
     mu: Annotated[float, BeforeValidator(parse_number), Field(ge=0, le=1000)]
     """Inverse correlation time, 1/s (0: random walk)."""
     sigma: Annotated[float, BeforeValidator(parse_number), Field(ge=0, le=MAX_CURRENT_SPEED)]
+    """White-noise intensity of the speed, m/s per sqrt(s) (stationary std
+    ``sigma / sqrt(2 mu)``); 0: no noise (the speed relaxes from ``initial`` to ``mean``)."""
     min: SpeedFloat = 0.0
     """Lower clamp of the speed, m/s."""
     max: SpeedFloat = MAX_CURRENT_SPEED
@@ -486,15 +523,17 @@ class GaussMarkovCurrent(_Model):
     step: Annotated[float, BeforeValidator(parse_number), Field(gt=0, le=3600)] = 0.1
     """Sample period of the process, s."""
     direction: Angle = 0.0
-    """Mean heading the water flows toward."""
+    """Mean heading the water flows toward (rad from north, NED)."""
     direction_mu: Annotated[float, BeforeValidator(parse_number), Field(ge=0, le=1000)] = 0.0
     """Inverse correlation time of the heading, 1/s."""
     direction_sigma: Annotated[float, BeforeValidator(parse_angle), Field(ge=0, le=10)] = 0.0
     """Noise intensity of the heading, rad per sqrt(s) (0: a fixed heading)."""
     direction_min: Angle | None = None
+    """Lower clamp of the heading (rad; None: unbounded); used when ``direction_sigma > 0``."""
     direction_max: Angle | None = None
     """Clamp of the heading (rad; None: unbounded)."""
     vertical_angle: VerticalAngle = 0.0
+    """Fixed angle below the horizontal (positive: flowing downward), rad."""
 
     @model_validator(mode="after")
     def _ordered(self) -> GaussMarkovCurrent:
@@ -523,9 +562,11 @@ class DepthProfile(_Model):
     depths: list[NonNegFloat] | None = None
     """m (positive down, from the surface z = 0), strictly increasing."""
     factors: list[Annotated[float, BeforeValidator(parse_number), Field(ge=0, le=10)]] | None = None
+    """Current factor at each of ``depths`` (1: the current as given, 0: still water)."""
     water_depth: Annotated[float, BeforeValidator(parse_number), Field(gt=0, le=12000)] | None = None
     """m (power law)."""
     exponent: Annotated[float, BeforeValidator(parse_number), Field(gt=0, le=10)] | None = None
+    """``p`` of the power law (none: 1/7, the classic tidal profile)."""
 
     @model_validator(mode="after")
     def _one_form(self) -> DepthProfile:
@@ -577,7 +618,7 @@ class SeaState(_Model):
     gamma: Annotated[float, BeforeValidator(parse_number), Field(ge=1, le=10)] = 3.3
     """Peak enhancement factor (1: Pierson-Moskowitz)."""
     direction: Angle = 0.0
-    """Heading the waves travel toward."""
+    """Heading the waves travel toward (rad from north, NED)."""
     components: Annotated[int, BeforeValidator(parse_int), Field(ge=1, le=2000)] = 50
     """Number of equal-energy components (random phases from the ``sea_state`` stream)."""
 
@@ -594,6 +635,8 @@ class Disturbances(_Model):
 
 
 class Sensors(_Model):
+    """The pose measurement the controllers see (the truth plus seeded noise)."""
+
     pose_noise_std: Annotated[NonNegVec6, BeforeValidator(_as_list(6, broadcast=True))] = (
         (0.0,) * 6
     )
@@ -648,16 +691,23 @@ class Performance(_Model):
     """
 
     eta0: PosVec6 = _paper("eta0")
+    """``eta(0)`` per DOF, eq. (2) (m for x, y, z; rad for the angles)."""
     eta_inf: PosVec6 = _paper("eta_inf")
+    """``eta`` as t -> infinity per DOF, eq. (2) (m, rad)."""
     rate: NonNegVec6 = _paper("rate")
+    """Decay rate ``a_i`` of ``eta`` per DOF, eq. (2) (1/s); 0: a constant envelope ``eta0``."""
     alpha: PosVec6 = _paper("alpha")
+    """Lower bound factor per DOF: ``e_i > -alpha_i eta_i`` with ``e = q - q_d`` (-)."""
     beta: PosVec6 = _paper("beta")
+    """Upper bound factor per DOF: ``e_i < beta_i eta_i`` (-)."""
 
 
 _LABEL_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*$")
 
 
 class ControllerEntry(_Model):
+    """One controller to run on the scenario (each entry is a separate run)."""
+
     name: str = Field(min_length=1)
     """Registry name (``ppc_nn``, ``nppofc``, ``pid``, ...)."""
     label: str | None = Field(default=None, min_length=1)
@@ -707,14 +757,23 @@ class Scenario(_Model):
     name: str | None = None
     """Scenario name (default: the file's stem)."""
     description: str = ""
+    """Free text for ``auv-mj list`` and league reports; changes no result."""
     vehicle: Vehicle
+    """The vehicle: its MJCF model and overrides."""
     simulation: Simulation
+    """Duration, physics step, control period, seed and divergence bounds."""
     initial: Initial
+    """The initial pose and body velocity."""
     reference: ReferenceSpec
+    """The desired trajectory ``q_d(t)``, chosen by ``reference.type``."""
     disturbances: Disturbances = Field(default_factory=Disturbances)
+    """Paper disturbances, current and waves (default: none)."""
     sensors: Sensors = Field(default_factory=Sensors)
+    """Pose measurement noise and rate (default: exact, every control step)."""
     performance: Performance = Field(default_factory=Performance)
+    """Prescribed envelope of the error, eq. (2) (default: the paper's)."""
     controllers: list[ControllerEntry] = Field(min_length=1)
+    """The controllers to run, one run each."""
     recording: RecordingOptions = Field(default_factory=RecordingOptions)
 
     _source: Path = PrivateAttr(default=Path("<dict>"))

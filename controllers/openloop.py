@@ -19,10 +19,10 @@ from controllers.base import ParameterSpec, ReferenceSample, Task, parse_paramet
 from controllers.state import FlatState
 
 PARAMETERS: dict[str, ParameterSpec] = {
-    "offset": ParameterSpec(0.0, size=6, doc="N, N m"),
-    "amplitude": ParameterSpec(0.0, size=6, doc="N, N m"),
-    "frequency": ParameterSpec(0.0, size=6, doc="rad/s"),
-    "phase": ParameterSpec(0.0, size=6, doc="rad"),
+    "offset": ParameterSpec(0.0, size=6, doc="constant part of tau, body frame (N, N m)"),
+    "amplitude": ParameterSpec(0.0, size=6, doc="sine amplitude, body frame (N, N m)"),
+    "frequency": ParameterSpec(0.0, size=6, doc="sine angular frequency (rad/s)"),
+    "phase": ParameterSpec(0.0, size=6, doc="sine phase at t = 0 (rad)"),
 }
 
 

@@ -40,15 +40,21 @@ ANTI_WINDUP = ("conditional", "back_calculation", "none")
 
 PARAMETERS: dict[str, ParameterSpec] = {
     "kp": ParameterSpec(
-        (55.0, 40.0, 70.0, 50.0, 50.0, 35.0), size=6, nonnegative=True, doc="N/m, N m/rad"
+        (55.0, 40.0, 70.0, 50.0, 50.0, 35.0), size=6, nonnegative=True,
+        doc="proportional gain on the body-frame pose error (N/m, N m/rad)",
     ),
     "ki": ParameterSpec(
-        (1.1, 0.8, 1.4, 1.0, 1.0, 0.7), size=6, nonnegative=True, doc="N/(m s), N m/(rad s)"
+        (1.1, 0.8, 1.4, 1.0, 1.0, 0.7), size=6, nonnegative=True,
+        doc="integral gain (N/(m s), N m/(rad s)); 0: no integral",
     ),
     "kd": ParameterSpec(
-        (45.0, 22.5, 60.0, 37.5, 47.5, 25.0), size=6, nonnegative=True, doc="N s/m, N m s/rad"
+        (45.0, 22.5, 60.0, 37.5, 47.5, 25.0), size=6, nonnegative=True,
+        doc="derivative gain on the body velocity error (N s/m, N m s/rad)",
     ),
-    "anti_windup": ParameterSpec("conditional", choices=ANTI_WINDUP),
+    "anti_windup": ParameterSpec(
+        "conditional", choices=ANTI_WINDUP,
+        doc="integral under saturation: conditional (frozen), back_calculation (bled, kb), none",
+    ),
     "kb": ParameterSpec(1.0, nonnegative=True, doc="back-calculation tracking gain (1/s)"),
     **observer_parameters("measurement"),
 }

@@ -65,6 +65,34 @@ def test_every_controller_parameter_is_documented():
             assert f"| `{param}` |" in sections[name], f"{name}.{param} is not documented"
 
 
+def _table_rows(page: str) -> list[tuple[str, str, list[str]]]:
+    """``(section, key, cells)`` of every key row of a generated page's tables."""
+    rows, section = [], ""
+    for line in docgen.PAGES[page]().splitlines():
+        if line.startswith("## "):
+            section = line[3:].strip()
+        elif line.startswith("| `"):
+            cells = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
+            rows.append((section, cells[0], cells))
+    return rows
+
+
+@pytest.mark.parametrize("page", sorted(docgen.PAGES))
+def test_every_table_row_has_a_meaning(page):
+    rows = _table_rows(page)
+    assert len(rows) > 20, f"docs/{page}: too few table rows parsed ({len(rows)})"
+    assert all(len(cells) == 5 for _, _, cells in rows), f"docs/{page}: a row is not 5 cells"
+    empty = [f"{section}: {key}" for section, key, cells in rows if not cells[-1]]
+    assert not empty, (f"docs/{page}: rows without a meaning (add the field's docstring or "
+                       f"the parameter's doc): {empty}")
+
+
+def test_every_schema_row_has_a_meaning():
+    # docgen's own row builder, so a key is named even if the Markdown layout changes
+    empty = [row[0] for kind, row in docgen.walk_schema(Scenario) if kind == "key" and not row[4]]
+    assert not empty, f"scenario keys without a docstring: {empty}"
+
+
 def test_docgen_check_mode_agrees():
     out = subprocess.run([sys.executable, "-m", "auv_mj.docgen", "--check"], cwd=ROOT,
                          capture_output=True, text=True)
