@@ -255,6 +255,8 @@ def walk_schema(model: type[BaseModel], prefix: str = "") -> Iterator[tuple[str,
         key = f"{prefix}{name}"
         models = _models_in(info.annotation)
         kind, cons = describe_type(_strip_optional(info.annotation)[0])
+        if kind == "number" and any("parse_angle" in v for v in _validator_names(info.metadata)):
+            kind = "angle"  # pydantic moves a plain field's Annotated validators to metadata
         doc = _field_doc(model, name, info)
         cons = cons + _constraints(list(info.metadata))
         if not models:
@@ -338,10 +340,12 @@ def _spec_type(spec: Any) -> str:
 
 
 def _spec_range(spec: Any) -> str:
+    maximum = getattr(spec, "maximum", None)
+    top = f", ≤ {maximum:g}" if maximum is not None else ""
     if getattr(spec, "positive", False):
-        return "> 0"
+        return "> 0" + top
     if getattr(spec, "nonnegative", False):
-        return "≥ 0"
+        return "≥ 0" + top
     low, high = getattr(spec, "low", None), getattr(spec, "high", None)
     parts = []
     if low is not None:

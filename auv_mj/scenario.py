@@ -272,11 +272,13 @@ class Actuators(_Model):
     """Actuator overrides; ``None`` fields keep the MJCF's values."""
 
     limits: Vec2 | None = None
-    """``[B_m, B_M]`` (N, N m), the same on all six channels."""
+    """``[B_m, B_M]`` of every actuator's applied output: the six channels (N, N m), or each
+    placed thruster's thrust (N)."""
     gain: PosFloat | None = None
-    """Actuator gain ``l`` in ``u_a = sat(l tau)``."""
+    """Actuator gain ``l`` in ``u_a = sat(l tau)`` (placed thrusters: divided out by the
+    allocation)."""
     time_constant: NonNegFloat | None = None
-    """First-order thruster lag (s); 0 means none."""
+    """First-order lag of every actuator (s); 0 or none keeps the MJCF's (BlueROV2: 0.029 s)."""
 
     @model_validator(mode="after")
     def _limits_ordered(self) -> Actuators:
@@ -459,7 +461,7 @@ class KinematicDisturbance(_Model):
     """Drift amplitude added to ``q_dot``: m/s on x, y, z (NED), rad/s on the Euler angles
     (the paper's 0.1)."""
     frequency: Float
-    """rad/s."""
+    """Angular frequency ``w`` (rad/s; the paper's 0.2)."""
 
 
 class Wave(_Model):
@@ -468,7 +470,7 @@ class Wave(_Model):
     amplitude: Float
     """Amplitude on every DOF, body frame (N on surge/sway/heave, N m on roll/pitch/yaw)."""
     frequency: Float
-    """rad/s."""
+    """Angular frequency (rad/s)."""
     phase: Angle = 0.0
     """Phase at t = 0 (rad, or ``"90deg"``); 0 as in the paper."""
 
@@ -493,7 +495,7 @@ class ConstantCurrent(_Model):
     """A uniform current flowing *toward* ``direction`` (from north, NED), see ``auv_mj.water``."""
 
     speed: SpeedFloat
-    """m/s."""
+    """Current speed (m/s)."""
     direction: Angle = 0.0
     """Heading the water flows toward (rad, or ``"90deg"``)."""
     vertical_angle: VerticalAngle = 0.0
@@ -564,7 +566,7 @@ class DepthProfile(_Model):
     factors: list[Annotated[float, BeforeValidator(parse_number), Field(ge=0, le=10)]] | None = None
     """Current factor at each of ``depths`` (1: the current as given, 0: still water)."""
     water_depth: Annotated[float, BeforeValidator(parse_number), Field(gt=0, le=12000)] | None = None
-    """m (power law)."""
+    """``D`` of the power law (m): the factor falls to 0 at this depth."""
     exponent: Annotated[float, BeforeValidator(parse_number), Field(gt=0, le=10)] | None = None
     """``p`` of the power law (none: 1/7, the classic tidal profile)."""
 
@@ -642,7 +644,8 @@ class Sensors(_Model):
     )
     """Std of the Gaussian noise on the measured pose (m, rad): a scalar or 6 values."""
     rate: PosFloat | None = None
-    """Measurement rate (Hz), sample-and-hold; ``None`` = a new sample every control step."""
+    """Rate (Hz) of the noise samples, each held until the next (the pose itself is read every
+    step); ``None`` = a new sample every control step."""
 
 
 def parse_rrd_rate(value: Any) -> float | Literal["full"]:

@@ -93,6 +93,17 @@ def test_every_schema_row_has_a_meaning():
     assert not empty, f"scenario keys without a docstring: {empty}"
 
 
+def test_scalar_angle_fields_are_typed_angle():
+    # a plain `Angle` field keeps its parse_angle validator in FieldInfo.metadata, not in
+    # the annotation: the page must still say it takes "90deg"
+    types = {row[0]: row[1] for kind, row in docgen.walk_schema(Scenario) if kind == "key"}
+    for key in ("disturbances.current.constant.direction", "disturbances.sea_state.direction",
+                "disturbances.dynamic.waves[i].phase",
+                "disturbances.current.gauss_markov.direction_min"):
+        assert types[key] == "angle", (key, types[key])
+    assert types["disturbances.current.constant.speed"] == "number"
+
+
 def test_docgen_check_mode_agrees():
     out = subprocess.run([sys.executable, "-m", "auv_mj.docgen", "--check"], cwd=ROOT,
                          capture_output=True, text=True)
