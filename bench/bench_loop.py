@@ -11,6 +11,9 @@ closed loop of ``scenarios/paper_nominal.yaml`` for each controller (no recordin
 ``ppc_nn`` with a Rerun recording to a temporary file. Prints the median steps/s and the
 median of the per-repeat ratio ``bare rate / rate`` ("x slower than bare mj_step"); with
 ``--json``, the same as one JSON object. ``AUV_MJ_NO_JIT=1`` measures the numpy path.
+The thruster vehicles (key ``vehicles``): bare ``mj_step`` on ``models/bluerov2.xml`` and
+``models/bluerov2_heavy.xml`` and the closed loops of ``scenarios/bluerov2_helix.yaml`` and
+``scenarios/bluerov2_heavy_helix.yaml``, each ratio to its own vehicle's bare step.
 
 Rates are steps per second of this process's CPU time (``time.process_time``, which also
 counts the recorder's threads), not of wall time: on a shared machine the wall clock
@@ -45,10 +48,13 @@ except ImportError:  # a checkout from before the compiled steps (for "before" f
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ("openloop", "pid", "nppofc", "ppc_nn")
+#: vehicle model -> its helix scenario (placed thrusters, MuJoCo's fluid model, buoyancy)
+VEHICLES = {"bluerov2": "bluerov2_helix", "bluerov2_heavy": "bluerov2_heavy_helix"}
+VEHICLE_CONTROLLERS = ("ppc_nn", "nppofc", "pid")
 
 
-def bare_mujoco(steps: int) -> float:
-    v = Vehicle(resolve_model("elhaki2020"))
+def bare_mujoco(steps: int, model: str = "elhaki2020") -> float:
+    v = Vehicle(resolve_model(model))
     m, d = v.model, v.data
     d.qvel[:] = [0.5, 0.1, 0.0, 0.0, 0.0, 0.1]
     t0 = clock()
@@ -86,10 +92,23 @@ def closed_loop(label: str, steps: int, record_to: Path | None = None) -> float:
     return res.arrays.n / (clock() - t0)
 
 
+def vehicle_loop(scenario: str, label: str, steps: int) -> float:
+    """Closed-loop rate of controller ``label`` in ``scenarios/<scenario>.yaml``."""
+    sc = load_scenario(ROOT / f"scenarios/{scenario}.yaml", [f"simulation.duration={steps * 1e-3}"])
+    i = sc.controller_labels().index(label)
+    run = prepare(sc, sc.controllers[i], i)
+    t0 = clock()
+    res = simulate(sc, run)
+    return res.arrays.n / (clock() - t0)
+
+
 def measure(steps: int, repeats: int) -> dict:
     """Median rates and ratios over ``repeats`` rounds (all parts measured each round)."""
     for label in CONTROLLERS:  # load (or compile) every kernel before timing
         closed_loop(label, 50)
+    for scenario in VEHICLES.values():
+        for label in VEHICLE_CONTROLLERS:
+            vehicle_loop(scenario, label, 50)
     rounds: list[dict[str, float]] = []
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(repeats):
@@ -97,12 +116,24 @@ def measure(steps: int, repeats: int) -> dict:
             for label in CONTROLLERS:
                 r[label] = closed_loop(label, steps)
             r["ppc_nn+recording"] = closed_loop("ppc_nn", steps, Path(tmp))
+            for model, scenario in VEHICLES.items():
+                r[f"{model}:bare"] = bare_mujoco(steps, model)
+                for label in VEHICLE_CONTROLLERS:
+                    r[f"{model}:{label}"] = vehicle_loop(scenario, label, steps)
             rounds.append(r)
 
-    def row(key: str) -> dict:
+    def row(key: str, bare: str = "bare") -> dict:
         rates = [r[key] for r in rounds]
         return {"steps_per_second": round(statistics.median(rates)),
-                "ratio_to_bare": round(statistics.median(r["bare"] / r[key] for r in rounds), 2)}
+                "ratio_to_bare": round(statistics.median(r[bare] / r[key] for r in rounds), 2)}
+
+    vehicles = {
+        model: {"scenario": f"scenarios/{scenario}.yaml",
+                "bare_mj_step": {"steps_per_second": round(statistics.median(
+                    r[f"{model}:bare"] for r in rounds))},
+                "closed_loop": {label: row(f"{model}:{label}", f"{model}:bare")
+                                for label in VEHICLE_CONTROLLERS}}
+        for model, scenario in VEHICLES.items()}
 
     return {
         "steps": steps, "repeats": repeats, "compiled": _compiled(),
@@ -112,6 +143,7 @@ def measure(steps: int, repeats: int) -> dict:
         "closed_loop_recording": {"ppc_nn": row("ppc_nn+recording")},
         "recording_overhead": round(statistics.median(
             r["ppc_nn"] / r["ppc_nn+recording"] - 1.0 for r in rounds), 3),
+        "vehicles": vehicles,
     }
 
 
@@ -135,6 +167,12 @@ def main(argv: list[str] | None = None) -> None:
     for name, r in rows:
         print(f"{name:<40} {r['steps_per_second']:>10,} steps/s  ({r['ratio_to_bare']:.1f}x bare)")
     print(f"recording overhead on ppc_nn: {100 * out['recording_overhead']:+.1f} %")
+    for model, v in out["vehicles"].items():
+        print(f"{model} ({v['scenario']}): bare mj_step "
+              f"{v['bare_mj_step']['steps_per_second']:,} steps/s")
+        for label, r in v["closed_loop"].items():
+            print(f"  {'closed loop, ' + label:<38} {r['steps_per_second']:>10,} steps/s  "
+                  f"({r['ratio_to_bare']:.1f}x bare)")
 
 
 if __name__ == "__main__":
