@@ -166,8 +166,8 @@ def test_compiled_vehicle_loop_equals_the_numpy_loop(monkeypatch, scenario, labe
     """5 s of the helix: every row (state, command, thrust, telemetry) within 1e-9.
 
     The vehicle starts moving (1 cm/s, 0.01 rad/s on every axis): started at rest, a
-    velocity component that is zero in exact arithmetic one step later (surge, behind the
-    thruster lag) is 1e-25 instead of 0 in one of the two codes (the kinematic drift's
+    velocity component that is zero in exact arithmetic one step later (surge or sway,
+    behind the thruster lag) is -4e-25 instead of 0 in one of the two codes (the kinematic drift's
     quaternion update agrees with MuJoCo's to the last bit or two, not bit for bit), and
     Delta's sign(nu) turns that into 0.3 N, a 1e-5 difference after 5 s."""
     a, b = _loops(monkeypatch, scenario, label, [
