@@ -278,7 +278,8 @@ class Actuators(_Model):
     """Actuator gain ``l`` in ``u_a = sat(l tau)`` (placed thrusters: divided out by the
     allocation)."""
     time_constant: NonNegFloat | None = None
-    """First-order lag of every actuator (s); 0 or none keeps the MJCF's (BlueROV2: 0.029 s)."""
+    """First-order lag of every actuator (s); 0 removes the lag, none keeps the MJCF's
+    (BlueROV2: 0.029 s)."""
 
     @model_validator(mode="after")
     def _limits_ordered(self) -> Actuators:

@@ -109,7 +109,7 @@ class VehicleOverrides:
     hydrodynamics : dict of coefficient name -> values (see :data:`COEFFICIENT_SIZES`).
     actuator_limits : (lower, upper) of the *applied* thrust ``[B_m, B_M]`` (N, N m).
     actuator_gain : ``l`` in ``u_a = sat(l tau)``.
-    thruster_time_constant : first-order thruster lag (s); 0 or None means none.
+    thruster_time_constant : first-order thruster lag (s); 0 removes the lag, None keeps the MJCF's.
     reference_path : (N, 3) NED points drawn as visual markers (no physics).
     """
 
@@ -408,8 +408,9 @@ class Vehicle:
                 # u_a = sat(l tau) = l * clip(tau, B_m / l, B_M / l) for l > 0
                 a.ctrlrange = [lo_hi[0] / g, lo_hi[1] / g]
                 a.gainprm = [g]
-            if o.thruster_time_constant:
-                a.dyntype = "filterexact"
+            if o.thruster_time_constant is not None:
+                # 0 removes the lag: no activation state, the thrust follows ctrl at once
+                a.dyntype = "filterexact" if o.thruster_time_constant > 0 else "none"
                 a.dynprm = [o.thruster_time_constant]
 
     def _sensor_adr(self, name: str, kind: mujoco.mjtSensor) -> int:

@@ -518,3 +518,19 @@ def test_standard_bluerov2_saturation_leaves_out_its_unactuated_pitch():
     at_limit = ((f <= th.f_min + 1e-9 * span) | (f >= th.f_max - 1e-9 * span)).any(axis=1)
     assert sat["any"] == pytest.approx(at_limit.mean())
     assert sat["any"] < 1.0  # was 100 % when the zero pitch bounds counted
+
+
+def test_a_zero_time_constant_override_removes_the_thruster_lag():
+    from auv_mj.plant import Plant
+    from auv_mj.vehicle import Vehicle, VehicleOverrides, resolve_model
+
+    lagged = _plant("bluerov2")
+    assert lagged.model.na == lagged.thrusters.n  # one activation per lagged thruster
+    plant = Plant(Vehicle(resolve_model("bluerov2"),
+                          VehicleOverrides(thruster_time_constant=0.0)), dt=1e-3)
+    assert plant.model.na == 0
+    np.testing.assert_array_equal(plant.thrusters.time_constant, 0.0)
+    tau = np.array([0, 0, 20.0, 0, 0, 0])
+    plant.step(tau)
+    mujoco.mj_forward(plant.model, plant.data)
+    np.testing.assert_allclose(plant.applied_thrust()[4:], 10.0, rtol=1e-12)  # no lag
