@@ -127,8 +127,7 @@ def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None) ->
         vehicle = Vehicle(scenario.model_path, overrides)
     except VehicleError as exc:
         raise ScenarioError(scenario.source, vehicle_error_key(scenario, exc), str(exc)) from None
-    rate = scenario.sensors.rate
-    hold = sim.control_every if rate is None else limits.hold_steps(rate, sim.dt, sim.n_steps)
+    hold = scenario.noise_hold_steps()
     weights = allocation_weights(scenario)
     streams = RandomStreams(sim.seed)
     try:

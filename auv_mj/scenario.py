@@ -846,16 +846,16 @@ class Scenario(_Model):
         """Std of the pose-measurement noise (6,), m and rad."""
         return np.array(self.sensors.pose_noise_std, dtype=float)
 
-    def noise_hold_steps(self, period: float | None = None) -> int:
-        """Measurements, one every ``period`` s (default the control period), per noise sample.
+    def noise_hold_steps(self) -> int:
+        """Physics steps per noise sample of the pose sensor (the plant's ``noise_hold_steps``).
 
-        ``round((1 / sensors.rate) / period)``, at least 1; 1 when no rate is set.
+        ``round((1 / sensors.rate) / dt)``, at least 1; with no rate, one sample per control
+        period (``simulation.control_every`` steps). The pose itself is read every step.
         """
+        sim = self.simulation
         if self.sensors.rate is None:
-            return 1
-        period = self.simulation.control_period if period is None else period
-        periods = math.ceil(self.simulation.duration / period)  # bounded by limits.MAX_STEPS
-        return limits.hold_steps(self.sensors.rate, period, periods)
+            return sim.control_every
+        return limits.hold_steps(self.sensors.rate, sim.dt, sim.n_steps)
 
     def performance_spec(self) -> PerformanceSpec:
         """The prescribed envelope every controller is checked against."""

@@ -122,6 +122,13 @@ def test_paper_variants_differ_from_nominal_only_where_stated(model_file: Path) 
     np.testing.assert_array_equal(noise.noise_std(), np.full(6, 0.01))
     assert noise.sensors.rate == 100.0
     assert noise.noise_hold_steps() == 10 and nominal.noise_hold_steps() == 1
+    # counted in physics steps, whatever the control period (dt 1 ms, control 10 ms)
+    slow = load_scenario(SCENARIOS / "paper_noise.yaml",
+                         [*over, "simulation.control_period=0.01", "sensors.rate=50"])
+    assert slow.noise_hold_steps() == 20
+    slow_no_rate = load_scenario(SCENARIOS / "paper_nominal.yaml",
+                                 [*over, "simulation.control_period=0.01"])
+    assert slow_no_rate.noise_hold_steps() == 10  # one sample per control period
     assert td3.disturbances.dynamic.waves[1].amplitude == 3.0
     assert virt.reference.type == "vehicle"
     assert virt.reference.input == (8, 0, 0, 0, 2, 2)
