@@ -105,7 +105,8 @@ class PlainController:
         return -20.0 * e
 
 
-def _runs(monkeypatch, scenario, overrides, controller=None):
+def _runs(monkeypatch, scenario, overrides, controller=None, index=0):
+    """The run of the scenario's controller ``index``: (compiled, numpy path)."""
     sc = load_scenario(ROOT / scenario, overrides)
     out = {}
     for compiled in (False, True):
@@ -113,7 +114,7 @@ def _runs(monkeypatch, scenario, overrides, controller=None):
             monkeypatch.delenv("AUV_MJ_NO_JIT", raising=False)
         else:
             monkeypatch.setenv("AUV_MJ_NO_JIT", "1")
-        run = prepare(sc, sc.controllers[0], 0)
+        run = prepare(sc, sc.controllers[index], index)
         if controller is not None:
             run.controller = controller()
         out[compiled] = simulate(sc, run)

@@ -3,23 +3,19 @@ against the Python plant and loop they mirror, on both BlueROV2s."""
 
 from __future__ import annotations
 
-import pathlib
-
 import mujoco
 import numpy as np
 import pytest
+from test_stepper import _assert_same_rows, _runs
 
 from auv_mj import _kernels as K
 from auv_mj import _vehicle_kernels as V
 from auv_mj.environment import Environment
 from auv_mj.plant import Plant
-from auv_mj.scenario import load_scenario
-from auv_mj.simulation import prepare, simulate
 from auv_mj.stepper import unsupported_reason
 from auv_mj.vehicle import Vehicle, resolve_model
 
 pytestmark = pytest.mark.skipif(not K.enabled(), reason="AUV_MJ_NO_JIT is set")
-ROOT = pathlib.Path(__file__).resolve().parents[1]
 VEHICLES = ("bluerov2", "bluerov2_heavy")
 
 
@@ -145,21 +141,6 @@ def test_what_stays_on_the_python_path():
     assert "water" in unsupported_reason(p)
 
 
-def _loops(monkeypatch, scenario: str, label: str, overrides: list[str]):
-    sc = load_scenario(ROOT / "scenarios" / scenario, overrides)
-    i = sc.controller_labels().index(label)
-    out = {}
-    for compiled in (False, True):
-        if compiled:
-            monkeypatch.delenv("AUV_MJ_NO_JIT", raising=False)
-        else:
-            monkeypatch.setenv("AUV_MJ_NO_JIT", "1")
-        run = prepare(sc, sc.controllers[i], i)
-        out[compiled] = simulate(sc, run)
-        assert (run.plant.kernels is not None) is compiled
-    return out[True], out[False]
-
-
 @pytest.mark.parametrize("scenario", ["bluerov2_helix.yaml", "bluerov2_heavy_helix.yaml"])
 @pytest.mark.parametrize("label", ["ppc_nn", "pid"])
 def test_compiled_vehicle_loop_equals_the_numpy_loop(monkeypatch, scenario, label):
@@ -170,12 +151,11 @@ def test_compiled_vehicle_loop_equals_the_numpy_loop(monkeypatch, scenario, labe
     behind the thruster lag) is -4e-25 instead of 0 in one of the two codes (the kinematic drift's
     quaternion update agrees with MuJoCo's to the last bit or two, not bit for bit), and
     Delta's sign(nu) turns that into 0.3 N, a 1e-5 difference after 5 s."""
-    a, b = _loops(monkeypatch, scenario, label, [
-        "simulation.duration=5", "initial.velocity=[0.01, 0.01, 0.01, 0.01, 0.01, 0.01]"])
-    assert a.status == b.status == "ok" and a.arrays.n == b.arrays.n == 5000
-    ta, tb = a.arrays.trimmed(), b.arrays.trimmed()
-    assert ta.keys() == tb.keys() and {"thrust_cmd", "thrust_applied"} <= ta.keys()
-    for key in ta:
-        scale = max(float(np.abs(tb[key]).max()), 1.0)
-        np.testing.assert_allclose(ta[key], tb[key], rtol=0, atol=1e-9 * scale, err_msg=key)
-    assert np.abs(tb["thrust_cmd"]).max() > 1.0  # the thrusters work
+    index = ["ppc_nn", "nppofc", "pid"].index(label)  # the scenarios' controller order
+    a, b = _runs(monkeypatch, f"scenarios/{scenario}", [
+        "simulation.duration=5", "initial.velocity=[0.01, 0.01, 0.01, 0.01, 0.01, 0.01]"],
+        index=index)
+    assert a.controller == label and a.status == "ok" and a.arrays.n == 5000
+    _assert_same_rows(a, b, 1e-9)
+    assert {"thrust_cmd", "thrust_applied"} <= a.arrays.trimmed().keys()
+    assert np.abs(b.arrays.thrust_cmd).max() > 1.0  # the thrusters work
