@@ -14,8 +14,25 @@ tests compare against:
 * :func:`loop_end_record` - the above plus row ``k``: measurement, command, applied
   thrust and the controller's telemetry.
 
+and, calling MuJoCo's C step functions themselves (:mod:`auv_mj._mujoco_c`), one call for
+what used to be six through the Python bindings:
+
+* :func:`plant_begin_step`, :func:`plant_end_step`, :func:`plant_step` - the whole of
+  :meth:`Plant.begin_step`, :meth:`Plant.end_step`, :meth:`Plant.step`;
+* :func:`loop_step` - one step of the compiled loop after the controller: command, ``mj_step2``,
+  drift, row ``k``, ``mj_step1``, custom forces, warnings, measurement and truth of state
+  ``k + 1``, ``mj_factorM``;
+* :func:`loop_block` - :func:`loop_step` for many steps with a built-in controller's compiled
+  step inside, so that a block of rows costs one call from Python.
+
+A new plant term (a vehicle's thrusters, say) is one more kernel called where its Python
+counterpart runs: forces and mass-matrix terms in :func:`plant_begin` (between ``mj_step1``
+and ``mj_factorM``), the command to ``d.ctrl`` in :func:`apply_command`, terms after the
+integration in :func:`plant_end`; every entry above goes through these three.
+
 MuJoCo's arrays reach a kernel as one float64 view ``mj`` over the span of ``MjData``'s
-buffer holding them, with their offsets ``mix`` (slots ``MJ_*``); the plant's constants
+buffer holding them, with their offsets ``mix`` (slots ``MJ_*``; its slots ``MJ_FN_*``,
+``MJ_MODEL``, ``MJ_DATA`` hold the addresses of the C functions and structs); the plant's constants
 and state are one float64 vector ``pv`` (offsets ``PV_*``). One call per step part.
 ``AUV_MJ_NO_JIT=1`` turns compilation off (the plant and loop then run their Python code).
 """
@@ -26,12 +43,16 @@ import math
 
 import numpy as np
 
+from auv_mj._mujoco_c import call_mj
+from controllers import _kernels as C
 from controllers._kernels import enabled, njit
 
 __all__ = ["enabled"]
 
-# --- offsets into ``mix`` (MjData arrays, see auv_mj.stepper.MJ_FIELDS) --------------------
-MJ_QPOS, MJ_QVEL, MJ_XMAT, MJ_M, MJ_QFRC, MJ_SPOS, MJ_SQUAT, MJ_FORCE = range(8)
+# --- ``mix``: offsets of MjData arrays in ``mj`` (auv_mj.stepper.PlantKernels), then the
+# addresses of MuJoCo's step functions (auv_mj._mujoco_c.FUNCTIONS order) and structs -----
+MJ_QPOS, MJ_QVEL, MJ_XMAT, MJ_M, MJ_QFRC, MJ_SPOS, MJ_SQUAT, MJ_FORCE, MJ_CTRL = range(9)
+MJ_FN_STEP1, MJ_FN_STEP2, MJ_FN_FACTOR_M, MJ_MODEL, MJ_DATA = range(9, 14)
 
 # --- layout of the plant vector ``pv`` -----------------------------------------------------
 PV_MA = 0  # (3,) translational added mass
@@ -51,7 +72,9 @@ PV_QMEAS = 32  # (6,) last measured pose
 PV_TAU = 38  # (6,) command held by the loop
 PV_WARN = 44  # (4,) indices of MuJoCo's fatal warnings (bad qpos, qvel, qacc, ctrl)
 PV_WARN_BASE = 48  # their count when the loop started
-PV_WAVES = 49  # (3 n,) amplitude, frequency, phase of each wave
+PV_EVERY = 49  # control period in steps (the loop writes d.ctrl at k % every == 0)
+PV_GAIN = 50  # (6,) actuator gains (thrust command = gain * ctrl)
+PV_WAVES = 56  # (3 n,) amplitude, frequency, phase of each wave
 PV_SIZE = PV_WAVES  # plus 3 per wave
 
 # columns of the loop's row table (auv_mj.results.RunArrays.allocate_table)
@@ -308,3 +331,123 @@ def loop_end_record(mj, mix, pv, table, k, tel_src, tel_idx):
         row[COL_UA + i] = mj[f + i]
     for j in range(tel_idx.shape[0]):
         row[COL_TEL + j] = tel_src[tel_idx[j]]
+
+
+# --- whole steps, MuJoCo's C functions called from here (auv_mj._mujoco_c) -----------------
+@njit(cache=True)
+def _mj(mix, fn):
+    """MuJoCo's step function in slot ``fn`` of ``mix`` on this plant's model and data."""
+    call_mj(mix[fn], mix[MJ_MODEL], mix[MJ_DATA])
+
+
+@njit(cache=True)
+def apply_command(mj, mix, pv, tau):
+    """Plant.end_step's command for B = I: d.ctrl = tau (MuJoCo saturates it in mj_step2)."""
+    c = mix[MJ_CTRL]
+    for i in range(6):
+        mj[c + i] = tau[i]
+
+
+@njit(cache=True)
+def _begin(mj, mix, pv):
+    """Plant.begin_step: mj_step1, added mass and custom wrench, mj_factorM."""
+    _mj(mix, MJ_FN_STEP1)
+    plant_begin(mj, mix, pv)
+    _mj(mix, MJ_FN_FACTOR_M)
+
+
+@njit(cache=True)
+def _end(mj, mix, pv):
+    """Plant.end_step after the command: mj_step2, the drift, t += dt."""
+    _mj(mix, MJ_FN_STEP2)
+    plant_end(mj, mix, pv)
+
+
+@njit(cache=True)
+def _thrust_command(mj, mix, pv, out):
+    """Plant.thrust_command for B = I: gain * ctrl."""
+    c = mix[MJ_CTRL]
+    for i in range(out.shape[0]):
+        out[i] = mj[c + i] * pv[PV_GAIN + i]
+
+
+@njit(cache=True)
+def plant_begin_step(mj, mix, pv, t):
+    """Plant.begin_step at time ``t`` (s), in one call."""
+    pv[PV_T] = t
+    _begin(mj, mix, pv)
+
+
+@njit(cache=True)
+def plant_end_step(mj, mix, pv, tau, thrust_command, t):
+    """Plant.end_step with the command ``tau`` (6,) at time ``t`` (s), in one call;
+    ``thrust_command`` (N,) receives gain * ctrl."""
+    apply_command(mj, mix, pv, tau)
+    _thrust_command(mj, mix, pv, thrust_command)
+    pv[PV_T] = t
+    _end(mj, mix, pv)
+
+
+@njit(cache=True)
+def plant_step(mj, mix, pv, tau, thrust_command, t):
+    """Plant.step (begin_step, then end_step with ``tau``) at time ``t`` (s), in one call."""
+    pv[PV_T] = t
+    _begin(mj, mix, pv)
+    apply_command(mj, mix, pv, tau)
+    _thrust_command(mj, mix, pv, thrust_command)
+    _end(mj, mix, pv)
+
+
+@njit(cache=True)
+def loop_step(mj, mix, pv, table, k, noise, warnings, tel_src, tel_idx):
+    """Step ``k`` of the compiled loop once the controller has put its command in
+    pv[PV_TAU] (control steps only; held otherwise): d.ctrl, mj_step2, the drift, row k
+    (:func:`loop_end_record`), mj_step1, :func:`loop_begin_observe` of state k + 1,
+    mj_factorM. Returns the flags of :func:`loop_begin_observe`."""
+    if k % int(pv[PV_EVERY]) == 0:
+        apply_command(mj, mix, pv, pv[PV_TAU:PV_TAU + 6])
+    _mj(mix, MJ_FN_STEP2)
+    loop_end_record(mj, mix, pv, table, k, tel_src, tel_idx)
+    _mj(mix, MJ_FN_STEP1)
+    flags = loop_begin_observe(mj, mix, pv, table, k + 1, noise, warnings)
+    _mj(mix, MJ_FN_FACTOR_M)
+    return flags
+
+
+#: Built-in controllers whose compiled step :func:`loop_block` calls (their ids).
+CTRL_PPC_NN, CTRL_NPPOFC, CTRL_PID, CTRL_OPENLOOP = 1, 2, 3, 4
+
+
+@njit(cache=True)
+def loop_block(controller, x, ix, q_d, dq_d, mj, mix, pv, table, k0, k1, noise, warnings,
+               tel_src, tel_idx, flags):
+    """Steps ``k0 .. k1 - 1`` of the compiled loop with the built-in controller
+    ``controller`` (``CTRL_*``; its state ``x``, ``ix``, reference tables ``q_d``,
+    ``dq_d``) stepped every pv[PV_EVERY] steps at ``t = k dt``, exactly as
+    :func:`auv_mj.simulation._run_compiled` steps one at a time.
+
+    ``flags`` are those of the state the block starts from. Returns ``(k, flags, bad)``:
+    the steps done so far (rows [0, k) are complete), the flags of the state reached, and
+    True when the command of step ``k`` was not finite (the loop stops there).
+    """
+    every = int(pv[PV_EVERY])
+    dt = pv[PV_DT]
+    q_meas = pv[PV_QMEAS:PV_QMEAS + 6]
+    tau = pv[PV_TAU:PV_TAU + 6]
+    for k in range(k0, k1):
+        if flags:
+            return k, flags, False
+        if k % every == 0:
+            t = k * dt
+            if controller == CTRL_PPC_NN:
+                finite = C.ppc_nn_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
+            elif controller == CTRL_NPPOFC:
+                finite = C.nppofc_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
+            elif controller == CTRL_PID:
+                finite = C.pid_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
+            else:
+                finite = C.openloop_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
+            if not finite:
+                return k, flags, True
+        flags = loop_step(mj, mix, pv, table, k, noise, warnings, tel_src, tel_idx)
+    return k1, flags, False

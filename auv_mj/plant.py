@@ -315,6 +315,11 @@ class Plant:
 
     def step(self, tau: np.ndarray) -> None:
         """One whole step with the body wrench command ``tau`` (open loop)."""
+        kernels = self.kernels
+        if kernels is not None:  # one compiled call (auv_mj._kernels.plant_step)
+            kernels.step(tau, self.t)
+            self.t += self.dt
+            return
         self.begin_step()
         self.end_step(tau)
 

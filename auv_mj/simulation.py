@@ -25,7 +25,6 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 
-import mujoco
 import numpy as np
 
 from auv_mj import _kernels
@@ -34,7 +33,7 @@ from auv_mj.metrics import envelope_bounds
 from auv_mj.recording import Recording
 from auv_mj.results import RunArrays, RunResult
 from auv_mj.scenario import Scenario
-from auv_mj.stepper import LoopKernels
+from auv_mj.stepper import LoopKernels, builtin_controller
 from controllers.base import ReferenceSample
 
 __all__ = ["PreparedRun", "prepare", "simulate", "progress_bar"]
@@ -190,13 +189,15 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     (:mod:`auv_mj._kernels`): same order, same rows, same divergence reasons.
 
     Per step: the controller (every control period; a built-in's compiled step reads the
-    reference tables directly), ``mj_step2``, one kernel (drift and row k), ``mj_step1``,
-    one kernel (custom forces, MuJoCo's warnings, measurement, truth of state k + 1 and
-    its divergence test), ``mj_factorM``. Returns ``(status, reason)``.
+    reference tables directly), then one kernel (:func:`auv_mj._kernels.loop_step`:
+    command, ``mj_step2``, drift and row k, ``mj_step1``, custom forces, MuJoCo's
+    warnings, measurement, truth of state k + 1 and its divergence test, ``mj_factorM``).
+    A built-in controller is stepped inside the kernel too: one call per block of rows
+    (:func:`auv_mj._kernels.loop_block`, blocks end where the recorders flush). Returns
+    ``(status, reason)``.
     """
     dt, n_steps, every = sim.dt, sim.n_steps, sim.control_every
     q_d, dq_d, ddq_d = reference
-    m, d = plant.model, plant.data
     Q, NU = arrays.q, arrays.nu
     # state 0 is begun and measured by the caller; its truth row in Python
     nu_max = plant.truth(Q[0], NU[0])
@@ -205,16 +206,67 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     ok0 = abs(x) <= pb and abs(y) <= pb and abs(z) <= pb and nu_max <= vb
     sensor_angles, noise = plant.pose_sensor.compiled_inputs(n_steps)
     lk = LoopKernels(plant.kernels, table, telemetry, noise, sensor_angles, Q[0, 3:6].copy(),
-                     plant.t, q_meas, pb, vb)
+                     plant.t, q_meas, pb, vb, every)
     flags = 0 if ok0 else _kernels.BAD_STATE
     mj, mix, pv, noise, tel_src, tel_idx = lk.mj, lk.mix, lk.pv, lk.noise, lk.tel_src, lk.tel_idx
-    warnings = lk.warnings
-    begin_observe, end_record = _kernels.loop_begin_observe, _kernels.loop_end_record
-    step1, step2, factor_m = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_factorM
-    tau, ctrl_in, qm, copies = lk.tau, lk.ctrl, lk.q_meas, lk.copies
+    warnings, copies = lk.warnings, lk.copies
     compiled_step = getattr(ctrl, "compiled_step", None)
     fast_step = compiled_step() if compiled_step is not None else None
+    builtin = builtin_controller(fast_step) if not copies else None
     bad_command = ""
+    try:
+        if builtin is not None:
+            cid, cx, cix = builtin
+            k = 0
+            while k < n_steps and not flags:
+                k1 = min(n_steps, (k // block + 1) * block)
+                k, flags, bad = _kernels.loop_block(cid, cx, cix, q_d, dq_d, mj, mix, pv, table,
+                                                    k, k1, noise, warnings, tel_src, tel_idx,
+                                                    flags)
+                arrays.n = k
+                if bad:
+                    bad_command = f"non-finite command at t = {k * dt:.4f} s"
+                    break
+                if k % block == 0:
+                    for r in recs:
+                        r.flush(k)
+                    if progress is not None:
+                        progress(k)
+        else:
+            _python_steps(ctrl, fast_step, reference, lk, table, arrays, n_steps, every, dt,
+                          flags, recs, block, progress)
+            flags, bad_command = lk.flags, lk.bad_command
+    finally:  # also when interrupted: the rows done are complete
+        lk.finish(plant)
+        n = arrays.n
+        if plant.allocator is None:  # B = I: what the Python loop writes row by row
+            np.multiply(arrays.tau_cmd[:n], plant.thrusters.gain, out=arrays.thrust_cmd[:n])
+            arrays.thrust_applied[:n] = arrays.u_applied[:n]
+    if bad_command:
+        return "diverged", bad_command
+    # the checks of the state reached by the last step made (k = arrays.n - 1), in order
+    t_next = (arrays.n - 1) * dt + dt if arrays.n else 0.0
+    if flags & _kernels.BAD_ENGINE:
+        return "diverged", plant.engine_warning_text(t_next)
+    if flags & _kernels.BAD_MEASUREMENT:
+        return "diverged", f"non-finite measured pose at t = {t_next:.4f} s"
+    if flags & _kernels.BAD_STATE and arrays.n < n_steps:
+        return "diverged", _state_reason(arrays.n * dt, Q[arrays.n], NU[arrays.n], sim)
+    return "ok", ""
+
+
+def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray,
+                  arrays: RunArrays, n_steps: int, every: int, dt: float, flags: int, recs,
+                  block: int, progress: ProgressFn | None) -> None:
+    """The steps of :func:`_run_compiled` with the controller called from Python (a
+    third-party controller, or telemetry the kernels cannot gather); leaves the flags of
+    the last state and the reason of a non-finite command in ``lk.flags``,
+    ``lk.bad_command``."""
+    q_d, dq_d, ddq_d = reference
+    mj, mix, pv, noise, tel_src, tel_idx = lk.mj, lk.mix, lk.pv, lk.noise, lk.tel_src, lk.tel_idx
+    warnings, loop_step = lk.warnings, _kernels.loop_step
+    tau, qm, copies = lk.tau, lk.q_meas, lk.copies
+    lk.flags, lk.bad_command = flags, ""
     with np.errstate(all="ignore"):
         for k in range(n_steps):
             if flags:
@@ -228,11 +280,11 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                     if finite:
                         tau[:] = out
                 if not finite:
-                    bad_command = f"non-finite command at t = {k * dt:.4f} s"
+                    lk.bad_command = f"non-finite command at t = {k * dt:.4f} s"
                     break
-                ctrl_in[:] = tau
-            step2(m, d)
-            end_record(mj, mix, pv, table, k, tel_src, tel_idx)  # drift, row k
+            # d.ctrl (control steps), mj_step2, drift, row k, mj_step1, state k + 1
+            flags = loop_step(mj, mix, pv, table, k, noise, warnings, tel_src, tel_idx)
+            lk.flags = flags
             if copies:
                 for dst, src in copies:
                     dst[k] = src
@@ -242,25 +294,6 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                     r.flush(arrays.n)
                 if progress is not None:
                     progress(arrays.n)
-            step1(m, d)
-            flags = begin_observe(mj, mix, pv, table, k + 1, noise, warnings)
-            factor_m(m, d)
-    lk.finish(plant)
-    n = arrays.n
-    if plant.allocator is None:  # B = I: what the Python loop writes row by row
-        np.multiply(arrays.tau_cmd[:n], plant.thrusters.gain, out=arrays.thrust_cmd[:n])
-        arrays.thrust_applied[:n] = arrays.u_applied[:n]
-    if bad_command:
-        return "diverged", bad_command
-    # the checks of the state reached by the last step made (k = arrays.n - 1), in order
-    t_next = (arrays.n - 1) * dt + dt if arrays.n else 0.0
-    if flags & _kernels.BAD_ENGINE:
-        return "diverged", plant.engine_warning_text(t_next)
-    if flags & _kernels.BAD_MEASUREMENT:
-        return "diverged", f"non-finite measured pose at t = {t_next:.4f} s"
-    if flags & _kernels.BAD_STATE and arrays.n < n_steps:
-        return "diverged", _state_reason(arrays.n * dt, Q[arrays.n], NU[arrays.n], sim)
-    return "ok", ""
 
 
 def _state_reason(t: float, q: np.ndarray, nu: np.ndarray, sim) -> str:

@@ -1,5 +1,6 @@
 """Compiled stepping: a :class:`~auv_mj.plant.Plant` and the loop's per-step bookkeeping
-handed to the kernels of :mod:`auv_mj._kernels`, one compiled call per step part.
+handed to the kernels of :mod:`auv_mj._kernels`, one compiled call per plant step (the
+kernels call MuJoCo's C step functions themselves, :mod:`auv_mj._mujoco_c`).
 
 Only a configuration whose every term has a kernel is compiled: the plant, its
 hydrodynamics and its environment must be exactly the known classes holding exactly the
@@ -15,11 +16,13 @@ MjData, which this object keeps alive).
 from __future__ import annotations
 
 import ctypes
+import functools
 
 import mujoco
 import numpy as np
 
 from auv_mj import _kernels as K
+from auv_mj._mujoco_c import function_addresses
 from auv_mj.environment import Environment, KinematicDisturbance, WrenchDisturbance
 from auv_mj.hydrodynamics import Hydrodynamics
 
@@ -64,6 +67,14 @@ def unsupported_reason(plant) -> str | None:
     m = plant.model
     if m.njnt != 1 or m.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE or m.nv != 6:
         return "the model is not one free body"
+    # what makes calling MuJoCo's C functions directly safe (auv_mj._mujoco_c): no
+    # contacts, no constraints, so a step's use of MjData's arena never changes
+    if (m.npair or m.neq or m.ntendon or m.nu != 6 or m.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER
+            or (m.geom_contype.any() or m.geom_conaffinity.any())
+            and not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT):
+        return "the model may have contacts or constraints"
+    if function_addresses() is None:
+        return "MuJoCo's shared library was not found"
     return None
 
 
@@ -91,8 +102,13 @@ class PlantKernels:
         self.model, self.data = m, d
         views = [d.qpos, d.qvel, d.xmat[v.body_id], d.M[h._m_slice], d.qfrc_applied,
                  d.sensordata[v.pos_sensor_adr:v.pos_sensor_adr + 3],
-                 d.sensordata[v.quat_sensor_adr:v.quat_sensor_adr + 4], d.actuator_force]
-        self.mj, self.mix = _mjdata_span(d, views)
+                 d.sensordata[v.quat_sensor_adr:v.quat_sensor_adr + 4], d.actuator_force,
+                 d.ctrl]
+        self.mj, offsets = _mjdata_span(d, views)
+        #: offsets (K.MJ_*), then the addresses of the C functions and of m and d
+        self.mix = np.concatenate([offsets, function_addresses(),
+                                   np.array([m._address, d._address], dtype=np.int64)])
+        assert self.mix.shape == (K.MJ_DATA + 1,)
         dyn = env.dynamic
         waves = dyn.waves if dyn is not None else ()
         pv = self.pv = np.zeros(K.PV_SIZE + 3 * len(waves))
@@ -101,6 +117,7 @@ class PlantKernels:
         pv[K.PV_H:K.PV_H + 3] = h.h_a, h.h_b, h.h_c
         pv[K.PV_C1], pv[K.PV_C2] = h.c1, h.c2
         pv[K.PV_DT] = plant.dt
+        pv[K.PV_GAIN:K.PV_GAIN + 6] = plant.thrusters.gain if hasattr(plant, "thrusters") else 1.0
         kin = env.kinematic
         if kin is not None:
             pv[K.PV_KIN], pv[K.PV_KIN_A], pv[K.PV_KIN_W] = 1.0, kin.amplitude, kin.frequency
@@ -109,8 +126,8 @@ class PlantKernels:
             for j, wave in enumerate(waves):
                 pv[K.PV_WAVES + 3 * j:K.PV_WAVES + 3 * j + 3] = wave
         self.ctrl = d.ctrl
-        self._thrust_command = getattr(plant, "thrust_command", None)
-        self._gain = plant.thrusters.gain if hasattr(plant, "thrusters") else 1.0
+        tc = getattr(plant, "thrust_command", None)
+        self._thrust_command = np.zeros(0) if tc is None else tc
 
     @classmethod
     def for_plant(cls, plant) -> PlantKernels | None:
@@ -124,20 +141,24 @@ class PlantKernels:
 
     def begin_step(self, t: float) -> None:
         """``mj_step1``, added mass and custom wrench at time ``t``, ``mj_factorM``."""
-        m, d = self.model, self.data
-        mujoco.mj_step1(m, d)
-        self.pv[K.PV_T] = t
-        K.plant_begin(self.mj, self.mix, self.pv)
-        mujoco.mj_factorM(m, d)
+        K.plant_begin_step(self.mj, self.mix, self.pv, t)
 
     def end_step(self, tau: np.ndarray, t: float) -> None:
         """``d.ctrl = tau``, ``mj_step2``, the drift at time ``t``."""
-        self.ctrl[:] = tau
-        if self._thrust_command is not None:  # as Plant.end_step for B = I
-            np.multiply(self.ctrl, self._gain, out=self._thrust_command)
-        mujoco.mj_step2(self.model, self.data)
-        self.pv[K.PV_T] = t
-        K.plant_end(self.mj, self.mix, self.pv)
+        K.plant_end_step(self.mj, self.mix, self.pv, _as_command(tau), self._thrust_command, t)
+
+    def step(self, tau: np.ndarray, t: float) -> None:
+        """:meth:`begin_step` then :meth:`end_step`, in one compiled call."""
+        K.plant_step(self.mj, self.mix, self.pv, _as_command(tau), self._thrust_command, t)
+
+
+def _as_command(tau) -> np.ndarray:
+    """``tau`` as the (6,) float64 array the kernels take (as ``d.ctrl[:] = tau`` would)."""
+    if type(tau) is np.ndarray and tau.dtype == np.float64 and tau.shape == (6,):
+        return tau
+    out = np.empty(6)
+    out[:] = tau
+    return out
 
 
 def _gather_index(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
@@ -175,12 +196,14 @@ class LoopKernels:
     noise : (N + 1, 6) noise rows of the measurements to come, or None.
     sensor_angles : (3,) noise-free angles of the last measurement (unwrapping state).
     truth_angles : (3,) true angles of the current state (unwrapping state).
+    every : the control period in steps (the command goes to ``d.ctrl`` on those steps).
     """
 
     def __init__(self, plant_kernels: PlantKernels, table: np.ndarray,
                  telemetry: list[np.ndarray], noise: np.ndarray | None,
                  sensor_angles: np.ndarray, truth_angles: np.ndarray, t: float,
-                 q_meas: np.ndarray, pos_bound: float, vel_bound: float) -> None:
+                 q_meas: np.ndarray, pos_bound: float, vel_bound: float,
+                 every: int = 1) -> None:
         pk = plant_kernels
         self.mj, self.mix, self.pv = pk.mj, pk.mix, pk.pv
         self.table = table
@@ -191,6 +214,7 @@ class LoopKernels:
         pv[K.PV_CALL] = 0.0
         pv[K.PV_NOISY] = 0.0 if noise is None else 1.0
         pv[K.PV_POS_BOUND], pv[K.PV_VEL_BOUND] = pos_bound, vel_bound
+        pv[K.PV_EVERY] = every
         pv[K.PV_QMEAS:K.PV_QMEAS + 6] = q_meas
         from auv_mj.plant import _FATAL_WARNINGS
 
@@ -231,3 +255,22 @@ class LoopKernels:
         plant.t = float(pv[K.PV_T])
         plant._truth_prev = pv[K.PV_TRUTH_PREV:K.PV_TRUTH_PREV + 3].tolist()
         plant.pose_sensor._prev = pv[K.PV_SENS_PREV:K.PV_SENS_PREV + 3].tolist()
+
+
+def builtin_controller(fast_step) -> tuple[int, np.ndarray, np.ndarray] | None:
+    """``(K.CTRL_*, x, ix)`` when ``fast_step`` (a controller's ``compiled_step()``) is a
+    built-in's compiled step (:func:`controllers._kernels.row_stepper`) that
+    :func:`auv_mj._kernels.loop_block` can call itself; else None (the loop then calls it,
+    or the controller's ``step``, from Python every control period)."""
+    from controllers import _kernels as C
+
+    ids = {C.ppc_nn_step_row: K.CTRL_PPC_NN, C.nppofc_step_row: K.CTRL_NPPOFC,
+           C.pid_step_row: K.CTRL_PID, C.openloop_step_row: K.CTRL_OPENLOOP}
+    if (not isinstance(fast_step, functools.partial) or fast_step.keywords
+            or len(fast_step.args) != 2):
+        return None
+    cid = next((v for f, v in ids.items() if fast_step.func is f), None)
+    if cid is None:
+        return None
+    x, ix = fast_step.args
+    return cid, x, ix

@@ -70,6 +70,77 @@ def test_compiled_plant_steps_equal_the_python_plant(environment):
     assert a.t == b.t
 
 
+def _random_state(p, rng):
+    """A random pose and velocity, begun (mj_step1 ... of the Python path)."""
+    p.reset(rng.normal(0.0, 2.0, 6), rng.normal(0.0, 0.5, 6), t0=float(rng.uniform(0.0, 60.0)))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_one_call_plant_step_equals_the_python_step_on_a_random_state(seed):
+    """K.plant_step (MuJoCo's C functions called from compiled code) = Plant.step in
+    Python, one step from a random state, drift and waves on: 1e-12 relative."""
+    env = Environment.paper(td=3.0)
+    rng = np.random.default_rng(seed)
+    a = Plant(Vehicle(resolve_model("elhaki2020")), env, dt=1e-3)
+    b = Plant(Vehicle(resolve_model("elhaki2020")), env, dt=1e-3)
+    _random_state(a, np.random.default_rng(seed))
+    _random_state(b, np.random.default_rng(seed))
+    b.kernels = None
+    tau = rng.normal(0.0, 30.0, 6)
+    a.step(tau)
+    b.step(tau)
+    for name in ("qpos", "qvel", "qacc", "qfrc_applied", "ctrl", "actuator_force"):
+        x, y = getattr(a.data, name), getattr(b.data, name)
+        np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12 * max(np.abs(y).max(), 1.0),
+                                   err_msg=name)
+    np.testing.assert_array_equal(a.thrust_command, b.thrust_command)
+    assert a.t == b.t and a.data.time == b.data.time
+    # the two halves, as the Python loop calls them
+    a.begin_step()
+    b.begin_step()
+    np.testing.assert_allclose(a.data.qLD, b.data.qLD, rtol=1e-12, atol=1e-12)
+    a.end_step(-tau)
+    b.end_step(-tau)
+    np.testing.assert_allclose(a.data.qpos, b.data.qpos, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(a.data.qvel, b.data.qvel, rtol=1e-12, atol=1e-12)
+
+
+def test_compiled_plants_of_different_models_stay_independent():
+    """Two compiled plants of different MjModels in one process, stepped interleaved: each
+    follows its own Python reference stepped alone (the kernels take each plant's model
+    and data addresses, nothing process-global)."""
+    from auv_mj.vehicle import VehicleOverrides
+
+    heavy = VehicleOverrides(hydrodynamics={"mass_matrix": [400, 400, 400, 40, 60, 60]},
+                             actuator_gain=1.5)
+    def pair(overrides, env):
+        ps = [Plant(Vehicle(resolve_model("elhaki2020"), overrides), env, dt=1e-3)
+              for _ in range(2)]
+        for p in ps:
+            p.reset(np.array([1.0, 2.0, 3.0, 0.2, -0.1, 0.7]), np.array([0.5, 0.1, -0.2, 0.05, 0.1, -0.2]))
+        assert ps[0].kernels is not None
+        ps[1].kernels = None
+        return ps
+
+    (a, a_ref), (b, b_ref) = pair(None, Environment.paper()), pair(heavy, Environment())
+    assert not np.array_equal(a.model.body_mass, b.model.body_mass)
+    rng = np.random.default_rng(3)
+    taus = rng.normal(0.0, 30.0, (300, 6))
+    for tau in taus:
+        a.step(tau)
+        b.step(-tau)
+    for tau in taus:
+        a_ref.step(tau)
+    for tau in taus:
+        b_ref.step(-tau)
+    for x, y in ((a, a_ref), (b, b_ref)):
+        np.testing.assert_allclose(x.data.qpos, y.data.qpos, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(x.data.qvel, y.data.qvel, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(x.thrust_command, y.thrust_command)
+        assert x.t == y.t
+    assert not np.allclose(a.data.qpos, b.data.qpos)
+
+
 def test_only_plants_whose_every_term_has_a_kernel_are_compiled(monkeypatch):
     p = Plant(Vehicle(resolve_model("elhaki2020")), Environment.paper(), dt=1e-3)
     assert unsupported_reason(p) is None and p.kernels is not None
@@ -166,3 +237,36 @@ def test_compiled_loop_stops_on_a_non_finite_command(monkeypatch):
                  ["simulation.duration=0.1", "controllers=[{name: pid}]"], Bad)
     _assert_same_rows(a, b, 1e-10)
     assert a.status == "diverged" and "non-finite command at t = 0.0110 s" in a.reason
+
+
+@pytest.mark.parametrize("scenario, overrides", [
+    ("scenarios/paper_nominal.yaml", ["simulation.duration=2.5"]),
+    ("scenarios/paper_noise.yaml", ["simulation.duration=1.5", "sensors.rate=250"]),
+    ("scenarios/paper_nominal.yaml", [
+        "simulation.duration=3", "simulation.bounds.velocity=1.5",
+        "controllers=[{name: openloop, params: {offset: [80, 0, 0, 0, 0, 0]}}]"]),
+])
+def test_blocks_of_compiled_steps_equal_compiled_steps_one_at_a_time(monkeypatch, scenario,
+                                                                     overrides):
+    """K.loop_block (a built-in controller stepped inside the kernel, one call per block)
+    gives the same rows, bit for bit, the same status and the same progress calls as the
+    controller's compiled step called from Python every control period."""
+    import auv_mj.simulation as S
+
+    sc = load_scenario(ROOT / scenario, overrides)
+    results = {}
+    for blocks in (True, False):
+        if not blocks:
+            monkeypatch.setattr(S, "builtin_controller", lambda fast_step: None)
+        calls = []
+        run = prepare(sc, sc.controllers[0], 0)
+        res = simulate(sc, run, progress=calls.append)
+        results[blocks] = res, calls, run.plant.t
+    (a, calls_a, t_a), (b, calls_b, t_b) = results[True], results[False]
+    assert (a.status, a.reason, a.arrays.n, calls_a, t_a) == (b.status, b.reason, b.arrays.n,
+                                                              calls_b, t_b)
+    ta, tb = a.arrays.trimmed(), b.arrays.trimmed()
+    for key in tb:
+        np.testing.assert_array_equal(ta[key], tb[key], err_msg=key)
+    if any("bounds" in o for o in overrides):
+        assert a.status == "diverged"
