@@ -1,7 +1,8 @@
 """Compiled stepping: a :class:`~auv_mj.plant.Plant` and the loop's per-step bookkeeping
-handed to the kernels of :mod:`auv_mj._kernels`, one compiled call per step part; a
-vehicle with placed thrusters or fluid-model terms (the BlueROV2s) gets those of
-:mod:`auv_mj._vehicle_kernels` instead (same arguments, plus the allocation per command).
+handed to the kernels of :mod:`auv_mj._kernels`, one compiled call per plant step (the
+kernels call MuJoCo's C step functions themselves, :mod:`auv_mj._mujoco_c`). A vehicle
+with placed thrusters or fluid-model terms (the BlueROV2s) appends the block of
+:mod:`auv_mj._vehicle_kernels` to the plant vector; the same kernels then run its terms.
 
 Only a configuration whose every term has a kernel is compiled: the plant, its
 hydrodynamics and its environment must be exactly the known classes holding exactly the
@@ -18,12 +19,14 @@ MjData, which this object keeps alive).
 from __future__ import annotations
 
 import ctypes
+import functools
 
 import mujoco
 import numpy as np
 
 from auv_mj import _kernels as K
 from auv_mj import _vehicle_kernels as V
+from auv_mj._mujoco_c import function_addresses
 from auv_mj.environment import Environment, KinematicDisturbance, WrenchDisturbance
 from auv_mj.hydrodynamics import Hydrodynamics
 
@@ -68,6 +71,18 @@ def unsupported_reason(plant) -> str | None:
     m = plant.model
     if m.njnt != 1 or m.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE or m.nv != 6:
         return "the model is not one free body"
+    # what makes calling MuJoCo's C functions directly safe (auv_mj._mujoco_c): no
+    # contacts, no constraints, so a step's use of MjData's arena never changes
+    # (the actuators: six generalized ones, B = I, or placed thrusters, both site/joint
+    # transmissions with fixed gains, auv_mj.thrusters.ThrusterLayout)
+    n_act = 6 if alloc is None else alloc.n
+    if (m.npair or m.neq or m.ntendon or m.nu != n_act
+            or m.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER
+            or (m.geom_contype.any() or m.geom_conaffinity.any())
+            and not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT):
+        return "the model may have contacts or constraints"
+    if function_addresses() is None:
+        return "MuJoCo's shared library was not found"
     return None
 
 
@@ -95,8 +110,15 @@ class PlantKernels:
         self.model, self.data = m, d
         views = [d.qpos, d.qvel, d.xmat[v.body_id], d.M[h._m_slice], d.qfrc_applied,
                  d.sensordata[v.pos_sensor_adr:v.pos_sensor_adr + 3],
-                 d.sensordata[v.quat_sensor_adr:v.quat_sensor_adr + 4], d.actuator_force]
-        self.mj, self.mix = _mjdata_span(d, views + V.extra_views(d))
+                 d.sensordata[v.quat_sensor_adr:v.quat_sensor_adr + 4], d.actuator_force,
+                 d.ctrl]
+        # (the vehicle kernels' arrays inside the span too, at offsets their block holds)
+        self.mj, offsets = _mjdata_span(d, views + V.extra_views(d))
+        offsets = offsets[:len(views)]
+        #: offsets (K.MJ_*), then the addresses of the C functions and of m and d
+        self.mix = np.concatenate([offsets, function_addresses(),
+                                   np.array([m._address, d._address], dtype=np.int64)])
+        assert self.mix.shape == (K.MJ_DATA + 1,)
         dyn = env.dynamic
         waves = dyn.waves if dyn is not None else ()
         pv = self.pv = np.zeros(K.PV_SIZE + 3 * len(waves))
@@ -105,6 +127,9 @@ class PlantKernels:
         pv[K.PV_H:K.PV_H + 3] = h.h_a, h.h_b, h.h_c
         pv[K.PV_C1], pv[K.PV_C2] = h.c1, h.c2
         pv[K.PV_DT] = plant.dt
+        alloc = getattr(plant, "allocator", None)
+        if alloc is None:  # B = I (with allocation, the thrust command is the allocator's)
+            pv[K.PV_GAIN:K.PV_GAIN + 6] = plant.thrusters.gain if hasattr(plant, "thrusters") else 1.0
         kin = env.kinematic
         if kin is not None:
             pv[K.PV_KIN], pv[K.PV_KIN_A], pv[K.PV_KIN_W] = 1.0, kin.amplitude, kin.frequency
@@ -112,18 +137,20 @@ class PlantKernels:
             pv[K.PV_DYN], pv[K.PV_COULOMB], pv[K.PV_NWAVES] = 1.0, dyn.coulomb, len(waves)
             for j, wave in enumerate(waves):
                 pv[K.PV_WAVES + 3 * j:K.PV_WAVES + 3 * j + 3] = wave
-        #: the plant has fluid-vehicle terms or placed thrusters: auv_mj._vehicle_kernels,
-        #: whose block follows the waves in pv
-        self.vehicle_terms = plant.allocator is not None or h.fluid_vehicle_terms
-        self.allocation = plant.allocator is not None
+        #: the plant has fluid-vehicle terms or placed thrusters: their block
+        #: (auv_mj._vehicle_kernels) follows the waves in pv, where K.vehicle_block finds it
+        self.vehicle_terms = alloc is not None or h.fluid_vehicle_terms
+        self.allocation = alloc is not None
         self.vb: np.ndarray | None = None
         if self.vehicle_terms:
-            self.pv = pv = np.concatenate([pv, V.vehicle_block(plant, self.mix)])
-            self.vb = pv[len(pv) - V.block_size(plant.allocator.n if self.allocation else 0):]
+            vb = V.vehicle_block(plant, self.mj)
+            self.pv = pv = np.concatenate([pv, vb])
+            self.vb = pv[len(pv) - len(vb):]
         self.plant = plant
+        self._allocations = 0.0
         self.ctrl = d.ctrl
-        self._thrust_command = getattr(plant, "thrust_command", None)
-        self._gain = plant.thrusters.gain if hasattr(plant, "thrusters") else 1.0
+        tc = getattr(plant, "thrust_command", None)
+        self._thrust_command = np.zeros(0) if tc is None else tc
 
     @classmethod
     def for_plant(cls, plant) -> PlantKernels | None:
@@ -137,29 +164,41 @@ class PlantKernels:
 
     def begin_step(self, t: float) -> None:
         """``mj_step1``, added mass and custom wrench at time ``t``, ``mj_factorM``."""
-        m, d = self.model, self.data
-        mujoco.mj_step1(m, d)
-        self.pv[K.PV_T] = t
-        if self.vehicle_terms:
-            V.fluid_begin(self.mj, self.mix, self.pv)
-        else:
-            K.plant_begin(self.mj, self.mix, self.pv)
-        mujoco.mj_factorM(m, d)
+        K.plant_begin_step(self.mj, self.mix, self.pv, t)
 
     def end_step(self, tau: np.ndarray, t: float) -> None:
-        """``d.ctrl = tau`` (placed thrusters: its allocation), ``mj_step2``, the drift
-        at time ``t``."""
+        """``d.ctrl = tau`` (placed thrusters: its allocation), ``mj_step2``, the drift at
+        time ``t``."""
         if self.allocation:
-            self.pv[K.PV_TAU:K.PV_TAU + 6] = tau[:6]  # (the Python allocator reads 6 too)
-            if V.command_thrusters(self.mj, self.mix, self.pv) >= 0:
-                V.sync_plant(self.plant, self.vb)  # allocated: as Plant._command_thrusters
-        else:
-            self.ctrl[:] = tau
-            if self._thrust_command is not None:  # as Plant.end_step for B = I
-                np.multiply(self.ctrl, self._gain, out=self._thrust_command)
-        mujoco.mj_step2(self.model, self.data)
-        self.pv[K.PV_T] = t
-        K.plant_end(self.mj, self.mix, self.pv)
+            tau = np.asarray(tau, dtype=float)[:6]  # (the Python allocator reads 6 too)
+        K.plant_end_step(self.mj, self.mix, self.pv, _as_command(tau), self._thrust_command, t)
+        if self.allocation:
+            self._sync()
+
+    def step(self, tau: np.ndarray, t: float) -> None:
+        """:meth:`begin_step` then :meth:`end_step`, in one compiled call."""
+        if self.allocation:
+            tau = np.asarray(tau, dtype=float)[:6]
+        K.plant_step(self.mj, self.mix, self.pv, _as_command(tau), self._thrust_command, t)
+        if self.allocation:
+            self._sync()
+
+    def _sync(self) -> None:
+        """After an allocation, the plant's allocator learns its result (warm start,
+        iterations, ``saturated``), as if it had allocated itself."""
+        n = self.vb[V.VB_ALLOCATIONS]
+        if n != self._allocations:
+            self._allocations = n
+            V.sync_plant(self.plant, self.vb)
+
+
+def _as_command(tau) -> np.ndarray:
+    """``tau`` as the (6,) float64 array the kernels take (as ``d.ctrl[:] = tau`` would)."""
+    if type(tau) is np.ndarray and tau.dtype == np.float64 and tau.shape == (6,):
+        return tau
+    out = np.empty(6)
+    out[:] = tau
+    return out
 
 
 def _gather_index(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
@@ -197,27 +236,29 @@ class LoopKernels:
     noise : (N + 1, 6) noise rows of the measurements to come, or None.
     sensor_angles : (3,) noise-free angles of the last measurement (unwrapping state).
     truth_angles : (3,) true angles of the current state (unwrapping state).
+    every : the control period in steps (the command goes to ``d.ctrl`` on those steps).
     """
 
     def __init__(self, plant_kernels: PlantKernels, table: np.ndarray,
                  telemetry: list[np.ndarray], noise: np.ndarray | None,
                  sensor_angles: np.ndarray, truth_angles: np.ndarray, t: float,
-                 q_meas: np.ndarray, pos_bound: float, vel_bound: float) -> None:
+                 q_meas: np.ndarray, pos_bound: float, vel_bound: float,
+                 every: int = 1) -> None:
         pk = plant_kernels
         self.mj, self.mix, self.pv = pk.mj, pk.mix, pk.pv
         self.table = table
         pv = self.pv
-        self.vehicle_terms, self.allocation = pk.vehicle_terms, pk.allocation
+        self.allocation, self.vb = pk.allocation, pk.vb
         if pk.allocation:  # thrust_cmd and thrust_applied: the table's last 2 N columns
             n = int(pk.vb[V.VB_N])
             pk.vb[V.VB_COL_TC], pk.vb[V.VB_COL_TA] = table.shape[1] - 2 * n, table.shape[1] - n
-        self.vb = pk.vb if pk.vehicle_terms else None
         pv[K.PV_T] = t
         pv[K.PV_TRUTH_PREV:K.PV_TRUTH_PREV + 3] = truth_angles
         pv[K.PV_SENS_PREV:K.PV_SENS_PREV + 3] = sensor_angles
         pv[K.PV_CALL] = 0.0
         pv[K.PV_NOISY] = 0.0 if noise is None else 1.0
         pv[K.PV_POS_BOUND], pv[K.PV_VEL_BOUND] = pos_bound, vel_bound
+        pv[K.PV_EVERY] = every
         pv[K.PV_QMEAS:K.PV_QMEAS + 6] = q_meas
         from auv_mj.plant import _FATAL_WARNINGS
 
@@ -260,3 +301,22 @@ class LoopKernels:
         plant.t = float(pv[K.PV_T])
         plant._truth_prev = pv[K.PV_TRUTH_PREV:K.PV_TRUTH_PREV + 3].tolist()
         plant.pose_sensor._prev = pv[K.PV_SENS_PREV:K.PV_SENS_PREV + 3].tolist()
+
+
+def builtin_controller(fast_step) -> tuple[int, np.ndarray, np.ndarray] | None:
+    """``(K.CTRL_*, x, ix)`` when ``fast_step`` (a controller's ``compiled_step()``) is a
+    built-in's compiled step (:func:`controllers._kernels.row_stepper`) that
+    :func:`auv_mj._kernels.loop_block` can call itself; else None (the loop then calls it,
+    or the controller's ``step``, from Python every control period)."""
+    from controllers import _kernels as C
+
+    ids = {C.ppc_nn_step_row: K.CTRL_PPC_NN, C.nppofc_step_row: K.CTRL_NPPOFC,
+           C.pid_step_row: K.CTRL_PID, C.openloop_step_row: K.CTRL_OPENLOOP}
+    if (not isinstance(fast_step, functools.partial) or fast_step.keywords
+            or len(fast_step.args) != 2):
+        return None
+    cid = next((v for f, v in ids.items() if fast_step.func is f), None)
+    if cid is None:
+        return None
+    x, ix = fast_step.args
+    return cid, x, ix

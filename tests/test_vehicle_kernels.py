@@ -74,15 +74,14 @@ def test_allocation_kernel_equals_plant_command_thrusters(model):
     warm start and iteration count as Plant._command_thrusters, and nothing done on a
     held command."""
     a, b = _twins(model)
-    pv, vb = a.kernels.pv, a.kernels.vb
+    vb = a.kernels.vb
     rng = np.random.default_rng(4)
     tau = np.zeros(6)
     saturated = 0
     for i in range(600):
         if i % 3:
             tau = rng.normal(size=6) * rng.choice([2.0, 100.0])  # within or beyond reach
-        pv[K.PV_TAU:K.PV_TAU + 6] = tau
-        it = V.command_thrusters(a.kernels.mj, a.kernels.mix, pv)
+        it = V.command_thrusters(a.kernels.mj, vb, tau)
         held = b._last_tau == tau.tolist()
         b._command_thrusters(tau)
         assert (it == -1) is held
@@ -107,7 +106,7 @@ def test_thrust_rows_are_b_times_the_applied_thrust(model):
     for _ in range(100):
         a.data.actuator_force[:] = rng.normal(size=n) * 30
         V.vehicle_view(a.kernels.vb, V.VB_TCMD)[:] = rng.normal(size=n)
-        V.thrust_rows(a.kernels.mj, a.kernels.mix, a.kernels.pv, u, tc, ta)
+        V.thrust_rows(a.kernels.mj, a.kernels.mix[K.MJ_FORCE], a.kernels.vb, u, tc, ta)
         _close(u, a.thrusters.B @ a.data.actuator_force)
         np.testing.assert_array_equal(ta, a.data.actuator_force)
         np.testing.assert_array_equal(tc, V.vehicle_view(a.kernels.vb, V.VB_TCMD))
