@@ -53,13 +53,13 @@ def unsupported_reason(plant) -> str | None:
 
     if not K.enabled():
         return "AUV_MJ_NO_JIT is set"
+    if getattr(plant, "water", None) is not None:  # (before its own attributes are judged)
+        return "moving water is not compiled"
     if type(plant) is not Plant or not set(vars(plant)) <= _PLANT_ATTRS:
         return "the plant has terms the kernels do not cover"
     alloc = getattr(plant, "allocator", None)
     if alloc is not None and not alloc.compiled:
         return "the thrust allocation has more thrusters than the compiled solver tabulates"
-    if getattr(plant, "water", None) is not None:
-        return "moving water is not compiled"
     h = plant.hydro
     if type(h) is not Hydrodynamics or not set(vars(h)) <= _HYDRO_ATTRS or h._m_slice is None:
         return "the hydrodynamics have terms the kernels do not cover"

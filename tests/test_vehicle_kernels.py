@@ -12,6 +12,8 @@ from auv_mj import _kernels as K
 from auv_mj import _vehicle_kernels as V
 from auv_mj.environment import Environment
 from auv_mj.plant import Plant
+from auv_mj.scenario import REPO_ROOT, load_scenario
+from auv_mj.simulation import prepare, simulate
 from auv_mj.stepper import unsupported_reason
 from auv_mj.vehicle import Vehicle, resolve_model
 
@@ -135,9 +137,11 @@ def test_what_stays_on_the_python_path():
     assert unsupported_reason(p) is None
     p.allocator.compiled = False  # e.g. more thrusters than the solver tabulates
     assert "allocation" in unsupported_reason(p)
-    p.allocator.compiled = True
-    p.water = object()  # moving water (its relative-velocity terms have no kernel yet)
-    assert "water" in unsupported_reason(p)
+    # moving water (its relative-velocity terms have no kernel yet), said as such
+    sc = load_scenario(REPO_ROOT / "scenarios/bluerov2_current.yaml", ["simulation.duration=0.01"])
+    run = prepare(sc, sc.controllers[0], 0)
+    assert unsupported_reason(run.plant) == "moving water is not compiled"
+    assert run.plant.kernels is None and simulate(sc, run).status == "ok"
 
 
 @pytest.mark.parametrize("scenario", ["bluerov2_helix.yaml", "bluerov2_heavy_helix.yaml"])
