@@ -6,7 +6,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from test_stepper import _assert_same_rows, _runs
+from test_stepper import PlainController, _assert_same_rows, _runs
 
 from auv_mj import _kernels as K
 from auv_mj import _vehicle_kernels as V
@@ -162,3 +162,15 @@ def test_compiled_vehicle_loop_equals_the_numpy_loop(monkeypatch, scenario, labe
     _assert_same_rows(a, b, 1e-9)
     assert {"thrust_cmd", "thrust_applied"} <= a.arrays.trimmed().keys()
     assert np.abs(b.arrays.thrust_cmd).max() > 1.0  # the thrusters work
+
+
+def test_compiled_vehicle_loop_with_a_plain_python_controller(monkeypatch):
+    """A controller the kernels know nothing about, its command held 5 steps (allocated
+    once per control period): the same rows as the numpy loop."""
+    a, b = _runs(monkeypatch, "scenarios/bluerov2_heavy_helix.yaml", [
+        "simulation.duration=1", "simulation.control_period=0.005",
+        "initial.velocity=[0.01, 0.01, 0.01, 0.01, 0.01, 0.01]"], PlainController)
+    assert a.status == "ok" and a.arrays.n == 1000
+    _assert_same_rows(a, b, 1e-9)
+    tc = a.arrays.thrust_cmd
+    assert np.array_equal(tc[1:5], np.repeat(tc[:1], 4, axis=0)) and not np.array_equal(tc[4], tc[5])
