@@ -43,7 +43,7 @@ import math
 
 import numpy as np
 
-from auv_mj._mujoco_c import call_mj
+from auv_mj._mujoco_c import call_mj, f64_view
 from controllers import _kernels as C
 from controllers._kernels import enabled, njit
 
@@ -53,6 +53,10 @@ __all__ = ["enabled"]
 # addresses of MuJoCo's step functions (auv_mj._mujoco_c.FUNCTIONS order) and structs -----
 MJ_QPOS, MJ_QVEL, MJ_XMAT, MJ_M, MJ_QFRC, MJ_SPOS, MJ_SQUAT, MJ_FORCE, MJ_CTRL = range(9)
 MJ_FN_STEP1, MJ_FN_STEP2, MJ_FN_FACTOR_M, MJ_MODEL, MJ_DATA = range(9, 14)
+# address and length of ``mj``, ``pv`` and the plant's thrust command, for the entries
+# called once per step from Python (plant_step ...): fewer arguments to unbox
+MJ_SPAN, MJ_SPAN_N, MJ_PV, MJ_PV_N, MJ_TC, MJ_TC_N = range(14, 20)
+MIX_SIZE = 20
 
 # --- layout of the plant vector ``pv`` -----------------------------------------------------
 PV_MA = 0  # (3,) translational added mass
@@ -372,30 +376,48 @@ def _thrust_command(mj, mix, pv, out):
 
 
 @njit(cache=True)
-def plant_begin_step(mj, mix, pv, t):
+def _plant_views(mix):
+    """``mj``, ``pv`` and the thrust command from their addresses in ``mix``."""
+    return (f64_view(mix[MJ_SPAN], mix[MJ_SPAN_N]), f64_view(mix[MJ_PV], mix[MJ_PV_N]),
+            f64_view(mix[MJ_TC], mix[MJ_TC_N]))
+
+
+@njit(cache=True)
+def plant_begin_step(mix, t):
     """Plant.begin_step at time ``t`` (s), in one call."""
+    mj, pv, _ = _plant_views(mix)
     pv[PV_T] = t
     _begin(mj, mix, pv)
 
 
 @njit(cache=True)
-def plant_end_step(mj, mix, pv, tau, thrust_command, t):
-    """Plant.end_step with the command ``tau`` (6,) at time ``t`` (s), in one call;
-    ``thrust_command`` (N,) receives gain * ctrl."""
+def plant_end_step(mix, tau, t):
+    """Plant.end_step with the command ``tau`` (6,) at time ``t`` (s), in one call (the
+    thrust command receives gain * ctrl). Returns False, doing nothing, unless ``tau``
+    has 6 entries."""
+    if tau.shape[0] != 6:
+        return False
+    mj, pv, thrust_command = _plant_views(mix)
     apply_command(mj, mix, pv, tau)
     _thrust_command(mj, mix, pv, thrust_command)
     pv[PV_T] = t
     _end(mj, mix, pv)
+    return True
 
 
 @njit(cache=True)
-def plant_step(mj, mix, pv, tau, thrust_command, t):
-    """Plant.step (begin_step, then end_step with ``tau``) at time ``t`` (s), in one call."""
+def plant_step(mix, tau, t):
+    """Plant.step (begin_step, then end_step with ``tau``) at time ``t`` (s), in one call.
+    Returns False, doing nothing, unless ``tau`` has 6 entries."""
+    if tau.shape[0] != 6:
+        return False
+    mj, pv, thrust_command = _plant_views(mix)
     pv[PV_T] = t
     _begin(mj, mix, pv)
     apply_command(mj, mix, pv, tau)
     _thrust_command(mj, mix, pv, thrust_command)
     _end(mj, mix, pv)
+    return True
 
 
 @njit(cache=True)

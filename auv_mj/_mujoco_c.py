@@ -77,7 +77,7 @@ def function_addresses() -> np.ndarray | None:
 
 if enabled():
     from llvmlite import ir
-    from numba import types
+    from numba import carray, njit, types
     from numba.extending import intrinsic
 
     @intrinsic
@@ -93,10 +93,29 @@ if enabled():
             return context.get_dummy_value()
 
         return sig, codegen
-else:  # AUV_MJ_NO_JIT: the same call through ctypes (the kernels then run as Python)
+
+    @intrinsic
+    def _f64_pointer(typingctx, address):
+        sig = types.CPointer(types.float64)(types.int64)
+
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+        return sig, codegen
+
+    @njit(cache=True)
+    def f64_view(address, n):
+        """The (n,) float64 array at ``address`` (int64), not owned: its owner must outlive
+        the call (one array argument fewer for numba to unbox, ~0.2 µs each)."""
+        return carray(_f64_pointer(address), n)
+else:  # AUV_MJ_NO_JIT: the same through ctypes (the kernels then run as Python)
 
     _SIGNATURE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 
     def call_mj(fn: int, model: int, data: int) -> None:
         """``((void (*)(const mjModel*, mjData*)) fn)(model, data)``."""
         _SIGNATURE(int(fn))(int(model), int(data))
+
+    def f64_view(address: int, n: int) -> np.ndarray:
+        """The (n,) float64 array at ``address``, not owned."""
+        return np.ctypeslib.as_array((ctypes.c_double * int(n)).from_address(int(address)))

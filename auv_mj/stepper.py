@@ -105,10 +105,6 @@ class PlantKernels:
                  d.sensordata[v.quat_sensor_adr:v.quat_sensor_adr + 4], d.actuator_force,
                  d.ctrl]
         self.mj, offsets = _mjdata_span(d, views)
-        #: offsets (K.MJ_*), then the addresses of the C functions and of m and d
-        self.mix = np.concatenate([offsets, function_addresses(),
-                                   np.array([m._address, d._address], dtype=np.int64)])
-        assert self.mix.shape == (K.MJ_DATA + 1,)
         dyn = env.dynamic
         waves = dyn.waves if dyn is not None else ()
         pv = self.pv = np.zeros(K.PV_SIZE + 3 * len(waves))
@@ -128,6 +124,17 @@ class PlantKernels:
         self.ctrl = d.ctrl
         tc = getattr(plant, "thrust_command", None)
         self._thrust_command = np.zeros(0) if tc is None else tc
+        if (self._thrust_command.dtype != np.float64
+                or not self._thrust_command.flags.c_contiguous):
+            raise ValueError("thrust_command is not a contiguous float64 array")
+        #: offsets (K.MJ_*), the addresses of the C functions, of m and d, and the
+        #: addresses and sizes of mj, pv and the thrust command (all kept alive by self)
+        self.mix = np.concatenate([
+            offsets, function_addresses(), np.array([
+                m._address, d._address, self.mj.ctypes.data, self.mj.size, pv.ctypes.data,
+                pv.size, self._thrust_command.ctypes.data, self._thrust_command.size],
+                dtype=np.int64)])
+        assert self.mix.shape == (K.MIX_SIZE,)
 
     @classmethod
     def for_plant(cls, plant) -> PlantKernels | None:
@@ -141,21 +148,22 @@ class PlantKernels:
 
     def begin_step(self, t: float) -> None:
         """``mj_step1``, added mass and custom wrench at time ``t``, ``mj_factorM``."""
-        K.plant_begin_step(self.mj, self.mix, self.pv, t)
+        K.plant_begin_step(self.mix, t)
 
     def end_step(self, tau: np.ndarray, t: float) -> None:
         """``d.ctrl = tau``, ``mj_step2``, the drift at time ``t``."""
-        K.plant_end_step(self.mj, self.mix, self.pv, _as_command(tau), self._thrust_command, t)
+        if type(tau) is not np.ndarray or tau.ndim != 1 or not K.plant_end_step(self.mix, tau, t):
+            K.plant_end_step(self.mix, _as_command(tau), t)
 
     def step(self, tau: np.ndarray, t: float) -> None:
         """:meth:`begin_step` then :meth:`end_step`, in one compiled call."""
-        K.plant_step(self.mj, self.mix, self.pv, _as_command(tau), self._thrust_command, t)
+        if type(tau) is not np.ndarray or tau.ndim != 1 or not K.plant_step(self.mix, tau, t):
+            K.plant_step(self.mix, _as_command(tau), t)
 
 
 def _as_command(tau) -> np.ndarray:
-    """``tau`` as the (6,) float64 array the kernels take (as ``d.ctrl[:] = tau`` would)."""
-    if type(tau) is np.ndarray and tau.dtype == np.float64 and tau.shape == (6,):
-        return tau
+    """``tau`` as the (6,) float64 array the kernels take, or the error ``d.ctrl[:] = tau``
+    raises (a command of another size)."""
     out = np.empty(6)
     out[:] = tau
     return out

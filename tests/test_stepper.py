@@ -105,6 +105,22 @@ def test_one_call_plant_step_equals_the_python_step_on_a_random_state(seed):
     np.testing.assert_allclose(a.data.qvel, b.data.qvel, rtol=1e-12, atol=1e-12)
 
 
+def test_compiled_plant_takes_commands_as_the_python_plant_does():
+    """A list, an int array or a scalar (broadcast) work as with ``d.ctrl[:] = tau``; a
+    command of another size raises ValueError, nothing is stepped."""
+    a, b = _plant(Environment.paper(), True), _plant(Environment.paper(), False)
+    for tau in ([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], np.arange(6), 3.0, np.full((1,), 2.0)):
+        a.step(tau)
+        b.step(tau)
+        np.testing.assert_allclose(a.data.qvel, b.data.qvel, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(a.thrust_command, b.thrust_command)
+    q, t = a.data.qpos.copy(), a.t
+    for p in (a, b):
+        with pytest.raises(ValueError):
+            p.end_step(np.zeros(5))
+    assert np.array_equal(a.data.qpos, q) and a.t == t
+
+
 def test_compiled_plants_of_different_models_stay_independent():
     """Two compiled plants of different MjModels in one process, stepped interleaved: each
     follows its own Python reference stepped alone (the kernels take each plant's model
