@@ -31,8 +31,8 @@ and ``mj_factorM``), the command to ``d.ctrl`` in :func:`apply_command`, terms a
 integration in :func:`plant_end`; every entry above goes through these three.
 
 MuJoCo's arrays reach a kernel as one float64 view ``mj`` over the span of ``MjData``'s
-buffer holding them, with their offsets in ``mix`` (slots ``MJ_*``; ``mix`` also holds the
-addresses of MuJoCo's C functions and structs, and of ``mj`` and ``pv``); the plant's constants
+buffer holding them, with their offsets ``mix`` (slots ``MJ_*``; its slots ``MJ_FN_*``,
+``MJ_MODEL``, ``MJ_DATA`` hold the addresses of the C functions and structs); the plant's constants
 and state are one float64 vector ``pv`` (offsets ``PV_*``). One call per step part.
 ``AUV_MJ_NO_JIT=1`` turns compilation off (the plant and loop then run their Python code).
 """
@@ -49,15 +49,13 @@ from controllers._kernels import enabled, njit
 
 __all__ = ["enabled"]
 
-# --- ``mix`` (int64, built by auv_mj.stepper.PlantKernels): first the addresses of
-# MuJoCo's step functions (auv_mj._mujoco_c.FUNCTIONS order) and of mjModel, mjData; the
-# address and length of ``mj``, ``pv`` and the plant's thrust command (so that the entries
-# called from Python once per step, plant_step ..., take fewer arguments to unbox) ------------
-MJ_FN_STEP1, MJ_FN_STEP2, MJ_FN_FACTOR_M, MJ_MODEL, MJ_DATA = range(5)
-MJ_SPAN, MJ_SPAN_N, MJ_PV, MJ_PV_N, MJ_TC, MJ_TC_N = range(5, 11)
-# ... then the offsets in ``mj`` of the MjData arrays, in the order of
-# PlantKernels.MJ_ARRAYS (a new array: one more name there, one more slot here)
-MJ_QPOS, MJ_QVEL, MJ_XMAT, MJ_M, MJ_QFRC, MJ_SPOS, MJ_SQUAT, MJ_FORCE, MJ_CTRL = range(11, 20)
+# --- ``mix``: offsets of MjData arrays in ``mj`` (auv_mj.stepper.PlantKernels), then the
+# addresses of MuJoCo's step functions (auv_mj._mujoco_c.FUNCTIONS order) and structs -----
+MJ_QPOS, MJ_QVEL, MJ_XMAT, MJ_M, MJ_QFRC, MJ_SPOS, MJ_SQUAT, MJ_FORCE, MJ_CTRL = range(9)
+MJ_FN_STEP1, MJ_FN_STEP2, MJ_FN_FACTOR_M, MJ_MODEL, MJ_DATA = range(9, 14)
+# address and length of ``mj``, ``pv`` and the plant's thrust command, for the entries
+# called once per step from Python (plant_step ...): fewer arguments to unbox
+MJ_SPAN, MJ_SPAN_N, MJ_PV, MJ_PV_N, MJ_TC, MJ_TC_N = range(14, 20)
 MIX_SIZE = 20
 
 # --- layout of the plant vector ``pv`` -----------------------------------------------------

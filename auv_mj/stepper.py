@@ -96,21 +96,15 @@ class PlantKernels:
     read from the plant when built (the plant rebuilds this at every ``reset``).
     """
 
-    #: The MjData arrays the kernels see through ``mj``, in the order of the slots
-    #: ``K.MJ_QPOS`` ... of ``mix`` (a kernel needing another one: a name here, a slot there).
-    MJ_ARRAYS = ("qpos", "qvel", "xmat", "M", "qfrc_applied", "pos_sensor", "quat_sensor",
-                 "actuator_force", "ctrl")
-
     def __init__(self, plant) -> None:
         m, d = plant.model, plant.data
         h, env, v = plant.hydro, plant.environment, plant.vehicle
         self.model, self.data = m, d
-        arrays = {"qpos": d.qpos, "qvel": d.qvel, "xmat": d.xmat[v.body_id],
-                  "M": d.M[h._m_slice], "qfrc_applied": d.qfrc_applied,
-                  "pos_sensor": d.sensordata[v.pos_sensor_adr:v.pos_sensor_adr + 3],
-                  "quat_sensor": d.sensordata[v.quat_sensor_adr:v.quat_sensor_adr + 4],
-                  "actuator_force": d.actuator_force, "ctrl": d.ctrl}
-        self.mj, offsets = _mjdata_span(d, [arrays[name] for name in self.MJ_ARRAYS])
+        views = [d.qpos, d.qvel, d.xmat[v.body_id], d.M[h._m_slice], d.qfrc_applied,
+                 d.sensordata[v.pos_sensor_adr:v.pos_sensor_adr + 3],
+                 d.sensordata[v.quat_sensor_adr:v.quat_sensor_adr + 4], d.actuator_force,
+                 d.ctrl]
+        self.mj, offsets = _mjdata_span(d, views)
         dyn = env.dynamic
         waves = dyn.waves if dyn is not None else ()
         pv = self.pv = np.zeros(K.PV_SIZE + 3 * len(waves))
@@ -133,14 +127,14 @@ class PlantKernels:
         if (self._thrust_command.dtype != np.float64
                 or not self._thrust_command.flags.c_contiguous):
             raise ValueError("thrust_command is not a contiguous float64 array")
-        #: the addresses of the C functions, of m and d, of mj, pv and the thrust command
-        #: (all kept alive by self) with their sizes, then the offsets (K.MJ_* slots)
+        #: offsets (K.MJ_*), the addresses of the C functions, of m and d, and the
+        #: addresses and sizes of mj, pv and the thrust command (all kept alive by self)
         self.mix = np.concatenate([
-            function_addresses(), np.array([
+            offsets, function_addresses(), np.array([
                 m._address, d._address, self.mj.ctypes.data, self.mj.size, pv.ctypes.data,
                 pv.size, self._thrust_command.ctypes.data, self._thrust_command.size],
-                dtype=np.int64), offsets])
-        assert self.mix.shape == (K.MIX_SIZE,) == (K.MJ_QPOS + len(self.MJ_ARRAYS),)
+                dtype=np.int64)])
+        assert self.mix.shape == (K.MIX_SIZE,)
 
     @classmethod
     def for_plant(cls, plant) -> PlantKernels | None:
