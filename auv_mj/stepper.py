@@ -131,8 +131,9 @@ class PlantKernels:
         #: addresses and sizes of mj, pv and the thrust command (all kept alive by self)
         self.mix = np.concatenate([
             offsets, function_addresses(), np.array([
-                m._address, d._address, self.mj.ctypes.data, self.mj.size, pv.ctypes.data,
-                pv.size, self._thrust_command.ctypes.data, self._thrust_command.size],
+                m._address, d._address, self.mj.ctypes.data, self.mj.size,
+                self.pv.ctypes.data, self.pv.size, self._thrust_command.ctypes.data,
+                self._thrust_command.size],
                 dtype=np.int64)])
         assert self.mix.shape == (K.MIX_SIZE,)
 
