@@ -27,10 +27,11 @@ Why it is safe for the plants compiled here, and what a MuJoCo error would do:
   geoms collide with nothing (no contacts, no joint limits, no equality constraints), so
   ``mj_step1``/``mj_step2``/``mj_factorM`` use a fixed amount of MjData's arena, the same
   at every step: the arena overflow, the one ``mju_error`` these functions can raise at
-  run time, cannot happen once a step has been made through the bindings (``reset`` runs
-  ``mj_forward``, the first ``begin_step`` goes through the bindings' checks too: see
-  :class:`auv_mj.stepper.PlantKernels`). This is an argument about these models, not a
-  guarantee of MuJoCo's: a plant with contacts stays on the bindings' path.
+  run time, does not happen once the same computation has been made through the bindings
+  (:meth:`auv_mj.plant.Plant.reset` runs ``mj_forward`` through them, which does the work
+  of ``mj_step1`` and ``mj_step2`` on the same arena, before any compiled step). This is an
+  argument about these models, not a guarantee of MuJoCo's: a plant with contacts or
+  constraints stays on the bindings' path (:func:`auv_mj.stepper.unsupported_reason`).
 * The callee keeps the GIL (numba's default); MuJoCo's global callbacks (``mjcb_*``), if
   someone installs Python ones, are called as they would be from the bindings.
 """
