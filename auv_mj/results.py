@@ -108,7 +108,7 @@ class RunArrays:
         and the telemetry in the order of ``telemetry_shapes``, each flattened; a compiled
         loop writes one row per step in one call (:func:`auv_mj._kernels.loop_end_record`).
         With ``thrusters_in_table`` the last ``2 n_thrusters`` columns are ``thrust_cmd`` and
-        ``thrust_applied`` (placed thrusters, :func:`auv_mj._vehicle_kernels.loop_end_record`).
+        ``thrust_applied`` (placed thrusters, :func:`auv_mj._vehicle_kernels.thrust_rows`).
         """
         shapes = dict(telemetry_shapes or {})
         sizes = [int(np.prod(s, dtype=np.int64)) for s in shapes.values()]
