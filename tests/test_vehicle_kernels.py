@@ -48,7 +48,7 @@ def _close(x, y, rtol=1e-12):
 
 @pytest.mark.parametrize("model", VEHICLES)
 @pytest.mark.parametrize("environment", [Environment(), Environment.paper(td=3.0)])
-def test_fluid_begin_equals_the_python_begin_step(model, environment):
+def test_compiled_begin_step_of_fluid_vehicles_equals_the_python_one(model, environment):
     """Added mass and inertia in d.M (and its factor), the custom wrench with quadratic
     damping, buoyancy at cb and Delta in qfrc_applied, on random states: 1e-12."""
     a, b = _twins(model, environment)
