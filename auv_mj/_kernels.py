@@ -7,8 +7,8 @@ tests compare against:
   of :meth:`Plant.begin_step` (``-D nu + H(nu) - g(q) + M_A (w x v) + Delta``, written to
   ``qfrc_applied``); the caller runs ``mj_step1`` before and ``mj_factorM`` after;
 * :func:`plant_end` - the kinematic drift of :meth:`Plant._drift` after ``mj_step2``
-  (including ``mj_integratePos`` of the free joint, written out: position ``+= dt v``,
-  quaternion times the rotation of ``dt w``) and ``t += dt``;
+  (calling ``mju_quat2Mat`` and ``mj_integratePos`` themselves, as the Python code does
+  through the bindings, so that both do the same float operations) and ``t += dt``;
 * :func:`loop_begin_observe` - the above plus :meth:`Plant.truth` into row ``k`` of the
   run's table, the divergence test, and :meth:`PoseSensor.measure` (noise from a table);
 * :func:`loop_end_record` - the above plus row ``k``: measurement, command, applied
@@ -44,7 +44,7 @@ import math
 import numpy as np
 
 from auv_mj import _vehicle_kernels as V
-from auv_mj._mujoco_c import call_mj, f64_view
+from auv_mj._mujoco_c import call_mj, call_mj_integrate_pos, f64_view
 from controllers import _kernels as C
 from controllers._kernels import enabled, njit
 
@@ -53,11 +53,12 @@ __all__ = ["enabled"]
 # --- ``mix``: offsets of MjData arrays in ``mj`` (auv_mj.stepper.PlantKernels), then the
 # addresses of MuJoCo's step functions (auv_mj._mujoco_c.FUNCTIONS order) and structs -----
 MJ_QPOS, MJ_QVEL, MJ_XMAT, MJ_M, MJ_QFRC, MJ_SPOS, MJ_SQUAT, MJ_FORCE, MJ_CTRL = range(9)
-MJ_FN_STEP1, MJ_FN_STEP2, MJ_FN_FACTOR_M, MJ_MODEL, MJ_DATA = range(9, 14)
+MJ_FN_STEP1, MJ_FN_STEP2, MJ_FN_FACTOR_M, MJ_FN_QUAT2MAT, MJ_FN_INTEGRATE_POS = range(9, 14)
+MJ_MODEL, MJ_DATA = 14, 15
 # address and length of ``mj``, ``pv`` and the plant's thrust command, for the entries
 # called once per step from Python (plant_step ...): fewer arguments to unbox
-MJ_SPAN, MJ_SPAN_N, MJ_PV, MJ_PV_N, MJ_TC, MJ_TC_N = range(14, 20)
-MIX_SIZE = 20
+MJ_SPAN, MJ_SPAN_N, MJ_PV, MJ_PV_N, MJ_TC, MJ_TC_N = range(16, 22)
+MIX_SIZE = 22
 
 # --- layout of the plant vector ``pv`` -----------------------------------------------------
 PV_MA = 0  # (3,) translational added mass
@@ -91,7 +92,6 @@ BAD_MEASUREMENT = 2  # non-finite measured pose
 BAD_ENGINE = 4  # MuJoCo raised a fatal warning (and reset the state or zeroed the command)
 _TWO_PI = 2.0 * math.pi
 _PHASES = (math.pi / 1, math.pi / 2, math.pi / 3, math.pi / 4, math.pi / 5, math.pi / 6)
-_MINVAL = 1e-15  # mjMINVAL
 
 
 @njit(cache=True)
@@ -111,52 +111,18 @@ def _euler(w, x, y, z):
 
 
 @njit(cache=True)
-def quat_to_mat(w, x, y, z, R):
-    """MuJoCo's mju_quat2Mat into the (9,) row-major ``R``."""
-    if w == 1.0 and x == 0.0 and y == 0.0 and z == 0.0:
-        R[:] = 0.0
-        R[0] = R[4] = R[8] = 1.0
-        return
-    q00, q01, q02, q03 = w * w, w * x, w * y, w * z
-    q11, q12, q13 = x * x, x * y, x * z
-    q22, q23, q33 = y * y, y * z, z * z
-    R[0] = q00 + q11 - q22 - q33
-    R[4] = q00 - q11 + q22 - q33
-    R[8] = q00 - q11 - q22 + q33
-    R[1] = 2.0 * (q12 - q03)
-    R[2] = 2.0 * (q13 + q02)
-    R[3] = 2.0 * (q12 + q03)
-    R[5] = 2.0 * (q23 - q01)
-    R[6] = 2.0 * (q13 - q02)
-    R[7] = 2.0 * (q23 + q01)
+def quat_to_mat(mix, quat, R):
+    """MuJoCo's own mju_quat2Mat of the (4,) ``quat`` into the (9,) row-major ``R``
+    (contiguous float64 arrays), as Plant._drift and Plant.truth call it."""
+    call_mj(mix[MJ_FN_QUAT2MAT], R.ctypes.data, quat.ctypes.data)
 
 
 @njit(cache=True)
-def quat_integrate(quat, wx, wy, wz, scale):
-    """MuJoCo's mju_quatIntegrate: quat <- normalize(quat) * rot(scale w), in place."""
-    norm = math.sqrt(wx * wx + wy * wy + wz * wz)
-    if norm < _MINVAL:
-        ax, ay, az = 1.0, 0.0, 0.0
-    else:
-        inv = 1.0 / norm
-        ax, ay, az = wx * inv, wy * inv, wz * inv
-    angle = scale * norm
-    if angle == 0.0:
-        r0, r1, r2, r3 = 1.0, 0.0, 0.0, 0.0
-    else:
-        s = math.sin(angle * 0.5)
-        r0, r1, r2, r3 = math.cos(angle * 0.5), ax * s, ay * s, az * s
-    q0, q1, q2, q3 = quat[0], quat[1], quat[2], quat[3]
-    n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-    if n < _MINVAL:
-        q0, q1, q2, q3 = 1.0, 0.0, 0.0, 0.0
-    elif abs(n - 1.0) > _MINVAL:
-        inv = 1.0 / n
-        q0, q1, q2, q3 = q0 * inv, q1 * inv, q2 * inv, q3 * inv
-    quat[0] = q0 * r0 - q1 * r1 - q2 * r2 - q3 * r3
-    quat[1] = q0 * r1 + q1 * r0 + q2 * r3 - q3 * r2
-    quat[2] = q0 * r2 - q1 * r3 + q2 * r0 + q3 * r1
-    quat[3] = q0 * r3 + q1 * r2 - q2 * r1 + q3 * r0
+def integrate_pos(mix, qpos, qvel, dt):
+    """MuJoCo's own mj_integratePos of this plant's model: ``qpos`` (7,) moved by the
+    velocity ``qvel`` (6,) for ``dt`` (s), in place, as Plant._drift calls it."""
+    call_mj_integrate_pos(mix[MJ_FN_INTEGRATE_POS], mix[MJ_MODEL], qpos.ctypes.data,
+                          qvel.ctypes.data, dt)
 
 
 @njit(cache=True)
@@ -253,7 +219,7 @@ def plant_end(mj, mix, pv):
         t, dt = pv[PV_T], pv[PV_DT]
         A, om = pv[PV_KIN_A], pv[PV_KIN_W]
         R = np.empty(9)
-        quat_to_mat(qpos[3], qpos[4], qpos[5], qpos[6], R)  # the post-step pose
+        quat_to_mat(mix, qpos[3:7], R)  # the post-step pose
         u = R[0] * qvel[0] + R[3] * qvel[1] + R[6] * qvel[2]
         v = R[1] * qvel[0] + R[4] * qvel[1] + R[7] * qvel[2]
         w = R[2] * qvel[0] + R[5] * qvel[1] + R[8] * qvel[2]
@@ -265,12 +231,15 @@ def plant_end(mj, mix, pv):
         dth = A * math.sin(om * t + _PHASES[4])
         dpsi = A * math.sin(om * t + _PHASES[5])
         # mj_integratePos of the free joint with [delta_lin, T(Theta)^-1 delta_ang]
-        qpos[0] += dt * (A * math.sin(om * t + _PHASES[0]))
-        qpos[1] += dt * (A * math.sin(om * t + _PHASES[1]))
-        qpos[2] += dt * (A * math.sin(om * t + _PHASES[2]))
-        quat_integrate(qpos[3:7], dphi - sth * dpsi, cphi * dth + cth * sphi * dpsi,
-                       -sphi * dth + cth * cphi * dpsi, dt)
-        quat_to_mat(qpos[3], qpos[4], qpos[5], qpos[6], R)
+        dq = np.empty(6)
+        dq[0] = A * math.sin(om * t + _PHASES[0])
+        dq[1] = A * math.sin(om * t + _PHASES[1])
+        dq[2] = A * math.sin(om * t + _PHASES[2])
+        dq[3] = dphi - sth * dpsi
+        dq[4] = cphi * dth + cth * sphi * dpsi
+        dq[5] = -sphi * dth + cth * cphi * dpsi
+        integrate_pos(mix, qpos, dq, dt)
+        quat_to_mat(mix, qpos[3:7], R)
         qvel[0] = R[0] * u + R[1] * v + R[2] * w
         qvel[1] = R[3] * u + R[4] * v + R[5] * w
         qvel[2] = R[6] * u + R[7] * v + R[8] * w
@@ -289,7 +258,7 @@ def _truth(mj, mix, pv, q_out, nu_out):
     q_out[0], q_out[1], q_out[2] = qpos[0], qpos[1], qpos[2]
     q_out[3], q_out[4], q_out[5] = phi, theta, psi
     R = np.empty(9)
-    quat_to_mat(qpos[3], qpos[4], qpos[5], qpos[6], R)
+    quat_to_mat(mix, qpos[3:7], R)
     _body_velocity(R, qvel, nu_out)
     pb, vb = pv[PV_POS_BOUND], pv[PV_VEL_BOUND]
     bad = not (abs(q_out[0]) <= pb and abs(q_out[1]) <= pb and abs(q_out[2]) <= pb)

@@ -47,8 +47,11 @@ import numpy as np
 
 from controllers._kernels import enabled
 
-#: The C functions a kernel calls, in the order of :func:`function_addresses`.
-FUNCTIONS = ("mj_step1", "mj_step2", "mj_factorM")
+#: The C functions a kernel calls, in the order of :func:`function_addresses`: the step
+#: functions, then the pose routines the Python reference calls through the bindings
+#: (:meth:`auv_mj.plant.Plant._drift`, :meth:`auv_mj.plant.Plant.truth`), called by the
+#: kernels too so that both paths do the same float operations to the last bit.
+FUNCTIONS = ("mj_step1", "mj_step2", "mj_factorM", "mju_quat2Mat", "mj_integratePos")
 
 
 @functools.cache
@@ -83,7 +86,10 @@ if enabled():
 
     @intrinsic
     def call_mj(typingctx, fn, model, data):
-        """``((void (*)(const mjModel*, mjData*)) fn)(model, data)``; all three int64."""
+        """``((void (*)(const mjModel*, mjData*)) fn)(model, data)``; all three int64.
+
+        Any ``void f(T*, U*)`` has this signature: ``mju_quat2Mat(res, quat)`` is called
+        the same way, with the two arrays' addresses."""
         sig = types.void(types.int64, types.int64, types.int64)
 
         def codegen(context, builder, signature, args):
@@ -91,6 +97,21 @@ if enabled():
             fnty = ir.FunctionType(ir.VoidType(), [ptr, ptr])
             f = builder.inttoptr(args[0], fnty.as_pointer())
             builder.call(f, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
+            return context.get_dummy_value()
+
+        return sig, codegen
+
+    @intrinsic
+    def call_mj_integrate_pos(typingctx, fn, model, qpos, qvel, dt):
+        """``mj_integratePos(model, qpos, qvel, dt)`` at address ``fn``: the addresses
+        int64, ``dt`` float64."""
+        sig = types.void(types.int64, types.int64, types.int64, types.int64, types.float64)
+
+        def codegen(context, builder, signature, args):
+            ptr = ir.IntType(8).as_pointer()
+            fnty = ir.FunctionType(ir.VoidType(), [ptr, ptr, ptr, ir.DoubleType()])
+            f = builder.inttoptr(args[0], fnty.as_pointer())
+            builder.call(f, [builder.inttoptr(a, ptr) for a in args[1:4]] + [args[4]])
             return context.get_dummy_value()
 
         return sig, codegen
@@ -113,9 +134,16 @@ else:  # AUV_MJ_NO_JIT: the same through ctypes (the kernels then run as Python)
 
     _SIGNATURE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 
+    _INTEGRATE_POS = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                                      ctypes.c_double)
+
     def call_mj(fn: int, model: int, data: int) -> None:
         """``((void (*)(const mjModel*, mjData*)) fn)(model, data)``."""
         _SIGNATURE(int(fn))(int(model), int(data))
+
+    def call_mj_integrate_pos(fn: int, model: int, qpos: int, qvel: int, dt: float) -> None:
+        """``mj_integratePos(model, qpos, qvel, dt)`` at address ``fn``."""
+        _INTEGRATE_POS(int(fn))(int(model), int(qpos), int(qvel), float(dt))
 
     def f64_view(address: int, n: int) -> np.ndarray:
         """The (n,) float64 array at ``address``, not owned."""

@@ -22,27 +22,36 @@ pytestmark = pytest.mark.skipif(not K.enabled(), reason="AUV_MJ_NO_JIT is set")
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
-def test_quaternion_kernels_equal_mujoco():
-    """quat_to_mat = mju_quat2Mat and the free-joint update = mj_integratePos (1e-15)."""
-    m = Vehicle(resolve_model("elhaki2020")).model
+def test_drift_kernel_equals_plant_drift_to_the_last_bit():
+    """The drift kernel (K.plant_end) = Plant._drift from 300 random poses, velocities and
+    times: qpos and qvel bit for bit (both call MuJoCo's mju_quat2Mat and mj_integratePos,
+    the kernel through their C addresses), and the kernel's mju_quat2Mat is MuJoCo's."""
+    env = Environment.paper()
+    a = Plant(Vehicle(resolve_model("elhaki2020")), env, dt=1e-3)
+    b = Plant(Vehicle(resolve_model("elhaki2020")), env, dt=1e-3)
+    pk = a.kernels
+    assert pk is not None and pk.pv[K.PV_KIN] == 1.0
     rng = np.random.default_rng(0)
     for i in range(300):
         q = rng.normal(size=7)
         q[3:] /= np.linalg.norm(q[3:]) * (1.0 + (1e-9 if i % 3 == 0 else 0.0))
         v = rng.normal(size=6) * 10.0 ** rng.uniform(-9, 1)
-        expected = q.copy()
-        mujoco.mj_integratePos(m, expected, v, 1e-3)
-        got = q.copy()
-        got[:3] += 1e-3 * v[:3]
-        K.quat_integrate(got[3:7], v[3], v[4], v[5], 1e-3)
-        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-15)
-        R_mj, R_k = np.zeros(9), np.zeros(9)
+        if i % 5 == 0:
+            v[:2] = 0.0  # at rest in surge and sway, where a last-bit -4e-25 flips sign(nu)
+        t = float(rng.uniform(0.0, 60.0))
+        for p in (a, b):
+            p.data.qpos[:], p.data.qvel[:] = q, v
+        pk.pv[K.PV_T] = t
+        K.plant_end(pk.mj, pk.mix, pk.pv)
+        b._drift(env.kinematic.value(t))
+        np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+        np.testing.assert_array_equal(a.data.qvel, b.data.qvel)
+        assert pk.pv[K.PV_T] == t + 1e-3
+        R_mj, R_k = np.zeros(9), np.full(9, 7.0)
         mujoco.mju_quat2Mat(R_mj, q[3:])
-        K.quat_to_mat(q[3], q[4], q[5], q[6], R_k)
-        np.testing.assert_allclose(R_k, R_mj, rtol=0, atol=1e-15)
-    R_k = np.full(9, 7.0)
-    K.quat_to_mat(1.0, 0.0, 0.0, 0.0, R_k)
-    np.testing.assert_array_equal(R_k, np.eye(3).ravel())
+        K.quat_to_mat(pk.mix, q[3:], R_k)
+        np.testing.assert_array_equal(R_k, R_mj)
+    assert not np.array_equal(a.data.qpos, q)  # the drift moved it
 
 
 def _plant(environment, compiled):

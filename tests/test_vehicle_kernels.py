@@ -147,17 +147,16 @@ def test_what_stays_on_the_python_path():
 @pytest.mark.parametrize("scenario", ["bluerov2_helix.yaml", "bluerov2_heavy_helix.yaml"])
 @pytest.mark.parametrize("label", ["ppc_nn", "pid"])
 def test_compiled_vehicle_loop_equals_the_numpy_loop(monkeypatch, scenario, label):
-    """5 s of the helix: every row (state, command, thrust, telemetry) within 1e-9.
+    """5 s of the helix from rest, as shipped: every row (state, command, thrust,
+    telemetry) within 1e-9.
 
-    The vehicle starts moving (1 cm/s, 0.01 rad/s on every axis): started at rest, a
-    velocity component that is zero in exact arithmetic one step later (surge or sway,
-    behind the thruster lag) is -4e-25 instead of 0 in one of the two codes (the kinematic drift's
-    quaternion update agrees with MuJoCo's to the last bit or two, not bit for bit), and
-    Delta's sign(nu) turns that into 0.3 N, a 1e-5 difference after 5 s."""
+    From rest a velocity component is zero in exact arithmetic one step later (surge or
+    sway, behind the thruster lag), and Delta's sign(nu) turns a last-bit difference there
+    (-4e-25 instead of 0) into 0.3 N, 1e-5 after 5 s: the kernels' drift therefore calls
+    MuJoCo's own mju_quat2Mat and mj_integratePos, as the Python plant does, not a copy."""
     index = ["ppc_nn", "nppofc", "pid"].index(label)  # the scenarios' controller order
-    a, b = _runs(monkeypatch, f"scenarios/{scenario}", [
-        "simulation.duration=5", "initial.velocity=[0.01, 0.01, 0.01, 0.01, 0.01, 0.01]"],
-        index=index)
+    a, b = _runs(monkeypatch, f"scenarios/{scenario}", ["simulation.duration=5"], index=index)
+    assert not np.abs(b.arrays.nu[0]).any()  # it starts at rest
     assert a.controller == label and a.status == "ok" and a.arrays.n == 5000
     _assert_same_rows(a, b, 1e-9)
     assert {"thrust_cmd", "thrust_applied"} <= a.arrays.trimmed().keys()
@@ -166,7 +165,7 @@ def test_compiled_vehicle_loop_equals_the_numpy_loop(monkeypatch, scenario, labe
 
 def test_compiled_vehicle_loop_with_a_plain_python_controller(monkeypatch):
     """A controller the kernels know nothing about, its command held 5 steps (allocated
-    once per control period): the same rows as the numpy loop."""
+    once per control period), the vehicle started moving: the same rows as the numpy loop."""
     a, b = _runs(monkeypatch, "scenarios/bluerov2_heavy_helix.yaml", [
         "simulation.duration=1", "simulation.control_period=0.005",
         "initial.velocity=[0.01, 0.01, 0.01, 0.01, 0.01, 0.01]"], PlainController)
