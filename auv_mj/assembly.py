@@ -114,19 +114,29 @@ def water_of(scenario: Scenario, streams: RandomStreams) -> WaterField | None:
     return WaterField(constant, speed, direction, heading, vertical, profile, waves)
 
 
-def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None) -> Plant:
+def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None,
+                vehicles: dict[bool, Vehicle] | None = None) -> Plant:
     """Compile the scenario's vehicle and wrap it with its environment and sensors.
 
     ``reference_path`` (N, 3), if given, is drawn into the model as visual markers.
+    ``vehicles``: a cache for the runs of one scenario (one command), by "with markers":
+    the vehicle is compiled once and every plant gets a :meth:`Vehicle.copy` of it.
     """
     sim = scenario.simulation
-    overrides = vehicle_overrides(scenario)
-    if reference_path is not None:
-        overrides = replace(overrides, reference_path=reference_path)
-    try:
-        vehicle = Vehicle(scenario.model_path, overrides)
-    except VehicleError as exc:
-        raise ScenarioError(scenario.source, vehicle_error_key(scenario, exc), str(exc)) from None
+    key = reference_path is not None
+    if vehicles is not None and key in vehicles:
+        vehicle = vehicles[key].copy()
+    else:
+        overrides = vehicle_overrides(scenario)
+        if reference_path is not None:
+            overrides = replace(overrides, reference_path=reference_path)
+        try:
+            vehicle = Vehicle(scenario.model_path, overrides)
+        except VehicleError as exc:
+            raise ScenarioError(scenario.source, vehicle_error_key(scenario, exc),
+                                str(exc)) from None
+        if vehicles is not None:
+            vehicles[key] = vehicle.copy()  # kept as compiled: plants change their model
     rate = scenario.sensors.rate
     hold = sim.control_every if rate is None else limits.hold_steps(rate, sim.dt, sim.n_steps)
     weights = allocation_weights(scenario)
@@ -263,7 +273,8 @@ def make_task(scenario: Scenario, plant: Plant, q0_meas: np.ndarray) -> Task:
 
 def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
             tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
-            reference_markers: bool = True) -> PreparedRun:
+            reference_markers: bool = True,
+            vehicles: dict[bool, Vehicle] | None = None) -> PreparedRun:
     """Build and check one run. Raises :class:`ScenarioError` on any bad input.
 
     The controller is built and reset once here (with the noise-free initial pose), so
@@ -271,6 +282,8 @@ def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
     envelope) is reported before anything is written; :func:`simulate` resets it again.
     ``reference_markers`` draws the reference path into the model (visual sites, no
     physics: the run is the same without them, and its model builds faster).
+    ``vehicles``: shared by the runs of one scenario and ``tables`` (see
+    :func:`build_plant`), so its vehicle is compiled once.
     """
     key = f"controllers.{index}"
     if tables is None:
@@ -282,7 +295,8 @@ def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
     check_initial_envelope(scenario, entry, index, q_d[0])
     check_initial_state(scenario)
     # the markers are visual only (no physics); a headless sweep run goes without them
-    plant = build_plant(scenario, reference_path=q_d[:, :3] if reference_markers else None)
+    plant = build_plant(scenario, reference_path=q_d[:, :3] if reference_markers else None,
+                        vehicles=vehicles)
     try:
         controller = make_controller(entry.name, entry.params)
         controller.reset(make_task(scenario, plant, scenario.initial_pose))

@@ -18,12 +18,11 @@ import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
 from auv_mj import __version__, limits
 from auv_mj.assembly import check_run_memory
 from auv_mj.blueprint import plan_of
 from auv_mj.metrics import run_metrics
+from auv_mj.npz import save_npz
 from auv_mj.recording import Recording, make_recording_id
 from auv_mj.report import markdown_report, new_file_mode, summary_dict, write_summary, write_table
 from auv_mj.results import RunResult
@@ -181,7 +180,9 @@ def _select(scenario: Scenario, wanted: Sequence[str] | None, flag: str) -> list
 def _prepare_all(scenario: Scenario, indices: list[int]) -> list[PreparedRun]:
     check_run_memory(scenario, runs=len(indices))  # before the reference tables exist
     tables = scenario.reference_table()
-    return [prepare(scenario, scenario.controllers[i], i, tables) for i in indices]
+    vehicles: dict = {}  # one scenario, one vehicle: compiled once, copied per run
+    return [prepare(scenario, scenario.controllers[i], i, tables, vehicles=vehicles)
+            for i in indices]
 
 
 def _out_dir(args: argparse.Namespace, scenario: Scenario) -> Path:
@@ -223,7 +224,7 @@ def _save_npz(path: Path, result: RunResult) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz")
     os.close(fd)
     try:
-        np.savez_compressed(tmp, **result.arrays.trimmed())
+        save_npz(tmp, result.arrays.trimmed())  # deflated where it pays (auv_mj.npz)
         os.chmod(tmp, new_file_mode())  # mkstemp makes 0600 files
         os.replace(tmp, path)
     except BaseException:

@@ -23,6 +23,7 @@ editing XML text.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -227,6 +228,24 @@ class Vehicle:
         self.u_max = m.actuator_ctrlrange[:, 1] * gain
         if not m.actuator_ctrllimited.all():
             raise VehicleError(f"{self.path}: every actuator needs a ctrlrange (saturation)")
+
+    def copy(self) -> Vehicle:
+        """An independent vehicle equal to this one, without parsing and compiling again.
+
+        The model is copied (MuJoCo copies the compiled ``mjModel``: bit-identical) with
+        fresh data; arrays are copied, so a plant changing its model (time step, fluid
+        terms, wind) or its limits leaves this one as it is. The runs of one comparison
+        share one scenario, hence one vehicle: each takes a copy (about 1 ms instead of
+        the ~0.3 s of building the MJCF, mostly serialising it).
+        """
+        new = copy.copy(self)
+        for name, value in vars(self).items():
+            if isinstance(value, np.ndarray):
+                setattr(new, name, value.copy())
+        new.coefficients = copy.deepcopy(self.coefficients)
+        new.model = copy.copy(self.model)
+        new.data = mujoco.MjData(new.model)
+        return new
 
     # -- construction helpers --------------------------------------------------------
     def _numeric(self, root: mjcf.RootElement, name: str, size: int,

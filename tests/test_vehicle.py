@@ -244,3 +244,23 @@ def test_fluid_model_carries_only_the_translational_added_mass():
     assert np.all(fluid[1:6] == 0.0)  # no drag, lift or Magnus: D and H are eq. (1)'s
     assert np.allclose(fluid[6:9] * plant.model.opt.density, [7.5, 0.0, 12.5])
     assert np.all(fluid[9:12] == 0.0)  # rotational added inertia is in diaginertia
+
+
+# --- copies (the runs of one comparison share one compiled vehicle) ---------------------
+@pytest.mark.parametrize("name", ["elhaki2020", "bluerov2"])
+def test_a_copied_vehicle_steps_bit_identically_and_independently(name):
+    original = Vehicle(resolve_model(name))
+    copy = original.copy()
+    assert copy.model is not original.model and copy.data is not original.data
+    fresh = Vehicle(resolve_model(name))
+    plants = [Plant(v, Environment.paper(), dt=1e-3) for v in (copy, fresh)]
+    tau = np.linspace(-20.0, 20.0, 6)
+    for _ in range(200):
+        for p in plants:
+            p.step(tau)
+    np.testing.assert_array_equal(plants[0].vehicle.data.qpos, plants[1].vehicle.data.qpos)
+    np.testing.assert_array_equal(plants[0].vehicle.data.qvel, plants[1].vehicle.data.qvel)
+    copy.model.opt.timestep = 0.5
+    copy.u_min[:] = 0.0
+    assert original.model.opt.timestep != 0.5 and np.all(original.u_min < 0)
+    assert original.data.time == 0.0  # the original's data never stepped
