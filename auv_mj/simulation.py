@@ -28,7 +28,7 @@ from collections.abc import Callable, Sequence
 import mujoco
 import numpy as np
 
-from auv_mj import _kernels
+from auv_mj import _kernels, startup
 from auv_mj.assembly import PreparedRun, make_task, prepare
 from auv_mj.metrics import envelope_bounds
 from auv_mj.recording import Recording
@@ -100,6 +100,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     placed = plant.allocator is not None
     warnings = plant.engine_warnings
     n_warn = sum(w.number for w in warnings)
+    startup.first_step()  # AUV_MJ_STARTUP_LOG: the time from process start to here
     t0 = time.perf_counter()
     with np.errstate(all="ignore"), _interruption() as interrupted:
         if compiled:

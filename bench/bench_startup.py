@@ -2,17 +2,22 @@
 
 Usage, from the repository root::
 
-    python bench/bench_startup.py [--repeats R]
+    python bench/bench_startup.py [--repeats R] [--no-cold]
 
-Runs ``auv-mj compare scenarios/paper_nominal.yaml --duration 0.001 --no-rrd --quiet`` (one
-step per controller, so the whole process is start-up: imports, scenario, model, the
-compiled kernels, one step, the outputs) as a child process and reports its wall and CPU
-time, which bound the time to the first step from above:
+Two measurements, each as a child process, median of ``R`` (default 3):
 
-* warm: the numba cache as it is (run once first, so it is filled);
-* cold: ``NUMBA_CACHE_DIR`` pointing to a fresh empty directory, so every kernel compiles.
+* **first step**: the real command, ``auv-mj compare scenarios/paper_nominal.yaml`` (60 s,
+  recording on), with ``AUV_MJ_STARTUP_LOG=1``: the loop prints the time from the
+  process's start (the kernel's record of it, so the interpreter's start and every import
+  count) to its first step, and its CPU time (all threads), on stderr
+  (:mod:`auv_mj.startup`). The child is stopped as soon as the line arrives;
+* **1-step run**: ``... --duration 0.001 --no-rrd --quiet`` to its exit (one step per
+  controller: imports, scenario, models, every kernel the loop calls, the outputs): wall
+  and CPU, an upper bound that includes the loop's own kernels.
 
-The difference cold - warm is the one-time compile of the kernels.
+Each with the numba cache warm (as it is, filled by a first run) and cold
+(``NUMBA_CACHE_DIR`` pointing to a fresh empty directory: every kernel compiles). The
+difference cold - warm of the 1-step run is the one-time compile of the kernels.
 """
 
 from __future__ import annotations
@@ -28,11 +33,34 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 CLI = Path(sys.executable).with_name("auv-mj")
 
+from auv_mj.startup import ENV, parse_line  # noqa: E402
 
-def run_once(env: dict[str, str]) -> tuple[float, float]:
-    """(wall s, CPU s) of one child run of the CLI."""
+
+def first_step(env: dict[str, str]) -> tuple[float, float]:
+    """(s after process start, CPU s) at the first step of ``compare paper_nominal``."""
+    with tempfile.TemporaryDirectory() as out:
+        child = subprocess.Popen(
+            [str(CLI), "compare", "scenarios/paper_nominal.yaml", "--quiet", "--out", out],
+            cwd=ROOT, env={**env, ENV: "1"}, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
+            text=True)
+        try:
+            seen = ""
+            for line in child.stderr:  # type: ignore[union-attr]
+                seen += line
+                got = parse_line(line)
+                if got is not None:
+                    return got
+            raise RuntimeError(f"no start-up line from the child; its stderr:\n{seen}")
+        finally:
+            child.kill()
+            child.wait()
+
+
+def one_step_run(env: dict[str, str]) -> tuple[float, float]:
+    """(wall s, CPU s) of a whole 1-step ``compare`` (no recording) as a child process."""
     with tempfile.TemporaryDirectory() as out:
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
@@ -45,22 +73,31 @@ def run_once(env: dict[str, str]) -> tuple[float, float]:
     return wall, cpu
 
 
+def _cold(fn, env: dict[str, str]) -> tuple[float, float]:
+    with tempfile.TemporaryDirectory() as cache:
+        return fn({**env, "NUMBA_CACHE_DIR": cache})
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--no-cold", action="store_true", help="skip the cold-cache runs")
     a = ap.parse_args(argv)
     env = dict(os.environ)
-    run_once(env)  # fill the cache
-    warm = [run_once(env) for _ in range(a.repeats)]
-    cold = []
-    for _ in range(a.repeats):
-        with tempfile.TemporaryDirectory() as cache:
-            cold.append(run_once({**env, "NUMBA_CACHE_DIR": cache}))
-    for name, rows in (("warm cache", warm), ("cold cache", cold)):
-        w = statistics.median(r[0] for r in rows)
-        c = statistics.median(r[1] for r in rows)
-        print(f"{name}: process start to exit after the first step: wall {w:.2f} s, CPU {c:.2f} s"
-              f" (median of {len(rows)})")
+    env.pop(ENV, None)
+    one_step_run(env)  # fill the cache
+    rows = {
+        "first step, warm cache": [first_step(env) for _ in range(a.repeats)],
+        "1-step run, warm cache": [one_step_run(env) for _ in range(a.repeats)],
+    }
+    if not a.no_cold:
+        rows["first step, cold cache"] = [_cold(first_step, env) for _ in range(a.repeats)]
+        rows["1-step run, cold cache"] = [_cold(one_step_run, env) for _ in range(a.repeats)]
+    for name, r in rows.items():
+        w = statistics.median(x[0] for x in r)
+        c = statistics.median(x[1] for x in r)
+        what = "after process start" if name.startswith("first") else "to exit"
+        print(f"{name}: {w:.2f} s {what}, CPU {c:.2f} s (median of {len(r)})")
 
 
 if __name__ == "__main__":
