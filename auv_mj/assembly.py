@@ -137,8 +137,7 @@ def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None,
                                 str(exc)) from None
         if vehicles is not None:
             vehicles[key] = vehicle.copy()  # kept as compiled: plants change their model
-    rate = scenario.sensors.rate
-    hold = sim.control_every if rate is None else limits.hold_steps(rate, sim.dt, sim.n_steps)
+    hold = scenario.noise_hold_steps()
     weights = allocation_weights(scenario)
     streams = RandomStreams(sim.seed)
     try:
