@@ -259,6 +259,45 @@ def _vectors(descriptor: rr.ComponentDescriptor, values: np.ndarray) -> _Column:
     return _Column(descriptor, pa.ListArray.from_arrays(_offsets(v.shape[0], 1), arr))
 
 
+class _StaticStyles:
+    """Static styles (SeriesLines, SeriesPoints) of many entities, sent in one go.
+
+    ``rec.log(path, rr.SeriesLines(...), static=True)`` builds the archetype in Python
+    (~0.25 ms each, ~60 per run); here each field is converted once for every entity
+    (``Archetype.columns``), split per entity and sent as one static chunk per entity
+    (``send_columns`` without an index): the same components in the file.
+    """
+
+    def __init__(self, archetype: type) -> None:
+        self.archetype = archetype
+        self.rows: list[tuple[str, dict[str, list]]] = []
+
+    def add(self, path: str, **fields: Any) -> None:
+        """One entity's style; each field a value or a list of values (one per series)."""
+        self.rows.append((path, {k: list(v) if isinstance(v, list) else [v]
+                                 for k, v in fields.items()}))
+
+    def send(self, rec: rr.RecordingStream) -> None:
+        groups: dict[tuple[str, ...], list[tuple[str, dict[str, list]]]] = {}
+        for path, fields in self.rows:
+            groups.setdefault(tuple(fields), []).append((path, fields))
+        for keys, rows in groups.items():
+            flat = {k: [v for _, f in rows for v in f[k]] for k in keys}
+            if "colors" in flat:
+                flat["colors"] = np.asarray(flat["colors"], dtype=np.uint8)
+            columns = list(self.archetype.columns(**flat))
+            parts = []
+            for col in columns:
+                key = next(k for k in keys if col.component_descriptor().component.endswith(
+                    f":{k}"))
+                part = col.partition([len(f[key]) for _, f in rows])
+                parts.append((col.component_descriptor(), part.as_arrow_array()))
+            for i, (path, _) in enumerate(rows):
+                rec.send_columns(path, indexes=[], columns=[
+                    _Column(desc, arr.slice(i, 1)) for desc, arr in parts])
+        self.rows.clear()
+
+
 def _rgba8(rgba: np.ndarray) -> np.ndarray:
     return np.clip(np.rint(np.asarray(rgba) * 255.0), 0, 255).astype(np.uint8)
 
@@ -372,12 +411,16 @@ def record_stride(rate_hz: float | None, dt: float) -> int:
 def _span(values: np.ndarray) -> np.ndarray | None:
     """(k, 2) [min, max] of each column's finite values, widened by a margin; or None."""
     v = np.asarray(values, dtype=np.float64)
-    if v.ndim != 2 or not np.isfinite(v).any():
+    finite = np.isfinite(v)
+    if v.ndim != 2 or not finite.any():
         return None
-    with np.errstate(invalid="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        lo, hi = np.nanmin(np.where(np.isfinite(v), v, np.nan), axis=0), \
-            np.nanmax(np.where(np.isfinite(v), v, np.nan), axis=0)
+    if finite.all():  # the usual case: plain min and max, no masked copies
+        lo, hi = v.min(axis=0), v.max(axis=0)
+    else:
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            lo, hi = np.nanmin(np.where(finite, v, np.nan), axis=0), \
+                np.nanmax(np.where(finite, v, np.nan), axis=0)
     pad = np.maximum(VELOCITY_RANGE_MARGIN * (hi - lo), 1e-3)
     return np.column_stack([lo - pad, hi + pad])
 
@@ -438,48 +481,36 @@ class RunRecorder:
 
     def _log_styles(self) -> None:
         """Static SeriesLines/SeriesPoints of every Scalars entity (names and colours)."""
-        r, log = self.root, self._rec.log
+        r = self.root
         c = self.color
         faint = np.asarray(faint_rgb(tuple(int(v) for v in c)), dtype=np.uint8)
         grey = np.asarray(BOUND_RGB, dtype=np.uint8)
+        lines, points = _StaticStyles(rr.SeriesLines), _StaticStyles(rr.SeriesPoints)
         for dof in DOF_NAMES:
             p = f"/{r}/tracking/{dof}"
-            log(f"{p}/error", rr.SeriesLines(names=f"{r}: e_{dof}", colors=c, widths=2.0),
-                static=True)
-            log(f"{p}/upper", rr.SeriesLines(names="envelope upper", colors=grey, widths=1.0),
-                static=True)
-            log(f"{p}/lower", rr.SeriesLines(names="envelope lower", colors=grey, widths=1.0),
-                static=True)
+            lines.add(f"{p}/error", names=f"{r}: e_{dof}", colors=c, widths=2.0)
+            lines.add(f"{p}/upper", names="envelope upper", colors=grey, widths=1.0)
+            lines.add(f"{p}/lower", names="envelope lower", colors=grey, widths=1.0)
             if self.normalised is not None:
                 p = f"/{r}/normalised/{dof}"
-                log(f"{p}/ratio", rr.SeriesLines(names=f"{r}: e_{dof}/eta_{dof}", colors=c,
-                                                 widths=2.0), static=True)
-                log(f"{p}/upper", rr.SeriesLines(names="beta", colors=grey, widths=1.0),
-                    static=True)
-                log(f"{p}/lower", rr.SeriesLines(names="-alpha", colors=grey, widths=1.0),
-                    static=True)
+                lines.add(f"{p}/ratio", names=f"{r}: e_{dof}/eta_{dof}", colors=c, widths=2.0)
+                lines.add(f"{p}/upper", names="beta", colors=grey, widths=1.0)
+                lines.add(f"{p}/lower", names="-alpha", colors=grey, widths=1.0)
         for act in ACTUATOR_NAMES:
             p = f"/{r}/thrust/{act}"
-            log(f"{p}/commanded_applied", rr.SeriesLines(
-                names=[f"{r}: commanded", f"{r}: applied"], colors=[faint, c],
-                widths=[1.0, 2.5]), static=True)
-            log(f"{p}/saturated", rr.SeriesPoints(
-                names=f"{r}: saturated", colors=c, markers="cross", marker_sizes=3.0),
-                static=True)
-            log(f"{p}/limit_upper", rr.SeriesLines(names="limit", colors=grey, widths=1.0),
-                static=True)
-            log(f"{p}/limit_lower", rr.SeriesLines(names="limit", colors=grey, widths=1.0),
-                static=True)
+            lines.add(f"{p}/commanded_applied", names=[f"{r}: commanded", f"{r}: applied"],
+                      colors=[faint, c], widths=[1.0, 2.5])
+            points.add(f"{p}/saturated", names=f"{r}: saturated", colors=c, markers="cross",
+                       marker_sizes=3.0)
+            lines.add(f"{p}/limit_upper", names="limit", colors=grey, widths=1.0)
+            lines.add(f"{p}/limit_lower", names="limit", colors=grey, widths=1.0)
         if self.has_nu_hat:
             for nu in NU_NAMES:
-                p = f"/{r}/velocity/{nu}"
-                log(f"{p}/true_estimated", rr.SeriesLines(
-                    names=[f"{r}: {nu}", f"{r}: {nu}_hat"], colors=[c, faint],
-                    widths=[2.0, 1.0]), static=True)
+                lines.add(f"/{r}/velocity/{nu}/true_estimated", names=[f"{r}: {nu}",
+                          f"{r}: {nu}_hat"], colors=[c, faint], widths=[2.0, 1.0])
         if self.arrays.current is not None:
-            log(f"/{r}/water/current", rr.SeriesLines(
-                names=[f"{r}: v_N", f"{r}: v_E", f"{r}: v_D"]), static=True)
-            log(f"/world/{r}/water/current", rr.Arrows3D.from_fields(
+            lines.add(f"/{r}/water/current", names=[f"{r}: v_N", f"{r}: v_E", f"{r}: v_D"])
+            self._rec.log(f"/world/{r}/water/current", rr.Arrows3D.from_fields(
                 colors=[(0, 170, 200)], radii=0.02), static=True)
         for key in self._tel_keys:
             width = int(np.prod(self.arrays.telemetry[key].shape[1:], dtype=np.int64))
@@ -488,7 +519,9 @@ class RunRecorder:
             else:
                 idx = np.ndindex(*self.arrays.telemetry[key].shape[1:])
                 names = [f"{r}: {key}[{','.join(map(str, i))}]" for i in idx]
-            log(f"/{r}/telemetry/{key}", rr.SeriesLines(names=names), static=True)
+            lines.add(f"/{r}/telemetry/{key}", names=names)
+        lines.send(self._rec)
+        points.send(self._rec)
 
     def _log_world_statics(self, model: mujoco.MjModel, body: str) -> None:
         w = f"/world/{self.root}"
@@ -532,8 +565,15 @@ class RunRecorder:
     def _send(self, s: int, e: int) -> None:
         a = self.arrays
         err = a.q[s:e] - a.q_ref[s:e]
-        lower, upper, tau = a.lower[s:e], a.upper[s:e], a.tau_cmd[s:e]
+        # contiguous copies: the loop's columns are strided views of one row table, and
+        # each is compared several times below (events, saturation marks)
+        lower, upper, tau = (np.ascontiguousarray(c[s:e]) for c in (a.lower, a.upper,
+                                                                      a.tau_cmd))
         rows = self._recorded_rows(s, e)
+        if len(rows) and e == len(a.t) and rows[-1] != e - 1:
+            # the arrays are full, so e - 1 is the run's last row: the series end on it
+            # (what finish() would send on its own, here in the same chunks)
+            rows = np.append(rows, e - 1)
         if len(rows):
             self._send_rows(rows, s, err, tau)
         self._send_events(s, e, err, lower, upper, tau)
