@@ -22,7 +22,7 @@ from auv_mj import __version__, limits
 from auv_mj.assembly import check_run_memory
 from auv_mj.blueprint import plan_of
 from auv_mj.metrics import run_metrics
-from auv_mj.npz import save_npz
+from auv_mj.npz import BackgroundWriter, save_npz
 from auv_mj.recording import Recording, make_recording_id
 from auv_mj.report import markdown_report, new_file_mode, summary_dict, write_summary, write_table
 from auv_mj.results import RunResult
@@ -257,6 +257,7 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
     comparison = None
     rrd_rate = scenario.recording.rrd_rate_hz
     plans = [plan_of(scenario, run, i) for i, run in enumerate(runs)]
+    writer = BackgroundWriter()  # a run's npz is written while the next one steps
     if compare and not args.no_rrd:
         comparison = Recording(out / "comparison.rrd",
                                make_recording_id(scenario.name, "comparison", seed),
@@ -285,7 +286,7 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
                     bar.close()
                 if own is not None:
                     own.close()
-            _save_npz(out / f"{label}.npz", result)
+            writer.submit(_save_npz, out / f"{label}.npz", result)
             entry = run_metrics(result, scenario.performance_spec(), run.plant.u_min,
                                 run.plant.u_max, gain=run.plant.gain,
                                 thrusters=run.plant.thrusters)
@@ -307,6 +308,9 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
     finally:
         if comparison is not None:
             comparison.close()
+        writer.close()  # every npz complete (waits through Ctrl-C); raises nothing here
+    interrupted |= writer.interrupted
+    writer.raise_error()  # a failed write fails the command, as before
     summary = summary_dict(scenario.name, seed, entries)
     if interrupted:
         summary["status"] = "interrupted"

@@ -60,3 +60,38 @@ def test_writes_to_a_file_object():
     buf.seek(0)
     with np.load(buf) as z:
         np.testing.assert_array_equal(z["a"], np.eye(3))
+
+
+def test_background_writer_runs_in_order_waits_and_reraises_the_first_error(tmp_path):
+    import time
+
+    from auv_mj.npz import BackgroundWriter
+
+    done: list[int] = []
+
+    def slow(i: int) -> None:
+        time.sleep(0.05)
+        done.append(i)
+
+    def fails(msg: str) -> None:
+        raise OSError(msg)
+
+    w = BackgroundWriter()
+    w.submit(slow, 1)
+    w.submit(fails, "disk full")
+    w.submit(slow, 2)
+    w.submit(fails, "second")
+    w.close()  # waits, never raises
+    assert done == [1, 2] and not w.interrupted
+    try:
+        w.raise_error()
+    except OSError as exc:
+        assert str(exc) == "disk full"
+    else:
+        raise AssertionError("the first error is raised")
+    ok = BackgroundWriter()
+    ok.submit(save_npz, tmp_path / "a.npz", {"a": np.ones(3)})
+    ok.close()
+    ok.raise_error()
+    with np.load(tmp_path / "a.npz") as z:
+        np.testing.assert_array_equal(z["a"], np.ones(3))
