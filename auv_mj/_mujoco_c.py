@@ -27,10 +27,11 @@ Why it is safe for the plants compiled here, and what a MuJoCo error would do:
   geoms collide with nothing (no contacts, no joint limits, no equality constraints), so
   ``mj_step1``/``mj_step2``/``mj_factorM`` use a fixed amount of MjData's arena, the same
   at every step: the arena overflow, the one ``mju_error`` these functions can raise at
-  run time, cannot happen once a step has been made through the bindings (``reset`` runs
-  ``mj_forward``, the first ``begin_step`` goes through the bindings' checks too: see
-  :class:`auv_mj.stepper.PlantKernels`). This is an argument about these models, not a
-  guarantee of MuJoCo's: a plant with contacts stays on the bindings' path.
+  run time, does not happen once the same computation has been made through the bindings
+  (:meth:`auv_mj.plant.Plant.reset` runs ``mj_forward`` through them, which does the work
+  of ``mj_step1`` and ``mj_step2`` on the same arena, before any compiled step). This is an
+  argument about these models, not a guarantee of MuJoCo's: a plant with contacts or
+  constraints stays on the bindings' path (:func:`auv_mj.stepper.unsupported_reason`).
 * The callee keeps the GIL (numba's default); MuJoCo's global callbacks (``mjcb_*``), if
   someone installs Python ones, are called as they would be from the bindings.
 """
@@ -77,7 +78,7 @@ def function_addresses() -> np.ndarray | None:
 
 if enabled():
     from llvmlite import ir
-    from numba import types
+    from numba import carray, njit, types
     from numba.extending import intrinsic
 
     @intrinsic
@@ -93,10 +94,29 @@ if enabled():
             return context.get_dummy_value()
 
         return sig, codegen
-else:  # AUV_MJ_NO_JIT: the same call through ctypes (the kernels then run as Python)
+
+    @intrinsic
+    def _f64_pointer(typingctx, address):
+        sig = types.CPointer(types.float64)(types.int64)
+
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+        return sig, codegen
+
+    @njit(cache=True)
+    def f64_view(address, n):
+        """The (n,) float64 array at ``address`` (int64), not owned: its owner must outlive
+        the call (one array argument fewer for numba to unbox, ~0.2 µs each)."""
+        return carray(_f64_pointer(address), n)
+else:  # AUV_MJ_NO_JIT: the same through ctypes (the kernels then run as Python)
 
     _SIGNATURE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 
     def call_mj(fn: int, model: int, data: int) -> None:
         """``((void (*)(const mjModel*, mjData*)) fn)(model, data)``."""
         _SIGNATURE(int(fn))(int(model), int(data))
+
+    def f64_view(address: int, n: int) -> np.ndarray:
+        """The (n,) float64 array at ``address``, not owned."""
+        return np.ctypeslib.as_array((ctypes.c_double * int(n)).from_address(int(address)))
