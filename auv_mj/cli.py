@@ -18,12 +18,11 @@ import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
 from auv_mj import __version__, limits
 from auv_mj.assembly import check_run_memory
 from auv_mj.blueprint import plan_of
 from auv_mj.metrics import run_metrics
+from auv_mj.npz import BackgroundWriter, save_npz
 from auv_mj.recording import Recording, make_recording_id
 from auv_mj.report import markdown_report, new_file_mode, summary_dict, write_summary, write_table
 from auv_mj.results import RunResult
@@ -181,7 +180,9 @@ def _select(scenario: Scenario, wanted: Sequence[str] | None, flag: str) -> list
 def _prepare_all(scenario: Scenario, indices: list[int]) -> list[PreparedRun]:
     check_run_memory(scenario, runs=len(indices))  # before the reference tables exist
     tables = scenario.reference_table()
-    return [prepare(scenario, scenario.controllers[i], i, tables) for i in indices]
+    vehicles: dict = {}  # one scenario, one vehicle: compiled once, copied per run
+    return [prepare(scenario, scenario.controllers[i], i, tables, vehicles=vehicles)
+            for i in indices]
 
 
 def _out_dir(args: argparse.Namespace, scenario: Scenario) -> Path:
@@ -223,7 +224,7 @@ def _save_npz(path: Path, result: RunResult) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz")
     os.close(fd)
     try:
-        np.savez_compressed(tmp, **result.arrays.trimmed())
+        save_npz(tmp, result.arrays.trimmed())  # deflated where it pays (auv_mj.npz)
         os.chmod(tmp, new_file_mode())  # mkstemp makes 0600 files
         os.replace(tmp, path)
     except BaseException:
@@ -256,6 +257,7 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
     comparison = None
     rrd_rate = scenario.recording.rrd_rate_hz
     plans = [plan_of(scenario, run, i) for i, run in enumerate(runs)]
+    writer = BackgroundWriter()  # a run's npz is written while the next one steps
     if compare and not args.no_rrd:
         comparison = Recording(out / "comparison.rrd",
                                make_recording_id(scenario.name, "comparison", seed),
@@ -284,7 +286,7 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
                     bar.close()
                 if own is not None:
                     own.close()
-            _save_npz(out / f"{label}.npz", result)
+            writer.submit(_save_npz, out / f"{label}.npz", result)
             entry = run_metrics(result, scenario.performance_spec(), run.plant.u_min,
                                 run.plant.u_max, gain=run.plant.gain,
                                 thrusters=run.plant.thrusters)
@@ -306,6 +308,9 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
     finally:
         if comparison is not None:
             comparison.close()
+        writer.close()  # every npz complete (waits through Ctrl-C); raises nothing here
+    interrupted |= writer.interrupted
+    writer.raise_error()  # a failed write fails the command, as before
     summary = summary_dict(scenario.name, seed, entries)
     if interrupted:
         summary["status"] = "interrupted"
