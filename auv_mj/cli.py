@@ -113,8 +113,9 @@ def build_parser() -> argparse.ArgumentParser:
     _common(p)
     p.add_argument("--controller", required=True, help="the entry to tune (label or name)")
     p.add_argument("--space", action="append", default=[], metavar="params.NAME=[LOW, HIGH]",
-                   help="a searched parameter and its range, optionally with flags log and/or "
-                        "int, e.g. --space 'params.kp=[1, 50, log]' (repeatable)")
+                   help="a searched parameter and its range, optionally with flags log, int and "
+                        "scale (a factor on the entry's written value), e.g. "
+                        "--space 'params.kp=[1, 50, log]' (repeatable)")
     p.add_argument("--objective", default="itae",
                    help="per-DOF metric to minimise: itae (default), iae, ise, rms, rms_paper, "
                         "e_f, overshoot, settling_time, settling_time_5pct")
@@ -491,7 +492,7 @@ def _tune(args: argparse.Namespace) -> int:
             parsed[flag] = parse()
         except ValueError as exc:
             raise sweep.scenario_error(args.scenario, flag, exc) from None
-    dims = parsed["--space"]
+    dims = tune.bind_scales(args.scenario, base, index, parsed["--space"])
     objective = tune.Objective(args.objective, parsed["--weights"], penalty)
     for flag, value in (("--trials", args.trials), ("--jobs", args.jobs)):
         if value < 1:

@@ -13,6 +13,12 @@ Runs are deterministic and the sampler is seeded, so a tuning run is reproducibl
 given ``--jobs`` (trials are asked ``max(1, jobs // seeds)`` at a time; with one worker
 they are strictly sequential). The first :func:`startup_trials` trials are random (Optuna's
 10, or a third of a budget under 30).
+
+A dimension flagged ``scale`` (``--space 'params.k2=[0.3, 3, log, scale]'``) searches a
+factor on the values written in the entry (every component multiplied by it), so a vector
+parameter keeps the per-DOF shape the scenario gives it (e.g. gains derived from the
+vehicle's inertia) while its level is tuned; it is named ``NAME_scale`` in the trials and
+``best``, and the tuned scenario holds the scaled values.
 """
 
 from __future__ import annotations
@@ -57,11 +63,27 @@ class SearchDim:
     high: float
     log: bool = False
     integer: bool = False
+    #: a factor on the entry's written value (``written``, bound by :func:`bind_scales`)
+    scale: bool = False
+    written: float | tuple[float, ...] | None = None
 
     @property
     def name(self) -> str:
-        """The parameter's name (``kp`` for ``params.kp``), as trials and ``best`` list it."""
-        return self.key.removeprefix("params.")
+        """The parameter's name (``kp`` for ``params.kp``, ``kp_scale`` for a scale
+        dimension), as trials and ``best`` list it."""
+        name = self.key.removeprefix("params.")
+        return f"{name}_scale" if self.scale else name
+
+    def value(self, sampled: float) -> Any:
+        """The parameter value a trial sets: ``sampled``, or the written value times it."""
+        if not self.scale:
+            return sampled
+        if self.written is None:
+            raise ValueError(f"{self.key}: a scale dimension needs the entry's written value "
+                             "(bind_scales)")
+        if isinstance(self.written, tuple):
+            return [float(sampled) * w for w in self.written]
+        return float(sampled) * self.written
 
     def distribution(self) -> Any:
         import optuna
@@ -72,12 +94,16 @@ class SearchDim:
         return optuna.distributions.FloatDistribution(self.low, self.high, log=self.log)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"key": self.key, "low": self.low, "high": self.high, "log": self.log,
-                "int": self.integer}
+        out = {"key": self.key, "low": self.low, "high": self.high, "log": self.log,
+               "int": self.integer}
+        if self.scale:
+            out.update(scale=True, written=self.written)
+        return out
 
 
 def parse_space(items: Iterable[str]) -> list[SearchDim]:
-    """``["params.kp=[1, 50, log]", "params.ki=[0, 5]", "params.n=[2, 8, int]"]`` -> dims.
+    """``["params.kp=[1, 50, log]", "params.ki=[0, 5]", "params.n=[2, 8, int]"]`` -> dims
+    (flag ``scale``: a factor on the entry's written value, see :func:`bind_scales`).
 
     Raises ``ValueError`` naming the item: not ``params.NAME=[LOW, HIGH(, log|int)...]``,
     non-numeric or non-finite bounds, an empty range (``LOW >= HIGH``), ``log`` with
@@ -87,7 +113,7 @@ def parse_space(items: Iterable[str]) -> list[SearchDim]:
     for item in items:
         key, sep, raw = item.partition("=")
         key = key.strip()
-        form = "expected params.NAME=[LOW, HIGH] with optional flags log, int"
+        form = "expected params.NAME=[LOW, HIGH] with optional flags log, int, scale"
         try:
             values = yaml.safe_load(raw) if sep else None
         except yaml.YAMLError:
@@ -96,9 +122,11 @@ def parse_space(items: Iterable[str]) -> list[SearchDim]:
                 or not isinstance(values, list) or len(values) < 2):
             raise ValueError(f"{form}, got {item!r}")
         low, high, *flags = values
-        bad_flags = [f for f in flags if f not in ("log", "int")]
+        bad_flags = [f for f in flags if f not in ("log", "int", "scale")]
         if bad_flags:
-            raise ValueError(f"{item!r}: unknown flag(s) {bad_flags}; expected log and/or int")
+            raise ValueError(f"{item!r}: unknown flag(s) {bad_flags}; expected log, int, scale")
+        if "int" in flags and "scale" in flags:
+            raise ValueError(f"{item!r}: a scale factor cannot be an int range")
         if not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
                    for v in (low, high)):
             raise ValueError(f"{item!r}: expected finite numbers LOW and HIGH")
@@ -110,10 +138,37 @@ def parse_space(items: Iterable[str]) -> list[SearchDim]:
             raise ValueError(f"{item!r}: an int range needs integer bounds")
         if any(d.key == key for d in dims):  # noqa: B023 - evaluated at once
             raise ValueError(f"{key} is searched twice")
-        dims.append(SearchDim(key, float(low), float(high), "log" in flags, "int" in flags))
+        dims.append(SearchDim(key, float(low), float(high), "log" in flags, "int" in flags,
+                              "scale" in flags))
     if not dims:
         raise ValueError("expected at least one --space params.NAME=[LOW, HIGH]")
     return dims
+
+
+def bind_scales(path: str | Path, base: Sequence[str], index: int,
+                dims: Sequence[SearchDim]) -> list[SearchDim]:
+    """``dims`` with every scale dimension bound to the value written in entry ``index`` of
+    the scenario (with ``base`` applied); ``ScenarioError`` on ``--space`` when a scaled
+    parameter is not written there as a number or a list of numbers."""
+    if not any(d.scale for d in dims):
+        return list(dims)
+    entry = portable_data(path, base)["controllers"][index]
+    params = entry.get("params") or {}
+    bound = []
+    for d in dims:
+        if d.scale:
+            name = d.key.removeprefix("params.")
+            raw = params.get(name)
+            numbers = raw if isinstance(raw, list) else [raw]
+            if raw is None or not all(isinstance(v, int | float) and not isinstance(v, bool)
+                                      for v in numbers):
+                raise ScenarioError(path, "--space", f"{d.key} is searched as a scale factor, "
+                                    f"so controllers.{index}.params.{name} must be written in "
+                                    f"the entry as a number or a list of numbers, got {raw!r}")
+            written = tuple(float(v) for v in raw) if isinstance(raw, list) else float(raw)
+            d = SearchDim(d.key, d.low, d.high, d.log, d.integer, True, written)
+        bound.append(d)
+    return bound
 
 
 def parse_weights(text: str | None) -> dict[str, float]:
@@ -210,7 +265,7 @@ class TuneResult:
 
 def trial_overrides(index: int, dims: Sequence[SearchDim], params: Mapping[str, Any]) -> list[str]:
     """``--set``-style overrides putting a trial's parameters (by name) into entry ``index``."""
-    return [f"controllers.{index}.{d.key}={_yaml_value(params[d.name])}" for d in dims]
+    return [f"controllers.{index}.{d.key}={_yaml_value(d.value(params[d.name]))}" for d in dims]
 
 
 def check_space(path: str | Path, base: Sequence[str], index: int, dims: Sequence[SearchDim],

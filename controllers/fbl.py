@@ -3,7 +3,8 @@
 The reference for what knowing the model is worth. The controller is *told* a nominal
 model in its parameters (the scenario decides what it knows; the truth is the plant's),
 with the names and meanings of ``vehicle.hydrodynamics`` and of the MJCF ``<custom>``
-fields, defaulting to the coefficients of the paper's vehicle (``models/elhaki2020.xml``)::
+fields, defaulting to the coefficients of the paper's vehicle (``models/elhaki2020.xml``;
+its ``quadratic_damping`` is 0: the paper's vehicle has none)::
 
     M nu' + C(nu) nu + D nu + g(q) = tau + H(nu)                     (model, eq. 1 without
                                                                     the unknown Delta, delta)
@@ -17,7 +18,7 @@ The law (Fossen 2002 §7.3, computed torque in NED coordinates), per control per
     e     = q - q_d,     e_dot = J(q) nu_hat - q_d'                                     [E]
     a_q   = q_d'' - Kd e_dot - Kp e                          (desired NED acceleration) [PD]
     a_nu  = J(q)^-1 (a_q - J_dot(q) nu_hat)                  (q'' = J nu' + J_dot nu)   [K]
-    tau   = M a_nu + C(nu_hat) nu_hat + D nu_hat + g(q) - H(nu_hat)                     [FL]
+    tau   = M a_nu + C(nu_hat) nu_hat + D nu_hat + D_q(nu_hat) nu_hat + g(q) - H(nu_hat) [FL]
 
 With the exact model, no disturbance and the exact velocity, [FL] makes every DOF the
 linear ``e'' + Kd e' + Kp e = 0``. ``nu_hat = J^-1 rho2 / o`` is the shared high-gain
@@ -62,6 +63,8 @@ PARAMETERS: dict[str, ParameterSpec] = {
                                  doc="diag(M) of the nominal model (kg, kg m^2)"),
     "linear_damping": ParameterSpec(PAPER_LINEAR_DAMPING, size=6, nonnegative=True,
                                     doc="diag(D) (N s/m, N m s/rad)"),
+    "quadratic_damping": ParameterSpec((0.0,) * 6, size=6, nonnegative=True,
+                                       doc="diag(D_q) of D_q(nu) nu (N s^2/m^2, N m s^2)"),
     "unmodeled": ParameterSpec(PAPER_UNMODELED, size=3, doc="[a, b, c] of H(x)"),
     "restoring": ParameterSpec(PAPER_RESTORING, size=2, doc="[c1, c2] of g(q)"),
     "kp": ParameterSpec(tuple(w * w for w in _OMEGA), size=6, nonnegative=True,
@@ -94,6 +97,7 @@ class FeedbackLinearizationController:
         p = parse_parameters(self.name, PARAMETERS, params)
         self.params = p
         self.mass, self.damping = p["mass_matrix"], p["linear_damping"]
+        self.quadratic = p["quadratic_damping"]
         self.h_a, self.h_b, self.h_c = (float(x) for x in p["unmodeled"])
         self.c1, self.c2 = (float(x) for x in p["restoring"])
         self.kp, self.kd = p["kp"], p["kd"]
@@ -141,7 +145,7 @@ class FeedbackLinearizationController:
         jdn = jacobian_rate_product(q, nu, self._jdot_nu)
         np.subtract(a_q, jdn, out=w)
         np.dot(self.J_inv, w, out=self.a_nu)
-        # [FL]: tau = M a_nu + C(nu) nu + D nu + g(q) - H(nu)
+        # [FL]: tau = M a_nu + C(nu) nu + D nu + D_q(nu) nu + g(q) - H(nu)
         m = self.mass
         u, v, wz, p, qr, r = nu.tolist()
         m1u, m1v, m1w = m[0] * u, m[1] * v, m[2] * wz
@@ -161,7 +165,8 @@ class FeedbackLinearizationController:
         for i in range(6):
             x = nu[i]
             h = self.h_a * x + self.h_b * x * abs(x) + self.h_c * x * x * x
-            tau[i] = m[i] * self.a_nu[i] + cn[i] + self.damping[i] * x - h
+            tau[i] = (m[i] * self.a_nu[i] + cn[i] + self.damping[i] * x
+                      + self.quadratic[i] * abs(x) * x - h)
         tau[3] += g4
         tau[4] += g5
         obs.update(q)

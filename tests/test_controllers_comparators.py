@@ -184,6 +184,7 @@ def test_jacobian_rate_product_equals_central_differences():
 def test_fbl_equals_a_literal_transcription_on_random_inputs(seed):
     rng = np.random.default_rng(200 + seed)
     model = {"mass_matrix": rng.uniform(10, 40, 6), "linear_damping": rng.uniform(0, 40, 6),
+             "quadratic_damping": rng.uniform(0, 200, 6),
              "unmodeled": rng.uniform(-1, 1, 3), "restoring": rng.uniform(-6, 6, 2)}
     kp, kd = rng.uniform(0, 100, 6), rng.uniform(0, 20, 6)
     ctrl = make_controller("fbl", {**model, "kp": kp, "kd": kd, "o": 0.01, "lambda1": 3.0})
@@ -198,6 +199,7 @@ def test_fbl_equals_a_literal_transcription_on_random_inputs(seed):
         a_q = ddq_d[k] - kd * (J @ nu - dq_d[k]) - kp * (q[k] - q_d[k])  # [E], [PD]
         a_nu = np.linalg.inv(J) @ (a_q - j_dot_fd(q[k], nu))  # [K]
         tau_ref = (m * a_nu + coriolis(nu, m) @ nu + d * nu
+                   + model["quadratic_damping"] * np.abs(nu) * nu
                    + restoring(q[k], model["restoring"]) - unmodeled(nu, model["unmodeled"]))
         np.testing.assert_allclose(tau, tau_ref, rtol=1e-6, atol=1e-6, err_msg=f"step {k}")
         obs.update(q[k])
@@ -209,6 +211,7 @@ def test_fbl_defaults_are_the_paper_vehicle_coefficients():
     np.testing.assert_array_equal(p["linear_damping"], [30, 30, 30, 30, 20, 20])
     np.testing.assert_array_equal(p["unmodeled"], [0.5, 0.25, 0.15])
     np.testing.assert_array_equal(p["restoring"], [1, 5])
+    np.testing.assert_array_equal(p["quadratic_damping"], [0] * 6)
 
 
 def test_fbl_with_the_exact_model_makes_the_error_the_linear_pd_loop():

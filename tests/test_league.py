@@ -146,3 +146,70 @@ def test_ranking_puts_a_failed_controller_last_and_orders_by_final_error():
     ranking = overall_ranking([t1, t2])
     assert [r["controller"] for r in ranking] == ["a", "b", "c"]  # 1.5, 1.5 (energy tie), 2.5
     assert [r["tasks_ok"] for r in ranking] == [2, 2, 1]
+
+
+# ------------------------------------------------------------- fbl's model of the BlueROV2s
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+BLUEROV2_TASKS = {"40_bluerov2_heavy_helix.yaml": "bluerov2_heavy.xml",
+                  "50_bluerov2_station.yaml": "bluerov2.xml"}
+
+
+def _numeric(root, name: str) -> np.ndarray | None:
+    node = root.find(f"./custom/numeric[@name='{name}']")
+    return None if node is None else np.array(node.get("data").split(), dtype=float)
+
+
+def published_model(xml: Path) -> dict[str, np.ndarray]:
+    """The nominal model fbl is told, rebuilt from the vehicle file's own numbers: the XML
+    for mass, inertia, damping, added mass, volume and CB; MuJoCo itself (raw model, pure
+    single-axis motion, mj_forward) as the oracle for its fluid model's axis drag and for
+    the virtual masses it derives from the hull."""
+    import xml.etree.ElementTree as ET
+
+    import mujoco
+
+    root = ET.parse(xml).getroot()
+    inertial = root.find(".//body[@name='auv']/inertial")
+    mass = float(inertial.get("mass"))
+    inertia = np.array(inertial.get("diaginertia").split(), dtype=float)
+    option = root.find("option")
+    rho, g = float(option.get("density")), float(option.get("gravity").split()[2])
+    model = mujoco.MjModel.from_xml_path(str(xml))
+    added = _numeric(root, "added_mass")
+    if added is None:  # MuJoCo's virtual masses and inertias of the fluid geom
+        gid = int(np.flatnonzero(model.geom_fluid[:, 0] > 0)[0])
+        added = model.geom_fluid[gid, 6:12] * model.opt.density
+    drag = np.zeros(6)
+    data = mujoco.MjData(model)
+    for i in range(6):
+        mujoco.mj_resetData(model, data)
+        data.qvel[i] = 0.5
+        mujoco.mj_forward(model, data)
+        drag[i] = -data.qfrc_passive[i] / 0.25  # f = -d |v| v at v = 0.5
+    custom_quadratic = _numeric(root, "quadratic_damping")
+    if custom_quadratic is not None:
+        drag += custom_quadratic
+    cb = np.array(root.find(".//site[@name='cb']").get("pos").split(), dtype=float)
+    righting = rho * g * float(_numeric(root, "displaced_volume")[0]) * -cb[2]  # B * BG
+    return {"mass_matrix": np.concatenate([mass + added[:3], inertia + added[3:]]),
+            "linear_damping": _numeric(root, "linear_damping"),
+            "quadratic_damping": drag,
+            "unmodeled": np.zeros(3),
+            # fbl's g4 = -c1 sin(phi) cos(theta), g5 = -c2 sin(theta) (the paper's form): the
+            # buoyancy righting moment -B BG [cos(theta) sin(phi), sin(theta)] is c = -B BG
+            "restoring": np.array([-righting, -righting])}
+
+
+@pytest.mark.parametrize("task, xml", sorted(BLUEROV2_TASKS.items()))
+def test_fbl_is_told_the_published_model_of_the_bluerov2_vehicle(task, xml):
+    truth = published_model(MODELS / xml)
+    sc = load_scenario(LEAGUE / task)
+    entries = {c.label: c.params for c in sc.controllers}
+    for key, value in truth.items():
+        np.testing.assert_allclose(entries["fbl"][key], value, rtol=1e-4, atol=1e-9,
+                                   err_msg=f"{task}: fbl {key}")
+        np.testing.assert_allclose(entries["fbl_mismatch30"][key], 0.7 * value, rtol=1e-4,
+                                   atol=1e-9, err_msg=f"{task}: fbl_mismatch30 {key}")
+    for key in ("kp", "kd", "o"):
+        np.testing.assert_array_equal(entries["fbl_mismatch30"][key], entries["fbl"][key])

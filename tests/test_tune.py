@@ -129,3 +129,32 @@ def test_bad_tune_input_exits_2_naming_the_flag(tmp_path, capsys, flags, key):
     assert rc == EXIT_BAD_INPUT, err
     assert key in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_a_scale_dimension_multiplies_the_written_vector_and_keeps_its_shape(tmp_path, capsys):
+    """``scale`` searches a factor on the entry's written value: every trial's run and the
+    tuned scenario hold written x factor, component by component."""
+    path = tmp_path / "surge.yaml"
+    path.write_text(SURGE_TASK.replace("params: {ki: 0}",
+                                       "params: {ki: 0, kd: [10, 20, 30, 1, 2, 3]}"))
+    out = tmp_path / "out"
+    rc, _, err = cli(capsys, "tune", path, "--controller", "pid", "--trials", "3",
+                     "--space", "params.kd=[0.5, 2, log, scale]", "--duration", "0.2",
+                     "--jobs", "1", "--out", out, "--quiet")
+    assert rc == EXIT_OK, err
+    data = json.loads((out / "tune.json").read_text())
+    assert data["space"][0]["scale"] is True
+    assert data["space"][0]["written"] == [10, 20, 30, 1, 2, 3]
+    factor = data["best"]["kd_scale"]
+    assert 0.5 <= factor <= 2
+    tuned = yaml.safe_load((out / "surge-tuned.yaml").read_text())
+    np.testing.assert_allclose(tuned["controllers"][0]["params"]["kd"],
+                               factor * np.array([10, 20, 30, 1, 2, 3]), rtol=1e-12)
+    assert tuned["controllers"][0]["params"]["ki"] == 0
+    # a parameter the entry does not write cannot be scaled
+    rc, _, err = cli(capsys, "tune", path, "--controller", "pid", "--trials", "1",
+                     "--space", "params.kp=[0.5, 2, scale]", "--out", tmp_path / "o2")
+    assert rc == EXIT_BAD_INPUT and "--space" in err and "params.kp" in err
+    assert not (tmp_path / "o2").exists()
+    with pytest.raises(ValueError, match="int"):
+        parse_space(["params.kp=[1, 3, int, scale]"])

@@ -1,0 +1,82 @@
+# League task: scenarios/bluerov2_station.yaml with every controller of the league.
+# BlueROV2 (standard, models/bluerov2.xml: six T200 thrusters, vectored frame, pitch not
+# actuated) holding a pose 1 m deep against the paper's disturbances, PPC-NN vs NPPOFC vs PID.
+#
+# The vehicle starts 0.3 / 0.2 / 0.2 m and 0.2 rad of yaw off the set point. Disturbances:
+# the paper's Section 4 unchanged (delta_k = 0.1 sin(0.2 t + pi/k), Delta_k = 0.3 sign(nu_k)
+# + 0.3 sin(0.1 t) + sin(0.5 t)). The vehicle is 2 N positively buoyant, so holding depth
+# needs a steady 2 N of downward thrust.
+#
+# Pitch is not actuated by this thruster layout (auv-mj list): only the buoyancy righting
+# moment (114.8 N x 0.02 m = 2.3 N m/rad) opposes the 1.6 N m pitch disturbance, so pitch
+# swings by tenths of a radian whatever the controller does. Its envelope is therefore a wide
+# constant bound (+-1.2 rad), not a target; the thrust allocation drops the pitch command
+# (its only effect is through the 11 mm lever of the horizontal thrusters).
+#
+# Retuned for this vehicle (the paper's values are for a 25-30 kg vehicle with 15-22.5 kg m^2
+# of rotational inertia, 50-100 times this one's):
+# - observer o = 0.005 s for every controller (paper 0.02, whose 14 rad/s pole is too slow for
+#   this vehicle's attitude loops); observer_init = measurement (no start-up peaking);
+# - ppc_nn / nppofc: K1 = 1 1/s (positions) and 2 1/s (angles); K2 = M_total / 0.5 s for the
+#   translations (M_total = 17.4 / 21.4 / 28.4 kg with MuJoCo's added mass) and 0.8 / 0.8 /
+#   1.4 N m s for the rotations (inertia 0.18 / 0.32 / 0.33 kg m^2; a stiffer velocity loop
+#   plus k3 h_bar limit-cycles against the 29 ms thruster lag); wp = alpha (target e = 0);
+# - envelope: positions +-1 m at t = 0 to +-5 cm; pitch +-1.2 rad throughout (see above);
+#   roll and yaw +-0.5 rad to +-0.4 rad: while the nose swings by tenths of a radian the ZYX
+#   Euler errors of roll and yaw move with it (phi and psi mix through sin(theta)), and a
+#   tighter bound drives ppc_nn's transformed error into its guard; rate 0.2 1/s as in the paper;
+# - pid: kp = M w^2, kd = 2 w M - D with w = 1.5 rad/s (translations) and 11.5 rad/s
+#   (rotations), ki = 0.05 kp (translations) and kp / 6 (rotations).
+name: league_bluerov2_station
+description: BlueROV2 (6 thrusters, no pitch) station keeping against the paper's disturbances
+vehicle:
+  model: bluerov2
+simulation: {duration: 60.0, dt: 0.001, control_period: 0.001, seed: 0}
+initial:
+  pose: [0.3, -0.2, 1.2, 0, 0, 0.2]
+reference:
+  type: constant
+  pose: [0, 0, 1, 0, 0, 0]
+disturbances:
+  kinematic: {amplitude: 0.1, frequency: 0.2}
+  dynamic:
+    coulomb: 0.3
+    waves:
+      - {amplitude: 0.3, frequency: 0.1}
+      - {amplitude: 1.0, frequency: 0.5}
+performance:
+  eta0: [1, 1, 1, 1, 1, 1]
+  eta_inf: [0.05, 0.05, 0.05, 0.8, 1, 0.8]
+  rate: [0.2, 0.2, 0.2, 0.2, 0.2, 0.2]
+  alpha: [1, 1, 1, 0.5, 1.2, 0.5]
+  beta: [1, 1, 1, 0.5, 1.2, 0.5]
+controllers:
+  - name: ppc_nn
+    params: {k1: [1, 1, 1, 2, 2, 2], k2: [35, 43, 57, 0.8, 0.8, 1.4], wp: [1, 1, 1], o: 0.005,
+             observer_init: measurement}
+  - name: nppofc
+    params: {k1: [1, 1, 1, 2, 2, 2], k2: [35, 43, 57, 0.8, 0.8, 1.4], o: 0.005, observer_init: measurement}
+  - name: pid
+    params: {kp: [39, 48, 64, 24, 42, 43], ki: [2, 2.4, 3.2, 4, 7, 7],
+             kd: [48, 58, 80, 4.2, 7.4, 7.5], o: 0.005}
+  - name: lcppc
+    params: {k1: [0.5, 0.5, 0.5, 1, 1, 1], k2: [20, 20, 20, 2, 2, 2], rho2_0: 1.0,
+             rho2_inf: 0.2, rho2_rate: 0.5, rho2_margin: 1.5, o: 0.005,
+             observer_init: measurement}
+  - name: stsmc
+    params: {surface_slope: [1, 1, 1, 2, 2, 2], sqrt_gain: [30, 30, 30, 2, 2, 2],
+             integral_gain: [20, 20, 20, 2, 2, 2], linear_gain: [20, 20, 20, 2, 2, 2],
+             integral_limit: [20, 20, 20, 3, 3, 3], o: 0.005, observer_init: measurement}
+  - name: fbl
+    params: {mass_matrix: [17.386, 21.426, 28.412, 0.18303, 0.32184, 0.32509],
+             linear_damping: [4.03, 6.22, 5.18, 0.07, 0.07, 0.07],
+             quadratic_damping: [47.186, 53.121, 60.659, 0.58337, 1.1579, 0.9181],
+             unmodeled: [0, 0, 0], restoring: [-2.2963, -2.2963],
+             kp: [9, 9, 9, 144, 144, 144], kd: [6, 6, 6, 24, 24, 24], o: 0.005, observer_init: measurement}
+  - name: fbl
+    label: fbl_mismatch30
+    params: {mass_matrix: [12.17, 14.998, 19.888, 0.12812, 0.22529, 0.22756],
+             linear_damping: [2.821, 4.354, 3.626, 0.049, 0.049, 0.049],
+             quadratic_damping: [33.03, 37.185, 42.461, 0.40836, 0.81053, 0.64267],
+             unmodeled: [0, 0, 0], restoring: [-1.6074, -1.6074],
+             kp: [9, 9, 9, 144, 144, 144], kd: [6, 6, 6, 24, 24, 24], o: 0.005, observer_init: measurement}

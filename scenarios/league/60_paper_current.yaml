@@ -1,0 +1,85 @@
+# League task: scenarios/paper_current.yaml with every controller of the league.
+# The paper's nominal case (Elhaki & Shojaei 2020, Section 4.1/4.2: helix, Section 4
+# disturbances, T_d = 1) in a 0.2 m/s constant cross-current flowing east (heading 90 deg,
+# across the helix's mean north-south axis). The hydrodynamics use the relative velocity
+# nu_r = nu - [R^T v_c; 0] (see docs/water.md); the paper has no current.
+#
+# Base case:
+# Reproduces: q(0) = [10, 10, 10, 0, 0, 45 deg], nu(0) = 0, the paper's plant with its
+# printed restoring sign (vehicle elhaki2020), disturbances of Section 4 with T_d = 1, no
+# measurement noise, actuator limits +-80, the paper's prescribed envelope, dt = 1 ms.
+# Deviations / choices (docs/paper.md, P1-P27):
+# - the paper never prints q_d(t); the reference is the project's analytic helix, which
+#   meets the printed q_d(0) = [1, 1, -2, 0, 0, 0] exactly (the virtual-vehicle
+#   reconstruction of docs/paper.md, P2 is in paper_nominal_virtual_reference.yaml);
+# - T_f = 60 s; k3 = 1.1 and tau_b = 0.01 s (not printed).
+name: league_paper_current
+description: The paper's nominal helix in a 0.2 m/s constant cross-current, every controller of the league
+vehicle:
+  model: elhaki2020
+  actuators: {limits: [-80, 80], gain: 1.0}
+simulation: {duration: 60.0, dt: 0.001, control_period: 0.001, seed: 0}
+initial:
+  pose: [10, 10, 10, 0, 0, 45deg]
+  velocity: [0, 0, 0, 0, 0, 0]
+reference:
+  type: helix            # x = cos(0.1 t), y = 1 + sin(0.1 t), z = -2 - 0.5 sin(0.05 t)
+  center: [0, 1, -2]
+  radius: 1.0
+  omega: 0.1
+  depth_amplitude: 0.5
+  depth_omega: 0.05
+disturbances:
+  kinematic: {amplitude: 0.1, frequency: 0.2}           # delta_k = 0.1 sin(0.2 t + pi/k)
+  dynamic:                                              # Delta_k = 0.3 sign(nu_k) + 0.3 sin(0.1 t) + T_d sin(0.5 t)
+    coulomb: 0.3
+    waves:
+      - {amplitude: 0.3, frequency: 0.1}
+      - {amplitude: 1.0, frequency: 0.5}                # T_d = 1
+  current:
+    constant: {speed: 0.2, direction: 90deg}            # flows toward the east
+performance:
+  eta0: [1, 1, 1, 1, 1, 2]
+  eta_inf: [0.002, 0.002, 0.002, 0.02, 0.02, 0.02]
+  rate: [0.2, 0.2, 0.2, 0.2, 0.2, 0.2]
+  alpha: [10, 10, 10, 0.3, 0.3, 0.5]
+  beta: [15, 15, 15, 0.3, 0.3, 0.5]
+# Controllers of the league and their gains (the same on every paper task). How they were
+# chosen (docs/league.md): ppc_nn and nppofc use the paper's printed gains and the project's
+# choices for what it leaves open (k3 = 1.1, tau_b = 0.01 s); pid, lcppc, stsmc and fbl are
+# their modules' defaults, tuned by hand on the paper's nominal task (short MuJoCo runs,
+# about the same small budget for each: a handful of 15-30 s runs) and written out here.
+# fbl is told the exact model of the paper's vehicle; fbl_mismatch30 is told a model whose
+# every coefficient is 30 % below the truth (M, D, H and g all x 0.7).
+controllers:
+  - name: ppc_nn
+    params: {k1: 3.0, k2: [2, 2, 0.2, 0.2, 20, 0.02], k3: 1.1, tau_b: 0.01, gamma_d: 10.0,
+             Q: 2.0, Theta_P: 7.5, m: 0.5, P0: 1.5, wp: 20.0, o: 0.02, lambda1: 4.0,
+             observer_init: paper}
+  - name: nppofc
+    params: {k1: 3.0, k2: [2, 2, 0.2, 0.2, 20, 0.02], k3: 1.1, tau_b: 0.01, o: 0.02,
+             lambda1: 4.0, observer_init: paper}
+  - name: pid
+    params: {kp: [55, 40, 70, 50, 50, 35], ki: [1.1, 0.8, 1.4, 1.0, 1.0, 0.7],
+             kd: [45, 22.5, 60, 37.5, 47.5, 25], anti_windup: conditional, o: 0.02,
+             lambda1: 4.0, observer_init: measurement}
+  - name: lcppc
+    params: {k1: [1, 1, 1, 0.5, 0.5, 0.5], k2: [30, 30, 30, 20, 20, 20], rho2_0: 2.0,
+             rho2_inf: 0.2, rho2_rate: 0.5, rho2_margin: 1.5, o: 0.02, lambda1: 4.0,
+             observer_init: measurement}
+  - name: stsmc
+    params: {surface_slope: [1, 1, 1, 3, 3, 1], sqrt_gain: [30, 30, 30, 60, 60, 20],
+             integral_gain: [20, 20, 20, 20, 20, 15], linear_gain: [20, 20, 20, 80, 80, 15],
+             integral_limit: 20.0, o: 0.02, lambda1: 4.0, observer_init: measurement}
+  - name: fbl
+    params: {mass_matrix: [25, 17.5, 30, 22.5, 22.5, 15], linear_damping: [30, 30, 30, 30, 20, 20],
+             unmodeled: [0.5, 0.25, 0.15], restoring: [1, 5],
+             kp: [25, 25, 25, 2500, 2500, 2500], kd: [10, 10, 10, 100, 100, 100], o: 0.0015,
+             lambda1: 4.0, observer_init: measurement}
+  - name: fbl
+    label: fbl_mismatch30
+    params: {mass_matrix: [17.5, 12.25, 21, 15.75, 15.75, 10.5],
+             linear_damping: [21, 21, 21, 21, 14, 14], unmodeled: [0.35, 0.175, 0.105],
+             restoring: [0.7, 3.5],
+             kp: [25, 25, 25, 2500, 2500, 2500], kd: [10, 10, 10, 100, 100, 100], o: 0.0015,
+             lambda1: 4.0, observer_init: measurement}
