@@ -70,6 +70,7 @@ _DETERMINISTIC_SECTIONS = frozenset({
     "sensors", "performance", "controllers",
 })
 _DETERMINISTIC_DISTURBANCES = frozenset({"kinematic", "dynamic"})
+_DETERMINISTIC_CURRENT_PARTS = frozenset({"constant", "profile"})
 
 
 @dataclass
@@ -121,8 +122,9 @@ def discover_tasks(directory: str | Path) -> list[Path]:
 def seed_dependent(scenario: Scenario) -> bool:
     """Whether a run of ``scenario`` can depend on ``simulation.seed``.
 
-    On this testbed the only random element of a run is the sensor noise, so a scenario
-    without noise gives the same run for every seed. To stay safe as the scenario schema
+    The random elements of a run are the sensor noise, a Gauss-Markov current and waves'
+    phases: a scenario without them (a constant current included) gives the same run for
+    every seed. To stay safe as the scenario schema
     grows, any section (or disturbance kind) not known to be deterministic counts as
     seed-dependent when it is set.
     """
@@ -132,8 +134,14 @@ def seed_dependent(scenario: Scenario) -> bool:
         if name not in _DETERMINISTIC_SECTIONS and getattr(scenario, name) is not None:
             return True
     dist = scenario.disturbances
-    return any(name not in _DETERMINISTIC_DISTURBANCES and getattr(dist, name) is not None
-               for name in dist.model_fields_set)
+    for name in dist.model_fields_set:
+        part = getattr(dist, name)
+        if part is None or name in _DETERMINISTIC_DISTURBANCES:
+            continue
+        if name == "current" and set(part.model_fields_set) <= _DETERMINISTIC_CURRENT_PARTS:
+            continue  # a constant current (depth-scaled or not) draws from no random stream
+        return True
+    return False
 
 
 def _select(scenario: Scenario, wanted: Sequence[str] | None) -> list[int]:

@@ -48,9 +48,11 @@ def test_every_league_task_lists_every_comparator():
         assert sc.simulation.duration == 60.0
 
 
-def test_seed_dependence_is_the_sensor_noise():
+def test_seed_dependence_is_the_sensor_noise_or_a_random_current():
     assert seed_dependent(load_scenario(LEAGUE / NOISE))
     assert not seed_dependent(load_scenario(LEAGUE / NOMINAL))
+    assert not seed_dependent(load_scenario(LEAGUE / "60_paper_current.yaml"))  # constant
+    assert seed_dependent(load_scenario(LEAGUE.parent / "bluerov2_current.yaml"))  # Gauss-Markov
 
 
 def test_a_short_two_task_league_regenerates_with_consistent_tables(two_tasks, tmp_path, capsys):
@@ -213,3 +215,24 @@ def test_fbl_is_told_the_published_model_of_the_bluerov2_vehicle(task, xml):
                                    atol=1e-9, err_msg=f"{task}: fbl_mismatch30 {key}")
     for key in ("kp", "kd", "o"):
         np.testing.assert_array_equal(entries["fbl_mismatch30"][key], entries["fbl"][key])
+
+
+NEW_TASKS = ("40_bluerov2_heavy_helix.yaml", "50_bluerov2_station.yaml", "60_paper_current.yaml")
+
+
+def test_every_new_task_runs_every_controller_to_ok(tmp_path, capsys):
+    """The BlueROV2 and current tasks, every controller, 0.3 s each: all finish ``ok`` (the
+    full 60 s league is `make league`; this is the CI-sized smoke run of the same files)."""
+    d = tmp_path / "tasks"
+    d.mkdir()
+    for name in NEW_TASKS:
+        shutil.copy(LEAGUE / name, d / name)
+    out = tmp_path / "out"
+    rc, _, err = cli(capsys, "league", d, "--seeds", "0", "--duration", "0.3", "--jobs", "1",
+                     "--out", out, "--quiet", "--no-figure")
+    data = json.loads((out / "league.json").read_text())
+    runs = {t["file"]: [(r["controller"], r["status"]) for r in t["runs"]] for t in data["tasks"]}
+    assert rc == EXIT_OK, (err, runs)
+    assert sorted(runs) == sorted(NEW_TASKS)
+    for name, got in runs.items():
+        assert got == [(label, "ok") for label in LABELS], name

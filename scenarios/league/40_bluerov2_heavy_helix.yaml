@@ -1,4 +1,5 @@
-# League task: scenarios/bluerov2_heavy_helix.yaml with every controller of the league.
+# League task: scenarios/bluerov2_heavy_helix.yaml (same vehicle, reference, disturbances,
+# envelope and duration) with every controller of the league; that file's text follows.
 # BlueROV2 Heavy (models/bluerov2_heavy.xml: von Benzon et al. 2022, eight thrusters of
 # +-30.4 N, fully actuated) on a helix scaled to the vehicle, PPC-NN vs NPPOFC vs PID.
 #
@@ -53,33 +54,66 @@ performance:
   rate: [0.2, 0.2, 0.2, 0.2, 0.2, 0.2]
   alpha: [1, 1, 1, 0.5, 0.5, 0.5]
   beta: [1, 1, 1, 0.5, 0.5, 0.5]
+# Controllers of the league on this vehicle and how their gains were chosen (docs/league.md):
+# - base shapes, per DOF, from the vehicle (the ppc_nn / nppofc / pid shapes are the retuned
+#   values above; the others by the same reasoning, a few short hand runs each): lcppc
+#   K1 = 0.5 m/s, 1 rad/s and K2 = 20 N, 2 N m (rho2 from max(1, 1.5 |e2(0)|) to 0.2 at
+#   0.5 1/s); stsmc Lambda = 1 / 2 1/s, k1 = 30 / 2, k2 = 20 / 2, k3 = 20 / 2,
+#   |w| <= 20 N / 3 N m (translations / rotations; the rotations scaled down by the 50x
+#   smaller inertia); fbl Kp = w^2, Kd = 2 w with w = 3 rad/s (positions) and 12 rad/s
+#   (angles), below the 29 ms thruster lag's 34 rad/s; observer o = 0.005 s for all;
+# - then every controller tuned with the SAME budget by `auv-mj tune` on this task: 10 trials
+#   (Optuna TPE, sampler seed 0), 10 s runs (of the task's 60 s: the 2-core machine allowed
+#   no more), seed 0, objective ITAE summed over x, y, z, phi, theta, psi, with the envelope
+#   penalty; two scale dimensions each, a factor in [0.25, 4] (log) on the base vector of
+#   ppc_nn k1, k2 | nppofc k1, k2 | pid kp, kd | lcppc k1, k2 | stsmc surface_slope,
+#   sqrt_gain | fbl kp, kd. The chosen factors, applied and rounded to 3 digits below:
+#   ppc_nn k1 x3.47, k2 x3.29; nppofc k1 x3.47, k2 x3.29; pid kp x3.6, kd x2.34; lcppc k1
+#   x2.09, k2 x0.399; stsmc surface_slope x1.45, sqrt_gain x0.769; fbl kp x1.45, kd x0.769.
+#   fbl_mismatch30 keeps fbl's tuned gains (tuning it on its wrong model would hide what
+#   the mismatch costs). Commands: docs/league.md, "The BlueROV2 tasks: tuned with the same budget".
+# - fbl is told the published model of this vehicle, from models/bluerov2_heavy.xml and docs/vehicles.md:
+#   mass_matrix = m + added mass (von Benzon et al. 2022, Table A1: 13.5 kg + 6.36 / 7.12 /
+#   18.68 kg; inertia 0.26 / 0.23 / 0.37 + 0.189 / 0.135 / 0.222 kg m^2); linear_damping =
+#   Table A1 (13.7, 0, 33, 0, 0.8, 0); quadratic_damping = Table A1 (141, 217, 190 N s^2/m^2,
+#   the fitted drag ellipsoid's axis drag; 1.19, 0.47, 1.5 N m s^2 custom); unmodeled 0;
+#   restoring c1 = c2 = -B BG = -(1000 x 9.82 x 0.0134 m^3) x 0.01 m = -1.3159 N m (fbl's
+#   g4 = -c1 sin(phi) cos(theta), g5 = -c2 sin(theta): the buoyancy righting moment). Not in
+#   fbl's model form: the 0.98 N net weight (a translational restoring force), MuJoCo's
+#   off-axis drag law (1.53 x Fossen's diagonal form at 45 deg) and the thruster lag.
+#   tests/test_league.py rebuilds these numbers from the model file (MuJoCo as drag oracle).
 controllers:
   - name: ppc_nn
-    params: {k1: [1, 1, 1, 2, 2, 2], k2: [40, 41, 64, 2, 1.5, 2.5], wp: [1, 1, 1], o: 0.005,
-             observer_init: measurement}
+    params: {k1: [3.47, 3.47, 3.47, 6.94, 6.94, 6.94], k2: [132, 135, 211, 6.58, 4.94, 8.23],
+             wp: [1, 1, 1], o: 0.005, observer_init: measurement}
   - name: nppofc
-    params: {k1: [1, 1, 1, 2, 2, 2], k2: [40, 41, 64, 2, 1.5, 2.5], o: 0.005, observer_init: measurement}
+    params: {k1: [3.47, 3.47, 3.47, 6.94, 6.94, 6.94], k2: [132, 135, 211, 6.58, 4.93, 8.22],
+             o: 0.005, observer_init: measurement}
   - name: pid
-    params: {kp: [45, 46, 72, 60, 50, 80], ki: [2.2, 2.3, 3.6, 10, 8, 12],
-             kd: [46, 62, 64, 10, 8, 12], o: 0.005}
+    params: {kp: [162, 166, 259, 216, 180, 288],
+             ki: [2.2, 2.3, 3.6, 10, 8, 12],
+             kd: [108, 145, 150, 23.4, 18.7, 28.1], o: 0.005}
   - name: lcppc
-    params: {k1: [0.5, 0.5, 0.5, 1, 1, 1], k2: [20, 20, 20, 2, 2, 2], rho2_0: 1.0,
-             rho2_inf: 0.2, rho2_rate: 0.5, rho2_margin: 1.5, o: 0.005,
+    params: {k1: [1.05, 1.05, 1.05, 2.09, 2.09, 2.09], k2: [7.99, 7.99, 7.99, 0.799, 0.799, 0.799],
+             rho2_0: 1.0, rho2_inf: 0.2, rho2_rate: 0.5, rho2_margin: 1.5, o: 0.005,
              observer_init: measurement}
   - name: stsmc
-    params: {surface_slope: [1, 1, 1, 2, 2, 2], sqrt_gain: [30, 30, 30, 2, 2, 2],
+    params: {surface_slope: [1.45, 1.45, 1.45, 2.9, 2.9, 2.9],
+             sqrt_gain: [23.1, 23.1, 23.1, 1.54, 1.54, 1.54],
              integral_gain: [20, 20, 20, 2, 2, 2], linear_gain: [20, 20, 20, 2, 2, 2],
              integral_limit: [20, 20, 20, 3, 3, 3], o: 0.005, observer_init: measurement}
   - name: fbl
     params: {mass_matrix: [19.86, 20.62, 32.18, 0.449, 0.365, 0.592],
-             linear_damping: [13.7, 0.0, 33.0, 0.0, 0.8, 0.0],
-             quadratic_damping: [141.0, 217.0, 190.0, 1.19, 0.47, 1.5],
+             linear_damping: [13.7, 0, 33, 0, 0.8, 0],
+             quadratic_damping: [141, 217, 190, 1.19, 0.47, 1.5],
              unmodeled: [0, 0, 0], restoring: [-1.3159, -1.3159],
-             kp: [9, 9, 9, 144, 144, 144], kd: [6, 6, 6, 24, 24, 24], o: 0.005, observer_init: measurement}
+             kp: [13, 13, 13, 209, 209, 209], kd: [4.61, 4.61, 4.61, 18.4, 18.4, 18.4], o: 0.005,
+             observer_init: measurement}
   - name: fbl
     label: fbl_mismatch30
     params: {mass_matrix: [13.902, 14.434, 22.526, 0.3143, 0.2555, 0.4144],
-             linear_damping: [9.59, 0.0, 23.1, 0.0, 0.56, 0.0],
-             quadratic_damping: [98.7, 151.9, 133.0, 0.833, 0.329, 1.05],
+             linear_damping: [9.59, 0, 23.1, 0, 0.56, 0],
+             quadratic_damping: [98.7, 151.9, 133, 0.833, 0.329, 1.05],
              unmodeled: [0, 0, 0], restoring: [-0.92112, -0.92112],
-             kp: [9, 9, 9, 144, 144, 144], kd: [6, 6, 6, 24, 24, 24], o: 0.005, observer_init: measurement}
+             kp: [13, 13, 13, 209, 209, 209], kd: [4.61, 4.61, 4.61, 18.4, 18.4, 18.4], o: 0.005,
+             observer_init: measurement}

@@ -1,4 +1,5 @@
-# League task: scenarios/paper_current.yaml with every controller of the league.
+# League task: scenarios/paper_current.yaml (same vehicle, reference, disturbances, current,
+# envelope and duration) with every controller of the league; that file's text follows.
 # The paper's nominal case (Elhaki & Shojaei 2020, Section 4.1/4.2: helix, Section 4
 # disturbances, T_d = 1) in a 0.2 m/s constant cross-current flowing east (heading 90 deg,
 # across the helix's mean north-south axis). The hydrodynamics use the relative velocity
