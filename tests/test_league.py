@@ -55,6 +55,16 @@ def test_seed_dependence_is_the_sensor_noise_or_a_random_current():
     assert seed_dependent(load_scenario(LEAGUE.parent / "bluerov2_current.yaml"))  # Gauss-Markov
 
 
+def test_a_constant_current_task_gives_the_same_run_for_every_seed():
+    """Why the current task runs once: two seeds, bit-identical figures (0.3 s, pid)."""
+    from auv_mj.sweep import SweepPoint, execute_run, plan_runs
+
+    entries = [execute_run(plan_runs(LEAGUE / "60_paper_current.yaml", ["simulation.duration=0.3"],
+                                     [SweepPoint(0, seed)], [2])[0])["entry"] for seed in (0, 3)]
+    assert entries[0]["metrics"] == entries[1]["metrics"]
+    assert entries[0]["control_energy"] == entries[1]["control_energy"]
+
+
 def test_a_short_two_task_league_regenerates_with_consistent_tables(two_tasks, tmp_path, capsys):
     out = tmp_path / "out"
     rc, _, err = cli(capsys, "league", two_tasks, "--seeds", "0", "--duration", "0.2",
