@@ -17,7 +17,10 @@ The three text outputs are rewritten after every task (the tasks done so far), s
 interrupted league keeps what it finished; the figure is drawn at the end.
 
 Per run, ``e_f pos`` is the largest e_f of x, y, z (m) and ``e_f ang`` that of phi, theta,
-psi (rad); ``IAE pos``/``IAE ang`` sum the three IAEs (m s, rad s). Statistics are over the
+psi (rad); ``IAE pos``/``IAE ang`` sum the three IAEs (m s, rad s). A DOF the vehicle's
+thrusters cannot produce (its ``saturation_fraction`` is ``None``: the standard BlueROV2's
+pitch) is left out of these figures: no controller commands it, so ranking it would rank
+the hull's passive swing. Statistics are over the
 runs that finished ``ok`` (a diverged run's errors over its shortened life would flatter
 it); the status column counts the others. A task whose run cannot depend on the seed (no
 random element: see :func:`seed_dependent`) runs once, with ``n = 1`` in its table, unless
@@ -50,10 +53,13 @@ from auv_mj import sweep
 from auv_mj.backends import make_backend
 from auv_mj.metrics import to_jsonable
 from auv_mj.report import new_file_mode
+from auv_mj.results import ACTUATOR_NAMES, DOF_NAMES
 from auv_mj.scenario import Scenario, ScenarioError, load_scenario
 from controllers.base import ControllerParameterError, make_controller
 
 POSITIONS, ANGLES = ("x", "y", "z"), ("phi", "theta", "psi")
+#: The saturation_fraction key of each DOF (auv_mj.metrics' actuator names).
+_ACTUATOR_OF = dict(zip(DOF_NAMES, ACTUATOR_NAMES, strict=True))
 #: Per-run scalars of the tables: key -> (column header, unit).
 COLUMNS: dict[str, tuple[str, str]] = {
     "e_f_pos": ("e_f pos", "m"),
@@ -234,12 +240,23 @@ def run_league(directory: str | Path, seeds: Sequence[int], *,
 
 # ----------------------------------------------------------------------------- statistics
 
+def actuated_dofs(entry: Mapping[str, Any], dofs: Sequence[str]) -> list[str]:
+    """``dofs`` without those the run's thrusters cannot produce (``saturation_fraction``
+    of the DOF ``None`` while the run has one: the standard BlueROV2's pitch); all of them
+    when that leaves none or the run has no saturation figures."""
+    sat = entry.get("saturation_fraction") or {}
+    if sat.get("any") is None:
+        return list(dofs)
+    kept = [d for d in dofs if not (_ACTUATOR_OF[d] in sat and sat[_ACTUATOR_OF[d]] is None)]
+    return kept or list(dofs)
+
+
 def run_scalars(entry: Mapping[str, Any]) -> dict[str, float | None]:
     """The per-run figures of the tables (see the module docstring); ``None`` if missing."""
     metrics = entry.get("metrics") or {}
 
     def agg(dofs: Sequence[str], key: str, how: Callable[[list[float]], float]) -> float | None:
-        values = [metrics.get(d, {}).get(key) for d in dofs]
+        values = [metrics.get(d, {}).get(key) for d in actuated_dofs(entry, dofs)]
         if any(v is None or not math.isfinite(v) for v in values):
             return None
         return float(how(values))

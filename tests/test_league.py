@@ -246,3 +246,17 @@ def test_every_new_task_runs_every_controller_to_ok(tmp_path, capsys):
     assert sorted(runs) == sorted(NEW_TASKS)
     for name, got in runs.items():
         assert got == [(label, "ok") for label in LABELS], name
+
+
+def test_an_unactuated_dof_is_left_out_of_the_ranked_figures():
+    """The standard BlueROV2's pitch (saturation_fraction None): not in e_f ang / IAE ang."""
+    entry = _entry("a", "ok", 0.01)
+    entry["metrics"]["theta"] = {"e_f": 0.7, "iae": 20.0, "envelope_inside": True}
+    entry["saturation_fraction"] = {"surge": 0.0, "sway": 0.0, "heave": 0.0, "roll": 0.1,
+                                    "pitch": None, "yaw": 0.0, "any": 0.1}
+    got = run_scalars(entry)
+    assert got["e_f_ang"] == 0.01 and got["iae_ang"] == 2.0
+    entry["saturation_fraction"]["pitch"] = 0.0  # actuated: counted
+    assert run_scalars(entry)["e_f_ang"] == 0.7
+    entry["saturation_fraction"] = {k: None for k in entry["saturation_fraction"]}  # no limits
+    assert run_scalars(entry)["iae_ang"] == 22.0

@@ -82,6 +82,10 @@ performance:
 #   fbl's model form: the 0.98 N net weight (a translational restoring force), MuJoCo's
 #   off-axis drag law (1.53 x Fossen's diagonal form at 45 deg) and the thruster lag.
 #   tests/test_league.py rebuilds these numbers from the model file (MuJoCo as drag oracle).
+# Result of the last league (docs/league.md): every run ok; lcppc leaves the angle envelope
+# at t = 16 s: its tuned angle K2 = 0.8 N m (factor 0.4, chosen on 10 s runs while the
+# angle band was still +-0.15 rad or wider) is too weak against the 1.6 N m disturbance once
+# the band narrows towards +-0.1 rad. Kept as the result of the equal-budget tuning.
 controllers:
   - name: ppc_nn
     params: {k1: [3.47, 3.47, 3.47, 6.94, 6.94, 6.94], k2: [132, 135, 211, 6.58, 4.94, 8.23],

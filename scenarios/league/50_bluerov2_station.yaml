@@ -80,6 +80,7 @@ performance:
 #   Kutta lift and Magnus force, the unactuated pitch (the allocation drops fbl's pitch
 #   torque) and the thruster lag. tests/test_league.py rebuilds these numbers from the model
 #   file (MuJoCo as drag oracle).
+# The league leaves the un-actuated pitch out of e_f ang and IAE ang (docs/league.md).
 controllers:
   - name: ppc_nn
     params: {k1: [3.47, 3.47, 3.47, 6.94, 6.94, 6.94], k2: [115, 141, 188, 2.63, 2.63, 4.61],
