@@ -48,9 +48,21 @@ def test_every_league_task_lists_every_comparator():
         assert sc.simulation.duration == 60.0
 
 
-def test_seed_dependence_is_the_sensor_noise():
+def test_seed_dependence_is_the_sensor_noise_or_a_random_current():
     assert seed_dependent(load_scenario(LEAGUE / NOISE))
     assert not seed_dependent(load_scenario(LEAGUE / NOMINAL))
+    assert not seed_dependent(load_scenario(LEAGUE / "60_paper_current.yaml"))  # constant
+    assert seed_dependent(load_scenario(LEAGUE.parent / "bluerov2_current.yaml"))  # Gauss-Markov
+
+
+def test_a_constant_current_task_gives_the_same_run_for_every_seed():
+    """Why the current task runs once: two seeds, bit-identical figures (0.3 s, pid)."""
+    from auv_mj.sweep import SweepPoint, execute_run, plan_runs
+
+    entries = [execute_run(plan_runs(LEAGUE / "60_paper_current.yaml", ["simulation.duration=0.3"],
+                                     [SweepPoint(0, seed)], [2])[0])["entry"] for seed in (0, 3)]
+    assert entries[0]["metrics"] == entries[1]["metrics"]
+    assert entries[0]["control_energy"] == entries[1]["control_energy"]
 
 
 def test_a_short_two_task_league_regenerates_with_consistent_tables(two_tasks, tmp_path, capsys):
@@ -146,3 +158,105 @@ def test_ranking_puts_a_failed_controller_last_and_orders_by_final_error():
     ranking = overall_ranking([t1, t2])
     assert [r["controller"] for r in ranking] == ["a", "b", "c"]  # 1.5, 1.5 (energy tie), 2.5
     assert [r["tasks_ok"] for r in ranking] == [2, 2, 1]
+
+
+# ------------------------------------------------------------- fbl's model of the BlueROV2s
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+BLUEROV2_TASKS = {"40_bluerov2_heavy_helix.yaml": "bluerov2_heavy.xml",
+                  "50_bluerov2_station.yaml": "bluerov2.xml"}
+
+
+def _numeric(root, name: str) -> np.ndarray | None:
+    node = root.find(f"./custom/numeric[@name='{name}']")
+    return None if node is None else np.array(node.get("data").split(), dtype=float)
+
+
+def published_model(xml: Path) -> dict[str, np.ndarray]:
+    """The nominal model fbl is told, rebuilt from the vehicle file's own numbers: the XML
+    for mass, inertia, damping, added mass, volume and CB; MuJoCo itself (raw model, pure
+    single-axis motion, mj_forward) as the oracle for its fluid model's axis drag and for
+    the virtual masses it derives from the hull."""
+    import xml.etree.ElementTree as ET
+
+    import mujoco
+
+    root = ET.parse(xml).getroot()
+    inertial = root.find(".//body[@name='auv']/inertial")
+    mass = float(inertial.get("mass"))
+    inertia = np.array(inertial.get("diaginertia").split(), dtype=float)
+    option = root.find("option")
+    rho, g = float(option.get("density")), float(option.get("gravity").split()[2])
+    model = mujoco.MjModel.from_xml_path(str(xml))
+    added = _numeric(root, "added_mass")
+    if added is None:  # MuJoCo's virtual masses and inertias of the fluid geom
+        gid = int(np.flatnonzero(model.geom_fluid[:, 0] > 0)[0])
+        added = model.geom_fluid[gid, 6:12] * model.opt.density
+    drag = np.zeros(6)
+    data = mujoco.MjData(model)
+    for i in range(6):
+        mujoco.mj_resetData(model, data)
+        data.qvel[i] = 0.5
+        mujoco.mj_forward(model, data)
+        drag[i] = -data.qfrc_passive[i] / 0.25  # f = -d |v| v at v = 0.5
+    custom_quadratic = _numeric(root, "quadratic_damping")
+    if custom_quadratic is not None:
+        drag += custom_quadratic
+    cb = np.array(root.find(".//site[@name='cb']").get("pos").split(), dtype=float)
+    righting = rho * g * float(_numeric(root, "displaced_volume")[0]) * -cb[2]  # B * BG
+    return {"mass_matrix": np.concatenate([mass + added[:3], inertia + added[3:]]),
+            "linear_damping": _numeric(root, "linear_damping"),
+            "quadratic_damping": drag,
+            "unmodeled": np.zeros(3),
+            # fbl's g4 = -c1 sin(phi) cos(theta), g5 = -c2 sin(theta) (the paper's form): the
+            # buoyancy righting moment -B BG [cos(theta) sin(phi), sin(theta)] is c = -B BG
+            "restoring": np.array([-righting, -righting])}
+
+
+@pytest.mark.parametrize("task, xml", sorted(BLUEROV2_TASKS.items()))
+def test_fbl_is_told_the_published_model_of_the_bluerov2_vehicle(task, xml):
+    truth = published_model(MODELS / xml)
+    sc = load_scenario(LEAGUE / task)
+    entries = {c.label: c.params for c in sc.controllers}
+    for key, value in truth.items():
+        np.testing.assert_allclose(entries["fbl"][key], value, rtol=1e-4, atol=1e-9,
+                                   err_msg=f"{task}: fbl {key}")
+        np.testing.assert_allclose(entries["fbl_mismatch30"][key], 0.7 * value, rtol=1e-4,
+                                   atol=1e-9, err_msg=f"{task}: fbl_mismatch30 {key}")
+    for key in ("kp", "kd", "o"):
+        np.testing.assert_array_equal(entries["fbl_mismatch30"][key], entries["fbl"][key])
+
+
+NEW_TASKS = ("40_bluerov2_heavy_helix.yaml", "50_bluerov2_station.yaml", "60_paper_current.yaml")
+
+
+def test_every_new_task_runs_every_controller_to_ok(tmp_path, capsys):
+    """The BlueROV2 and current tasks, every controller, 0.3 s each: all finish ``ok`` (the
+    full 60 s league is `make league`; this is the CI-sized smoke run of the same files)."""
+    d = tmp_path / "tasks"
+    d.mkdir()
+    for name in NEW_TASKS:
+        shutil.copy(LEAGUE / name, d / name)
+    out = tmp_path / "out"
+    rc, _, err = cli(capsys, "league", d, "--seeds", "0", "--duration", "0.3", "--jobs", "1",
+                     "--out", out, "--quiet", "--no-figure")
+    data = json.loads((out / "league.json").read_text())
+    runs = {t["file"]: [(r["controller"], r["status"]) for r in t["runs"]] for t in data["tasks"]}
+    assert rc == EXIT_OK, (err, runs)
+    assert sorted(runs) == sorted(NEW_TASKS)
+    for name, got in runs.items():
+        assert got == [(label, "ok") for label in LABELS], name
+
+
+def test_an_unactuated_dof_is_left_out_of_the_ranked_figures():
+    """The standard BlueROV2's pitch (saturation_fraction None): not in e_f ang / IAE ang."""
+    entry = _entry("a", "ok", 0.01)
+    entry["metrics"]["theta"] = {"e_f": 0.7, "iae": 20.0, "envelope_inside": True}
+    entry["saturation_fraction"] = {"surge": 0.0, "sway": 0.0, "heave": 0.0, "roll": 0.1,
+                                    "pitch": None, "yaw": 0.0, "any": 0.1}
+    got = run_scalars(entry)
+    assert got["e_f_ang"] == 0.01 and got["iae_ang"] == 2.0
+    entry["saturation_fraction"]["pitch"] = 0.0  # actuated: counted
+    assert run_scalars(entry)["e_f_ang"] == 0.7
+    entry["saturation_fraction"] = {k: None for k in entry["saturation_fraction"]}  # no limits
+    assert run_scalars(entry)["iae_ang"] == 22.0
