@@ -32,6 +32,18 @@ else:  # keep this module importable without numba
 
 
 @njit(cache=True)
+def _step_to_bound(zk, xk, lo_k, hi_k):
+    """Fraction in [0, 1] of the step from ``xk`` toward ``zk`` that stays within
+    ``[lo_k, hi_k]`` (1 when ``zk`` is inside)."""
+    t = np.inf
+    if zk < lo_k:
+        t = (lo_k - xk) / (zk - xk)
+    elif zk > hi_k:
+        t = (hi_k - xk) / (zk - xk)
+    return min(max(t, 0.0), 1.0)
+
+
+@njit(cache=True)
 def allocate(A, pinv, table, lo, hi, w, tau, b, x, state, z, r, xtol, rtol, a_scale,
              max_iter):  # pragma: no cover - compiled
     """Thrust vector into ``x`` (N,) for ``tau`` (6,), warm-started from ``state``.
@@ -123,12 +135,7 @@ def allocate(A, pinv, table, lo, hi, w, tau, b, x, state, z, r, xtol, rtol, a_sc
         for k in range(n):
             if state[k] == 0:
                 zk, xk = z[j], x[k]
-                t = np.inf
-                if zk < lo[k]:
-                    t = (lo[k] - xk) / (zk - xk)
-                elif zk > hi[k]:
-                    t = (hi[k] - xk) / (zk - xk)
-                t = min(max(t, 0.0), 1.0)
+                t = _step_to_bound(zk, xk, lo[k], hi[k])
                 if t < alpha:
                     alpha, kmin = t, k
                 j += 1
@@ -139,12 +146,7 @@ def allocate(A, pinv, table, lo, hi, w, tau, b, x, state, z, r, xtol, rtol, a_sc
         for k in range(n):
             if state[k] == 0:
                 zk, xk = z[j], x[k]
-                t = np.inf
-                if zk < lo[k]:
-                    t = (lo[k] - xk) / (zk - xk)
-                elif zk > hi[k]:
-                    t = (hi[k] - xk) / (zk - xk)
-                t = min(max(t, 0.0), 1.0)
+                t = _step_to_bound(zk, xk, lo[k], hi[k])
                 if t <= alpha + 1e-15:
                     if zk < lo[k]:
                         state[k] = -1
