@@ -192,14 +192,21 @@ class Hydrodynamics:
         The world force ``F = -B g_hat`` (up in NED) is ``f = Rᵀ F`` in the body; its moment
         about the CG (the body origin) is ``r_cb x f``. ``R`` is body -> world, row major.
         """
-        F0, F1, F2 = self._f_buoy_world
-        f0 = R[0] * F0 + R[3] * F1 + R[6] * F2
-        f1 = R[1] * F0 + R[4] * F1 + R[7] * F2
-        f2 = R[2] * F0 + R[5] * F1 + R[8] * F2
-        x, y, z = self.cb
-        out[0] += f0
-        out[1] += f1
-        out[2] += f2
-        out[3] += y * f2 - z * f1
-        out[4] += z * f0 - x * f2
-        out[5] += x * f1 - y * f0
+        add_world_force_at(R, self._f_buoy_world, self.cb, out)
+
+
+def add_world_force_at(R: list[float], F, r, out: list[float], scale: float = 1.0) -> None:
+    """Add ``scale F`` (a world-frame force, N per unit of ``scale``) acting at the body point
+    ``r`` (m, FRD, from the body origin) to the body wrench ``out`` (6,): the force
+    ``f = scale Rᵀ F`` and its moment ``r x f``. ``R`` is body -> world, row major."""
+    F0, F1, F2 = F
+    f0 = scale * (R[0] * F0 + R[3] * F1 + R[6] * F2)
+    f1 = scale * (R[1] * F0 + R[4] * F1 + R[7] * F2)
+    f2 = scale * (R[2] * F0 + R[5] * F1 + R[8] * F2)
+    x, y, z = r
+    out[0] += f0
+    out[1] += f1
+    out[2] += f2
+    out[3] += y * f2 - z * f1
+    out[4] += z * f0 - x * f2
+    out[5] += x * f1 - y * f0

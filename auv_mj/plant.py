@@ -24,7 +24,7 @@ import numpy as np
 
 from auv_mj.environment import Environment
 from auv_mj.frames import euler_zyx_to_quat, quat_to_euler_zyx, unwrap_near
-from auv_mj.hydrodynamics import Hydrodynamics
+from auv_mj.hydrodynamics import Hydrodynamics, add_world_force_at
 from auv_mj.sensors import PoseSensor, RandomStreams
 from auv_mj.stepper import PlantKernels
 from auv_mj.thrusters import Allocator, ThrusterLayout
@@ -256,17 +256,7 @@ class Plant:
         f[2] += a2 * (R[2] * ax + R[5] * ay + R[8] * az)
         rv = self._volume_rho
         if rv > 0.0:  # Froude-Krylov rho V a_fluid at the centre of buoyancy
-            ax, ay, az = self._a_fluid
-            fx = rv * (R[0] * ax + R[3] * ay + R[6] * az)
-            fy = rv * (R[1] * ax + R[4] * ay + R[7] * az)
-            fz = rv * (R[2] * ax + R[5] * ay + R[8] * az)
-            cx, cy, cz = self._cb
-            f[0] += fx
-            f[1] += fy
-            f[2] += fz
-            f[3] += cy * fz - cz * fy
-            f[4] += cz * fx - cx * fz
-            f[5] += cx * fy - cy * fx
+            add_world_force_at(R, self._a_fluid, self._cb, f, scale=rv)
         return f
 
     def end_step(self, tau: np.ndarray) -> None:
