@@ -140,10 +140,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
             TA[k] = applied
             arrays.n = k + 1
             if arrays.n % block == 0:
-                for r in recs:
-                    r.flush(arrays.n)
-                if progress is not None:
-                    progress(arrays.n)
+                _block_done(recs, progress, arrays.n)
             plant.begin_step()
             # MuJoCo resets an unstable state (and zeroes a command it refuses) with only
             # a warning: count them, and stop instead of carrying on from qpos0.
@@ -164,6 +161,14 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
         progress(arrays.n)
     return RunResult(label=run.entry.label, controller=run.entry.name, arrays=arrays,
                      status=status, reason=reason, wall_time_s=wall)
+
+
+def _block_done(recs: Sequence[Recording], progress: ProgressFn | None, n: int) -> None:
+    """A block of rows is complete (``n`` rows): the recordings take it, progress is told."""
+    for r in recs:
+        r.flush(n)
+    if progress is not None:
+        progress(n)
 
 
 class _interruption:
@@ -230,10 +235,7 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                     bad_command = f"non-finite command at t = {k * dt:.4f} s"
                     break
                 if k % block == 0:
-                    for r in recs:
-                        r.flush(k)
-                    if progress is not None:
-                        progress(k)
+                    _block_done(recs, progress, k)
         else:
             _python_steps(ctrl, fast_step, reference, lk, table, arrays, n_steps, every, dt,
                           flags, recs, block, progress)
@@ -292,10 +294,7 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
                     dst[k] = src
             arrays.n = k + 1
             if arrays.n % block == 0:
-                for r in recs:
-                    r.flush(arrays.n)
-                if progress is not None:
-                    progress(arrays.n)
+                _block_done(recs, progress, arrays.n)
 
 
 def _state_reason(t: float, q: np.ndarray, nu: np.ndarray, sim) -> str:
