@@ -354,20 +354,33 @@ def _plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _base_overrides(args: argparse.Namespace) -> list[str]:
+    """The ``--set`` overrides and ``--duration`` every run of a sweep or tuning gets."""
+    base = list(args.overrides)
+    if args.duration is not None:
+        base.append(f"simulation.duration={args.duration!r}")
+    return base
+
+
+def _seeds(args: argparse.Namespace, scenario: Scenario) -> list[int]:
+    """``--seeds`` (a range or list), else ``--seed``, else the scenario's seed."""
+    from auv_mj import sweep
+
+    try:
+        return sweep.parse_seeds(args.seeds) if args.seeds is not None else (
+            [args.seed] if args.seed is not None else [scenario.simulation.seed])
+    except ValueError as exc:
+        raise sweep.scenario_error(args.scenario, "--seeds", exc) from None
+
+
 def _sweep(args: argparse.Namespace) -> int:
     from auv_mj import sweep
 
     scenario = _load(args)  # the base scenario (file, --set, --duration) must be valid
-    base = list(args.overrides)
-    if args.duration is not None:
-        base.append(f"simulation.duration={args.duration!r}")
+    base = _base_overrides(args)
     if args.rrd_rate is not None:
         base.append(f"recording.rrd_rate={args.rrd_rate}")
-    try:
-        seeds = sweep.parse_seeds(args.seeds) if args.seeds is not None else (
-            [args.seed] if args.seed is not None else [scenario.simulation.seed])
-    except ValueError as exc:
-        raise sweep.scenario_error(args.scenario, "--seeds", exc) from None
+    seeds = _seeds(args, scenario)
     try:
         grid = sweep.parse_grid(args.grid)
     except ValueError as exc:
@@ -477,14 +490,8 @@ def _tune(args: argparse.Namespace) -> int:
     from auv_mj import sweep, tune
 
     scenario = _load(args)
-    base = list(args.overrides)
-    if args.duration is not None:
-        base.append(f"simulation.duration={args.duration!r}")
-    try:
-        seeds = sweep.parse_seeds(args.seeds) if args.seeds is not None else (
-            [args.seed] if args.seed is not None else [scenario.simulation.seed])
-    except ValueError as exc:
-        raise sweep.scenario_error(args.scenario, "--seeds", exc) from None
+    base = _base_overrides(args)
+    seeds = _seeds(args, scenario)
     index = _select(scenario, [args.controller], "--controller")[0]
     label = scenario.controllers[index].label
     penalty = tune.DEFAULT_PENALTY if args.penalty is None else args.penalty
