@@ -448,7 +448,9 @@ def loop_step(mj, mix, pv, table, k, noise, warnings, tel_src, tel_idx):
 CTRL_PPC_NN, CTRL_NPPOFC, CTRL_PID, CTRL_OPENLOOP = 1, 2, 3, 4
 
 
-@njit(cache=True)
+# nogil: a block runs without the GIL, so a recording sends the previous block on its worker
+# thread meanwhile (auv_mj.recording, background=True); nothing here touches Python objects.
+@njit(cache=True, nogil=True)
 def loop_block(controller, x, ix, q_d, dq_d, mj, mix, pv, table, k0, k1, noise, warnings,
                tel_src, tel_idx, flags):
     """Steps ``k0 .. k1 - 1`` of the compiled loop with the built-in controller

@@ -262,7 +262,7 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
     if compare and not args.no_rrd:
         comparison = Recording(out / "comparison.rrd",
                                make_recording_id(scenario.name, "comparison", seed),
-                               rrd_rate=rrd_rate, plans=plans)
+                               rrd_rate=rrd_rate, plans=plans, background=True)
     try:
         for run, plan in zip(runs, plans, strict=True):
             label = run.entry.label
@@ -270,7 +270,7 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
             own = None
             if not args.no_rrd and (not compare or args.per_run_rrd):
                 own = Recording(out / f"{label}.rrd", make_recording_id(scenario.name, label, seed),
-                                rrd_rate=rrd_rate, plans=[plan])
+                                rrd_rate=rrd_rate, plans=[plan], background=True)
                 recs.append(own)
             bar = None if args.quiet else progress_bar(scenario.simulation.n_steps, label)
             try:
@@ -287,6 +287,7 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
                     bar.close()
                 if own is not None:
                     own.close()
+                    interrupted |= own.interrupted
             writer.submit(_save_npz, out / f"{label}.npz", result)
             entry = run_metrics(result, scenario.performance_spec(), run.plant.u_min,
                                 run.plant.u_max, gain=run.plant.gain,
@@ -307,9 +308,12 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
     except KeyboardInterrupt:  # between two runs, or while saving one
         interrupted = True
     finally:
-        if comparison is not None:
-            comparison.close()
-        writer.close()  # every npz complete (waits through Ctrl-C); raises nothing here
+        try:
+            if comparison is not None:
+                comparison.close()  # waits for its background sends (through Ctrl-C too)
+                interrupted |= comparison.interrupted
+        finally:
+            writer.close()  # every npz complete (waits through Ctrl-C); raises nothing here
     interrupted |= writer.interrupted
     writer.raise_error()  # a failed write fails the command, as before
     summary = summary_dict(scenario.name, seed, entries)

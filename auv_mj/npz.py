@@ -21,6 +21,8 @@ from typing import BinaryIO
 
 import numpy as np
 
+from auv_mj.worker_thread import WorkerThread
+
 __all__ = ["WORTH_IT", "BackgroundWriter", "deflate_level", "save_npz"]
 
 #: A member is deflated at level 1 when a sample deflates to less than this share of its
@@ -68,38 +70,28 @@ class BackgroundWriter:
     arrays are deflated (``zlib`` and ``crc32`` release the GIL: on a multi-core machine
     the compression mostly overlaps the next run's loop).
 
-    :meth:`close` waits for every write (also through Ctrl-C, so no file is left half
-    written: :attr:`interrupted` tells) and never raises; :meth:`raise_error` then raises
-    the first write's exception, if any, as the write itself would have.
+    Every write runs, also after another failed. :meth:`close` waits for every write (also
+    through Ctrl-C, so no file is left half written: :attr:`interrupted` tells) and never
+    raises; :meth:`raise_error` then raises the first write's exception, if any, as the
+    write itself would have.
     """
 
     def __init__(self) -> None:
-        from concurrent.futures import ThreadPoolExecutor
+        self._worker = WorkerThread("auv-mj-npz")
 
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="auv-mj-npz")
-        self._pending: list = []
-        self.interrupted = False
-        self._error: BaseException | None = None
+    @property
+    def interrupted(self) -> bool:
+        """True when :meth:`close` was interrupted by Ctrl-C (it kept waiting)."""
+        return self._worker.interrupted
 
     def submit(self, fn: Callable[..., object], *args: object) -> None:
         """Call ``fn(*args)`` on the worker (calls run in order)."""
-        self._pending.append(self._pool.submit(fn, *args))
+        self._worker.submit(fn, *args, always=True, check=False)
 
     def close(self) -> None:
         """Wait for every write; idempotent; never raises."""
-        for future in self._pending:
-            while True:
-                try:
-                    exc = future.exception()
-                    break
-                except KeyboardInterrupt:  # keep waiting: the file is nearly written
-                    self.interrupted = True
-            if exc is not None and self._error is None:
-                self._error = exc
-        self._pending.clear()
-        self._pool.shutdown(wait=True)
+        self._worker.close()
 
     def raise_error(self) -> None:
         """Raise the first write's exception (after :meth:`close`)."""
-        if self._error is not None:
-            raise self._error
+        self._worker.raise_error()

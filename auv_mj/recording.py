@@ -134,6 +134,7 @@ from auv_mj.blueprint import (
 )
 from auv_mj.palette import BOUND_RGB, PALETTE, REFERENCE_RGB, faint_rgb
 from auv_mj.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays
+from auv_mj.worker_thread import WorkerThread
 
 if TYPE_CHECKING:
     import mujoco
@@ -315,14 +316,19 @@ def _quat_to_mat(q_wxyz: np.ndarray) -> np.ndarray:
     ])
 
 
-def _path_strip(xyz: np.ndarray) -> np.ndarray:
-    """Finite rows of an ``(N, 3)`` path, decimated to at most :data:`MAX_PATH_POINTS`."""
-    xyz = np.asarray(xyz, dtype=np.float64)
-    xyz = xyz[np.all(np.isfinite(xyz), axis=1)]
+def _path_strip(xyz: np.ndarray, *, all_finite: bool = False) -> np.ndarray:
+    """Finite rows of an ``(N, 3)`` path, decimated to at most :data:`MAX_PATH_POINTS`.
+
+    ``all_finite`` says the rows are known to be finite (the mask is skipped).
+    """
+    xyz = np.asarray(xyz)
+    if not all_finite:
+        xyz = xyz[np.all(np.isfinite(xyz), axis=1)]
     if len(xyz) > MAX_PATH_POINTS:
-        idx = np.unique(np.linspace(0, len(xyz) - 1, MAX_PATH_POINTS).round().astype(np.int64))
+        # evenly spaced rows; more rows than points, so the rounded indices are distinct
+        idx = np.linspace(0, len(xyz) - 1, MAX_PATH_POINTS).round().astype(np.int64)
         xyz = xyz[idx]
-    return xyz
+    return np.asarray(xyz, dtype=np.float64)
 
 
 def hull_archetypes(
@@ -408,21 +414,34 @@ def record_stride(rate_hz: float | None, dt: float) -> int:
     return max(1, int(round(1.0 / (float(rate_hz) * float(dt)))))
 
 
-def _span(values: np.ndarray) -> np.ndarray | None:
-    """(k, 2) [min, max] of each column's finite values, widened by a margin; or None."""
+def _finite_min_max(values: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """(min, max) of each column's finite values of ``(N, k)`` values (NaN for a column
+    with none); None when no value is finite."""
     v = np.asarray(values, dtype=np.float64)
     finite = np.isfinite(v)
     if v.ndim != 2 or not finite.any():
         return None
     if finite.all():  # the usual case: plain min and max, no masked copies
-        lo, hi = v.min(axis=0), v.max(axis=0)
-    else:
-        with np.errstate(invalid="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            lo, hi = np.nanmin(np.where(finite, v, np.nan), axis=0), \
-                np.nanmax(np.where(finite, v, np.nan), axis=0)
+        return v.min(axis=0), v.max(axis=0)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return (np.nanmin(np.where(finite, v, np.nan), axis=0),
+                np.nanmax(np.where(finite, v, np.nan), axis=0))
+
+
+def _padded_span(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(k, 2) [lo, hi] widened by :data:`VELOCITY_RANGE_MARGIN` of the span (>= 1e-3)."""
     pad = np.maximum(VELOCITY_RANGE_MARGIN * (hi - lo), 1e-3)
     return np.column_stack([lo - pad, hi + pad])
+
+
+def _span(values: np.ndarray) -> np.ndarray | None:
+    """(k, 2) [min, max] of each column's finite values, widened by a margin; or None.
+
+    The reference of the span :class:`RunRecorder` gathers block by block.
+    """
+    mm = _finite_min_max(values)
+    return None if mm is None else _padded_span(*mm)
 
 
 class RunRecorder:
@@ -440,8 +459,10 @@ class RunRecorder:
         self, rec: rr.RecordingStream, root: str, arrays: RunArrays, *, color: tuple[int, ...],
         u_min: np.ndarray, u_max: np.ndarray, thrust_origin: np.ndarray, stride: int = 1,
         normalised: tuple[np.ndarray, np.ndarray] | None = None,
+        sender: WorkerThread | None = None,
     ) -> None:
         self._rec = rec
+        self._sender = sender
         self.root = root
         self.arrays = arrays
         self.color = np.asarray(color, dtype=np.uint8)
@@ -471,11 +492,24 @@ class RunRecorder:
         self._envelope_sent = 0  # rows of the envelope bounds already sent
         self._last_recorded = -1  # last row sent as a series row
         self.velocity_range: np.ndarray | None = None  # (6, 2) true nu span, at finish
+        # gathered block by block (on the worker thread, while the loop steps), so that
+        # finish() need not scan the whole run: the true nu's finite min and max, and
+        # whether every position sent so far is finite
+        self._nu_min_max: tuple[np.ndarray, np.ndarray] | None = None
+        self._path_finite = True
         self.plan: RunPlan | None = None  # set by Recording.add_run
 
     @property
     def has_nu_hat(self) -> bool:
         return self.arrays.nu_hat is not None
+
+    def _call(self, fn: Any, *args: Any) -> None:
+        """``fn(*args)`` now, or on the recording's worker thread (after the calls handed
+        over before it) when the recording sends in the background."""
+        if self._sender is None:
+            fn(*args)
+        else:
+            self._sender.submit(fn, *args)
 
     # -- static content ----------------------------------------------------------------------
 
@@ -536,6 +570,9 @@ class RunRecorder:
 
     def log_reference_path(self, xyz: np.ndarray) -> None:
         """Log the reference path, ``(M, 3)`` NED positions (m), as a static strip."""
+        self._call(self._log_reference_path, xyz)
+
+    def _log_reference_path(self, xyz: np.ndarray) -> None:
         self._rec.log(f"/world/{self.root}/path/reference", rr.LineStrips3D(
             [_path_strip(xyz)], colors=[REFERENCE_RGB], radii=0.012), static=True)
         self.has_reference_path = True
@@ -547,11 +584,15 @@ class RunRecorder:
 
         Call with ``arrays.n`` whenever ``arrays.n - sent >= block`` and once at the end
         (:meth:`finish` does). Rows are sent in chunks of at most :attr:`block` rows.
+        With a recording that sends in the background, the rows are sent on its worker
+        thread and :attr:`sent` follows later; rows ``[0, n)`` must not change any more.
         """
+        self._call(self._flush, self.arrays.n if n is None else int(n))
+
+    def _flush(self, n: int) -> None:
         if self.finished:
             return
-        cap = len(self.arrays.t)
-        n = min(self.arrays.n if n is None else int(n), cap)
+        n = min(n, len(self.arrays.t))
         while self.sent < n:
             end = min(self.sent + self.block, n)
             self._send(self.sent, end)
@@ -577,6 +618,12 @@ class RunRecorder:
         if len(rows):
             self._send_rows(rows, s, err, tau)
         self._send_events(s, e, err, lower, upper, tau)
+        mm = _finite_min_max(a.nu[s:e])
+        if mm is not None:
+            old = self._nu_min_max
+            self._nu_min_max = mm if old is None else (np.fmin(old[0], mm[0]),
+                                                       np.fmax(old[1], mm[1]))
+        self._path_finite = self._path_finite and bool(np.isfinite(a.q[s:e, :3]).all())
 
     def _send_rows(self, rows: np.ndarray, s: int, err: np.ndarray, tau: np.ndarray) -> None:
         """The series at ``rows`` (global, increasing, within the block starting at ``s``).
@@ -661,6 +708,9 @@ class RunRecorder:
         if self.plan is not None:  # the final layout gets a thrusters tab
             self.plan.thrusters = self.thruster_names
             self.plan.thruster_limits = (self._thrust_lo.copy(), self._thrust_hi.copy())
+        self._call(self._log_thruster_styles)
+
+    def _log_thruster_styles(self) -> None:
         c = self.color
         faint = np.asarray(faint_rgb(tuple(int(v) for v in c)), dtype=np.uint8)
         grey = np.asarray(BOUND_RGB, dtype=np.uint8)
@@ -829,10 +879,13 @@ class RunRecorder:
         ``status`` is ``"ok"`` or ``"diverged"`` (then ``reason`` says why), or
         ``"aborted"`` when the recording is closed by an exception.
         """
+        self._call(self._finish, status, reason, self.arrays.n)
+
+    def _finish(self, status: str, reason: str, n_rows: int) -> None:
         if self.finished:
             return
         try:
-            self.flush(self.arrays.n)
+            self._flush(n_rows)
             n = min(self.sent, len(self.arrays.t))
             if n > 0 and self._last_recorded != n - 1:  # the series end on the last row
                 a, s0 = self.arrays, max(self._last_recorded + 1, 0)
@@ -842,7 +895,9 @@ class RunRecorder:
             self.finished = True
             self.status = status
             a, n = self.arrays, min(self.sent, len(self.arrays.t))
-            self.velocity_range = _span(a.nu[:n])
+            # = _span(a.nu[:n]): rows [0, n) are the blocks sent
+            mm = self._nu_min_max if n == self.sent else _finite_min_max(a.nu[:n])
+            self.velocity_range = None if mm is None else _padded_span(*mm)
             t_end = float(a.t[n - 1]) if n > 0 and np.isfinite(a.t[n - 1]) else 0.0
             if n > 1:
                 self._send_limits(n - 1)
@@ -851,9 +906,10 @@ class RunRecorder:
             w = f"/world/{self.root}/path"
             if n > 1:
                 self._rec.log(f"{w}/travelled", rr.LineStrips3D(
-                    [_path_strip(a.q[:n, :3])], colors=[self.color], radii=0.015), static=True)
+                    [_path_strip(a.q[:n, :3], all_finite=self._path_finite and n == self.sent)],
+                    colors=[self.color], radii=0.015), static=True)
                 if not self.has_reference_path:
-                    self.log_reference_path(a.q_ref[:n, :3])
+                    self._log_reference_path(a.q_ref[:n, :3])
             texts, levels = [], []
             if status != "ok":
                 what = "diverged" if status == "diverged" else status
@@ -878,11 +934,19 @@ class Recording:
     plans : the runs that will be added (:func:`auv_mj.blueprint.plan_of`), so the layout
         is written first in the file; runs added without a plan join the layout sent again
         at :meth:`close`.
+    background : send on a worker thread of this recording: :meth:`add_run`,
+        :meth:`RunRecorder.flush`, :meth:`RunRecorder.finish` and the rest hand their work
+        over and return, in the order they were called, so the loop steps on while a block
+        is encoded and sent; :meth:`close` waits for all of it. The file is the same as
+        without. A failure of a handed-over call is raised by the next call, or by
+        :meth:`close` (which still writes the footer). The rows handed over (``[0, n)`` of
+        ``flush(n)``) must not change afterwards.
     """
 
     def __init__(
         self, path: Path, recording_id: str, application_id: str = "auv_mj", *,
         rrd_rate: float | None = DEFAULT_RRD_RATE, plans: Sequence[RunPlan] = (),
+        background: bool = False,
     ) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -894,6 +958,9 @@ class Recording:
         self.plans: list[RunPlan] = list(plans)
         self.runs: list[RunRecorder] = []
         self._closed = False
+        self._sender = WorkerThread("auv-mj-rrd") if background else None
+        #: True when Ctrl-C came while :meth:`close` waited for the background sends.
+        self.interrupted = False
         self._rec = rr.RecordingStream(application_id, recording_id=recording_id)
         # The layout goes first, so the viewer shows it while the rest of the file loads.
         self._rec.save(self.path, default_blueprint=build_blueprint(self.plans) if self.plans
@@ -969,16 +1036,20 @@ class Recording:
         origin = model.site_pos[site].copy() if site >= 0 else np.zeros(3)
         run = RunRecorder(self._rec, root, arrays, color=plan.rgb, u_min=u_min, u_max=u_max,
                           thrust_origin=origin, stride=record_stride(self.rrd_rate, dt),
-                          normalised=plan.normalised)
+                          normalised=plan.normalised, sender=self._sender)
         run.plan = plan
+        run._call(self._log_run_statics, run, model, body, reference_path)
+        self.runs.append(run)
+        return run
+
+    def _log_run_statics(self, run: RunRecorder, model: mujoco.MjModel, body: str,
+                         reference_path: np.ndarray | None) -> None:
         run._log_styles()
         run._send_planned_envelope()
         run._log_world_statics(model, body)
         if reference_path is not None:
-            run.log_reference_path(reference_path)
+            run._log_reference_path(reference_path)
         self._rec.flush()  # the styles before the data (see __init__)
-        self.runs.append(run)
-        return run
 
     def _unplanned(self, root: str, arrays: RunArrays, u_min: np.ndarray, u_max: np.ndarray,
                    reference_path: np.ndarray | None) -> RunPlan:
@@ -1024,19 +1095,36 @@ class Recording:
         Idempotent. Runs not finished are finished with status ``"aborted"`` and
         ``reason``. The layout sent at the start is sent again, now with the velocity
         panels ranged to the data and any run added without a plan. The stream is
-        disconnected even if any of this raises.
+        disconnected even if any of this raises. With ``background``, this waits for every
+        call handed over (through Ctrl-C too: then :attr:`interrupted` is set, and the file
+        is complete) and raises the first failure among them.
         """
         if self._closed:
             return
         self._closed = True
+        if self._sender is None:
+            try:
+                self._finish_contents(reason)
+            finally:
+                self._rec.disconnect()
+            return
+        sender = self._sender
         try:
-            for run in self.runs:
-                if not run.finished:
-                    try:
-                        run.finish("aborted", reason or "recording closed before finish()")
-                    except Exception:  # noqa: BLE001 -- keep closing the file
-                        pass
-            self._log_legend()
-            self._rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
+            sender.submit(self._finish_contents, reason, check=False)
         finally:
-            self._rec.disconnect()
+            sender.submit(self._rec.disconnect, always=True, check=False)
+            sender.close()
+        self.interrupted = sender.interrupted
+        sender.raise_error()
+
+    def _finish_contents(self, reason: str) -> None:
+        """Finish the unfinished runs, then the legend and the final layout."""
+        for run in self.runs:
+            if not run.finished:
+                try:
+                    run._finish("aborted", reason or "recording closed before finish()",
+                                run.arrays.n)
+                except Exception:  # noqa: BLE001 -- keep closing the file
+                    pass
+        self._log_legend()
+        self._rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)

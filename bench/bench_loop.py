@@ -28,6 +28,7 @@ import statistics
 import sys
 import tempfile
 from pathlib import Path
+from time import perf_counter as wall
 from time import process_time as clock
 
 import mujoco
@@ -73,7 +74,10 @@ def plant_only(steps: int) -> float:
     return steps / (clock() - t0)
 
 
-def closed_loop(label: str, steps: int, record_to: Path | None = None) -> float:
+def closed_loop(label: str, steps: int, record_to: Path | None = None,
+                *, background: bool = True) -> tuple[float, float]:
+    """(CPU, wall) steps/s of the closed loop of ``label``, recording to ``record_to`` if
+    given (in the background, as ``auv-mj run``/``compare`` record, unless told not to)."""
     sc = load_scenario(ROOT / "scenarios/paper_nominal.yaml",
                        [f"simulation.duration={steps * 1e-3}",
                         "controllers=[{name: ppc_nn}, {name: nppofc}, {name: pid}, "
@@ -82,14 +86,14 @@ def closed_loop(label: str, steps: int, record_to: Path | None = None) -> float:
     run = prepare(sc, sc.controllers[i], i)
     recs = []
     if record_to is not None:
-        recs = [Recording(record_to / f"{label}.rrd", f"bench-{label}")]
-    t0 = clock()
+        recs = [Recording(record_to / f"{label}.rrd", f"bench-{label}", background=background)]
+    t0, w0 = clock(), wall()
     try:
         res = simulate(sc, run, recs)
     finally:
         for r in recs:
             r.close()  # the recorder's remaining work counts
-    return res.arrays.n / (clock() - t0)
+    return res.arrays.n / (clock() - t0), res.arrays.n / (wall() - w0)
 
 
 def vehicle_loop(scenario: str, label: str, steps: int) -> float:
@@ -114,8 +118,9 @@ def measure(steps: int, repeats: int) -> dict:
         for _ in range(repeats):
             r = {"bare": bare_mujoco(steps), "plant": plant_only(steps)}
             for label in CONTROLLERS:
-                r[label] = closed_loop(label, steps)
-            r["ppc_nn+recording"] = closed_loop("ppc_nn", steps, Path(tmp))
+                r[label], r[f"{label}:wall"] = closed_loop(label, steps)
+            r["ppc_nn+recording"], r["ppc_nn+recording:wall"] = closed_loop(
+                "ppc_nn", steps, Path(tmp))
             for model, scenario in VEHICLES.items():
                 r[f"{model}:bare"] = bare_mujoco(steps, model)
                 for label in VEHICLE_CONTROLLERS:
@@ -143,6 +148,8 @@ def measure(steps: int, repeats: int) -> dict:
         "closed_loop_recording": {"ppc_nn": row("ppc_nn+recording")},
         "recording_overhead": round(statistics.median(
             r["ppc_nn"] / r["ppc_nn+recording"] - 1.0 for r in rounds), 3),
+        "recording_overhead_wall": round(statistics.median(
+            r["ppc_nn:wall"] / r["ppc_nn+recording:wall"] - 1.0 for r in rounds), 3),
         "vehicles": vehicles,
     }
 
@@ -166,7 +173,8 @@ def main(argv: list[str] | None = None) -> None:
     rows += [("closed loop, ppc_nn, recording on", out["closed_loop_recording"]["ppc_nn"])]
     for name, r in rows:
         print(f"{name:<40} {r['steps_per_second']:>10,} steps/s  ({r['ratio_to_bare']:.1f}x bare)")
-    print(f"recording overhead on ppc_nn: {100 * out['recording_overhead']:+.1f} %")
+    print(f"recording overhead on ppc_nn: {100 * out['recording_overhead']:+.1f} % CPU "
+          f"(all threads), {100 * out['recording_overhead_wall']:+.1f} % wall")
     for model, v in out["vehicles"].items():
         print(f"{model} ({v['scenario']}): bare mj_step "
               f"{v['bare_mj_step']['steps_per_second']:,} steps/s")

@@ -358,7 +358,9 @@ def test_internal_error_exits_3_with_one_line_and_a_log(tmp_path, capsys, monkey
 
 def test_sigterm_is_an_interrupt_closes_the_recording_and_marks_the_outputs(tmp_path):
     out = tmp_path / "out"
-    env = dict(os.environ, MUJOCO_GL="disable")
+    # the numpy path (AUV_MJ_NO_JIT): the compiled loop would finish the 30 s run within
+    # the half second below, and the signal would come after the loop, or after main()
+    env = dict(os.environ, MUJOCO_GL="disable", AUV_MJ_NO_JIT="1")
     proc = subprocess.Popen([*_console_script(), "run", str(QUICK), "--out", str(out),
                              "--duration", "30", "--controller", "pid", "--quiet"],
                             cwd=tmp_path, env=env, stdout=subprocess.PIPE,
