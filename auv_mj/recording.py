@@ -940,7 +940,8 @@ class Recording:
         is encoded and sent; :meth:`close` waits for all of it. The file is the same as
         without. A failure of a handed-over call is raised by the next call, or by
         :meth:`close` (which still writes the footer). The rows handed over (``[0, n)`` of
-        ``flush(n)``) must not change afterwards.
+        ``flush(n)``) must not change afterwards. The file itself is opened on the worker
+        too, so an error opening it is raised by the next call.
     """
 
     def __init__(
@@ -962,13 +963,22 @@ class Recording:
         #: True when Ctrl-C came while :meth:`close` waited for the background sends.
         self.interrupted = False
         self._rec = rr.RecordingStream(application_id, recording_id=recording_id)
+        # taken now: on the worker, runs added meanwhile must not change the first layout
+        layout = build_blueprint(self.plans) if self.plans else None
+        legend = legend_markdown(self.plans) if self.plans else None
+        if self._sender is None:
+            self._open(layout, legend)
+        else:  # the file is opened while the first run is prepared and steps
+            self._sender.submit(self._open, layout, legend)
+
+    def _open(self, layout: rrb.Blueprint | None, legend: str | None) -> None:
+        """Open the file: the first layout, the world frame, the axes and the legend."""
         # The layout goes first, so the viewer shows it while the rest of the file loads.
-        self._rec.save(self.path, default_blueprint=build_blueprint(self.plans) if self.plans
-                       else None)
+        self._rec.save(self.path, default_blueprint=layout)
         self._rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
         self._log_axes()
-        if self.plans:
-            self._log_legend()
+        if legend is not None:
+            self._log_legend(legend)
         # rr.log goes through a batcher, send_columns does not: flush the static content
         # so it precedes the data in the file (styles and legend show while it loads)
         self._rec.flush()
@@ -994,9 +1004,9 @@ class Recording:
             colors=[(200, 60, 60), (60, 160, 60), (60, 90, 200)],
             labels=["N (x)", "E (y)", "D (z)"], show_labels=True, radii=0.01), static=True)
 
-    def _log_legend(self) -> None:
-        self._rec.log("/legend", rr.TextDocument(legend_markdown(self._all_plans()),
-                                                 media_type=rr.MediaType.MARKDOWN), static=True)
+    def _log_legend(self, markdown: str) -> None:
+        self._rec.log("/legend", rr.TextDocument(markdown, media_type=rr.MediaType.MARKDOWN),
+                      static=True)
 
     def _all_plans(self) -> list[RunPlan]:
         """The planned runs, then the runs added without a plan, in order."""
@@ -1126,5 +1136,5 @@ class Recording:
                                 run.arrays.n)
                 except Exception:  # noqa: BLE001 -- keep closing the file
                     pass
-        self._log_legend()
+        self._log_legend(legend_markdown(self._all_plans()))
         self._rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)

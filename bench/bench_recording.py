@@ -2,16 +2,20 @@
 
 Times a 60 s run (60 000 physics steps at 1 ms) without and with a
 :class:`~auv_mj.recording.Recording`, per repetition, and prints the recording's overhead as
-a percentage of the loop's wall time (target: <= 10 %). Two figures are given:
+a percentage of the loop's wall time (target: <= 10 %). The simulation loop records as
+``auv-mj run``/``compare`` do: in the background (``Recording(background=True)``: the loop
+hands each block to a worker thread and steps on); ``--sync`` sends in the loop's thread.
+Three figures are given:
 
-* ``in-recorder``: time spent inside the recording calls (``Recording()``, ``add_run``,
-  ``flush``, ``finish``, ``close``), summed, over the wall time without recording; the
-  direct cost, and stable on a noisy machine;
+* ``in-recorder``: time the loop's thread spends inside the recording calls
+  (``Recording()``, ``add_run``, ``flush``, ``finish``, ``close``, which waits for the
+  worker), summed, over the wall time without recording; the wait the recording adds;
 * ``wall delta``: (best wall with recording - best wall without) / best wall without; it
-  also includes indirect costs (Rerun's writer thread competing for a core) but is noisy
-  on shared cores;
-* ``CPU delta``: the same with the process's CPU time (all threads, so it counts Rerun's
-  encoding/compression/writer threads too): the total cost, whatever the machine's load.
+  also includes indirect costs (Rerun's writer thread and the worker competing for a core)
+  but is noisy on shared cores;
+* ``CPU delta``: the same with the process's CPU time (all threads, so it counts the worker
+  and Rerun's encoding/compression/writer threads too): the total work, whatever the
+  machine's load.
 
 Loops (``--loop``):
 
@@ -24,7 +28,7 @@ Loops (``--loop``):
 Usage::
 
     .venv/bin/python bench/bench_recording.py [--loop simulation|plant|synthetic]
-        [--scenario scenarios/paper_nominal.yaml] [--controller ppc_nn] [--repeat 2]
+        [--scenario scenarios/paper_nominal.yaml] [--controller ppc_nn] [--repeat 2] [--sync]
 """
 
 from __future__ import annotations
@@ -169,10 +173,10 @@ def run_once(steps: int, loop: str, out: Path | None, block: int) -> tuple[float
 class TimedRecording(Recording):
     """A Recording whose calls (and its runs' flush/finish) add their time to ``timer``."""
 
-    def __init__(self, path: Path, recording_id: str, timer: Timer) -> None:
+    def __init__(self, path: Path, recording_id: str, timer: Timer, background: bool) -> None:
         self.timer = timer
         t0 = time.perf_counter()
-        super().__init__(path, recording_id)
+        super().__init__(path, recording_id, background=background)
         timer.total += time.perf_counter() - t0
 
     def add_run(self, *args, **kwargs):
@@ -185,7 +189,8 @@ class TimedRecording(Recording):
         self.timer(super().close, reason)
 
 
-def run_simulation(scenario, index: int, out: Path | None) -> tuple[float, float, int, float]:
+def run_simulation(scenario, index: int, out: Path | None,
+                   background: bool = True) -> tuple[float, float, int, float]:
     """One real run: (wall time incl. recording set-up and close, in-recorder, n, CPU time)."""
     from auv_mj.simulation import prepare, simulate
 
@@ -196,7 +201,8 @@ def run_simulation(scenario, index: int, out: Path | None) -> tuple[float, float
     if out is None:
         res = simulate(scenario, prepared)
     else:
-        with TimedRecording(out, make_recording_id("bench", entry.label, 0), timer) as rec:
+        with TimedRecording(out, make_recording_id("bench", entry.label, 0), timer,
+                            background) as rec:
             res = simulate(scenario, prepared, [rec])
     return time.perf_counter() - t0, timer.total, res.arrays.n, time.process_time() - c0
 
@@ -230,6 +236,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=60_000,
                         help="physics steps (plant and synthetic loops)")
     parser.add_argument("--repeat", type=int, default=2, help="repetitions of each variant")
+    parser.add_argument("--sync", action="store_true",
+                        help="simulation loop: send in the loop's thread (Recording's default) "
+                             "instead of in the background as `auv-mj run`/`compare` do")
     parser.add_argument("--block", type=int, default=1000,
                         help="rows per block (plant and synthetic loops)")
     args = parser.parse_args()
@@ -249,12 +258,13 @@ def main() -> None:
             for label in args.controller or labels:
                 i = labels.index(label)
                 print(f"simulation: {args.scenario.name}, controller {label}, "
-                      f"{args.repeat} repetitions")
+                      f"{args.repeat} repetitions, "
+                      f"{'synchronous' if args.sync else 'background'} sends")
                 plain, recorded, inside, sizes, cpu = [], [], [], [], []
                 for r in range(args.repeat):
                     w0, _, n, cpu0 = run_simulation(scenario, i, None)
                     path = Path(tmp) / f"{label}_{r}.rrd"
-                    w1, rec_t, _, cpu1 = run_simulation(scenario, i, path)
+                    w1, rec_t, _, cpu1 = run_simulation(scenario, i, path, not args.sync)
                     cpu.append((cpu0, cpu1))
                     plain.append(w0)
                     recorded.append(w1)

@@ -1,0 +1,163 @@
+"""Recordings sent in the background (``Recording(background=True)``, as ``auv-mj run`` and
+``compare`` record): the same file as the synchronous sends, failures raised in the caller's
+thread, and the per-block bookkeeping that spares ``finish`` a scan of the whole run."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from blueprint_reader import first_chunk_store_kind
+from test_recording import (
+    U_MAX,
+    U_MIN,
+    Contents,
+    _rerun_cli,
+    assert_verifies,
+    envelope_plan,
+    synthetic_arrays,
+)
+
+from auv_mj import recording
+from auv_mj.recording import Recording, _path_strip, _span, make_recording_id
+from auv_mj.worker_thread import WorkerThread
+
+
+@pytest.fixture(scope="module")
+def model() -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_path(
+        str(Path(__file__).resolve().parents[1] / "models" / "elhaki2020.xml"))
+
+
+def _record(path, model, arrays, *, background: bool, rrd_rate=100.0):
+    with Recording(path, make_recording_id("test", "ppc_nn", 0), rrd_rate=rrd_rate,
+                   plans=[envelope_plan()], background=background) as rec:
+        run = rec.add_run("ppc_nn", arrays, model=model, u_min=U_MIN, u_max=U_MAX)
+        n = arrays.n
+        for k in range(run.block, n, run.block):
+            run.flush(k)
+        run.finish("ok")
+    return run
+
+
+def _series(c: Contents) -> dict:
+    """Every temporal component's (times, values) and every static component's values."""
+    out = {}
+    for entity, batches in c.temporal.items():
+        names = {n for rb in batches for n in rb.schema.names
+                 if ":" in n and not n.startswith("rerun.")}
+        for name in names:
+            t, v = c.column(entity, name)
+            out[(entity, name)] = (t.tolist(), v)
+    for entity, batches in c.static.items():
+        if entity == "/__properties":  # the recording's start time
+            continue
+        for rb in batches:
+            for name in rb.schema.names:
+                if ":" in name and not name.startswith("rerun."):
+                    out[(entity, name, "static")] = rb.column(name).to_pylist()
+    return out
+
+
+@pytest.mark.parametrize("rrd_rate", [100.0, None])
+def test_background_sends_make_the_same_recording_as_synchronous_ones(tmp_path, model,
+                                                                      rrd_rate):
+    arrays = synthetic_arrays(23_456)
+    sync_run = _record(tmp_path / "sync.rrd", model, arrays, background=False, rrd_rate=rrd_rate)
+    bg_run = _record(tmp_path / "bg.rrd", model, arrays, background=True, rrd_rate=rrd_rate)
+    sync, bg = Contents(tmp_path / "sync.rrd"), Contents(tmp_path / "bg.rrd")
+    assert bg.entities == sync.entities
+    a, b = _series(sync), _series(bg)
+    assert a.keys() == b.keys() and len(a) > 100
+    for key in a:
+        assert a[key] == b[key], key
+    assert len(bg.blueprints) == len(sync.blueprints) == 2  # the first and the final layout
+    cli = _rerun_cli()
+    if cli is not None:
+        assert first_chunk_store_kind(cli, tmp_path / "bg.rrd") == "Blueprint"
+    assert bg_run.sent == sync_run.sent == arrays.n and bg_run.finished
+    np.testing.assert_array_equal(bg_run.velocity_range, sync_run.velocity_range)
+
+
+def test_a_failed_background_send_is_raised_once_and_the_file_is_still_closed(
+    tmp_path, model, monkeypatch,
+):
+    arrays = synthetic_arrays(25_000)
+    calls = []
+
+    def failing_send(self, s, e):
+        calls.append((s, e, threading.current_thread().name))
+        raise OSError("No space left on device")
+
+    rec = Recording(tmp_path / "bad.rrd", "bad", rrd_rate=100.0, background=True)
+    run = rec.add_run("ppc_nn", arrays, model=model, u_min=U_MIN, u_max=U_MAX)
+    monkeypatch.setattr(recording.RunRecorder, "_send", failing_send)
+    run.flush(run.block)
+    rec._sender.wait()  # the failure has happened on the worker ...
+    assert calls and calls[0][2].startswith("auv-mj-rrd")
+    with pytest.raises(OSError, match="No space left"):  # ... and the next call raises it
+        run.flush(2 * run.block)
+    assert len(calls) == 1, "nothing is sent after a failure"
+    rec.close()  # raised already: not again; the stream is still disconnected
+    cli = _rerun_cli()
+    if cli is not None:
+        assert_verifies(cli, tmp_path / "bad.rrd")
+
+
+def test_close_raises_a_failure_not_raised_yet(tmp_path, model, monkeypatch):
+    arrays = synthetic_arrays(3000)
+    rec = Recording(tmp_path / "late.rrd", "late", background=True)
+    run = rec.add_run("ppc_nn", arrays, model=model, u_min=U_MIN, u_max=U_MAX)
+    monkeypatch.setattr(recording.RunRecorder, "_send",
+                        lambda self, s, e: (_ for _ in ()).throw(RuntimeError("encoder broke")))
+    run.finish("ok")
+    with pytest.raises(RuntimeError, match="encoder broke"):
+        rec.close()
+    rec.close()  # idempotent
+
+
+def test_the_span_and_path_gathered_per_block_equal_those_of_the_whole_run(tmp_path, model):
+    arrays = synthetic_arrays(34_567)
+    arrays.nu[12_000:12_010, 2] = np.nan       # a gap in one block
+    arrays.nu[20_500, 4] = np.inf              # a non-finite value in another
+    arrays.q[31_000, 0] = np.nan               # a non-finite position: the path skips it
+    path = tmp_path / "gaps.rrd"
+    with Recording(path, "gaps", rrd_rate=100.0) as rec:
+        run = rec.add_run("ppc_nn", arrays, model=model, u_min=U_MIN, u_max=U_MAX)
+        for k in range(run.block, arrays.n, run.block):
+            run.flush(k)
+        run.finish("ok")
+    np.testing.assert_array_equal(run.velocity_range, _span(arrays.nu[:arrays.n]))
+    (travelled,) = Contents(path).static["/world/ppc_nn/path/travelled"]
+    strip = np.asarray(travelled.column("LineStrips3D:strips").to_pylist()[0][0])
+    ref = _path_strip(arrays.q[:arrays.n, :3])
+    np.testing.assert_allclose(strip, ref.astype(np.float32))
+
+
+def test_path_decimation_keeps_evenly_spaced_distinct_rows():
+    xyz = np.arange(3 * 50_001, dtype=np.float64).reshape(-1, 3)
+    out = _path_strip(xyz)
+    assert len(out) == recording.MAX_PATH_POINTS
+    rows = out[:, 0] / 3
+    assert rows[0] == 0 and rows[-1] == 50_000 and np.all(np.diff(rows) >= 1)
+    np.testing.assert_array_equal(out, _path_strip(xyz, all_finite=True))
+
+
+def test_worker_thread_runs_in_order_skips_after_a_failure_and_raises_once():
+    done = []
+    w = WorkerThread("test-worker")
+    w.submit(done.append, 1)
+    w.submit(lambda: 1 / 0)
+    w.submit(done.append, 2, check=False)                  # skipped: an earlier call failed
+    w.submit(done.append, 3, always=True, check=False)     # runs anyway
+    w.wait()
+    assert done == [1, 3] and isinstance(w.error, ZeroDivisionError)
+    with pytest.raises(ZeroDivisionError):
+        w.submit(done.append, 4)
+    w.submit(done.append, 5, always=True)                  # raised once: no second raise
+    w.close()
+    assert done == [1, 3, 5]
+    w.raise_error()  # already raised
