@@ -8,16 +8,20 @@ Measures, in one process and ``R`` times over (default 5) so that every ratio co
 rates taken moments apart: bare ``mj_step`` (MuJoCo alone, same MJCF, fluid model on), the
 plant alone (split step + custom hydrodynamics + disturbances, :meth:`Plant.step`), and the
 closed loop of ``scenarios/paper_nominal.yaml`` for each controller (no recording), plus
-``ppc_nn`` with a Rerun recording to a temporary file. Prints the median steps/s and the
-median of the per-repeat ratio ``bare rate / rate`` ("x slower than bare mj_step"); with
-``--json``, the same as one JSON object. ``AUV_MJ_NO_JIT=1`` measures the numpy path.
+``ppc_nn`` with a Rerun recording to a temporary file, sent in the background as ``auv-mj
+run``/``compare`` send it (``recording_overhead``: CPU, ``recording_overhead_wall``: wall
+time, and both again on a run of the paper's 60 s, ``recording_overhead_paper_length``).
+Prints the median steps/s and the median of the per-repeat ratio ``bare rate / rate`` ("x
+slower than bare mj_step"); with ``--json``, the same as one JSON object.
+``AUV_MJ_NO_JIT=1`` measures the numpy path.
 The thruster vehicles (key ``vehicles``): bare ``mj_step`` on ``models/bluerov2.xml`` and
 ``models/bluerov2_heavy.xml`` and the closed loops of ``scenarios/bluerov2_helix.yaml`` and
 ``scenarios/bluerov2_heavy_helix.yaml``, each ratio to its own vehicle's bare step.
 
 Rates are steps per second of this process's CPU time (``time.process_time``, which also
 counts the recorder's threads), not of wall time: on a shared machine the wall clock
-mostly measures the other processes.
+mostly measures the other processes. The one wall-time figure is the recording's, since
+sending in the background trades CPU for the loop's waiting.
 """
 
 from __future__ import annotations
@@ -52,6 +56,8 @@ CONTROLLERS = ("openloop", "pid", "nppofc", "ppc_nn")
 #: vehicle model -> its helix scenario (placed thrusters, MuJoCo's fluid model, buoyancy)
 VEHICLES = {"bluerov2": "bluerov2_helix", "bluerov2_heavy": "bluerov2_heavy_helix"}
 VEHICLE_CONTROLLERS = ("ppc_nn", "nppofc", "pid")
+#: steps of the paper's 60 s runs (at 1 ms), for the recording overhead at that length
+PAPER_STEPS = 60_000
 
 
 def bare_mujoco(steps: int, model: str = "elhaki2020") -> float:
@@ -121,6 +127,11 @@ def measure(steps: int, repeats: int) -> dict:
                 r[label], r[f"{label}:wall"] = closed_loop(label, steps)
             r["ppc_nn+recording"], r["ppc_nn+recording:wall"] = closed_loop(
                 "ppc_nn", steps, Path(tmp))
+            # the paper's run length: the recording's fixed costs (two layouts, the file)
+            # weigh on a 20 s run about three times as much as on the paper's 60 s
+            r["paper"], r["paper:wall"] = closed_loop("ppc_nn", PAPER_STEPS)
+            r["paper+recording"], r["paper+recording:wall"] = closed_loop(
+                "ppc_nn", PAPER_STEPS, Path(tmp))
             for model, scenario in VEHICLES.items():
                 r[f"{model}:bare"] = bare_mujoco(steps, model)
                 for label in VEHICLE_CONTROLLERS:
@@ -150,6 +161,12 @@ def measure(steps: int, repeats: int) -> dict:
             r["ppc_nn"] / r["ppc_nn+recording"] - 1.0 for r in rounds), 3),
         "recording_overhead_wall": round(statistics.median(
             r["ppc_nn:wall"] / r["ppc_nn+recording:wall"] - 1.0 for r in rounds), 3),
+        "recording_overhead_paper_length": {
+            "steps": PAPER_STEPS,
+            "cpu": round(statistics.median(
+                r["paper"] / r["paper+recording"] - 1.0 for r in rounds), 3),
+            "wall": round(statistics.median(
+                r["paper:wall"] / r["paper+recording:wall"] - 1.0 for r in rounds), 3)},
         "vehicles": vehicles,
     }
 
@@ -175,6 +192,9 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{name:<40} {r['steps_per_second']:>10,} steps/s  ({r['ratio_to_bare']:.1f}x bare)")
     print(f"recording overhead on ppc_nn: {100 * out['recording_overhead']:+.1f} % CPU "
           f"(all threads), {100 * out['recording_overhead_wall']:+.1f} % wall")
+    p = out["recording_overhead_paper_length"]
+    print(f"  the same on a {p['steps'] // 1000} s run: {100 * p['cpu']:+.1f} % CPU, "
+          f"{100 * p['wall']:+.1f} % wall")
     for model, v in out["vehicles"].items():
         print(f"{model} ({v['scenario']}): bare mj_step "
               f"{v['bare_mj_step']['steps_per_second']:,} steps/s")
