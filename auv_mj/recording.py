@@ -418,11 +418,14 @@ def _finite_min_max(values: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """(min, max) of each column's finite values of ``(N, k)`` values (NaN for a column
     with none); None when no value is finite."""
     v = np.asarray(values, dtype=np.float64)
-    finite = np.isfinite(v)
-    if v.ndim != 2 or not finite.any():
+    if v.ndim != 2 or v.size == 0:
         return None
-    if finite.all():  # the usual case: plain min and max, no masked copies
-        return v.min(axis=0), v.max(axis=0)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    if np.isfinite(lo).all() and np.isfinite(hi).all():
+        return lo, hi  # the usual case: a NaN or an infinity would be a column's min or max
+    finite = np.isfinite(v)
+    if not finite.any():
+        return None
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         return (np.nanmin(np.where(finite, v, np.nan), axis=0),
@@ -623,7 +626,9 @@ class RunRecorder:
             old = self._nu_min_max
             self._nu_min_max = mm if old is None else (np.fmin(old[0], mm[0]),
                                                        np.fmax(old[1], mm[1]))
-        self._path_finite = self._path_finite and bool(np.isfinite(a.q[s:e, :3]).all())
+        if self._path_finite:  # a finite sum has finite terms; else (or overflow) look at each
+            xyz = a.q[s:e, :3]
+            self._path_finite = bool(np.isfinite(xyz.sum()) or np.isfinite(xyz).all())
 
     def _send_rows(self, rows: np.ndarray, s: int, err: np.ndarray, tau: np.ndarray) -> None:
         """The series at ``rows`` (global, increasing, within the block starting at ``s``).
