@@ -15,7 +15,9 @@ Per physics step ``k`` (period ``dt``, ``t = k dt``):
 
 A diverged run stops with ``status="diverged"``, the time and the reason; the rows up to
 that step are kept and recorded. Recording is columnar: the loop hands blocks of rows to
-:class:`auv_mj.recording.RunRecorder` every ~1000 steps, never one log call per step.
+:class:`auv_mj.recording.RunRecorder` every :attr:`~auv_mj.recording.RunRecorder.block`
+steps (1000 recorded rows) and once a tenth of a block before the end
+(:func:`early_block_end`), never one log call per step.
 """
 
 from __future__ import annotations
@@ -90,6 +92,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
         for r in recs:
             r.add_thrusters(plant.thrusters)
     block = min((r.block for r in recs), default=1000)
+    early = early_block_end(n_steps, block)
 
     Q, NU, QM, TAU, UA = arrays.q, arrays.nu, arrays.q_meas, arrays.tau_cmd, arrays.u_applied
     CUR, water_velocity = arrays.current, plant.water_velocity
@@ -106,7 +109,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
         if compiled:
             tel_list = ([nu_hat_src] if nu_hat_src is not None else []) + list(tel.values())
             status, reason = _run_compiled(sim, plant, ctrl, arrays, table, tel_list, q_meas,
-                                           (q_d, dq_d, ddq_d), recs, block, progress)
+                                           (q_d, dq_d, ddq_d), recs, (block, early), progress)
         # the Python loop: the reference of _run_compiled (keep the two in step)
         for k in range(0 if compiled else n_steps):
             t = k * dt
@@ -139,7 +142,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
             TC[k] = thrust_cmd
             TA[k] = applied
             arrays.n = k + 1
-            if arrays.n % block == 0:
+            if arrays.n % block == 0 or arrays.n == early:
                 _block_done(recs, progress, arrays.n)
             plant.begin_step()
             # MuJoCo resets an unstable state (and zeroes a command it refuses) with only
@@ -161,6 +164,19 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
         progress(arrays.n)
     return RunResult(label=run.entry.label, controller=run.entry.name, arrays=arrays,
                      status=status, reason=reason, wall_time_s=wall)
+
+
+def early_block_end(n_steps: int, block: int) -> int:
+    """The one block end that is not a multiple of ``block``: a tenth of a block before the
+    last step (or -1 when the run is that short, or ends on a multiple).
+
+    Rows are handed to the recordings every ``block`` steps; what is handed over after the
+    last step is sent while the user waits. Ending a block here makes that a tenth of a
+    block, instead of up to a whole one (with background sends, the rest is sent while the
+    last steps run).
+    """
+    end = n_steps - max(1, block // 10)
+    return end if end > (n_steps - 1) // block * block and end > 0 else -1
 
 
 def _block_done(recs: Sequence[Recording], progress: ProgressFn | None, n: int) -> None:
@@ -190,7 +206,8 @@ class _interruption:
 
 
 def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
-                  telemetry: list[np.ndarray], q_meas: np.ndarray, reference, recs, block: int,
+                  telemetry: list[np.ndarray], q_meas: np.ndarray, reference, recs,
+                  blocks: tuple[int, int],
                   progress: ProgressFn | None) -> tuple[str, str]:
     """The loop of :func:`simulate` with its per-step parts compiled
     (:mod:`auv_mj._kernels`): same order, same rows, same divergence reasons.
@@ -200,9 +217,11 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     command, ``mj_step2``, drift and row k, ``mj_step1``, custom forces, MuJoCo's
     warnings, measurement, truth of state k + 1 and its divergence test, ``mj_factorM``).
     A built-in controller is stepped inside the kernel too: one call per block of rows
-    (:func:`auv_mj._kernels.loop_block`, blocks end where the recorders flush). Returns
+    (:func:`auv_mj._kernels.loop_block`, blocks end where the recorders flush:
+    ``blocks`` is the block length and :func:`early_block_end`). Returns
     ``(status, reason)``.
     """
+    block, early = blocks
     dt, n_steps, every = sim.dt, sim.n_steps, sim.control_every
     q_d, dq_d, ddq_d = reference
     Q, NU = arrays.q, arrays.nu
@@ -227,6 +246,8 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
             k = 0
             while k < n_steps and not flags:
                 k1 = min(n_steps, (k // block + 1) * block)
+                if k < early < k1:
+                    k1 = early
                 k, flags, bad = _kernels.loop_block(cid, cx, cix, q_d, dq_d, mj, mix, pv, table,
                                                     k, k1, noise, warnings, tel_src, tel_idx,
                                                     flags)
@@ -234,11 +255,11 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                 if bad:
                     bad_command = f"non-finite command at t = {k * dt:.4f} s"
                     break
-                if k % block == 0:
+                if k % block == 0 or k == early:
                     _block_done(recs, progress, k)
         else:
             _python_steps(ctrl, fast_step, reference, lk, table, arrays, n_steps, every, dt,
-                          flags, recs, block, progress)
+                          flags, recs, blocks, progress)
             flags, bad_command = lk.flags, lk.bad_command
     finally:  # also when interrupted: the rows done are complete
         lk.finish(plant)
@@ -261,7 +282,7 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
 
 def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray,
                   arrays: RunArrays, n_steps: int, every: int, dt: float, flags: int, recs,
-                  block: int, progress: ProgressFn | None) -> None:
+                  blocks: tuple[int, int], progress: ProgressFn | None) -> None:
     """The steps of :func:`_run_compiled` with the controller called from Python (a
     third-party controller, or telemetry the kernels cannot gather); leaves the flags of
     the last state and the reason of a non-finite command in ``lk.flags``,
@@ -270,6 +291,7 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
     mj, mix, pv, noise, tel_src, tel_idx = lk.mj, lk.mix, lk.pv, lk.noise, lk.tel_src, lk.tel_idx
     warnings, loop_step = lk.warnings, _kernels.loop_step
     tau, qm, copies = lk.tau, lk.q_meas, lk.copies
+    block, early = blocks
     lk.flags, lk.bad_command = flags, ""
     with np.errstate(all="ignore"):
         for k in range(n_steps):
@@ -293,7 +315,7 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
                 for dst, src in copies:
                     dst[k] = src
             arrays.n = k + 1
-            if arrays.n % block == 0:
+            if arrays.n % block == 0 or arrays.n == early:
                 _block_done(recs, progress, arrays.n)
 
 

@@ -161,3 +161,36 @@ def test_worker_thread_runs_in_order_skips_after_a_failure_and_raises_once():
     w.close()
     assert done == [1, 3, 5]
     w.raise_error()  # already raised
+
+
+def test_the_last_block_handed_over_is_a_tenth_of_a_block():
+    from auv_mj.simulation import early_block_end
+
+    assert early_block_end(20_000, 10_000) == 19_000   # [10 000, 19 000) then [19 000, 20 000)
+    assert early_block_end(60_000, 10_000) == 59_000
+    assert early_block_end(500, 1000) == 400            # a run shorter than a block
+    assert early_block_end(10_999, 10_000) == -1        # the last block is short already
+    assert early_block_end(20_001, 10_000) == -1
+    assert early_block_end(5, 1) == -1
+
+
+def test_a_loop_hands_over_at_every_block_and_a_tenth_of_a_block_before_the_end(tmp_path):
+    from auv_mj.scenario import load_scenario
+    from auv_mj.simulation import prepare, simulate
+
+    root = Path(__file__).resolve().parents[1] / "scenarios"
+    # the compiled block loop; the compiled plant stepped after a Python controller (lcppc);
+    # the Python loop (moving water is not compiled)
+    for scenario, ctrl in (("paper_nominal", "pid"), ("paper_nominal", "lcppc"),
+                           ("paper_current", "pid")):
+        sc = load_scenario(root / f"{scenario}.yaml",
+                           ["simulation.duration=2.5", f"controllers=[{{name: {ctrl}}}]"])
+        run = prepare(sc, sc.controllers[0], 0)
+        assert (run.plant.kernels is None) == (scenario == "paper_current")
+        seen: list[int] = []
+        with Recording(tmp_path / f"{scenario}-{ctrl}.rrd", scenario, rrd_rate=None,
+                       background=True) as rec:
+            res = simulate(sc, run, [rec], progress=seen.append)
+        assert res.status == "ok"
+        assert seen == [1000, 2000, 2400, 2500], seen   # 1000-row blocks at the full rate
+        assert rec.runs[0].sent == 2500
