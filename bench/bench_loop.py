@@ -90,10 +90,10 @@ def closed_loop(label: str, steps: int, record_to: Path | None = None,
                         "{name: openloop}]"])
     i = sc.controller_labels().index(label)
     run = prepare(sc, sc.controllers[i], i)
-    recs = []
+    t0, w0 = clock(), wall()
+    recs = []  # the file's opening counts (with background sends it overlaps the loop)
     if record_to is not None:
         recs = [Recording(record_to / f"{label}.rrd", f"bench-{label}", background=background)]
-    t0, w0 = clock(), wall()
     try:
         res = simulate(sc, run, recs)
     finally:
