@@ -3,7 +3,7 @@
 The layout is computed from :class:`RunPlan` s, what is known about each run before its
 first step (root, colour, limits, envelope, whether it estimates the velocity, telemetry
 keys), so :class:`auv_mj.recording.Recording` can write it *first* in the file: the viewer
-shows the intended layout while a large file is still loading. At the end of the file the
+shows the intended layout while a large file is still loading. Near the end of the file the
 same layout is sent again with what only the data can tell (the true velocity's span).
 
 Layout: on the left, the 3-D view (vehicles tinted in their controller's colour and

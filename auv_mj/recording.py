@@ -2,7 +2,8 @@
 
 One :class:`Recording` is one ``.rrd`` file: one ``rr.RecordingStream`` with an explicit
 recording id (see :func:`make_recording_id`), saved to the file, with a blueprint (the
-viewer layout) written first (from the runs' plans) and again on :meth:`Recording.close`.
+viewer layout) written first (from the runs' plans) and again near the end of the last run
+(or at :meth:`Recording.close`).
 The series are recorded at ``rrd_rate`` (default 100 Hz: every 10th step of a 1 ms run;
 ``None`` = every step); the ``.npz`` files keep every step. A single run adds one
 :class:`RunRecorder` under the root ``<root>`` (e.g. the controller's name); ``compare``
@@ -103,9 +104,12 @@ Blueprint
 ---------
 
 The layout (:mod:`auv_mj.blueprint`) is written first in the file when the runs are
-planned (``plans``), and again at :meth:`Recording.close` with the velocity panels ranged
-to the data: a 3-D view, the colour legend and the event log beside tabs of time-series
-panels (``e/eta``, error, thrust, velocity, telemetry per run).
+planned (``plans``), and again with the velocity panels ranged to the data: when less than
+a block of the last run is left (its velocity span so far, padded as at the end), and once
+more at :meth:`Recording.close` only if the last rows leave those ranges or the runs
+changed (a run added without a plan). It holds a 3-D view, the colour legend and the
+event log beside tabs of time-series panels (``e/eta``, error, thrust, velocity, telemetry
+per run).
 Runs in moving water get a ``water`` tab.
 """
 
@@ -114,6 +118,7 @@ from __future__ import annotations
 import re
 import warnings
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, Any
@@ -500,6 +505,9 @@ class RunRecorder:
         # whether every position sent so far is finite
         self._nu_min_max: tuple[np.ndarray, np.ndarray] | None = None
         self._path_finite = True
+        # called (on the worker) once, after the first flush that leaves less than a block
+        # of the run: the recording may send its final layout then (Recording._near_end)
+        self._near_end: Any = None
         self.plan: RunPlan | None = None  # set by Recording.add_run
 
     @property
@@ -600,6 +608,15 @@ class RunRecorder:
             end = min(self.sent + self.block, n)
             self._send(self.sent, end)
             self.sent = end
+        near_end, left = self._near_end, len(self.arrays.t) - self.sent
+        if near_end is not None and 0 < left < self.block:
+            self._near_end = None
+            near_end(self)
+
+    def velocity_span(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(min, max) of each true velocity component over the rows sent so far (finite
+        values; NaN for a component with none), or None."""
+        return self._nu_min_max
 
     def _recorded_rows(self, s: int, e: int) -> np.ndarray:
         """Rows of ``[s, e)`` that the series hold: the multiples of the stride."""
@@ -967,6 +984,10 @@ class Recording:
         self._sender = WorkerThread("auv-mj-rrd") if background else None
         #: True when Ctrl-C came while :meth:`close` waited for the background sends.
         self.interrupted = False
+        # the final layout sent before the end (_near_end): the runs' roots and thrusters it
+        # was made for, and each run's velocity ranges in it
+        self._early_layout: tuple[list[tuple[str, tuple[str, ...]]],
+                                  dict[str, np.ndarray | None]] | None = None
         self._rec = rr.RecordingStream(application_id, recording_id=recording_id)
         # taken now: on the worker, runs added meanwhile must not change the first layout
         layout = build_blueprint(self.plans) if self.plans else None
@@ -1053,9 +1074,53 @@ class Recording:
                           thrust_origin=origin, stride=record_stride(self.rrd_rate, dt),
                           normalised=plan.normalised, sender=self._sender)
         run.plan = plan
+        run._near_end = self._near_end
         run._call(self._log_run_statics, run, model, body, reference_path)
         self.runs.append(run)
         return run
+
+    def _near_end(self, run: RunRecorder) -> None:
+        """Send the final layout a little before the end, while the last steps still run.
+
+        Called (on the worker, with background sends) when the rows left of ``run`` are
+        fewer than a block: if every planned run is added and every other run finished, the
+        layout is sent now, its velocity panels ranged to the data so far (padded as at the
+        end). :meth:`close` sends it again only if the last rows leave those ranges or the
+        runs changed; so after the last step there is no layout to build, in the usual case.
+        """
+        if len(self.runs) < len(self.plans) or any(
+                not r.finished for r in self.runs if r is not run):
+            return
+        ranges = {r.root: r.velocity_range for r in self.runs if r is not run}
+        span = run.velocity_span()
+        ranges[run.root] = None if span is None else _padded_span(*span)
+        self._rec.send_blueprint(self._layout(ranges), make_active=True, make_default=True)
+        self._early_layout = (self._layout_runs(), ranges)
+
+    def _layout_runs(self) -> list[tuple[str, tuple[str, ...]]]:
+        """What the layout is made of besides the velocity ranges: roots and thrusters."""
+        return [(p.root, tuple(p.thrusters)) for p in self._all_plans()]
+
+    def _early_layout_holds(self) -> bool:
+        """The layout sent by :meth:`_near_end` is still right: the same runs, and every
+        run's final velocity span inside its ranges there."""
+        if self._early_layout is None:
+            return False
+        runs, ranges = self._early_layout
+        if runs != self._layout_runs():
+            return False
+        for r in self.runs:
+            span, sent = r.velocity_span(), ranges.get(r.root)
+            if span is None or sent is None:
+                if (span is None) != (sent is None):
+                    return False
+                continue
+            lo, hi = span
+            with np.errstate(invalid="ignore"):
+                inside = (np.isnan(lo) | (sent[:, 0] <= lo)) & (np.isnan(hi) | (hi <= sent[:, 1]))
+            if not inside.all():
+                return False
+        return True
 
     def _log_run_statics(self, run: RunRecorder, model: mujoco.MjModel, body: str,
                          reference_path: np.ndarray | None) -> None:
@@ -1095,11 +1160,12 @@ class Recording:
         See :mod:`auv_mj.blueprint`; the velocity panels are ranged to the true velocity
         of the runs finished so far.
         """
-        plans = self._all_plans()
-        spans = {r.root: r.velocity_range for r in self.runs}
-        for p in plans:
-            if spans.get(p.root) is not None:
-                p.velocity_range = spans[p.root]
+        return self._layout({r.root: r.velocity_range for r in self.runs})
+
+    def _layout(self, ranges: dict[str, np.ndarray | None]) -> rrb.Blueprint:
+        """The layout of every run, with these velocity ranges (by root; None: auto)."""
+        plans = [p if ranges.get(p.root) is None else replace(p, velocity_range=ranges[p.root])
+                 for p in self._all_plans()]
         if not plans:
             plans = [RunPlan(root="run", index=0, u_min=-np.ones(6), u_max=np.ones(6))]
         return build_blueprint(plans)
@@ -1109,7 +1175,8 @@ class Recording:
 
         Idempotent. Runs not finished are finished with status ``"aborted"`` and
         ``reason``. The layout sent at the start is sent again, now with the velocity
-        panels ranged to the data and any run added without a plan. The stream is
+        panels ranged to the data and any run added without a plan, unless the layout sent
+        a little before the end (:meth:`_near_end`) still holds. The stream is
         disconnected even if any of this raises. With ``background``, this waits for every
         call handed over (through Ctrl-C too: then :attr:`interrupted` is set, and the file
         is complete) and raises the first failure among them.
@@ -1142,4 +1209,5 @@ class Recording:
                 except Exception:  # noqa: BLE001 -- keep closing the file
                     pass
         self._log_legend(legend_markdown(self._all_plans()))
-        self._rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
+        if not self._early_layout_holds():
+            self._rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)

@@ -16,8 +16,8 @@ Per physics step ``k`` (period ``dt``, ``t = k dt``):
 A diverged run stops with ``status="diverged"``, the time and the reason; the rows up to
 that step are kept and recorded. Recording is columnar: the loop hands blocks of rows to
 :class:`auv_mj.recording.RunRecorder` every :attr:`~auv_mj.recording.RunRecorder.block`
-steps (1000 recorded rows) and once a tenth of a block before the end
-(:func:`early_block_end`), never one log call per step.
+steps (1000 recorded rows) and a third and a tenth of a block before the end
+(:func:`early_block_ends`), never one log call per step.
 """
 
 from __future__ import annotations
@@ -92,7 +92,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
         for r in recs:
             r.add_thrusters(plant.thrusters)
     block = min((r.block for r in recs), default=1000)
-    early = early_block_end(n_steps, block)
+    early = early_block_ends(n_steps, block)
 
     Q, NU, QM, TAU, UA = arrays.q, arrays.nu, arrays.q_meas, arrays.tau_cmd, arrays.u_applied
     CUR, water_velocity = arrays.current, plant.water_velocity
@@ -142,7 +142,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
             TC[k] = thrust_cmd
             TA[k] = applied
             arrays.n = k + 1
-            if arrays.n % block == 0 or arrays.n == early:
+            if arrays.n % block == 0 or arrays.n in early:
                 _block_done(recs, progress, arrays.n)
             plant.begin_step()
             # MuJoCo resets an unstable state (and zeroes a command it refuses) with only
@@ -166,17 +166,19 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
                      status=status, reason=reason, wall_time_s=wall)
 
 
-def early_block_end(n_steps: int, block: int) -> int:
-    """The one block end that is not a multiple of ``block``: a tenth of a block before the
-    last step (or -1 when the run is that short, or ends on a multiple).
+def early_block_ends(n_steps: int, block: int) -> tuple[int, ...]:
+    """The block ends that are not multiples of ``block``: a third and a tenth of a block
+    before the last step, where they fall inside the last block (increasing).
 
     Rows are handed to the recordings every ``block`` steps; what is handed over after the
-    last step is sent while the user waits. Ending a block here makes that a tenth of a
-    block, instead of up to a whole one (with background sends, the rest is sent while the
-    last steps run).
+    last step is sent while the user waits. With these two ends, that is a tenth of a block
+    instead of up to a whole one; and the recording's final layout, which it sends at the
+    first of them (:meth:`auv_mj.recording.Recording._near_end`), is built while the last
+    third of a block still steps (with background sends).
     """
-    end = n_steps - max(1, block // 10)
-    return end if end > (n_steps - 1) // block * block and end > 0 else -1
+    last_multiple = (n_steps - 1) // block * block
+    ends = {n_steps - max(1, block // d) for d in (3, 10)}
+    return tuple(sorted(e for e in ends if e > last_multiple and e > 0))
 
 
 def _block_done(recs: Sequence[Recording], progress: ProgressFn | None, n: int) -> None:
@@ -218,7 +220,7 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     warnings, measurement, truth of state k + 1 and its divergence test, ``mj_factorM``).
     A built-in controller is stepped inside the kernel too: one call per block of rows
     (:func:`auv_mj._kernels.loop_block`, blocks end where the recorders flush:
-    ``blocks`` is the block length and :func:`early_block_end`). Returns
+    ``blocks`` is the block length and :func:`early_block_ends`). Returns
     ``(status, reason)``.
     """
     block, early = blocks
@@ -246,8 +248,7 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
             k = 0
             while k < n_steps and not flags:
                 k1 = min(n_steps, (k // block + 1) * block)
-                if k < early < k1:
-                    k1 = early
+                k1 = next((e for e in early if k < e < k1), k1)
                 k, flags, bad = _kernels.loop_block(cid, cx, cix, q_d, dq_d, mj, mix, pv, table,
                                                     k, k1, noise, warnings, tel_src, tel_idx,
                                                     flags)
@@ -255,7 +256,7 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                 if bad:
                     bad_command = f"non-finite command at t = {k * dt:.4f} s"
                     break
-                if k % block == 0 or k == early:
+                if k % block == 0 or k in early:
                     _block_done(recs, progress, k)
         else:
             _python_steps(ctrl, fast_step, reference, lk, table, arrays, n_steps, every, dt,
@@ -315,7 +316,7 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
                 for dst, src in copies:
                     dst[k] = src
             arrays.n = k + 1
-            if arrays.n % block == 0 or arrays.n == early:
+            if arrays.n % block == 0 or arrays.n in early:
                 _block_done(recs, progress, arrays.n)
 
 

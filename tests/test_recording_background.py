@@ -163,18 +163,19 @@ def test_worker_thread_runs_in_order_skips_after_a_failure_and_raises_once():
     w.raise_error()  # already raised
 
 
-def test_the_last_block_handed_over_is_a_tenth_of_a_block():
-    from auv_mj.simulation import early_block_end
+def test_the_last_block_ends_a_third_and_a_tenth_of_a_block_before_the_end():
+    from auv_mj.simulation import early_block_ends
 
-    assert early_block_end(20_000, 10_000) == 19_000   # [10 000, 19 000) then [19 000, 20 000)
-    assert early_block_end(60_000, 10_000) == 59_000
-    assert early_block_end(500, 1000) == 400            # a run shorter than a block
-    assert early_block_end(10_999, 10_000) == -1        # the last block is short already
-    assert early_block_end(20_001, 10_000) == -1
-    assert early_block_end(5, 1) == -1
+    assert early_block_ends(20_000, 10_000) == (16_667, 19_000)
+    assert early_block_ends(60_000, 10_000) == (56_667, 59_000)
+    assert early_block_ends(500, 1000) == (167, 400)      # a run shorter than a block
+    assert early_block_ends(13_000, 10_000) == (12_000,)  # a third would be in the block before
+    assert early_block_ends(10_999, 10_000) == ()         # the last block is short already
+    assert early_block_ends(20_001, 10_000) == ()
+    assert early_block_ends(5, 1) == ()
 
 
-def test_a_loop_hands_over_at_every_block_and_a_tenth_of_a_block_before_the_end(tmp_path):
+def test_a_loop_hands_over_at_every_block_and_twice_before_the_end(tmp_path):
     from auv_mj.scenario import load_scenario
     from auv_mj.simulation import prepare, simulate
 
@@ -192,5 +193,66 @@ def test_a_loop_hands_over_at_every_block_and_a_tenth_of_a_block_before_the_end(
                        background=True) as rec:
             res = simulate(sc, run, [rec], progress=seen.append)
         assert res.status == "ok"
-        assert seen == [1000, 2000, 2400, 2500], seen   # 1000-row blocks at the full rate
+        assert seen == [1000, 2000, 2167, 2400, 2500], seen  # 1000-row blocks, full rate
         assert rec.runs[0].sent == 2500
+
+
+def _velocity_ranges(path, which: int = -1) -> np.ndarray:
+    from blueprint_reader import read_views
+    from test_recording import NU_NAMES
+
+    views = read_views(path, which)
+    out = []
+    for i, nu in enumerate(NU_NAMES):
+        unit = "m/s" if i < 3 else "rad/s"
+        out.append(views[f"{nu} vs {nu}_hat [{unit}]"].y_range)
+    return np.asarray(out, dtype=np.float64)
+
+
+@pytest.mark.parametrize("background", [False, True])
+def test_the_final_layout_goes_out_before_the_end_and_stays_when_the_last_rows_fit(
+    tmp_path, model, background,
+):
+    arrays = synthetic_arrays(23_456)
+    arrays.nu[:] = 0.5 * np.tanh(np.arange(23_456)[:, None] * 1e-3)  # settled before 20 s
+    path = tmp_path / "early.rrd"
+    _record(path, model, arrays, background=background)
+    c = Contents(path)
+    assert len(c.blueprints) == 2, "the first layout and the one sent a little early"
+    # ranged to the rows sent before the last, short, block (20 000 of them), padded
+    np.testing.assert_allclose(_velocity_ranges(path), _span(arrays.nu[:20_000]), rtol=1e-6)
+    lo, hi = _velocity_ranges(path).T
+    assert np.all(lo < arrays.nu.min(axis=0)) and np.all(hi > arrays.nu.max(axis=0))
+
+
+@pytest.mark.parametrize("background", [False, True])
+def test_the_final_layout_is_sent_again_when_the_last_rows_leave_its_ranges(
+    tmp_path, model, background,
+):
+    arrays = synthetic_arrays(23_456)
+    arrays.nu[:] = 0.5 * np.tanh(np.arange(23_456)[:, None] * 1e-3)
+    arrays.nu[22_000, 3] = 3.0  # a spike in the last rows
+    path = tmp_path / "again.rrd"
+    _record(path, model, arrays, background=background)
+    assert len(Contents(path).blueprints) == 3
+    np.testing.assert_allclose(_velocity_ranges(path), _span(arrays.nu), rtol=1e-6)
+    np.testing.assert_allclose(_velocity_ranges(path, 1), _span(arrays.nu[:20_000]), rtol=1e-6)
+
+
+def test_a_comparison_sends_the_early_layout_only_during_its_last_run(tmp_path, model):
+    plans = [envelope_plan("a", 0), envelope_plan("b", 1)]
+    path = tmp_path / "compare.rrd"
+    runs = {}
+    with Recording(path, "cmp", rrd_rate=100.0, plans=plans, background=True) as rec:
+        for root, seed in (("a", 1), ("b", 2)):
+            arrays = synthetic_arrays(23_456, seed=seed)
+            arrays.nu[:] = (seed * 0.3) * np.tanh(np.arange(23_456)[:, None] * 1e-3)
+            run = rec.add_run(root, arrays, model=model, u_min=U_MIN, u_max=U_MAX)
+            for k in range(run.block, arrays.n, run.block):
+                run.flush(k)
+            run.finish("ok")
+            runs[root] = arrays
+    assert len(Contents(path).blueprints) == 2
+    both = np.concatenate([runs["a"].nu, runs["b"].nu[:20_000]])
+    lo, hi = _velocity_ranges(path).T
+    assert np.all(lo < both.min(axis=0)) and np.all(hi > both.max(axis=0))
