@@ -507,7 +507,7 @@ class RunRecorder:
         self._path_finite = True
         # called (on the worker) once, after the first flush that leaves less than a block
         # of the run: the recording may send its final layout then (Recording._near_end)
-        self._near_end: Any = None
+        self._on_near_end: Any = None
         self.plan: RunPlan | None = None  # set by Recording.add_run
 
     @property
@@ -608,9 +608,9 @@ class RunRecorder:
             end = min(self.sent + self.block, n)
             self._send(self.sent, end)
             self.sent = end
-        near_end, left = self._near_end, len(self.arrays.t) - self.sent
+        near_end, left = self._on_near_end, len(self.arrays.t) - self.sent
         if near_end is not None and 0 < left < self.block:
-            self._near_end = None
+            self._on_near_end = None
             near_end(self)
 
     def velocity_span(self) -> tuple[np.ndarray, np.ndarray] | None:
@@ -1074,7 +1074,7 @@ class Recording:
                           thrust_origin=origin, stride=record_stride(self.rrd_rate, dt),
                           normalised=plan.normalised, sender=self._sender)
         run.plan = plan
-        run._near_end = self._near_end
+        run._on_near_end = self._near_end
         run._call(self._log_run_statics, run, model, body, reference_path)
         self.runs.append(run)
         return run
