@@ -984,6 +984,9 @@ class Recording:
         self._sender = WorkerThread("auv-mj-rrd") if background else None
         #: True when Ctrl-C came while :meth:`close` waited for the background sends.
         self.interrupted = False
+        # the runs whose static content is logged, in order: on the worker, what the calls
+        # handed over so far have added (runs added meanwhile are not in it yet)
+        self._logged_runs: list[RunRecorder] = []
         # the final layout sent before the end (_near_end): the runs' roots and thrusters it
         # was made for, and each run's velocity ranges in it
         self._early_layout: tuple[list[tuple[str, tuple[str, ...]]],
@@ -1034,10 +1037,12 @@ class Recording:
         self._rec.log("/legend", rr.TextDocument(markdown, media_type=rr.MediaType.MARKDOWN),
                       static=True)
 
-    def _all_plans(self) -> list[RunPlan]:
-        """The planned runs, then the runs added without a plan, in order."""
+    def _all_plans(self, runs: Sequence[RunRecorder] | None = None) -> list[RunPlan]:
+        """The planned runs, then the runs added without a plan (of ``runs``, default all
+        added so far), in order."""
         planned = {p.root for p in self.plans}
-        extra = [r.plan for r in self.runs if r.root not in planned]
+        extra = [r.plan for r in (self.runs if runs is None else runs)
+                 if r.root not in planned]
         return self.plans + extra
 
     def add_run(
@@ -1088,18 +1093,22 @@ class Recording:
         end). :meth:`close` sends it again only if the last rows leave those ranges or the
         runs changed; so after the last step there is no layout to build, in the usual case.
         """
-        if len(self.runs) < len(self.plans) or any(
-                not r.finished for r in self.runs if r is not run):
+        # the runs as the calls so far made them, not as the caller's thread has them by now:
+        # the file does not depend on how far ahead that thread is
+        runs = list(self._logged_runs)
+        if len(runs) < len(self.plans) or any(not r.finished for r in runs if r is not run):
             return
-        ranges = {r.root: r.velocity_range for r in self.runs if r is not run}
+        ranges = {r.root: r.velocity_range for r in runs if r is not run}
         span = run.velocity_span()
         ranges[run.root] = None if span is None else _padded_span(*span)
-        self._rec.send_blueprint(self._layout(ranges), make_active=True, make_default=True)
-        self._early_layout = (self._layout_runs(), ranges)
+        self._rec.send_blueprint(self._layout(ranges, runs), make_active=True,
+                                 make_default=True)
+        self._early_layout = (self._layout_runs(runs), ranges)
 
-    def _layout_runs(self) -> list[tuple[str, tuple[str, ...]]]:
+    def _layout_runs(self, runs: Sequence[RunRecorder] | None = None,
+                     ) -> list[tuple[str, tuple[str, ...]]]:
         """What the layout is made of besides the velocity ranges: roots and thrusters."""
-        return [(p.root, tuple(p.thrusters)) for p in self._all_plans()]
+        return [(p.root, tuple(p.thrusters)) for p in self._all_plans(runs)]
 
     def _early_layout_holds(self) -> bool:
         """The layout sent by :meth:`_near_end` is still right: the same runs, and every
@@ -1124,6 +1133,7 @@ class Recording:
 
     def _log_run_statics(self, run: RunRecorder, model: mujoco.MjModel, body: str,
                          reference_path: np.ndarray | None) -> None:
+        self._logged_runs.append(run)
         run._log_styles()
         run._send_planned_envelope()
         run._log_world_statics(model, body)
@@ -1162,10 +1172,12 @@ class Recording:
         """
         return self._layout({r.root: r.velocity_range for r in self.runs})
 
-    def _layout(self, ranges: dict[str, np.ndarray | None]) -> rrb.Blueprint:
-        """The layout of every run, with these velocity ranges (by root; None: auto)."""
+    def _layout(self, ranges: dict[str, np.ndarray | None],
+                runs: Sequence[RunRecorder] | None = None) -> rrb.Blueprint:
+        """The layout of the runs (default every run added), with these velocity ranges (by
+        root; None: auto)."""
         plans = [p if ranges.get(p.root) is None else replace(p, velocity_range=ranges[p.root])
-                 for p in self._all_plans()]
+                 for p in self._all_plans(runs)]
         if not plans:
             plans = [RunPlan(root="run", index=0, u_min=-np.ones(6), u_max=np.ones(6))]
         return build_blueprint(plans)

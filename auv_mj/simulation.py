@@ -209,7 +209,7 @@ class _interruption:
 
 def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                   telemetry: list[np.ndarray], q_meas: np.ndarray, reference, recs,
-                  blocks: tuple[int, int],
+                  blocks: tuple[int, tuple[int, ...]],
                   progress: ProgressFn | None) -> tuple[str, str]:
     """The loop of :func:`simulate` with its per-step parts compiled
     (:mod:`auv_mj._kernels`): same order, same rows, same divergence reasons.
@@ -220,7 +220,7 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     warnings, measurement, truth of state k + 1 and its divergence test, ``mj_factorM``).
     A built-in controller is stepped inside the kernel too: one call per block of rows
     (:func:`auv_mj._kernels.loop_block`, blocks end where the recorders flush:
-    ``blocks`` is the block length and :func:`early_block_ends`). Returns
+    ``blocks`` is (the block length, :func:`early_block_ends`)). Returns
     ``(status, reason)``.
     """
     block, early = blocks
@@ -283,7 +283,7 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
 
 def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray,
                   arrays: RunArrays, n_steps: int, every: int, dt: float, flags: int, recs,
-                  blocks: tuple[int, int], progress: ProgressFn | None) -> None:
+                  blocks: tuple[int, tuple[int, ...]], progress: ProgressFn | None) -> None:
     """The steps of :func:`_run_compiled` with the controller called from Python (a
     third-party controller, or telemetry the kernels cannot gather); leaves the flags of
     the last state and the reason of a non-finite command in ``lk.flags``,

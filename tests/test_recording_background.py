@@ -256,3 +256,25 @@ def test_a_comparison_sends_the_early_layout_only_during_its_last_run(tmp_path, 
     both = np.concatenate([runs["a"].nu, runs["b"].nu[:20_000]])
     lo, hi = _velocity_ranges(path).T
     assert np.all(lo < both.min(axis=0)) and np.all(hi > both.max(axis=0))
+
+
+@pytest.mark.parametrize("background", [False, True])
+def test_runs_added_without_plans_get_the_same_layouts_whatever_the_timing(
+    tmp_path, model, background,
+):
+    path = tmp_path / "unplanned.rrd"
+    with Recording(path, "unplanned", rrd_rate=100.0, background=background) as rec:
+        for root, seed in (("a", 1), ("b", 2)):
+            arrays = synthetic_arrays(23_456, seed=seed)
+            run = rec.add_run(root, arrays, model=model, u_min=U_MIN, u_max=U_MAX)
+            for k in range(run.block, arrays.n, run.block):
+                run.flush(k)
+            run.finish("ok")
+    # no first layout (no plans); one sent near the end of each run as the calls made them
+    # (a's alone, then a's and b's), the last holding: the same with and without a thread
+    c = Contents(path)
+    assert len(c.blueprints) == 2
+    from blueprint_reader import read_views
+
+    assert {"/a/velocity/u/true_estimated", "/b/velocity/u/true_estimated"} <= set(
+        read_views(path)["u vs u_hat [m/s]"].contents)
