@@ -443,14 +443,6 @@ def _padded_span(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.column_stack([lo - pad, hi + pad])
 
 
-def _span(values: np.ndarray) -> np.ndarray | None:
-    """(k, 2) [min, max] of each column's finite values, widened by a margin; or None.
-
-    The reference of the span :class:`RunRecorder` gathers block by block.
-    """
-    mm = _finite_min_max(values)
-    return None if mm is None else _padded_span(*mm)
-
 
 class RunRecorder:
     """Sends one run's :class:`RunArrays` to a recording under ``<root>``, block by block.
@@ -917,8 +909,8 @@ class RunRecorder:
             self.finished = True
             self.status = status
             a, n = self.arrays, min(self.sent, len(self.arrays.t))
-            # = _span(a.nu[:n]): rows [0, n) are the blocks sent
-            mm = self._nu_min_max if n == self.sent else _finite_min_max(a.nu[:n])
+            # rows [0, n) are the blocks sent (n = sent): their span, gathered block by block
+            mm = self._nu_min_max
             self.velocity_range = None if mm is None else _padded_span(*mm)
             t_end = float(a.t[n - 1]) if n > 0 and np.isfinite(a.t[n - 1]) else 0.0
             if n > 1:
@@ -928,7 +920,7 @@ class RunRecorder:
             w = f"/world/{self.root}/path"
             if n > 1:
                 self._rec.log(f"{w}/travelled", rr.LineStrips3D(
-                    [_path_strip(a.q[:n, :3], all_finite=self._path_finite and n == self.sent)],
+                    [_path_strip(a.q[:n, :3], all_finite=self._path_finite)],
                     colors=[self.color], radii=0.015), static=True)
                 if not self.has_reference_path:
                     self._log_reference_path(a.q_ref[:n, :3])

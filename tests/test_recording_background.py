@@ -22,8 +22,18 @@ from test_recording import (
 )
 
 from auv_mj import recording
-from auv_mj.recording import Recording, _path_strip, _span, make_recording_id
+from auv_mj.blueprint import VELOCITY_RANGE_MARGIN
+from auv_mj.recording import Recording, _path_strip, make_recording_id
 from auv_mj.worker_thread import WorkerThread
+
+
+def _span(values: np.ndarray) -> np.ndarray:
+    """Reference: each column's finite min and max over the whole run, widened by the
+    margin (10 % of the span, at least 1e-3), as the velocity panels are ranged."""
+    v = np.where(np.isfinite(values), values, np.nan)
+    lo, hi = np.nanmin(v, axis=0), np.nanmax(v, axis=0)
+    pad = np.maximum(VELOCITY_RANGE_MARGIN * (hi - lo), 1e-3)
+    return np.column_stack([lo - pad, hi + pad])
 
 
 @pytest.fixture(scope="module")
