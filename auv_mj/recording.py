@@ -443,7 +443,6 @@ def _padded_span(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.column_stack([lo - pad, hi + pad])
 
 
-
 class RunRecorder:
     """Sends one run's :class:`RunArrays` to a recording under ``<root>``, block by block.
 
