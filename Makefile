@@ -26,7 +26,7 @@ figures: setup
 	cp runs/paper_nominal/figures/normalised_error.png docs/figures/paper_nominal_normalised_error.png
 
 league: setup
-	$(BIN)/auv-mj league scenarios/league --seeds 0:5 --out runs/league
+	$(BIN)/auv-mj league scenarios/league --tune-trials 30 --tune-seeds 1000 --seeds 0:20 --out runs/league
 
 lint: setup
 	$(BIN)/ruff check .

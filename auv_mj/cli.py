@@ -294,6 +294,8 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
                                 thrusters=run.plant.thrusters)
             entry["limits"] = {"u_min": [float(v) for v in run.plant.u_min],
                                "u_max": [float(v) for v in run.plant.u_max]}
+            if scenario.randomize is not None:  # without the section the entry is unchanged
+                entry["randomized"] = scenario.randomized
             entries.append(entry)
             any_diverged |= result.status != "ok"
             n = result.arrays.n

@@ -1,47 +1,59 @@
-"""The league: every controller on every task of a directory of scenarios, over seeds.
+"""The league: every controller on every task of a directory, tuned alike, judged alike.
 
-``auv-mj league scenarios/league --seeds 0:5`` runs each ``*.yaml`` task file of the
-directory (sorted by file name) with every controller entry it lists, over the seeds,
-through the sweep machinery (:func:`auv_mj.sweep.run_sweep`: same seeds, same noise
-realisations for every controller), and writes:
+``auv-mj league scenarios/league --tune-trials 30 --tune-seeds 1000 --seeds 0:20``
+runs one protocol for every entrant (a controller entry of a task file) of every task
+(``*.yaml``, sorted by file name):
 
-* ``league.md``: one table per task (per controller, over the seeds: mean ± std of the
-  final error e_f and the IAE of positions and angles, control energy, saturation fraction;
-  share of runs inside every envelope; status), each failure with its reason and the run's
-  notes, then the overall ranking;
-* ``league.csv``: one row per (task, controller) with every figure at full precision;
-* ``league.json``: every run's summary entry and the tables;
-* ``league.png``: final errors per task and controller (unless ``--no-figure``).
+1. **Tuning.** Each entrant whose entry declares a search space (``tune: {space: [...]}``,
+   the ``auv-mj tune --space`` syntax) is tuned by :func:`auv_mj.tune.tune` with the same
+   budget: ``--tune-trials`` trials, each run at every ``--tune-seeds`` seed over the
+   task's full horizon, scored by the league's own criterion (:mod:`auv_mj.criteria`).
+   Each entrant's sampler has its own seed, derived from ``--seed`` (the league's) and the
+   task and label, so no two entrants start from the same random trials. An entry without
+   ``tune:`` is evaluated as written (an extra, labelled entrant such as the paper's
+   printed gains). The tuned values are kept under ``<out>/tuning/`` and reused by a rerun
+   into the same directory (same task, space, budget, seeds and criterion).
+2. **Evaluation.** Every entrant, with its tuned values, runs at every ``--seeds`` seed,
+   which must be disjoint from the tuning seeds. A task's ``randomize:`` section draws a
+   new instance per seed (start pose, disturbance phases, plant mismatch, current
+   direction), the same instance for every entrant: the runs are paired by seed. A task
+   without any random element runs once (unless ``--all-seeds``). Every run is stored as
+   it finishes under ``<out>/runs/``; ``--resume`` reuses them.
+3. **Verdict.** Per task, over the seeds: e_f pos/ang, IAE pos/ang, control energy, thrust
+   total variation per thruster, saturation share, the criterion, each with a 95 %
+   Student-t interval, and the envelope-kept and failure shares with Wilson intervals.
+   Entrants are compared pairwise by a paired t-test of the per-seed log10 criterion
+   (a ratio; a failed run costs :data:`auv_mj.criteria.FAILURE_COST`), Holm-corrected over
+   the task's pairs at ``--alpha``; each entrant's rank group runs from 1 + (entrants
+   significantly better) to n - (entrants significantly worse), so entrants the data
+   cannot separate share places (``"2-4"``). The overall ranking does the same over every
+   (task, seed) pair. A Pareto table and figure (accuracy vs effort) and the tuning
+   curves (best criterion vs trial) complete it.
 
-The three text outputs are rewritten after every task (the tasks done so far), so an
-interrupted league keeps what it finished; the figure is drawn at the end.
+Outputs (``--out``): ``league.md``, ``league.csv`` (one row per task and entrant),
+``league.json`` (``protocol``, ``tuning``, ``comparisons``, every task's runs and table,
+``ranking``), and the figures ``league.png``, ``league_pareto.png`` and
+``league_tuning.png`` (unless ``--no-figure``). The text outputs are rewritten after every
+task, so an interrupted league keeps what it finished.
 
 Per run, ``e_f pos`` is the largest e_f of x, y, z (m) and ``e_f ang`` that of phi, theta,
 psi (rad); ``IAE pos``/``IAE ang`` sum the three IAEs (m s, rad s). A DOF the vehicle's
-thrusters cannot produce (its ``saturation_fraction`` is ``None``: the standard BlueROV2's
-pitch) is left out of these figures: no controller commands it, so ranking it would rank
-the hull's passive swing. Statistics are over the
-runs that finished ``ok`` (a diverged run's errors over its shortened life would flatter
-it); the status column counts the others. A task whose run cannot depend on the seed (no
-random element: see :func:`seed_dependent`) runs once, with ``n = 1`` in its table, unless
-``--all-seeds``.
-
-Ranking (per task, then overall): a controller's task rank is the mean of its ranks by
-mean ``e_f pos`` and by mean ``e_f ang`` among the controllers of the task (1 = best); a
-controller with any run not ``ok`` on the task takes the last rank there. The overall
-table orders controllers by the mean of their task ranks (ties: lower mean energy first)
-and counts the tasks on which every run was ``ok`` and inside every envelope.
+thrusters cannot produce (the standard BlueROV2's pitch) is left out of these figures and
+of the criterion: no controller commands it.
 """
 
 from __future__ import annotations
 
 import csv
 import datetime as _dt
+import hashlib
 import io
 import json
 import math
 import os
 import tempfile
+import time
+import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,17 +61,22 @@ from typing import Any
 
 import numpy as np
 
-from auv_mj import sweep
+from auv_mj import statistics, sweep
 from auv_mj.backends import make_backend
+from auv_mj.criteria import (
+    DEFAULT_EFFORT_WEIGHT,
+    DEFAULT_PRIMARY,
+    FAILURE_COST,
+    PRIMARY_CRITERIA,
+    Criterion,
+    actuated_dofs,
+)
 from auv_mj.metrics import to_jsonable
 from auv_mj.report import new_file_mode
-from auv_mj.results import ACTUATOR_NAMES, DOF_NAMES
 from auv_mj.scenario import Scenario, ScenarioError, load_scenario
-from controllers.base import ControllerParameterError, make_controller
+from controllers.base import ControllerParameterError, controller_information, make_controller
 
 POSITIONS, ANGLES = ("x", "y", "z"), ("phi", "theta", "psi")
-#: The saturation_fraction key of each DOF (auv_mj.metrics' actuator names).
-_ACTUATOR_OF = dict(zip(DOF_NAMES, ACTUATOR_NAMES, strict=True))
 #: Per-run scalars of the tables: key -> (column header, unit).
 COLUMNS: dict[str, tuple[str, str]] = {
     "e_f_pos": ("e_f pos", "m"),
@@ -67,8 +84,24 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "iae_pos": ("IAE pos", "m s"),
     "iae_ang": ("IAE ang", "rad s"),
     "energy": ("energy ∫‖u‖²dt", "N² s"),
+    "thrust_tv": ("thrust TV", "N/s per thruster"),
     "saturation": ("saturated", "% of steps"),
+    "accuracy": ("accuracy A", "e_f / eta_inf"),
+    "effort": ("effort E", "ranges/s"),
+    "criterion": ("criterion", "-"),
 }
+#: The columns of league.md's task tables (the others are in league.csv and league.json).
+MD_COLUMNS = ("criterion", "e_f_pos", "e_f_ang", "iae_pos", "iae_ang", "energy", "thrust_tv",
+              "saturation")
+#: Significance level of the pairwise comparisons.
+DEFAULT_ALPHA = 0.05
+#: Level of every interval.
+CONFIDENCE = 0.95
+#: Trials a tuning asks at a time: a protocol constant, not the worker count, so that a
+#: league's result does not depend on the machine it ran on.
+TUNE_BATCH = 2
+#: Version of the tuning cache's records; bump it when a change makes old ones wrong.
+TUNING_FORMAT = 1
 #: Scenario sections whose content is known not to draw random numbers (except sensor
 #: noise, checked separately); anything else makes a task seed-dependent.
 _DETERMINISTIC_SECTIONS = frozenset({
@@ -79,9 +112,66 @@ _DETERMINISTIC_DISTURBANCES = frozenset({"kinematic", "dynamic"})
 _DETERMINISTIC_CURRENT_PARTS = frozenset({"constant", "profile"})
 
 
+@dataclass(frozen=True)
+class Protocol:
+    """What every entrant of the league gets: budget, seeds, criterion, test."""
+
+    evaluation_seeds: tuple[int, ...]
+    tuning_seeds: tuple[int, ...] = (1000,)
+    trials: int = 0
+    primary: str = DEFAULT_PRIMARY
+    effort_weight: float = DEFAULT_EFFORT_WEIGHT
+    alpha: float = DEFAULT_ALPHA
+    league_seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.primary not in PRIMARY_CRITERIA:
+            raise ValueError(f"expected one of {', '.join(PRIMARY_CRITERIA)}, got {self.primary!r}")
+        if not (0 < self.alpha < 1):
+            raise ValueError(f"expected 0 < alpha < 1, got {self.alpha}")
+        if self.trials < 0:
+            raise ValueError(f"expected a trial count >= 0, got {self.trials}")
+        if not (math.isfinite(self.effort_weight) and self.effort_weight >= 0):
+            raise ValueError(f"expected an effort weight >= 0, got {self.effort_weight}")
+
+    def criterion(self, scenario: Scenario) -> Criterion:
+        """The task's criterion (its envelope's final widths ``beta eta_inf``... see
+        :mod:`auv_mj.criteria`)."""
+        return Criterion(eta_inf=tuple(float(v) for v in scenario.performance.eta_inf),
+                         primary=self.primary, effort_weight=self.effort_weight)
+
+    def sampler_seed(self, task: str, label: str) -> int:
+        """The TPE sampler seed of one entrant on one task: from the league seed, the task
+        and the label (so two entrants never share their random start-up trials)."""
+        ss = np.random.SeedSequence(self.league_seed, spawn_key=(
+            zlib.crc32(task.encode()), zlib.crc32(label.encode())))
+        return int(ss.generate_state(1)[0])
+
+    def test_name(self) -> str:
+        return (f"paired t-test of log10 {self.primary} over the evaluation seeds, "
+                f"Holm-corrected over each task's pairs")
+
+
+@dataclass
+class Entrant:
+    """One controller entry of a task: its index, what it is told, how it is tuned."""
+
+    index: int
+    label: str
+    name: str
+    information: str
+    space: list[str] | None
+    tuning: dict[str, Any] | None = None
+    overrides: list[str] = field(default_factory=list)
+
+    @property
+    def tuned(self) -> bool:
+        return self.tuning is not None and self.tuning["trials"] > 0
+
+
 @dataclass
 class TaskResult:
-    """One task: its file, the seeds it ran and every run's summary entry."""
+    """One task: its file, the seeds it ran, its entrants and every run's summary entry."""
 
     path: Path
     name: str
@@ -92,6 +182,13 @@ class TaskResult:
     controller_names: list[str]
     runs: list[dict[str, Any]] = field(default_factory=list)
     table: list[dict[str, Any]] = field(default_factory=list)
+    entrants: list[Entrant] = field(default_factory=list)
+    horizon_s: float = 0.0
+    randomize: dict[str, Any] | None = None
+    criterion: Criterion | None = None
+    comparisons: list[dict[str, Any]] = field(default_factory=list)
+    pareto: list[str] = field(default_factory=list)
+    timing: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -102,6 +199,8 @@ class LeagueResult:
     seeds: list[int]
     tasks: list[TaskResult]
     ranking: list[dict[str, Any]] = field(default_factory=list)
+    protocol: Protocol | None = None
+    comparisons: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def any_diverged(self) -> bool:
@@ -128,9 +227,9 @@ def discover_tasks(directory: str | Path) -> list[Path]:
 def seed_dependent(scenario: Scenario) -> bool:
     """Whether a run of ``scenario`` can depend on ``simulation.seed``.
 
-    The random elements of a run are the sensor noise, a Gauss-Markov current and waves'
-    phases: a scenario without them (a constant current included) gives the same run for
-    every seed. To stay safe as the scenario schema
+    The random elements of a run are the sensor noise, a Gauss-Markov current, waves'
+    phases and the draws of ``randomize:``: a scenario without them (a constant current
+    included) gives the same run for every seed. To stay safe as the scenario schema
     grows, any section (or disturbance kind) not known to be deterministic counts as
     seed-dependent when it is set.
     """
@@ -163,15 +262,48 @@ def _select(scenario: Scenario, wanted: Sequence[str] | None) -> list[int]:
     return sorted(out)
 
 
+def _entrant(scenario: Scenario, index: int) -> Entrant:
+    entry = scenario.controllers[index]
+    tune_spec = getattr(entry, "tune", None)
+    information = getattr(entry, "information", None) or controller_information(entry.name)
+    return Entrant(index=index, label=str(entry.label), name=entry.name,
+                   information=information,
+                   space=list(tune_spec.space) if tune_spec is not None else None)
+
+
+def _check_space(path: Path, base: Sequence[str], entrant: Entrant, seed: int) -> None:
+    from auv_mj import tune
+
+    try:
+        dims = tune.parse_space(entrant.space or [])
+    except ValueError as exc:
+        raise ScenarioError(path, f"controllers.{entrant.index}.tune.space", str(exc)) from None
+    dims = tune.bind_scales(path, base, entrant.index, dims)
+    try:
+        tune.check_space(path, base, entrant.index, dims, seed)
+    except ScenarioError as exc:
+        raise ScenarioError(path, f"controllers.{entrant.index}.tune.space",
+                            exc.expected) from None
+
+
 def plan_tasks(directory: str | Path, seeds: Sequence[int], base_overrides: Sequence[str] = (),
-               controllers: Sequence[str] | None = None,
-               all_seeds: bool = False) -> list[tuple[TaskResult, list[int]]]:
+               controllers: Sequence[str] | None = None, all_seeds: bool = False,
+               protocol: Protocol | None = None) -> list[tuple[TaskResult, list[int]]]:
     """Load, select and validate every task before anything runs.
 
     Returns ``(TaskResult without runs, controller indices)`` per task. Raises
-    :class:`ScenarioError` on any bad task file, override or controller entry, or when
-    ``controllers`` names a label that no task has (key ``--controllers``).
+    :class:`ScenarioError` on any bad task file, override, controller entry or search
+    space (at the low and high end of every range), when ``controllers`` names a label
+    that no task has (key ``--controllers``), or when tuning and evaluation seeds overlap
+    (key ``--tune-seeds``).
     """
+    protocol = protocol or Protocol(evaluation_seeds=tuple(int(s) for s in seeds))
+    tuning = protocol.trials > 0
+    shared = sorted(set(protocol.tuning_seeds) & {int(s) for s in seeds})
+    if tuning and shared:
+        raise ScenarioError(directory, "--tune-seeds",
+                            "expected tuning seeds disjoint from the evaluation seeds "
+                            f"(--seeds); both have {', '.join(map(str, shared))}")
     loaded = []
     found: set[str] = set()
     for path in discover_tasks(directory):  # cheap checks of every task first
@@ -195,44 +327,140 @@ def plan_tasks(directory: str | Path, seeds: Sequence[int], base_overrides: Sequ
         dependent = seed_dependent(sc)
         task_seeds = list(seeds) if (dependent or all_seeds) else [int(seeds[0])]
         sweep.check_points(path, base_overrides, sweep.expand_points(task_seeds, []), indices)
+        entrants = [_entrant(sc, i) for i in indices]
+        if tuning:
+            for e in entrants:
+                if e.space is not None:
+                    _check_space(path, base_overrides, e, protocol.tuning_seeds[0])
+        randomize = getattr(sc, "randomize", None)
         planned.append((TaskResult(
             path=path, name=str(sc.name), description=sc.description, seeds=task_seeds,
-            seed_dependent=dependent, labels=[sc.controllers[i].label for i in indices],
-            controller_names=[sc.controllers[i].name for i in indices]), indices))
+            seed_dependent=dependent, labels=[e.label for e in entrants],
+            controller_names=[e.name for e in entrants], entrants=entrants,
+            horizon_s=float(sc.simulation.duration),
+            randomize=to_jsonable(randomize) if randomize else None,
+            criterion=protocol.criterion(sc)), indices))
     return planned
 
+
+# ----------------------------------------------------------------------------- tuning
+
+def _tuning_key(task: TaskResult, entrant: Entrant, base: Sequence[str],
+                protocol: Protocol) -> str:
+    content = {"format": TUNING_FORMAT,
+               "scenario": sweep.portable_data(task.path, base), "index": entrant.index,
+               "space": entrant.space, "trials": protocol.trials,
+               "seeds": list(protocol.tuning_seeds), "batch": TUNE_BATCH,
+               "criterion": task.criterion.describe() if task.criterion else None,
+               "sampler_seed": protocol.sampler_seed(task.name, entrant.label)}
+    content["scenario"].pop("description", None)
+    text = json.dumps(content, sort_keys=True, default=str, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:24]
+
+
+def _tuning_path(out: Path, task: TaskResult, entrant: Entrant) -> Path:
+    return out / "tuning" / task.path.stem / f"{entrant.label}.json"
+
+
+def _load_tuning(path: Path, key: str) -> dict[str, Any] | None:
+    try:
+        record = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
+    except (OSError, ValueError):
+        return None
+    if not isinstance(record, dict) or record.get("key") != key:
+        return None
+    return record
+
+
+def tune_entrant(task: TaskResult, entrant: Entrant, protocol: Protocol,
+                 base: Sequence[str], backend: Any, cache: Path | None = None,
+                 on_trial: Callable[[dict[str, Any], float], None] | None = None,
+                 ) -> dict[str, Any]:
+    """Tune one entrant on one task with the protocol's budget (or take the cached result).
+
+    Returns the ``league.json`` ``tuning`` record: ``{task, controller, trials, best_value,
+    best_params, history, sampler_seed, seeds, space, overrides, key, cached}``; with
+    ``cache`` (``<out>``), the record is read from and written to
+    ``<out>/tuning/<task file stem>/<label>.json``.
+    """
+    from auv_mj import tune
+
+    key = _tuning_key(task, entrant, base, protocol)
+    path = _tuning_path(cache, task, entrant) if cache is not None else None
+    if path is not None:
+        record = _load_tuning(path, key)
+        if record is not None:
+            return {**record, "cached": True}
+    dims = tune.bind_scales(task.path, base, entrant.index, tune.parse_space(entrant.space or []))
+    sampler_seed = protocol.sampler_seed(task.name, entrant.label)
+    result = tune.tune(task.path, base, entrant.index, dims, task.criterion,
+                       list(protocol.tuning_seeds), protocol.trials, backend,
+                       sampler_seed=sampler_seed, batch=TUNE_BATCH, on_trial=on_trial)
+    overrides = tune.trial_overrides(entrant.index, dims, result.best)
+    record = to_jsonable({
+        "task": task.name, "file": task.path.name, "controller": entrant.label,
+        "trials": protocol.trials, "best_value": result.best_value,
+        "best_params": result.best, "history": result.history,
+        "values": [t["value"] for t in result.trials],
+        "sampler_seed": sampler_seed, "seeds": list(protocol.tuning_seeds),
+        "space": list(entrant.space or []), "overrides": overrides, "key": key})
+    if path is not None:
+        _write_text(path, json.dumps(record, indent=2, allow_nan=False) + "\n")
+    return {**record, "cached": False}
+
+
+# ----------------------------------------------------------------------------- running
 
 def run_league(directory: str | Path, seeds: Sequence[int], *,
                base_overrides: Sequence[str] = (), controllers: Sequence[str] | None = None,
                jobs: int = 1, all_seeds: bool = False,
                on_result: Callable[[dict[str, Any]], None] | None = None,
                planned: list[tuple[TaskResult, list[int]]] | None = None,
-               on_task: Callable[[LeagueResult], None] | None = None) -> LeagueResult:
-    """Run every task and build the tables.
+               on_task: Callable[[LeagueResult], None] | None = None,
+               protocol: Protocol | None = None, out: Path | None = None,
+               resume: bool = False,
+               on_tuned: Callable[[dict[str, Any]], None] | None = None) -> LeagueResult:
+    """Tune, evaluate and judge every task (see the module docstring).
 
     ``planned`` is the output of :func:`plan_tasks` for the same arguments (it validates
-    everything); when omitted it is computed here. ``on_task(partial league)`` is called
-    after each task with the tasks done so far (the CLI writes the outputs then, so a long
-    league interrupted late keeps its finished tasks).
+    everything); when omitted it is computed here. ``out`` keeps the tuning results and
+    every evaluation run (``resume`` reuses the runs). ``on_task(partial league)`` is
+    called after each task with the tasks done so far.
     """
+    protocol = protocol or Protocol(evaluation_seeds=tuple(int(s) for s in seeds))
     if planned is None:
-        planned = plan_tasks(directory, seeds, base_overrides, controllers, all_seeds)
-    league = LeagueResult(Path(directory), list(seeds), [])
+        planned = plan_tasks(directory, seeds, base_overrides, controllers, all_seeds, protocol)
+    league = LeagueResult(Path(directory), list(seeds), [], protocol=protocol)
+    cache = sweep.RunCache(out / "runs") if out is not None else None
     for task, indices in planned:
         if indices:
-            points = sweep.expand_points(task.seeds, [])
-            run_jobs = sweep.plan_runs(task.path, base_overrides, points, indices)
             backend = make_backend("process", jobs)
             try:
+                started = time.perf_counter()
+                for entrant in task.entrants:
+                    if protocol.trials > 0 and entrant.space is not None:
+                        entrant.tuning = tune_entrant(task, entrant, protocol, base_overrides,
+                                                      backend, out)
+                        entrant.overrides = list(entrant.tuning["overrides"])
+                        if on_tuned is not None:
+                            on_tuned(entrant.tuning)
+                tuned_at = time.perf_counter()
+                points = sweep.expand_points(task.seeds, [])
+                run_jobs = []
+                for entrant in task.entrants:
+                    run_jobs += sweep.plan_runs(task.path, [*base_overrides, *entrant.overrides],
+                                                points, [entrant.index])
                 result = sweep.run_sweep(
-                    run_jobs, backend,
+                    run_jobs, backend, cache=cache, resume=resume,
                     on_result=None if on_result is None else (lambda e, _cached: on_result(e)))
+                task.timing = {"tuning_s": tuned_at - started,
+                               "evaluation_s": time.perf_counter() - tuned_at}
             finally:
                 backend.close()
             task.runs = result.runs
-        task.table = task_table(task.runs, task.labels, task.controller_names)
+        judge_task(task, protocol)
         league.tasks.append(task)
-        league.ranking = overall_ranking(league.tasks)
+        league.ranking, league.comparisons = overall_ranking(league.tasks, protocol.alpha)
         if on_task is not None:
             on_task(league)
     return league
@@ -240,19 +468,10 @@ def run_league(directory: str | Path, seeds: Sequence[int], *,
 
 # ----------------------------------------------------------------------------- statistics
 
-def actuated_dofs(entry: Mapping[str, Any], dofs: Sequence[str]) -> list[str]:
-    """``dofs`` without those the run's thrusters cannot produce (``saturation_fraction``
-    of the DOF ``None`` while the run has one: the standard BlueROV2's pitch); all of them
-    when that leaves none or the run has no saturation figures."""
-    sat = entry.get("saturation_fraction") or {}
-    if sat.get("any") is None:
-        return list(dofs)
-    kept = [d for d in dofs if not (_ACTUATOR_OF[d] in sat and sat[_ACTUATOR_OF[d]] is None)]
-    return kept or list(dofs)
-
-
-def run_scalars(entry: Mapping[str, Any]) -> dict[str, float | None]:
-    """The per-run figures of the tables (see the module docstring); ``None`` if missing."""
+def run_scalars(entry: Mapping[str, Any],
+                criterion: Criterion | None = None) -> dict[str, float | None]:
+    """The per-run figures of the tables (see the module docstring); ``None`` if missing.
+    ``accuracy``, ``effort`` and ``criterion`` need the task's ``criterion``."""
     metrics = entry.get("metrics") or {}
 
     def agg(dofs: Sequence[str], key: str, how: Callable[[list[float]], float]) -> float | None:
@@ -262,21 +481,28 @@ def run_scalars(entry: Mapping[str, Any]) -> dict[str, float | None]:
         return float(how(values))
 
     sat = (entry.get("saturation_fraction") or {}).get("any")
+    tv = (entry.get("thrust_variation") or {}).get("mean")
+    parts = criterion.parts(entry) if criterion is not None else {}
     return {
         "e_f_pos": agg(POSITIONS, "e_f", max),
         "e_f_ang": agg(ANGLES, "e_f", max),
         "iae_pos": agg(POSITIONS, "iae", sum),
         "iae_ang": agg(ANGLES, "iae", sum),
         "energy": entry.get("control_energy"),
+        "thrust_tv": tv,
         "saturation": None if sat is None else 100.0 * sat,
+        "accuracy": parts.get("accuracy"),
+        "effort": parts.get("effort"),
+        "criterion": criterion.value(entry) if criterion is not None else None,
     }
 
 
-def _mean_std(values: Sequence[float | None]) -> dict[str, float | int | None]:
-    finite = np.array([v for v in values if v is not None and math.isfinite(v)], dtype=float)
-    if finite.size == 0:
-        return {"mean": None, "std": None, "n": 0}
-    return {"mean": float(finite.mean()), "std": float(finite.std()), "n": int(finite.size)}
+def _summary(values: Sequence[float | None]) -> dict[str, float | int | None]:
+    """Mean, sample std, n and the 95 % Student-t interval of the finite values."""
+    finite = [float(v) for v in values if v is not None and math.isfinite(v)]
+    ci = statistics.mean_interval(finite, CONFIDENCE)
+    std = float(np.std(finite, ddof=1)) if len(finite) > 1 else (0.0 if finite else None)
+    return {"mean": ci.mean, "std": std, "n": ci.n, "low": ci.low, "high": ci.high}
 
 
 def _inside(entry: Mapping[str, Any]) -> bool:
@@ -284,34 +510,85 @@ def _inside(entry: Mapping[str, Any]) -> bool:
     return bool(metrics) and all(m.get("envelope_inside") for m in metrics.values())
 
 
+def _share(k: int, n: int) -> dict[str, float | int | None]:
+    ci = statistics.proportion_interval(k, n, CONFIDENCE)
+    return {"share": ci.mean, "k": k, "n": n, "low": ci.low, "high": ci.high}
+
+
+def criterion_by_seed(runs: Sequence[Mapping[str, Any]], label: str, seeds: Sequence[int],
+                      criterion: Criterion) -> list[float]:
+    """The criterion of ``label``'s run at each seed (a missing run: NaN)."""
+    by_seed = {r.get("seed"): criterion.value(r) for r in runs if r["controller"] == label}
+    return [float(by_seed.get(s, math.nan)) for s in seeds]
+
+
 def task_table(runs: Sequence[Mapping[str, Any]], labels: Sequence[str],
-               names: Sequence[str]) -> list[dict[str, Any]]:
-    """One row per controller label: counts, mean/std of :func:`run_scalars` over ok runs,
-    the share inside every envelope, the failures (seed, status, reason, notes), and the
-    task rank."""
+               names: Sequence[str], criterion: Criterion | None = None,
+               seeds: Sequence[int] | None = None,
+               alpha: float = DEFAULT_ALPHA) -> list[dict[str, Any]]:
+    """One row per controller label: counts, mean/std/95 % interval of :func:`run_scalars`
+    over the ok runs, the envelope-kept and failure shares, the failures (seed, status,
+    reason, notes); with a ``criterion``, the per-seed criterion, the rank group and the
+    order by mean criterion (``rank``, 1 = best). Without one (no criterion known), ``rank``
+    is the mean of the ranks by e_f pos and e_f ang."""
     rows = []
     for label, name in zip(labels, names, strict=True):
         rs = [r for r in runs if r["controller"] == label]
         ok = [r for r in rs if r["status"] == "ok"]
-        scalars = [run_scalars(r) for r in ok]
-        stats = {key: _mean_std([s[key] for s in scalars]) for key in COLUMNS}
+        scalars = [run_scalars(r, criterion) for r in ok]
+        stats = {key: _summary([s[key] for s in scalars]) for key in COLUMNS}
         failures = [{"seed": r.get("seed"), "status": r["status"], "reason": r.get("reason"),
                      "notes": list(r.get("notes") or [])}
                     for r in rs if r["status"] != "ok" or not _inside(r)]
-        rows.append({
+        row = {
             "controller": label, "controller_name": name, "runs": len(rs), "ok": len(ok),
             "inside_fraction": (sum(_inside(r) for r in rs) / len(rs)) if rs else None,
+            "inside": _share(sum(_inside(r) for r in rs), len(rs)),
+            "failed": _share(len(rs) - len(ok), len(rs)),
             "stats": stats, "failures": failures,
-        })
-    _rank(rows)
+        }
+        if criterion is not None:
+            seeds_here = seeds if seeds is not None else sorted({r.get("seed") for r in rs})
+            values = criterion_by_seed(runs, label, seeds_here, criterion)
+            row["criterion_by_seed"] = values
+            row["criterion"] = _summary(values)  # failures included, at the failure cost
+        rows.append(row)
+    if criterion is None:
+        _rank_by_final_error(rows)
+        return rows
+    comparisons = compare(rows, alpha)
+    groups = statistics.rank_groups(
+        {r["controller"]: _log_mean(r["criterion_by_seed"]) for r in rows},
+        statistics.better_from_pairwise(comparisons))
+    order = sorted(rows, key=lambda r: _log_mean(r["criterion_by_seed"]))
+    for i, r in enumerate(order):
+        r["rank"] = float(i + 1)
+    for r in rows:
+        r["rank_group"] = groups[r["controller"]]
     return rows
 
 
-def _rank(rows: list[dict[str, Any]]) -> None:
-    """Task rank: mean of the ranks by e_f pos and e_f ang; any non-ok run ranks last."""
+def _log10(values: Sequence[float]) -> list[float]:
+    return [math.log10(v) if (math.isfinite(v) and v > 0) else
+            (math.log10(FAILURE_COST) if math.isinf(v) else math.nan) for v in values]
+
+
+def _log_mean(values: Sequence[float]) -> float:
+    logs = [v for v in _log10(values) if math.isfinite(v)]
+    return float(np.mean(logs)) if logs else math.inf
+
+
+def compare(rows: Sequence[Mapping[str, Any]], alpha: float = DEFAULT_ALPHA) -> list[dict[str, Any]]:
+    """Pairwise paired t-tests of the per-seed log10 criterion of a task's rows,
+    Holm-corrected over the task's pairs (:func:`auv_mj.statistics.pairwise`)."""
+    samples = {r["controller"]: _log10(r["criterion_by_seed"]) for r in rows}
+    return statistics.pairwise(samples, alpha=alpha, level=CONFIDENCE)
+
+
+def _rank_by_final_error(rows: list[dict[str, Any]]) -> None:
+    """Rank without a criterion: mean of the ranks by e_f pos and e_f ang; any non-ok run
+    ranks last."""
     n = len(rows)
-    for row in rows:
-        row["rank"] = None
     complete = [r for r in rows if r["runs"] and r["ok"] == r["runs"]
                 and r["stats"]["e_f_pos"]["mean"] is not None
                 and r["stats"]["e_f_ang"]["mean"] is not None]
@@ -325,48 +602,125 @@ def _rank(rows: list[dict[str, Any]]) -> None:
             else float(n)
 
 
-def overall_ranking(tasks: Sequence[TaskResult]) -> list[dict[str, Any]]:
-    """Controllers ordered by their mean task rank (ties: lower mean energy)."""
-    by_label: dict[str, dict[str, Any]] = {}
+def judge_task(task: TaskResult, protocol: Protocol) -> None:
+    """Fill ``task.table`` (rows with groups), ``task.comparisons`` and ``task.pareto``."""
+    task.table = task_table(task.runs, task.labels, task.controller_names, task.criterion,
+                            task.seeds, protocol.alpha)
+    by_label = {e.label: e for e in task.entrants}
+    for row in task.table:
+        e = by_label.get(row["controller"])
+        row["information"] = e.information if e else None
+        row["tuning"] = (f"{e.tuning['trials']} trials" if e and e.tuned else "as written")
+    metric = f"log10_{protocol.primary}"
+    task.comparisons = [{"task": task.name, "metric": metric, **c}
+                        for c in compare(task.table, protocol.alpha)]
+    points = {}
+    for row in task.table:
+        a, e = row["stats"]["accuracy"]["mean"], row["stats"]["effort"]["mean"]
+        if row["ok"] == row["runs"] and a is not None and e is not None:
+            points[row["controller"]] = (a, e)
+    task.pareto = statistics.pareto_front(points)
+    for row in task.table:
+        row["pareto"] = row["controller"] in task.pareto
+
+
+def overall_ranking(tasks: Sequence[TaskResult],
+                    alpha: float = DEFAULT_ALPHA) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Entrants over every task: rank groups from paired t-tests of the log10 criterion
+    over every (task, seed) pair they share (Holm-corrected), ordered by group then mean
+    log10 criterion; also the counts of tasks run, all ok, inside every envelope and won
+    (rank group starting at 1), and the mean task rank. Returns ``(ranking, comparisons)``.
+    """
+    labels: list[str] = []
+    names: dict[str, str] = {}
+    info: dict[str, str | None] = {}
     for task in tasks:
         for row in task.table:
-            agg = by_label.setdefault(row["controller"], {
-                "controller": row["controller"], "controller_name": row["controller_name"],
-                "ranks": [], "energies": [], "tasks": 0, "tasks_ok": 0, "tasks_inside": 0,
-                "wins": 0})
-            agg["tasks"] += 1
-            agg["ranks"].append(row["rank"])
+            if row["controller"] not in names:
+                labels.append(row["controller"])
+                names[row["controller"]] = row["controller_name"]
+                info[row["controller"]] = row.get("information")
+    samples: dict[str, list[float]] = {label: [] for label in labels}
+    agg = {label: {"ranks": [], "energies": [], "tasks": 0, "tasks_ok": 0, "tasks_inside": 0,
+                   "wins": 0} for label in labels}
+    for task in tasks:
+        rows = {r["controller"]: r for r in task.table}
+        n_seeds = max((len(r.get("criterion_by_seed") or []) for r in task.table), default=0)
+        for label in labels:
+            row = rows.get(label)
+            samples[label] += (_log10(row["criterion_by_seed"])
+                               if row is not None and "criterion_by_seed" in row
+                               else [math.nan] * n_seeds)
+            if row is None:
+                continue
+            a = agg[label]
+            a["tasks"] += 1
+            a["ranks"].append(row["rank"])
             all_ok = row["runs"] > 0 and row["ok"] == row["runs"]
-            agg["tasks_ok"] += all_ok
-            agg["tasks_inside"] += all_ok and row["inside_fraction"] == 1.0
-            agg["wins"] += row["rank"] == min(r["rank"] for r in task.table)
+            a["tasks_ok"] += all_ok
+            a["tasks_inside"] += all_ok and row["inside_fraction"] == 1.0
+            group = row.get("rank_group")
+            a["wins"] += (group.split("-")[0] == "1") if group else (
+                row["rank"] == min(r["rank"] for r in task.table))
             e = row["stats"]["energy"]["mean"]
             if e is not None:
-                agg["energies"].append(e)
+                a["energies"].append(e)
+    has_criterion = any("criterion_by_seed" in r for t in tasks for r in t.table)
+    comparisons: list[dict[str, Any]] = []
+    groups: dict[str, str] = {}
+    score = {label: math.inf for label in labels}
+    if has_criterion and labels:
+        comparisons = [{"task": "overall", "metric": "log10_criterion", **c}
+                       for c in statistics.pairwise(samples, alpha=alpha, level=CONFIDENCE)]
+        score = {label: (float(np.nanmean(v)) if np.isfinite(v).any() else math.inf)
+                 for label, v in ((k, np.array(s, dtype=float)) for k, s in samples.items())}
+        groups = statistics.rank_groups(score, statistics.better_from_pairwise(comparisons))
     out = []
-    for agg in by_label.values():
+    for label in labels:
+        a = agg[label]
         out.append({
-            "controller": agg["controller"], "controller_name": agg["controller_name"],
-            "mean_rank": float(np.mean(agg["ranks"])), "tasks": agg["tasks"],
-            "tasks_ok": agg["tasks_ok"], "tasks_inside": agg["tasks_inside"],
-            "wins": agg["wins"],
-            "mean_energy": float(np.mean(agg["energies"])) if agg["energies"] else None,
+            "controller": label, "controller_name": names[label], "information": info[label],
+            "rank_group": groups.get(label),
+            "mean_log10_criterion": None if not math.isfinite(score[label]) else score[label],
+            "mean_rank": float(np.mean(a["ranks"])) if a["ranks"] else None,
+            "tasks": a["tasks"], "tasks_ok": a["tasks_ok"], "tasks_inside": a["tasks_inside"],
+            "wins": a["wins"],
+            "mean_energy": float(np.mean(a["energies"])) if a["energies"] else None,
         })
-    out.sort(key=lambda r: (r["mean_rank"], math.inf if r["mean_energy"] is None
-                            else r["mean_energy"]))
+    if has_criterion:
+        out.sort(key=lambda r: (statistics.group_sort_key(r["rank_group"]),
+                                score[r["controller"]]))
+    else:
+        out.sort(key=lambda r: (r["mean_rank"], math.inf if r["mean_energy"] is None
+                                else r["mean_energy"]))
     for i, r in enumerate(out):
         r["place"] = i + 1
-    return out
+    return out, comparisons
 
 
 # ----------------------------------------------------------------------------- outputs
 
+def _fmt(value: float | None, digits: int = 3) -> str:
+    return "—" if value is None else f"{value:.{digits}g}"
+
+
 def _cell(stat: Mapping[str, Any]) -> str:
+    """``mean [low, high]`` (95 % interval) or the mean alone when n <= 1."""
     if stat["mean"] is None:
         return "—"
-    if stat["n"] <= 1:
+    if stat.get("low") is None or stat["n"] <= 1:
         return f"{stat['mean']:.3g}"
-    return f"{stat['mean']:.3g} ± {stat['std']:.2g}"
+    return f"{stat['mean']:.3g} [{stat['low']:.2g}, {stat['high']:.2g}]"
+
+
+def _percent(x: float) -> str:
+    return f"{100 * x:.0f}" if x >= 0.1 or x == 0 else f"{100 * x:.2g}"
+
+
+def _share_cell(share: Mapping[str, Any]) -> str:
+    if share["share"] is None:
+        return "—"
+    return f"{_percent(share['share'])} % [{_percent(share['low'])}, {_percent(share['high'])}]"
 
 
 def _status(row: Mapping[str, Any]) -> str:
@@ -377,78 +731,181 @@ def _status(row: Mapping[str, Any]) -> str:
     return f"ok {row['ok']}/{row['runs']}, {row['runs'] - row['ok']} not ok"
 
 
+def _seed_text(seeds: Sequence[int]) -> str:
+    seeds = list(seeds)
+    if len(seeds) > 3 and seeds == list(range(seeds[0], seeds[-1] + 1)):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ", ".join(map(str, seeds))
+
+
+def protocol_dict(league: LeagueResult) -> dict[str, Any]:
+    """``league.json``'s ``protocol``."""
+    p = league.protocol or Protocol(evaluation_seeds=tuple(league.seeds))
+    horizons = sorted({t.horizon_s for t in league.tasks})
+    first = next((t.criterion for t in league.tasks if t.criterion is not None), None)
+    objective = dict(first.describe()) if first else {"criterion": p.primary}
+    objective.pop("eta_inf", None)  # per task: in each task's "criterion"
+    return {
+        "tuning_seeds": list(p.tuning_seeds) if p.trials else [],
+        "evaluation_seeds": list(p.evaluation_seeds),
+        "trials": p.trials,
+        "horizon_s": horizons[0] if len(horizons) == 1 else {t.name: t.horizon_s
+                                                            for t in league.tasks},
+        "objective": objective,
+        "primary": p.primary,
+        "test": p.test_name(),
+        "alpha": p.alpha,
+        "confidence": CONFIDENCE,
+        "league_seed": p.league_seed,
+        "tune_batch": TUNE_BATCH,
+        "randomize": {t.name: t.randomize for t in league.tasks if t.randomize},
+    }
+
+
 def markdown_report(league: LeagueResult) -> str:
-    """The league as Markdown: the overall ranking, then one table per task."""
-    seeds = ", ".join(map(str, league.seeds))
-    lines = [f"# League of `{league.directory.name}`: {len(league.tasks)} tasks, seeds {seeds}",
-             "", "## Overall ranking", "",
-             "Mean of the per-task ranks (each the mean of the ranks by e_f pos and e_f ang; "
-             "a task with a run not ok ranks last).", "",
-             "| place | controller | mean rank | tasks won | tasks all ok | tasks inside "
-             "every envelope | mean energy |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+    """The league as Markdown: protocol, overall ranking, Pareto table, one table per task."""
+    p = league.protocol or Protocol(evaluation_seeds=tuple(league.seeds))
+    tuning = (f"every entrant with a search space tuned by `auv-mj tune` with {p.trials} "
+              f"trials, each at tuning seeds {_seed_text(p.tuning_seeds)}, over the task's "
+              f"full horizon, on the criterion below" if p.trials else
+              "no tuning: the gains written in the task files")
+    lines = [f"# League of `{league.directory.name}`: {len(league.tasks)} tasks, "
+             f"evaluation seeds {_seed_text(league.seeds)}", "",
+             "## Protocol", "",
+             f"- Tuning: {tuning}; entrants marked *as written* were not tuned.",
+             "- Evaluation: every entrant at every seed; a task's `randomize:` draws one "
+             "instance per seed, the same for every entrant.",
+             f"- Criterion ({p.primary}): "
+             + ("cost = A + w_E E + w_X X, A = mean e_f / eta_inf over the actuated DOFs, "
+                f"E = mean thrust total variation / range (1/s, last third of the run), "
+                f"X = share of DOFs outside the envelope; w_E = {p.effort_weight:g} s, "
+                "w_X = 1" if p.primary == "cost" else "A = mean e_f / eta_inf")
+             + f"; a run not ok costs {FAILURE_COST:g}.",
+             f"- Verdict: {p.test_name()}, alpha = {p.alpha:g}; rank groups span the places "
+             "the data cannot separate; intervals are 95 %.", "",
+             "## Overall ranking", "",
+             "| place | rank group | controller | told | mean log10 criterion | tasks won "
+             "| tasks all ok | tasks inside every envelope | mean energy |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in league.ranking:
-        energy = "—" if r["mean_energy"] is None else f"{r['mean_energy']:.4g}"
-        lines.append(f"| {r['place']} | {r['controller']} | {r['mean_rank']:.2f} | {r['wins']} "
-                     f"| {r['tasks_ok']}/{r['tasks']} | {r['tasks_inside']}/{r['tasks']} "
-                     f"| {energy} |")
+        lines.append(f"| {r['place']} | {r['rank_group'] or '—'} | {r['controller']} "
+                     f"| {r['information'] or '—'} | {_fmt(r['mean_log10_criterion'])} "
+                     f"| {r['wins']} | {r['tasks_ok']}/{r['tasks']} "
+                     f"| {r['tasks_inside']}/{r['tasks']} | {_fmt(r['mean_energy'], 4)} |")
+    if any(t.pareto for t in league.tasks):
+        lines += ["", "## Accuracy against effort", "",
+                  "Mean accuracy A (e_f / eta_inf) and effort E (thrust ranges swept per "
+                  "second) per task; **bold**: on the task's Pareto front (no entrant is "
+                  "better in both).", "",
+                  "| task | " + " | ".join(league.ranking[i]["controller"]
+                                           for i in range(len(league.ranking))) + " |",
+                  "| --- |" + " --- |" * len(league.ranking)]
+        for task in league.tasks:
+            rows = {r["controller"]: r for r in task.table}
+            cells = []
+            for r in league.ranking:
+                row = rows.get(r["controller"])
+                if row is None or row["stats"]["accuracy"]["mean"] is None:
+                    cells.append("—")
+                    continue
+                text = (f"{row['stats']['accuracy']['mean']:.3g} / "
+                        f"{row['stats']['effort']['mean']:.3g}")
+                cells.append(f"**{text}**" if row.get("pareto") else text)
+            lines.append(f"| {task.name} | " + " | ".join(cells) + " |")
     for task in league.tasks:
         n = len(task.seeds)
-        seeds_note = (f"seeds {', '.join(map(str, task.seeds))}" if task.seed_dependent
-                      or n > 1 else f"seed {task.seeds[0]} only: the task has no random "
-                      "element, every seed gives the same run")
+        seeds_note = (f"seeds {_seed_text(task.seeds)}" if task.seed_dependent or n > 1
+                      else f"seed {task.seeds[0]} only: the task has no random element, "
+                      "every seed gives the same run")
         lines += ["", f"## Task `{task.name}` ({task.path.name})", "",
-                  f"{task.description} — {seeds_note}.", ""]
-        header = ["controller", "status", *(f"{h} ({u})" for h, u in COLUMNS.values()),
-                  "inside every envelope", "task rank"]
+                  f"{task.description} — {seeds_note}"
+                  + (f"; randomised: {', '.join(task.randomize)}" if task.randomize else "")
+                  + ".", ""]
+        has_groups = any("rank_group" in r for r in task.table)
+        header = ["controller", "told", "tuning", "status",
+                  *(f"{COLUMNS[k][0]} ({COLUMNS[k][1]})" for k in MD_COLUMNS),
+                  "inside every envelope", "rank group" if has_groups else "task rank"]
         lines.append("| " + " | ".join(header) + " |")
         lines.append("| " + " | ".join("---" for _ in header) + " |")
-        for row in task.table:
-            inside = "—" if row["inside_fraction"] is None else \
-                f"{100 * row['inside_fraction']:.3g} %"
-            cells = [row["controller"], _status(row),
-                     *(_cell(row["stats"][k]) for k in COLUMNS), inside, f"{row['rank']:.2g}"]
+        ordered = sorted(task.table, key=lambda r: r["rank"])
+        for row in ordered:
+            stats = dict(row["stats"])
+            if "criterion" in row:
+                stats["criterion"] = row["criterion"]
+            cells = [row["controller"], row.get("information") or "—",
+                     row.get("tuning") or "—", _status(row),
+                     *(_cell(stats[k]) for k in MD_COLUMNS), _share_cell(row["inside"]),
+                     row["rank_group"] if has_groups else f"{row['rank']:.2g}"]
             lines.append("| " + " | ".join(cells) + " |")
+        tuned = [e for e in task.entrants if e.tuned]
+        if tuned:
+            lines += ["", "Tuned values (best criterion on the tuning seeds):", ""]
+            for e in tuned:
+                params = ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
+                                   for k, v in e.tuning["best_params"].items())
+                lines.append(f"- {e.label}: {params} ({e.tuning['best_value']:.4g})")
         notes = []
         for row in task.table:
-            for f in row["failures"]:
+            shown = row["failures"][:5]
+            for f in shown:
                 what = f["status"] + (f" ({f['reason']})" if f["reason"] else "")
                 detail = "; ".join(f["notes"]) if f["notes"] else ""
                 notes.append(f"- {row['controller']}, seed {f['seed']}: {what}"
                              + (f"; {detail}" if detail else ""))
+            if len(row["failures"]) > len(shown):
+                notes.append(f"- {row['controller']}: {len(row['failures']) - len(shown)} "
+                             "more (league.json)")
         if notes:
             lines += ["", "Failures and envelope exits:", "", *notes]
     return "\n".join(lines) + "\n"
 
 
 def csv_table(league: LeagueResult) -> str:
-    """One row per (task, controller): counts, mean and std of every column, ranks."""
+    """One row per (task, controller): counts, shares, mean/std/interval of every column,
+    ranks and groups."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    stat_cols = [f"{k}_{s}" for k in COLUMNS for s in ("mean", "std")]
-    w.writerow(["task", "file", "controller", "controller_name", "runs", "ok",
-                "inside_fraction", *stat_cols, "task_rank", "overall_place"])
-    place = {r["controller"]: r["place"] for r in league.ranking}
+    stat_cols = [f"{k}_{s}" for k in COLUMNS for s in ("mean", "std", "low", "high")]
+    w.writerow(["task", "file", "controller", "controller_name", "information", "tuning",
+                "runs", "ok", "inside_fraction", "failed_share", *stat_cols, "task_rank",
+                "rank_group", "pareto", "overall_place", "overall_rank_group"])
+    place = {r["controller"]: r for r in league.ranking}
     for task in league.tasks:
         for row in task.table:
             cells = []
             for k in COLUMNS:
-                for s in ("mean", "std"):
-                    v = row["stats"][k][s]
+                stat = row["criterion"] if (k == "criterion" and "criterion" in row) \
+                    else row["stats"][k]
+                for s in ("mean", "std", "low", "high"):
+                    v = stat.get(s)
                     cells.append("" if v is None else repr(v))
+            overall = place.get(row["controller"], {})
             w.writerow([task.name, task.path.name, row["controller"], row["controller_name"],
+                        row.get("information") or "", row.get("tuning") or "",
                         row["runs"], row["ok"],
                         "" if row["inside_fraction"] is None else repr(row["inside_fraction"]),
-                        *cells, repr(row["rank"]), place.get(row["controller"], "")])
+                        "" if row["failed"]["share"] is None else repr(row["failed"]["share"]),
+                        *cells, repr(row["rank"]), row.get("rank_group") or "",
+                        row.get("pareto", ""), overall.get("place", ""),
+                        overall.get("rank_group") or ""])
     return buf.getvalue()
 
 
 def league_dict(league: LeagueResult) -> dict[str, Any]:
     """Everything as plain JSON values."""
+    tuning = [{k: v for k, v in e.tuning.items() if k != "cached"}
+              for t in league.tasks for e in t.entrants if e.tuning is not None]
+    comparisons = [c for t in league.tasks for c in t.comparisons] + league.comparisons
     return to_jsonable({
         "directory": str(league.directory), "seeds": league.seeds,
+        "protocol": protocol_dict(league),
+        "tuning": tuning,
+        "comparisons": comparisons,
         "tasks": [{"name": t.name, "file": t.path.name, "description": t.description,
                    "seeds": t.seeds, "seed_dependent": t.seed_dependent,
+                   "horizon_s": t.horizon_s, "randomize": t.randomize,
+                   "criterion": t.criterion.describe() if t.criterion else None,
+                   "pareto": t.pareto, "timing_s": t.timing,
                    "table": t.table, "runs": t.runs} for t in league.tasks],
         "ranking": league.ranking,
     })
@@ -469,39 +926,118 @@ def _write_text(path: Path, text: str) -> Path:
     return path
 
 
-def write_figure(league: LeagueResult, path: Path) -> Path:
-    """Bar charts of mean e_f pos and e_f ang per task and controller (log scale)."""
+def _pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def _grid(n: int) -> tuple[int, int]:
+    cols = min(3, max(1, n))
+    return math.ceil(n / cols), cols
+
+
+def write_figure(league: LeagueResult, path: Path) -> Path:
+    """Mean criterion per task and entrant with its 95 % interval (log scale)."""
+    plt = _pyplot()
     labels = [r["controller"] for r in league.ranking]
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(12, 4.8), constrained_layout=True)
     width = 0.8 / max(1, len(labels))
     x = np.arange(len(league.tasks))
-    for ax, key, unit in ((axes[0], "e_f_pos", "m"), (axes[1], "e_f_ang", "rad")):
-        for j, label in enumerate(labels):
-            vals = []
-            for task in league.tasks:
-                row = next((r for r in task.table if r["controller"] == label), None)
-                m = row["stats"][key]["mean"] if row and row["ok"] == row["runs"] else None
-                vals.append(np.nan if m is None else m)
-            ax.bar(x + (j - (len(labels) - 1) / 2) * width, vals, width, label=label)
+    for j, label in enumerate(labels):
+        means, lows, highs = [], [], []
+        for task in league.tasks:
+            row = next((r for r in task.table if r["controller"] == label), None)
+            stat = (row.get("criterion") or row["stats"]["criterion"]) if row else None
+            m = stat["mean"] if stat else None
+            means.append(np.nan if m is None else m)
+            lows.append(np.nan if not stat or stat["low"] is None else max(stat["low"], 1e-12))
+            highs.append(np.nan if not stat or stat["high"] is None else stat["high"])
+        means_a = np.array(means)
+        err = np.array([means_a - np.array(lows), np.array(highs) - means_a])
+        err = np.where(np.isfinite(err), np.maximum(err, 0.0), 0.0)
+        ax.bar(x + (j - (len(labels) - 1) / 2) * width, means_a, width, yerr=err,
+               capsize=2, label=label)
+    ax.set_yscale("log")
+    ax.set_xticks(x, [t.name for t in league.tasks], rotation=12)
+    ax.set_ylabel("mean criterion (95 % interval)")
+    ax.grid(True, axis="y", which="both", alpha=0.3)
+    ax.legend(fontsize=8, ncols=2)
+    fig.suptitle("League: the criterion per task (lower is better; a failed run costs "
+                 f"{FAILURE_COST:g})")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_pareto_figure(league: LeagueResult, path: Path) -> Path:
+    """Accuracy A against effort E per task, one point per entrant, the front joined."""
+    plt = _pyplot()
+    rows_n, cols_n = _grid(len(league.tasks))
+    fig, axes = plt.subplots(rows_n, cols_n, figsize=(5 * cols_n, 4 * rows_n),
+                             constrained_layout=True, squeeze=False)
+    for ax, task in zip(axes.flat, league.tasks, strict=False):
+        pts = []
+        for row in task.table:
+            a, e = row["stats"]["accuracy"]["mean"], row["stats"]["effort"]["mean"]
+            if a is None or e is None:
+                continue
+            on = row.get("pareto", False)
+            ax.scatter([e], [a], marker="o" if on else "x", s=40 if on else 30)
+            ax.annotate(row["controller"], (e, a), fontsize=7, xytext=(3, 3),
+                        textcoords="offset points")
+            if on:
+                pts.append((e, a))
+        if pts:
+            pts.sort()
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], "k--", lw=0.8, alpha=0.6)
+        ax.set_xscale("symlog", linthresh=1e-3)
         ax.set_yscale("log")
-        ax.set_xticks(x, [t.name for t in league.tasks], rotation=15)
-        ax.set_ylabel(f"mean {COLUMNS[key][0]} ({unit})")
-        ax.grid(True, axis="y", which="both", alpha=0.3)
-    axes[0].legend(fontsize=8, ncols=2)
-    fig.suptitle("League: final accuracy e_f (max |e| over the last 5 s); missing bar = "
-                 "a run not ok")
+        ax.set_xlabel("effort E (thrust ranges swept / s)")
+        ax.set_ylabel("accuracy A (e_f / eta_inf)")
+        ax.set_title(task.name, fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+    for ax in list(axes.flat)[len(league.tasks):]:
+        ax.set_visible(False)
+    fig.suptitle("Accuracy against effort (lower-left is better; o: Pareto front)")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_tuning_figure(league: LeagueResult, path: Path) -> Path | None:
+    """Best criterion so far against trial, per task and tuned entrant."""
+    tuned = [t for t in league.tasks if any(e.tuned for e in t.entrants)]
+    if not tuned:
+        return None
+    plt = _pyplot()
+    rows_n, cols_n = _grid(len(tuned))
+    fig, axes = plt.subplots(rows_n, cols_n, figsize=(5 * cols_n, 3.6 * rows_n),
+                             constrained_layout=True, squeeze=False)
+    for ax, task in zip(axes.flat, tuned, strict=False):
+        for e in task.entrants:
+            if e.tuned:
+                h = e.tuning["history"]
+                ax.plot(np.arange(1, len(h) + 1), h, label=e.label, lw=1.2)
+        ax.set_yscale("log")
+        ax.set_xlabel("trial")
+        ax.set_ylabel("best criterion so far")
+        ax.set_title(task.name, fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    for ax in list(axes.flat)[len(tuned):]:
+        ax.set_visible(False)
+    fig.suptitle("Tuning budget: best criterion on the tuning seeds against trials")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 
 
 def write_outputs(league: LeagueResult, out: Path, figure: bool = True) -> list[Path]:
-    """Write league.json, league.md, league.csv (and league.png) into ``out``."""
+    """Write league.json, league.md, league.csv (and the figures) into ``out``."""
     paths = [
         _write_text(out / "league.json", json.dumps(league_dict(league), indent=2,
                                                     allow_nan=False, ensure_ascii=False) + "\n"),
@@ -510,6 +1046,10 @@ def write_outputs(league: LeagueResult, out: Path, figure: bool = True) -> list[
     ]
     if figure and league.tasks:
         paths.append(write_figure(league, out / "league.png"))
+        paths.append(write_pareto_figure(league, out / "league_pareto.png"))
+        tuning = write_tuning_figure(league, out / "league_tuning.png")
+        if tuning is not None:
+            paths.append(tuning)
     return paths
 
 
@@ -517,10 +1057,28 @@ def write_outputs(league: LeagueResult, out: Path, figure: bool = True) -> list[
 
 def add_parser(sub: Any) -> None:
     """Add the ``league`` subcommand to the ``auv-mj`` parser's subparsers."""
-    p = sub.add_parser("league", help="every controller on every task of a directory, over seeds")
+    p = sub.add_parser("league", help="every controller on every task of a directory: tuned "
+                                      "alike, evaluated over randomised seeds, judged with ties")
     p.add_argument("directory", type=Path, help="directory of task scenario files")
-    p.add_argument("--seeds", default="0:5",
-                   help="seeds: START:STOP (stop excluded), N or N,M,... (default 0:5)")
+    p.add_argument("--seeds", default="0:20",
+                   help="evaluation seeds: START:STOP (stop excluded), N or N,M,... "
+                        "(default 0:20)")
+    p.add_argument("--tune-trials", type=int, default=30,
+                   help="tuning trials per entrant and task (default 30; 0: evaluate the "
+                        "gains written in the files)")
+    p.add_argument("--tune-seeds", default="1000",
+                   help="seeds every tuning trial runs, disjoint from --seeds "
+                        "(default 1000)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="the league's seed, from which each entrant's sampler seed is "
+                        "derived (default 0)")
+    p.add_argument("--primary", choices=PRIMARY_CRITERIA, default=DEFAULT_PRIMARY,
+                   help="the criterion entrants are tuned and ranked by (default cost: "
+                        "accuracy + effort + envelope exits; accuracy: e_f / eta_inf alone)")
+    p.add_argument("--effort-weight", type=float, default=DEFAULT_EFFORT_WEIGHT,
+                   help="weight w_E of the effort in the cost (s; default 1)")
+    p.add_argument("--alpha", type=float, default=DEFAULT_ALPHA,
+                   help="significance level of the pairwise comparisons (default 0.05)")
     p.add_argument("--duration", type=float, default=None,
                    help="override simulation.duration (s) of every task")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -531,10 +1089,32 @@ def add_parser(sub: Any) -> None:
                    help="worker processes (default: the number of CPUs)")
     p.add_argument("--all-seeds", action="store_true",
                    help="run every seed even on tasks without a random element")
-    p.add_argument("--no-figure", action="store_true", help="do not write league.png")
+    p.add_argument("--resume", action="store_true",
+                   help="reuse the evaluation runs already in --out (tuned values are "
+                        "reused whenever they match)")
+    p.add_argument("--no-figure", action="store_true", help="do not write the figures")
     p.add_argument("--out", type=Path, default=None,
                    help="output directory (default: runs/league-<time>)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+
+def _protocol(args: Any, directory: Path, seeds: list[int]) -> Protocol:
+    try:
+        tune_seeds = sweep.parse_seeds(args.tune_seeds)
+    except ValueError as exc:
+        raise sweep.scenario_error(directory, "--tune-seeds", exc) from None
+    checks = (("--tune-trials", args.tune_trials >= 0, "a trial count >= 0"),
+              ("--alpha", 0 < args.alpha < 1, "a level in (0, 1)"),
+              ("--effort-weight", math.isfinite(args.effort_weight) and args.effort_weight >= 0,
+               "a finite weight >= 0"),
+              ("--seed", args.seed >= 0, "a seed >= 0"))
+    for flag, ok, what in checks:
+        if not ok:
+            raise ScenarioError(directory, flag, f"expected {what}, got "
+                                f"{getattr(args, flag[2:].replace('-', '_'))}")
+    return Protocol(evaluation_seeds=tuple(seeds), tuning_seeds=tuple(tune_seeds),
+                    trials=args.tune_trials, primary=args.primary,
+                    effort_weight=args.effort_weight, alpha=args.alpha, league_seed=args.seed)
 
 
 def command(args: Any) -> int:
@@ -545,6 +1125,7 @@ def command(args: Any) -> int:
         seeds = sweep.parse_seeds(args.seeds)
     except ValueError as exc:
         raise sweep.scenario_error(directory, "--seeds", exc) from None
+    protocol = _protocol(args, directory, seeds)
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
     if jobs < 1:
         raise ScenarioError(directory, "--jobs", f"expected a positive count, got {jobs}")
@@ -553,7 +1134,8 @@ def command(args: Any) -> int:
         base.append(f"simulation.duration={args.duration!r}")
     wanted = [w.strip() for w in args.controllers.split(",") if w.strip()] \
         if args.controllers else None
-    planned = plan_tasks(directory, seeds, base, wanted, args.all_seeds)  # bad input first
+    planned = plan_tasks(directory, seeds, base, wanted, args.all_seeds,
+                         protocol)  # bad input first
     out = args.out or Path("runs") / f"league-{_dt.datetime.now():%Y%m%d-%H%M%S}"
     if out.exists() and not out.is_dir():
         raise ScenarioError(directory, "--out", f"expected a directory, but {out} is a file")
@@ -563,20 +1145,28 @@ def command(args: Any) -> int:
         say(f"  {entry['controller']} seed {entry['seed']}: {entry['status']}"
             + (f" ({entry['reason']})" if entry.get("reason") else ""))
 
+    def tuned(record: dict) -> None:
+        how = "cached" if record.get("cached") else f"{record['trials']} trials"
+        say(f"  tuned {record['controller']} on {record['task']} ({how}): "
+            f"best {record['best_value']:.4g}")
+
     total = len(planned)
+    started = time.perf_counter()
 
     def task_done(partial: LeagueResult) -> None:
         out.mkdir(parents=True, exist_ok=True)
         final = len(partial.tasks) == total
         write_outputs(partial, out, figure=final and not args.no_figure)
-        say(f"task {len(partial.tasks)}/{total} done: {partial.tasks[-1].name}")
+        say(f"task {len(partial.tasks)}/{total} done: {partial.tasks[-1].name} "
+            f"({time.perf_counter() - started:.0f} s so far)")
 
+    out.mkdir(parents=True, exist_ok=True)
     league = run_league(directory, seeds, base_overrides=base, controllers=wanted, jobs=jobs,
                         all_seeds=args.all_seeds, on_result=done, planned=planned,
-                        on_task=task_done)
-    out.mkdir(parents=True, exist_ok=True)
+                        on_task=task_done, protocol=protocol, out=out, resume=args.resume,
+                        on_tuned=tuned)
     if not league.tasks:
         write_outputs(league, out, figure=False)
     say(markdown_report(league))
-    say(f"outputs in {out}")
+    say(f"outputs in {out} ({time.perf_counter() - started:.0f} s)")
     return 1 if league.any_diverged else 0

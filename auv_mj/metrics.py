@@ -27,6 +27,10 @@ key                        definition (units of the DOF: m or rad; times in s)
                            1 at the centre of the band, 0 on a bound, negative outside
 =========================  ===================================================================
 
+Per run, ``thrust_variation`` measures how hard the actuators work (a chattering measure):
+the total variation of each actuator's *applied* output over the last third of the run,
+per second (:func:`thrust_variation`).
+
 A non-finite error sample (a diverged run) counts as outside every band and envelope,
 and makes the peak, integrals and margin of its DOF ``None``.
 """
@@ -47,6 +51,9 @@ from controllers.performance import envelope_bounds as _performance_envelope
 SETTLE_BAND = 0.05
 #: Length of the final window of ``e_f`` (s).
 FINAL_WINDOW = 5.0
+#: Share of the run, at its end, over which the thrust's total variation is measured (the
+#: start-up transient is left out; 20 s of a 60 s run).
+EFFORT_WINDOW_SHARE = 1.0 / 3.0
 #: Tolerance on the start of the final window, so ``t = T_f - 5`` is included despite
 #: round-off in ``t = k dt`` (s).
 _WINDOW_TOL = 1e-9
@@ -337,6 +344,52 @@ def control_energy(t: np.ndarray, u: np.ndarray) -> float | None:
     return _num(np.trapezoid(np.sum(u * u, axis=-1), t))
 
 
+def thrust_variation(t: np.ndarray, applied: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                     *, window_share: float = EFFORT_WINDOW_SHARE) -> dict[str, Any]:
+    """Total variation of each actuator's applied output per second, over the run's end.
+
+    ``TV_i = (1 / T_w) sum_k |u_i[k+1] - u_i[k]|`` over the samples of the last
+    ``window_share`` of the run (``T_w`` its length). A thruster that sweeps its whole range
+    back and forth once a second has ``TV_i = 2 (hi_i - lo_i)`` N/s; a constant output has 0.
+
+    Parameters
+    ----------
+    t : ndarray (N,)
+        Sample times, s.
+    applied : ndarray (N, n)
+        Applied output of each of the ``n`` actuators: N for a thruster, N or N m for a
+        generalized channel (the paper's vehicle).
+    lo, hi : ndarray (n,)
+        Each actuator's output limits (same units).
+    window_share : float
+        Share of the run, at its end, that is measured (default a third).
+
+    Returns
+    -------
+    dict
+        ``{"window_s": T_w, "per_actuator": [TV_i] (N/s), "mean": mean_i TV_i (N/s),
+        "mean_normalised": mean_i TV_i / (hi_i - lo_i) (1/s: ranges swept per second)}``;
+        the figures are ``None`` with fewer than two samples or a non-finite output.
+    """
+    t = np.asarray(t, dtype=float)
+    u = np.asarray(applied, dtype=float).reshape(t.shape[0], -1)
+    none = {"window_s": None, "per_actuator": None, "mean": None, "mean_normalised": None}
+    if t.shape[0] < 2:
+        return none
+    start = t[-1] - window_share * (t[-1] - t[0])
+    k0 = int(np.searchsorted(t, start - _WINDOW_TOL))
+    k0 = min(k0, t.shape[0] - 2)
+    span = float(t[-1] - t[k0])
+    tv = np.abs(np.diff(u[k0:], axis=0)).sum(axis=0) / span
+    if not np.all(np.isfinite(tv)):
+        return {**none, "window_s": span}
+    width = np.asarray(hi, dtype=float) - np.asarray(lo, dtype=float)
+    width = np.broadcast_to(width, tv.shape)
+    normalised = np.where(width > 0, tv / np.where(width > 0, width, 1.0), 0.0)
+    return {"window_s": span, "per_actuator": [float(v) for v in tv], "mean": float(tv.mean()),
+            "mean_normalised": float(normalised.mean())}
+
+
 def run_metrics(
     result: RunResult, spec: PerformanceSpec | None, u_min: np.ndarray, u_max: np.ndarray,
     *, gain: float = 1.0, final_window: float = FINAL_WINDOW,
@@ -372,8 +425,8 @@ def run_metrics(
         ``{"controller": label, "controller_name", "status", "reason", "steps",
         "wall_time_s", "steps_per_second", "realtime_factor", "time_final",
         "final_window_s", "final_window_complete", "metrics": {dof: {...}},
-        "saturation_fraction", "max_abs_command", "control_energy"}``, plain Python values
-        only (no NaN). ``steps_per_second`` = steps / wall time of the loop and
+        "saturation_fraction", "max_abs_command", "control_energy", "thrust_variation"}``,
+        plain Python values only (no NaN). ``steps_per_second`` = steps / wall time of the loop and
         ``realtime_factor`` = simulated time / wall time (None when no time was measured).
     """
     a = result.arrays
@@ -402,10 +455,20 @@ def run_metrics(
         "saturation_fraction": _saturation(a, n, u_min, u_max, gain, thrusters),
         "max_abs_command": max_abs_command(a.tau_cmd[:n]),
         "control_energy": control_energy(t, a.u_applied[:n]),
+        "thrust_variation": _thrust_variation(a, n, u_min, u_max, thrusters),
         "measured_envelope": measured_envelope_guard(t, a.telemetry.get("envelope_violated")),
     }
     entry["notes"] = run_notes(entry)
     return entry
+
+
+def _thrust_variation(a, n: int, u_min, u_max, thrusters) -> dict[str, Any]:
+    # per placed thruster (N) when the vehicle has them, else per generalized channel
+    if thrusters is None or thrusters.identity:
+        lo = np.broadcast_to(np.asarray(u_min, dtype=float), (len(ACTUATOR_NAMES),))
+        hi = np.broadcast_to(np.asarray(u_max, dtype=float), (len(ACTUATOR_NAMES),))
+        return thrust_variation(a.t[:n], a.u_applied[:n], lo, hi)
+    return thrust_variation(a.t[:n], a.thrust_applied[:n], thrusters.f_min, thrusters.f_max)
 
 
 def _saturation(a, n: int, u_min, u_max, gain: float, thrusters) -> dict[str, float | None]:

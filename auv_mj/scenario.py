@@ -709,6 +709,32 @@ class Performance(_Model):
 _LABEL_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*$")
 
 
+class TuneSpec(_Model):
+    """What ``auv-mj tune`` may search for this entry; a run ignores it."""
+
+    space: list[str] = Field(min_length=1, max_length=100)  # parse_space is quadratic
+    """Search dimensions in the ``auv-mj tune --space`` syntax, e.g.
+    ``params.kp=[1, 50, log]`` (flags ``log``, ``int``, ``scale``)."""
+
+    @field_validator("space")
+    @classmethod
+    def _parsable(cls, space: list[str]) -> list[str]:
+        from auv_mj.tune import parse_space  # auv_mj.tune imports this module
+
+        for j, item in enumerate(space):  # one at a time, so that the error names the item
+            try:
+                parse_space([item])
+            except ValueError as exc:
+                raise _KeyedValueError((j,), str(exc)) from None
+        try:
+            parse_space(space)
+        except ValueError as exc:  # every item is valid alone: a parameter searched twice
+            keys = [item.partition("=")[0].strip() for item in space]
+            j = next((j for j, k in enumerate(keys) if k in keys[:j]), len(space) - 1)
+            raise _KeyedValueError((j,), str(exc)) from None
+        return space
+
+
 class ControllerEntry(_Model):
     """One controller to run on the scenario (each entry is a separate run)."""
 
@@ -718,6 +744,11 @@ class ControllerEntry(_Model):
     """Unique name of this entry in results (default: ``name``)."""
     params: dict[str, Any] = Field(default_factory=dict)
     """Keyword parameters of the controller (checked by the controller)."""
+    information: str | None = None
+    """Short label of what this entrant is told beyond the measured pose, the reference and
+    the task (e.g. ``"model: exact"``, ``"model: nominal -30 %"``); the controller ignores it."""
+    tune: TuneSpec | None = None
+    """The entry's tuning search space (``auv-mj tune --space`` syntax); the run ignores it."""
 
     @field_validator("name")
     @classmethod
@@ -743,6 +774,14 @@ class ControllerEntry(_Model):
                 f"expected a label of letters, digits, '_', '.' or '-' not starting with "
                 f"'.' or '-' (it names output files), got {label!r}")
         return label
+
+    @field_validator("information")
+    @classmethod
+    def _plain_information(cls, text: str | None) -> str | None:
+        # printed in league reports beside the label
+        if text is not None:
+            limits.check_text(text, "information", limits.MAX_NAME_LENGTH)
+        return text
 
     @model_validator(mode="after")
     def _default_label(self) -> ControllerEntry:
@@ -779,9 +818,25 @@ class Scenario(_Model):
     controllers: list[ControllerEntry] = Field(min_length=1)
     """The controllers to run, one run each."""
     recording: RecordingOptions = Field(default_factory=RecordingOptions)
+    randomize: dict[str, dict[str, tuple[float, float]]] | None = None
+    """Values drawn per seed before validation: ``dotted.key: {uniform: [lo, hi]}``, or
+    ``{normal: [mean, std]}``, ``{offset: [lo, hi]}`` (added to the file's value),
+    ``{scale: [lo, hi]}`` (multiplying it); each key from the stream ``randomize:<key>`` of
+    ``simulation.seed`` (docs/guide.md); empty: none."""
 
     _source: Path = PrivateAttr(default=Path("<dict>"))
     _model_path: Path | None = PrivateAttr(default=None)
+    _randomized: dict[str, float] = PrivateAttr(default_factory=dict)
+
+    @field_validator("randomize", mode="before")
+    @classmethod
+    def _randomize_spec(cls, spec: Any) -> Any:
+        from auv_mj.randomize import RandomizeError, normalized_spec  # it imports this module
+
+        try:
+            return normalized_spec(spec)
+        except RandomizeError as exc:
+            raise _KeyedValueError((exc.key,) if exc.key else (), str(exc)) from None
 
     @field_validator("controllers")
     @classmethod
@@ -824,6 +879,13 @@ class Scenario(_Model):
     def source(self) -> Path:
         """The scenario file (``Path("<dict>")`` for :func:`scenario_from_dict`)."""
         return self._source
+
+    @property
+    def randomized(self) -> dict[str, float]:
+        """The values ``randomize`` drew for this seed (final values), by dotted key in file
+        order; ``{}`` without ``randomize`` (or from ``Scenario.model_validate``, which draws
+        nothing: :func:`scenario_from_dict` does)."""
+        return dict(self._randomized)
 
     @property
     def model_path(self) -> Path:
@@ -1122,7 +1184,8 @@ def scenario_from_dict(
 ) -> Scenario:
     """Validate a raw mapping (as loaded from YAML) into a :class:`Scenario`.
 
-    ``overrides`` are applied first (see :func:`load_scenario`). A relative
+    ``overrides`` are applied first (see :func:`load_scenario`), then the draws of a
+    ``randomize`` section (:mod:`auv_mj.randomize`). A relative
     ``vehicle.model`` path is resolved against ``base_dir`` (default: the directory of
     ``source`` when it is a file, else the current directory).
     """
@@ -1137,10 +1200,14 @@ def scenario_from_dict(
         raise ScenarioError(source, "<top level>", str(exc)) from None
     for text in overrides:
         _apply_override(data, text, source)
+    from auv_mj import randomize  # it imports this module
+
+    drawn = randomize.apply_randomize(data, source)  # before validation: draws are checked too
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
-        raise _to_scenario_error(exc, source) from None
+        raise randomize.explain_refusal(_to_scenario_error(exc, source), drawn) from None
+    scenario._randomized = drawn
     src = Path(source)
     if base_dir is None:
         base_dir = src.parent if src.is_file() else Path.cwd()

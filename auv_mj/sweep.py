@@ -181,12 +181,16 @@ def check_points(path: str | Path, base: Sequence[str], points: Sequence[SweepPo
     """Validate and prepare every (point, controller) before anything runs or is written.
 
     ``base`` is known to be valid, so a malformed override here comes from the grid (key
-    ``--grid``); ``jobs`` runs at once must fit in memory.
+    ``--grid``); ``jobs`` runs at once must fit in memory. Without ``randomize`` the seed
+    changes no value, so each distinct set of overrides is checked once; with it every
+    point is.
     """
     seen: set[tuple[str, ...]] = set()
+    randomized: set[tuple[str, ...]] = set()  # override sets whose scenario draws per seed
     for point in points:
-        if point.overrides in seen:  # seeds do not change validity
-            continue
+        first = point.overrides not in seen
+        if not first and point.overrides not in randomized:
+            continue  # no randomize: the seed changes no value, hence not the validity
         seen.add(point.overrides)
         try:
             sc = point_scenario(path, base, point)
@@ -194,10 +198,17 @@ def check_points(path: str | Path, base: Sequence[str], points: Sequence[SweepPo
             if exc.key != "--set":
                 raise
             raise ScenarioError(exc.file, "--grid", exc.expected) from None
-        check_run_memory(sc, processes=max(1, jobs))
+        if first and sc.randomize is not None:
+            randomized.add(point.overrides)
+        check_run_memory(sc, processes=max(1, jobs))  # a drawn duration or dt changes it
         tables = sc.reference_table()
+        # At a later seed of a randomized scenario every controller is prepared again (the
+        # drawn pose, envelope or params can fail one controller's checks and not
+        # another's), but the drawn vehicle is compiled once for all of them (compiling is
+        # about half of prepare()'s 0.1-1 s per controller).
+        vehicles: dict[bool, Any] | None = None if first else {}
         for i in controller_indices:
-            prepare(sc, sc.controllers[i], i, tables, reference_markers=False)
+            prepare(sc, sc.controllers[i], i, tables, reference_markers=False, vehicles=vehicles)
 
 
 def portable_data(path: str | Path, base: Sequence[str]) -> dict[str, Any]:
@@ -260,6 +271,8 @@ def execute_run(job: RunJob) -> dict[str, Any]:
     entry["point"] = job.point.index
     entry["seed"] = job.point.seed
     entry["overrides"] = list(job.point.overrides)
+    if sc.randomize is not None:  # without the section the entry is unchanged, bit for bit
+        entry["randomized"] = sc.randomized
     arrays = result.arrays.trimmed() if job.keep_arrays else None
     return {"entry": to_jsonable(entry), "arrays": arrays}
 

@@ -312,3 +312,15 @@ def _holds_bool(value: Any) -> bool:
     if isinstance(value, list | tuple):
         return any(_holds_bool(v) for v in value)
     return isinstance(value, np.ndarray) and value.dtype == bool
+
+
+#: What a controller is told beyond the measured pose, the reference and the task, unless
+#: its class says otherwise (class attribute ``INFORMATION``) or its scenario entry does.
+DEFAULT_INFORMATION = "model: none"
+
+
+def controller_information(name: str) -> str:
+    """What the controller registered as ``name`` is told beyond the measured pose, the
+    reference and the task: its class's ``INFORMATION`` (e.g. ``"model: given"`` for a
+    model-based law), else :data:`DEFAULT_INFORMATION`."""
+    return str(getattr(controller_class(name), "INFORMATION", DEFAULT_INFORMATION))

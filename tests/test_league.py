@@ -1,7 +1,8 @@
 """The league: every controller on every task of a directory, over seeds, with tables.
 
-The end-to-end test runs a 2-task x short-duration league (the noise task over 2 seeds, the
-noise-free task once) and checks the tables against numpy over the runs it wrote.
+The end-to-end tests run CI-sized leagues of the shipped task files (as written, short
+runs) and of a tiny task of their own (tuning, randomised seeds, identical entrants, an
+open loop) and check the tables against numpy / scipy.stats over the runs they wrote.
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ from auv_mj.scenario import load_scenario
 LEAGUE = Path(__file__).resolve().parents[1] / "scenarios" / "league"
 NOMINAL, NOISE = "10_paper_nominal.yaml", "30_paper_noise.yaml"
 LABELS = ["ppc_nn", "nppofc", "pid", "lcppc", "stsmc", "fbl", "fbl_mismatch30"]
+#: The paper tasks also hold the paper's printed configuration, evaluated as written.
+PAPER_LABELS = ["ppc_nn", "ppc_nn_paper", *LABELS[1:]]
 #: The CI-sized league: 2 tasks x 1 seed x 0.2 s x these controllers (building a MuJoCo
 #: vehicle costs about a second per run, so the full set would dominate the test time).
 PICKED = ["ppc_nn", "lcppc", "stsmc", "fbl"]
@@ -41,17 +44,29 @@ def two_tasks(tmp_path) -> Path:
     return d
 
 
-def test_every_league_task_lists_every_comparator():
+def test_every_league_task_lists_every_comparator_tuned_alike():
     for path in sorted(LEAGUE.glob("*.yaml")):
         sc = load_scenario(path)
-        assert sc.controller_labels() == LABELS, path.name
+        paper = sc.vehicle.model == "elhaki2020"
+        assert sc.controller_labels() == (PAPER_LABELS if paper else LABELS), path.name
         assert sc.simulation.duration == 60.0
+        assert sc.randomize, path.name  # every task evaluates randomised instances
+        spaces = {c.label: c.tune.space for c in sc.controllers if c.tune is not None}
+        assert sorted(spaces) == sorted(LABELS), path.name  # all but the paper's printed one
+        # the same observer for everyone: its constant searched over the same range, the
+        # same initialisation
+        assert {s[-1] for s in spaces.values()} == {"params.o=[0.001, 0.02, log]"}, path.name
+        assert {c.params["observer_init"] for c in sc.controllers
+                if c.tune is not None} == {"measurement"}, path.name
+        assert all(c.information for c in sc.controllers), path.name
 
 
-def test_seed_dependence_is_the_sensor_noise_or_a_random_current():
-    assert seed_dependent(load_scenario(LEAGUE / NOISE))
-    assert not seed_dependent(load_scenario(LEAGUE / NOMINAL))
-    assert not seed_dependent(load_scenario(LEAGUE / "60_paper_current.yaml"))  # constant
+def test_seed_dependence_is_the_sensor_noise_a_random_current_or_randomize():
+    assert seed_dependent(load_scenario(LEAGUE / NOISE, ["randomize=null"]))
+    assert not seed_dependent(load_scenario(LEAGUE / NOMINAL, ["randomize=null"]))
+    assert seed_dependent(load_scenario(LEAGUE / NOMINAL))
+    assert not seed_dependent(load_scenario(LEAGUE / "60_paper_current.yaml",
+                                            ["randomize=null"]))  # constant current
     assert seed_dependent(load_scenario(LEAGUE.parent / "bluerov2_current.yaml"))  # Gauss-Markov
 
 
@@ -59,8 +74,9 @@ def test_a_constant_current_task_gives_the_same_run_for_every_seed():
     """Why the current task runs once: two seeds, bit-identical figures (0.3 s, pid)."""
     from auv_mj.sweep import SweepPoint, execute_run, plan_runs
 
-    entries = [execute_run(plan_runs(LEAGUE / "60_paper_current.yaml", ["simulation.duration=0.3"],
-                                     [SweepPoint(0, seed)], [2])[0])["entry"] for seed in (0, 3)]
+    base = ["simulation.duration=0.3", "randomize=null"]
+    entries = [execute_run(plan_runs(LEAGUE / "60_paper_current.yaml", base,
+                                     [SweepPoint(0, seed)], [3])[0])["entry"] for seed in (0, 3)]
     assert entries[0]["metrics"] == entries[1]["metrics"]
     assert entries[0]["control_energy"] == entries[1]["control_energy"]
 
@@ -68,7 +84,8 @@ def test_a_constant_current_task_gives_the_same_run_for_every_seed():
 def test_a_short_two_task_league_regenerates_with_consistent_tables(two_tasks, tmp_path, capsys):
     out = tmp_path / "out"
     rc, _, err = cli(capsys, "league", two_tasks, "--seeds", "0", "--duration", "0.2",
-                     "--controllers", ",".join(PICKED), "--jobs", "1", "--out", out, "--quiet")
+                     "--tune-trials", "0", "--controllers", ",".join(PICKED), "--jobs", "1",
+                     "--out", out, "--quiet")
     assert rc == EXIT_OK, err
     data = json.loads((out / "league.json").read_text())
     tasks = {t["file"]: t for t in data["tasks"]}
@@ -82,7 +99,8 @@ def test_a_short_two_task_league_regenerates_with_consistent_tables(two_tasks, t
         iae_ang = [sum(r["metrics"][d]["iae"] for d in ("phi", "theta", "psi")) for r in runs]
         row = next(r for r in tasks[NOISE]["table"] if r["controller"] == label)
         assert row["stats"]["e_f_pos"]["mean"] == pytest.approx(np.mean(e_f_pos), rel=1e-12)
-        assert row["stats"]["e_f_pos"]["std"] == pytest.approx(np.std(e_f_pos), abs=1e-15)
+        assert row["stats"]["e_f_pos"]["std"] == 0.0  # one run: no spread, no interval
+        assert row["stats"]["e_f_pos"]["low"] is None
         assert row["stats"]["iae_ang"]["mean"] == pytest.approx(np.mean(iae_ang), rel=1e-12)
         assert row["runs"] == row["ok"] == 1
     # Markdown: the ranking and one table per task; CSV: one row per task x controller
@@ -117,7 +135,7 @@ def test_a_bad_task_file_is_named_and_nothing_is_written(two_tasks, tmp_path, ca
     out = tmp_path / "out"
     rc, _, err = cli(capsys, "league", two_tasks, "--jobs", "1", "--out", out)
     assert rc == EXIT_BAD_INPUT, err
-    assert "20_bad.yaml" in err and "controllers.3.params.k1" in err
+    assert "20_bad.yaml" in err and "controllers.4.params.k1" in err
     assert not out.exists()
     rc, _, err = cli(capsys, "league", tmp_path / "nowhere", "--out", out)
     assert rc == EXIT_BAD_INPUT and not out.exists()
@@ -131,12 +149,21 @@ def _entry(label, status, e_f, energy=1.0):
             "seed": 0}
 
 
-def test_task_table_is_mean_and_std_over_the_ok_runs():
+def test_task_table_is_mean_std_and_interval_over_the_ok_runs():
+    from scipy import stats as st
+
     runs = [_entry("a", "ok", v) for v in (0.1, 0.2, 0.6)] + [_entry("a", "diverged", 9.0)]
     row = task_table(runs, ["a"], ["a"])[0]
     assert (row["runs"], row["ok"]) == (4, 3)
     assert row["stats"]["e_f_pos"]["mean"] == pytest.approx(0.3)
-    assert row["stats"]["e_f_pos"]["std"] == pytest.approx(np.std([0.1, 0.2, 0.6]))
+    assert row["stats"]["e_f_pos"]["std"] == pytest.approx(np.std([0.1, 0.2, 0.6], ddof=1))
+    low, high = st.t.interval(0.95, 2, loc=0.3, scale=st.sem([0.1, 0.2, 0.6]))
+    assert row["stats"]["e_f_pos"]["low"] == pytest.approx(low, rel=1e-10)
+    assert row["stats"]["e_f_pos"]["high"] == pytest.approx(high, rel=1e-10)
+    wilson = st.binomtest(1, 4).proportion_ci(0.95, method="wilson")
+    assert row["failed"]["share"] == 0.25
+    assert (row["failed"]["low"], row["failed"]["high"]) == pytest.approx(
+        (wilson.low, wilson.high), rel=1e-10)
     assert row["stats"]["iae_ang"]["mean"] == pytest.approx(3.0)
     assert [f["status"] for f in row["failures"]] == ["diverged"]
 
@@ -155,7 +182,8 @@ def test_ranking_puts_a_failed_controller_last_and_orders_by_final_error():
     t1.table = table
     t2.table = task_table([_entry("a", "ok", 0.05), _entry("b", "ok", 0.2),
                            _entry("c", "ok", 0.1)], ["a", "b", "c"], ["a", "b", "c"])
-    ranking = overall_ranking([t1, t2])
+    ranking, comparisons = overall_ranking([t1, t2])
+    assert comparisons == []  # no criterion: the order of the final errors
     assert [r["controller"] for r in ranking] == ["a", "b", "c"]  # 1.5, 1.5 (energy tie), 2.5
     assert [r["tasks_ok"] for r in ranking] == [2, 2, 1]
 
@@ -239,13 +267,15 @@ def test_every_new_task_runs_every_controller_to_ok(tmp_path, capsys):
         shutil.copy(LEAGUE / name, d / name)
     out = tmp_path / "out"
     rc, _, err = cli(capsys, "league", d, "--seeds", "0", "--duration", "0.3", "--jobs", "1",
-                     "--out", out, "--quiet", "--no-figure")
+                     "--tune-trials", "0", "--set", "randomize=null", "--out", out, "--quiet",
+                     "--no-figure")
     data = json.loads((out / "league.json").read_text())
     runs = {t["file"]: [(r["controller"], r["status"]) for r in t["runs"]] for t in data["tasks"]}
     assert rc == EXIT_OK, (err, runs)
     assert sorted(runs) == sorted(NEW_TASKS)
     for name, got in runs.items():
-        assert got == [(label, "ok") for label in LABELS], name
+        labels = PAPER_LABELS if "paper" in name else LABELS
+        assert got == [(label, "ok") for label in labels], name
 
 
 def test_an_unactuated_dof_is_left_out_of_the_ranked_figures():

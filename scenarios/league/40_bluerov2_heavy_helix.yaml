@@ -31,6 +31,9 @@ name: league_bluerov2_heavy_helix
 description: BlueROV2 Heavy (8 thrusters) on a 1 m helix, every controller of the league
 vehicle:
   model: bluerov2_heavy
+  # the model file's values, written so that randomize can scale them
+  actuators: {limits: [-30.4, 30.4], time_constant: 0.029}
+  hydrodynamics: {linear_damping: [13.7, 0, 33.0, 0, 0.8, 0], displaced_volume: 0.0134}
 simulation: {duration: 60.0, dt: 0.001, control_period: 0.001, seed: 0}
 initial:
   pose: [1.3, 0.2, 0.3, 0, 0, 0]
@@ -54,58 +57,78 @@ performance:
   rate: [0.2, 0.2, 0.2, 0.2, 0.2, 0.2]
   alpha: [1, 1, 1, 0.5, 0.5, 0.5]
   beta: [1, 1, 1, 0.5, 0.5, 0.5]
-# Controllers of the league on this vehicle and how their gains were chosen (docs/league.md):
-# - base shapes, per DOF, from the vehicle (the ppc_nn / nppofc / pid shapes are the retuned
-#   values above; the others by the same reasoning, a few short hand runs each): lcppc
-#   K1 = 0.5 m/s, 1 rad/s and K2 = 20 N, 2 N m (rho2 from max(1, 1.5 |e2(0)|) to 0.2 at
-#   0.5 1/s); stsmc Lambda = 1 / 2 1/s, k1 = 30 / 2, k2 = 20 / 2, k3 = 20 / 2,
-#   |w| <= 20 N / 3 N m (translations / rotations; the rotations scaled down by the 50x
-#   smaller inertia); fbl Kp = w^2, Kd = 2 w with w = 3 rad/s (positions) and 12 rad/s
-#   (angles), below the 29 ms thruster lag's 34 rad/s; observer o = 0.005 s for all;
-# - then every controller tuned with the SAME budget by `auv-mj tune` on this task: 10 trials
-#   (Optuna TPE, sampler seed 0), 10 s runs (of the task's 60 s: the 2-core machine allowed
-#   no more), seed 0, objective ITAE summed over x, y, z, phi, theta, psi, with the envelope
-#   penalty; two scale dimensions each, a factor in [0.25, 4] (log) on the base vector of
-#   ppc_nn k1, k2 | nppofc k1, k2 | pid kp, kd | lcppc k1, k2 | stsmc surface_slope,
-#   sqrt_gain | fbl kp, kd. The chosen factors, applied and rounded to 3 digits below:
-#   ppc_nn k1 x3.47, k2 x3.29; nppofc k1 x3.47, k2 x3.29; pid kp x3.6, kd x2.34; lcppc k1
-#   x2.09, k2 x0.399; stsmc surface_slope x1.45, sqrt_gain x0.769; fbl kp x1.45, kd x0.769.
-#   fbl_mismatch30 keeps fbl's tuned gains (tuning it on its wrong model would hide what
-#   the mismatch costs). Commands: docs/league.md, "The BlueROV2 tasks: tuned with the same budget".
-# - fbl is told the published model of this vehicle, from models/bluerov2_heavy.xml and docs/vehicles.md:
-#   mass_matrix = m + added mass (von Benzon et al. 2022, Table A1: 13.5 kg + 6.36 / 7.12 /
-#   18.68 kg; inertia 0.26 / 0.23 / 0.37 + 0.189 / 0.135 / 0.222 kg m^2); linear_damping =
-#   Table A1 (13.7, 0, 33, 0, 0.8, 0); quadratic_damping = Table A1 (141, 217, 190 N s^2/m^2,
-#   the fitted drag ellipsoid's axis drag; 1.19, 0.47, 1.5 N m s^2 custom); unmodeled 0;
-#   restoring c1 = c2 = -B BG = -(1000 x 9.82 x 0.0134 m^3) x 0.01 m = -1.3159 N m (fbl's
-#   g4 = -c1 sin(phi) cos(theta), g5 = -c2 sin(theta): the buoyancy righting moment). Not in
-#   fbl's model form: the 0.98 N net weight (a translational restoring force), MuJoCo's
-#   off-axis drag law (1.53 x Fossen's diagonal form at 45 deg) and the thruster lag.
-#   tests/test_league.py rebuilds these numbers from the model file (MuJoCo as drag oracle).
-# Result of the last league (docs/league.md): every run ok; lcppc leaves the angle envelope
-# at t = 16 s: its tuned angle K2 = 0.8 N m (factor 0.4, chosen on 10 s runs while the
-# angle band was still +-0.15 rad or wider) is too weak against the 1.6 N m disturbance once
-# the band narrows towards +-0.1 rad. Kept as the result of the equal-budget tuning.
+# Randomised instances (one per seed, the same for every entrant; docs/league.md): the start
+# pose (+-0.2 m, +-0.2 rad of heading), the phases of both wrench-disturbance waves, and a
+# plant mismatch: thruster lag +-20 % (0.029 s), every thruster's limits +-10 %, linear
+# damping +-20 % and displaced volume +-0.5 % (+-0.6 N of buoyancy), the controllers' models
+# staying nominal.
+randomize:
+  initial.pose.0: {offset: [-0.2, 0.2]}
+  initial.pose.1: {offset: [-0.2, 0.2]}
+  initial.pose.2: {offset: [-0.2, 0.2]}
+  initial.pose.5: {offset: [-0.2, 0.2]}
+  disturbances.dynamic.waves.0.phase: {uniform: [0, 360deg]}
+  disturbances.dynamic.waves.1.phase: {uniform: [0, 360deg]}
+  vehicle.actuators.time_constant: {scale: [0.8, 1.2]}
+  vehicle.actuators.limits.0: {scale: [0.9, 1.1]}
+  vehicle.actuators.limits.1: {scale: [0.9, 1.1]}
+  vehicle.hydrodynamics.linear_damping.0: {scale: [0.8, 1.2]}
+  vehicle.hydrodynamics.linear_damping.1: {scale: [0.8, 1.2]}
+  vehicle.hydrodynamics.linear_damping.2: {scale: [0.8, 1.2]}
+  vehicle.hydrodynamics.linear_damping.3: {scale: [0.8, 1.2]}
+  vehicle.hydrodynamics.linear_damping.4: {scale: [0.8, 1.2]}
+  vehicle.hydrodynamics.linear_damping.5: {scale: [0.8, 1.2]}
+  vehicle.hydrodynamics.displaced_volume: {scale: [0.995, 1.005]}
+# Entrants (docs/league.md, "The protocol"): every controller of the league, each tuned by
+# `auv-mj league` with the same budget on the league's criterion: two scale factors in
+# [0.25, 4] (log) on the gain vectors written below, which give each its per-DOF shape, and
+# the observer constant o in [1, 20] ms, for every entrant alike (observer_init:
+# measurement for all).
+# The gains written below are the centre of each search: the shapes derived from the
+# vehicle above, at the levels an earlier 10-trial tuning chose.
+# `information` says what each entrant is told beyond the measured pose, the reference
+# and the task: fbl is told the vehicle's nominal model (the file's; randomize moves the
+# plant away from it), fbl_mismatch30 a model 30 % below it.
+# fbl's nominal model is the published model of this vehicle, from models/bluerov2_heavy.xml and docs/vehicles.md:
+# mass_matrix = m + added mass (von Benzon et al. 2022, Table A1: 13.5 kg + 6.36 / 7.12 /
+# 18.68 kg; inertia 0.26 / 0.23 / 0.37 + 0.189 / 0.135 / 0.222 kg m^2); linear_damping =
+# Table A1 (13.7, 0, 33, 0, 0.8, 0); quadratic_damping = Table A1 (141, 217, 190 N s^2/m^2,
+# the fitted drag ellipsoid's axis drag; 1.19, 0.47, 1.5 N m s^2 custom); unmodeled 0;
+# restoring c1 = c2 = -B BG = -(1000 x 9.82 x 0.0134 m^3) x 0.01 m = -1.3159 N m (fbl's
+# g4 = -c1 sin(phi) cos(theta), g5 = -c2 sin(theta): the buoyancy righting moment). Not in
+# fbl's model form: the 0.98 N net weight (a translational restoring force), MuJoCo's
+# off-axis drag law (1.53 x Fossen's diagonal form at 45 deg) and the thruster lag.
+# tests/test_league.py rebuilds these numbers from the model file (MuJoCo as drag oracle).
 controllers:
   - name: ppc_nn
     params: {k1: [3.47, 3.47, 3.47, 6.94, 6.94, 6.94], k2: [132, 135, 211, 6.58, 4.94, 8.23],
              wp: [1, 1, 1], o: 0.005, observer_init: measurement}
+    information: "model: none"
+    tune: {space: ["params.k1=[0.25, 4, log, scale]", "params.k2=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
   - name: nppofc
     params: {k1: [3.47, 3.47, 3.47, 6.94, 6.94, 6.94], k2: [132, 135, 211, 6.58, 4.93, 8.22],
              o: 0.005, observer_init: measurement}
+    information: "model: none"
+    tune: {space: ["params.k1=[0.25, 4, log, scale]", "params.k2=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
   - name: pid
     params: {kp: [162, 166, 259, 216, 180, 288],
              ki: [2.2, 2.3, 3.6, 10, 8, 12],
-             kd: [108, 145, 150, 23.4, 18.7, 28.1], o: 0.005}
+             kd: [108, 145, 150, 23.4, 18.7, 28.1], o: 0.005, observer_init: measurement}
+    information: "model: none"
+    tune: {space: ["params.kp=[0.25, 4, log, scale]", "params.kd=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
   - name: lcppc
     params: {k1: [1.05, 1.05, 1.05, 2.09, 2.09, 2.09], k2: [7.99, 7.99, 7.99, 0.799, 0.799, 0.799],
              rho2_0: 1.0, rho2_inf: 0.2, rho2_rate: 0.5, rho2_margin: 1.5, o: 0.005,
              observer_init: measurement}
+    information: "model: none"
+    tune: {space: ["params.k1=[0.25, 4, log, scale]", "params.k2=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
   - name: stsmc
     params: {surface_slope: [1.45, 1.45, 1.45, 2.9, 2.9, 2.9],
              sqrt_gain: [23.1, 23.1, 23.1, 1.54, 1.54, 1.54],
              integral_gain: [20, 20, 20, 2, 2, 2], linear_gain: [20, 20, 20, 2, 2, 2],
              integral_limit: [20, 20, 20, 3, 3, 3], o: 0.005, observer_init: measurement}
+    information: "model: none"
+    tune: {space: ["params.surface_slope=[0.25, 4, log, scale]", "params.sqrt_gain=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
   - name: fbl
     params: {mass_matrix: [19.86, 20.62, 32.18, 0.449, 0.365, 0.592],
              linear_damping: [13.7, 0, 33, 0, 0.8, 0],
@@ -113,6 +136,8 @@ controllers:
              unmodeled: [0, 0, 0], restoring: [-1.3159, -1.3159],
              kp: [13, 13, 13, 209, 209, 209], kd: [4.61, 4.61, 4.61, 18.4, 18.4, 18.4], o: 0.005,
              observer_init: measurement}
+    information: "model: nominal"
+    tune: {space: ["params.kp=[0.25, 4, log, scale]", "params.kd=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
   - name: fbl
     label: fbl_mismatch30
     params: {mass_matrix: [13.902, 14.434, 22.526, 0.3143, 0.2555, 0.4144],
@@ -121,3 +146,5 @@ controllers:
              unmodeled: [0, 0, 0], restoring: [-0.92112, -0.92112],
              kp: [13, 13, 13, 209, 209, 209], kd: [4.61, 4.61, 4.61, 18.4, 18.4, 18.4], o: 0.005,
              observer_init: measurement}
+    information: "model: nominal -30 %"
+    tune: {space: ["params.kp=[0.25, 4, log, scale]", "params.kd=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}

@@ -32,6 +32,9 @@ name: league_bluerov2_station
 description: BlueROV2 (6 thrusters, no pitch) station keeping against the paper's disturbances
 vehicle:
   model: bluerov2
+  # the model file's values, written so that randomize can scale them
+  actuators: {limits: [-36.7, 47.2], time_constant: 0.029}
+  hydrodynamics: {linear_damping: [4.03, 6.22, 5.18, 0.07, 0.07, 0.07], displaced_volume: 0.0117038736}
 simulation: {duration: 60.0, dt: 0.001, control_period: 0.001, seed: 0}
 initial:
   pose: [0.3, -0.2, 1.2, 0, 0, 0.2]
@@ -51,56 +54,78 @@ performance:
   rate: [0.2, 0.2, 0.2, 0.2, 0.2, 0.2]
   alpha: [1, 1, 1, 0.5, 1.2, 0.5]
   beta: [1, 1, 1, 0.5, 1.2, 0.5]
-# Controllers of the league on this vehicle and how their gains were chosen (docs/league.md):
-# - base shapes, per DOF, from the vehicle (the ppc_nn / nppofc / pid shapes are the retuned
-#   values above; the others by the same reasoning, a few short hand runs each): lcppc
-#   K1 = 0.5 m/s, 1 rad/s and K2 = 20 N, 2 N m (rho2 from max(1, 1.5 |e2(0)|) to 0.2 at
-#   0.5 1/s); stsmc Lambda = 1 / 2 1/s, k1 = 30 / 2, k2 = 20 / 2, k3 = 20 / 2,
-#   |w| <= 20 N / 3 N m (translations / rotations; the rotations scaled down by the 50x
-#   smaller inertia); fbl Kp = w^2, Kd = 2 w with w = 3 rad/s (positions) and 12 rad/s
-#   (angles), below the 29 ms thruster lag's 34 rad/s; observer o = 0.005 s for all;
-# - then every controller tuned with the SAME budget by `auv-mj tune` on this task: 10 trials
-#   (Optuna TPE, sampler seed 0), 10 s runs (of the task's 60 s: the 2-core machine allowed
-#   no more), seed 0, objective ITAE summed over x, y, z, phi, psi (pitch is not actuated), with the envelope
-#   penalty; two scale dimensions each, a factor in [0.25, 4] (log) on the base vector of
-#   ppc_nn k1, k2 | nppofc k1, k2 | pid kp, kd | lcppc k1, k2 | stsmc surface_slope,
-#   sqrt_gain | fbl kp, kd. The chosen factors, applied and rounded to 3 digits below:
-#   ppc_nn k1 x3.47, k2 x3.29; nppofc k1 x3.47, k2 x3.29; pid kp x1.45, kd x0.769; lcppc
-#   k1 x1.33, k2 x1.13; stsmc surface_slope x3.54, sqrt_gain x0.89; fbl kp x1.45, kd
-#   x0.769.
-#   fbl_mismatch30 keeps fbl's tuned gains (tuning it on its wrong model would hide what
-#   the mismatch costs). Commands: docs/league.md, "The BlueROV2 tasks: tuned with the same budget".
-# - fbl is told the published model of this vehicle, from models/bluerov2.xml and docs/vehicles.md:
-#   mass_matrix = m + MuJoCo's virtual masses of the hull box (11.5 kg + 5.886 / 9.926 /
-#   16.912 kg; inertia 0.1713 / 0.2620 / 0.3096 + 0.0117 / 0.0599 / 0.0155 kg m^2);
-#   linear_damping = Wu (2018) (4.03, 6.22, 5.18, 0.07, 0.07, 0.07); quadratic_damping =
-#   MuJoCo's ellipsoid drag along each body axis (47.19, 53.12, 60.66 N s^2/m^2; 0.583, 1.158,
-#   0.918 N m s^2); unmodeled 0; restoring c1 = c2 = -B BG = -114.815 N x 0.02 m =
-#   -2.2963 N m. Not in fbl's model form: the 2 N net buoyancy, MuJoCo's off-axis drag,
-#   Kutta lift and Magnus force, the unactuated pitch (the allocation drops fbl's pitch
-#   torque) and the thruster lag. tests/test_league.py rebuilds these numbers from the model
-#   file (MuJoCo as drag oracle).
-# The league leaves the un-actuated pitch out of e_f ang and IAE ang (docs/league.md).
+# Randomised instances (one per seed, the same for every entrant; docs/league.md): the start
+# pose (+-0.2 m, +-0.2 rad of heading), the phases of both wrench-disturbance waves, and a
+# plant mismatch: thruster lag +-20 % (0.029 s), every thruster's limits +-10 %, linear
+# damping +-20 % and displaced volume +-0.5 % (+-0.6 N of buoyancy), the controllers' models
+# staying nominal.
+randomize:
+  initial.pose.0: {offset: [-0.2, 0.2]}
+  initial.pose.1: {offset: [-0.2, 0.2]}
+  initial.pose.2: {offset: [-0.2, 0.2]}
+  initial.pose.5: {offset: [-0.2, 0.2]}
+  disturbances.dynamic.waves.0.phase: {uniform: [0, 360deg]}
+  disturbances.dynamic.waves.1.phase: {uniform: [0, 360deg]}
+  vehicle.actuators.time_constant: {scale: [0.8, 1.2]}
+  vehicle.actuators.limits.0: {scale: [0.9, 1.1]}
+  vehicle.actuators.limits.1: {scale: [0.9, 1.1]}
+  vehicle.hydrodynamics.linear_damping.0: {scale: [0.8, 1.2]}
+  vehicle.hydrodynamics.linear_damping.1: {scale: [0.8, 1.2]}
+  vehicle.hydrodynamics.linear_damping.2: {scale: [0.8, 1.2]}
+  vehicle.hydrodynamics.linear_damping.3: {scale: [0.8, 1.2]}
+  vehicle.hydrodynamics.linear_damping.4: {scale: [0.8, 1.2]}
+  vehicle.hydrodynamics.linear_damping.5: {scale: [0.8, 1.2]}
+  vehicle.hydrodynamics.displaced_volume: {scale: [0.995, 1.005]}
+# Entrants (docs/league.md, "The protocol"): every controller of the league, each tuned by
+# `auv-mj league` with the same budget on the league's criterion: two scale factors in
+# [0.25, 4] (log) on the gain vectors written below, which give each its per-DOF shape, and
+# the observer constant o in [1, 20] ms, for every entrant alike (observer_init:
+# measurement for all).
+# The gains written below are the centre of each search: the shapes derived from the
+# vehicle above, at the levels an earlier 10-trial tuning chose.
+# `information` says what each entrant is told beyond the measured pose, the reference
+# and the task: fbl is told the vehicle's nominal model (the file's; randomize moves the
+# plant away from it), fbl_mismatch30 a model 30 % below it.
+# fbl's nominal model is the published model of this vehicle, from models/bluerov2.xml and docs/vehicles.md:
+# mass_matrix = m + MuJoCo's virtual masses of the hull box (11.5 kg + 5.886 / 9.926 /
+# 16.912 kg; inertia 0.1713 / 0.2620 / 0.3096 + 0.0117 / 0.0599 / 0.0155 kg m^2);
+# linear_damping = Wu (2018) (4.03, 6.22, 5.18, 0.07, 0.07, 0.07); quadratic_damping =
+# MuJoCo's ellipsoid drag along each body axis (47.19, 53.12, 60.66 N s^2/m^2; 0.583, 1.158,
+# 0.918 N m s^2); unmodeled 0; restoring c1 = c2 = -B BG = -114.815 N x 0.02 m =
+# -2.2963 N m. Not in fbl's model form: the 2 N net buoyancy, MuJoCo's off-axis drag,
+# Kutta lift and Magnus force, the unactuated pitch (the allocation drops fbl's pitch
+# torque) and the thruster lag. tests/test_league.py rebuilds these numbers from the model
+# file (MuJoCo as drag oracle).
 controllers:
   - name: ppc_nn
     params: {k1: [3.47, 3.47, 3.47, 6.94, 6.94, 6.94], k2: [115, 141, 188, 2.63, 2.63, 4.61],
              wp: [1, 1, 1], o: 0.005, observer_init: measurement}
+    information: "model: none"
+    tune: {space: ["params.k1=[0.25, 4, log, scale]", "params.k2=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
   - name: nppofc
     params: {k1: [3.47, 3.47, 3.47, 6.94, 6.94, 6.94], k2: [115, 141, 188, 2.63, 2.63, 4.61],
              o: 0.005, observer_init: measurement}
+    information: "model: none"
+    tune: {space: ["params.k1=[0.25, 4, log, scale]", "params.k2=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
   - name: pid
     params: {kp: [56.5, 69.5, 92.7, 34.8, 60.8, 62.3],
              ki: [2, 2.4, 3.2, 4, 7, 7],
-             kd: [36.9, 44.6, 61.5, 3.23, 5.69, 5.76], o: 0.005}
+             kd: [36.9, 44.6, 61.5, 3.23, 5.69, 5.76], o: 0.005, observer_init: measurement}
+    information: "model: none"
+    tune: {space: ["params.kp=[0.25, 4, log, scale]", "params.kd=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
   - name: lcppc
     params: {k1: [0.665, 0.665, 0.665, 1.33, 1.33, 1.33], k2: [22.7, 22.7, 22.7, 2.27, 2.27, 2.27],
              rho2_0: 1.0, rho2_inf: 0.2, rho2_rate: 0.5, rho2_margin: 1.5, o: 0.005,
              observer_init: measurement}
+    information: "model: none"
+    tune: {space: ["params.k1=[0.25, 4, log, scale]", "params.k2=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
   - name: stsmc
     params: {surface_slope: [3.54, 3.54, 3.54, 7.09, 7.09, 7.09],
              sqrt_gain: [26.7, 26.7, 26.7, 1.78, 1.78, 1.78],
              integral_gain: [20, 20, 20, 2, 2, 2], linear_gain: [20, 20, 20, 2, 2, 2],
              integral_limit: [20, 20, 20, 3, 3, 3], o: 0.005, observer_init: measurement}
+    information: "model: none"
+    tune: {space: ["params.surface_slope=[0.25, 4, log, scale]", "params.sqrt_gain=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
   - name: fbl
     params: {mass_matrix: [17.386, 21.426, 28.412, 0.18303, 0.32184, 0.32509],
              linear_damping: [4.03, 6.22, 5.18, 0.07, 0.07, 0.07],
@@ -108,6 +133,8 @@ controllers:
              unmodeled: [0, 0, 0], restoring: [-2.2963, -2.2963],
              kp: [13, 13, 13, 209, 209, 209], kd: [4.61, 4.61, 4.61, 18.4, 18.4, 18.4], o: 0.005,
              observer_init: measurement}
+    information: "model: nominal"
+    tune: {space: ["params.kp=[0.25, 4, log, scale]", "params.kd=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
   - name: fbl
     label: fbl_mismatch30
     params: {mass_matrix: [12.17, 14.998, 19.888, 0.12812, 0.22529, 0.22756],
@@ -116,3 +143,5 @@ controllers:
              unmodeled: [0, 0, 0], restoring: [-1.6074, -1.6074],
              kp: [13, 13, 13, 209, 209, 209], kd: [4.61, 4.61, 4.61, 18.4, 18.4, 18.4], o: 0.005,
              observer_init: measurement}
+    information: "model: nominal -30 %"
+    tune: {space: ["params.kp=[0.25, 4, log, scale]", "params.kd=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
