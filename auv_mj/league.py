@@ -106,7 +106,7 @@ TUNING_FORMAT = 1
 #: noise, checked separately); anything else makes a task seed-dependent.
 _DETERMINISTIC_SECTIONS = frozenset({
     "name", "description", "vehicle", "simulation", "initial", "reference", "disturbances",
-    "sensors", "performance", "controllers",
+    "sensors", "performance", "controllers", "recording",
 })
 _DETERMINISTIC_DISTURBANCES = frozenset({"kinematic", "dynamic"})
 _DETERMINISTIC_CURRENT_PARTS = frozenset({"constant", "profile"})

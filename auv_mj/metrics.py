@@ -372,10 +372,10 @@ def thrust_variation(t: np.ndarray, applied: np.ndarray, lo: np.ndarray, hi: np.
         the figures are ``None`` with fewer than two samples or a non-finite output.
     """
     t = np.asarray(t, dtype=float)
-    u = np.asarray(applied, dtype=float).reshape(t.shape[0], -1)
     none = {"window_s": None, "per_actuator": None, "mean": None, "mean_normalised": None}
     if t.shape[0] < 2:
         return none
+    u = np.asarray(applied, dtype=float).reshape(t.shape[0], -1)
     start = t[-1] - window_share * (t[-1] - t[0])
     k0 = int(np.searchsorted(t, start - _WINDOW_TOL))
     k0 = min(k0, t.shape[0] - 2)
