@@ -9,7 +9,8 @@ runs one protocol for every entrant (a controller entry of a task file) of every
    budget: ``--tune-trials`` trials, each run at every ``--tune-seeds`` seed over the
    task's full horizon, scored by the league's own criterion (:mod:`auv_mj.criteria`).
    Each entrant's sampler has its own seed, derived from ``--seed`` (the league's) and the
-   task and label, so no two entrants start from the same random trials. An entry without
+   task and label, so no two entrants start from the same random trials; entries that are
+   identical but for their label are one entrant and share one tuning. An entry without
    ``tune:`` is evaluated as written (an extra, labelled entrant such as the paper's
    printed gains). The tuned values are kept under ``<out>/tuning/`` and reused by a rerun
    into the same directory (same task, space, budget, seeds and criterion).
@@ -409,6 +410,23 @@ def tune_entrant(task: TaskResult, entrant: Entrant, protocol: Protocol,
     return {**record, "cached": False}
 
 
+def _twins(task: TaskResult, base: Sequence[str]) -> dict[str, Entrant]:
+    """Each entrant's first entrant with the same entry but for its label and information.
+
+    Identical entrants are one entrant under two names: they share one tuning (the first
+    one's, with its sampler seed), so that they run the same gains and always share a rank
+    group; distinct entrants have distinct sampler seeds.
+    """
+    entries = sweep.portable_data(task.path, base)["controllers"]
+    first: dict[str, Entrant] = {}
+    out = {}
+    for e in task.entrants:
+        content = {k: v for k, v in entries[e.index].items() if k not in ("label", "information")}
+        key = json.dumps(content, sort_keys=True, default=str)
+        out[e.label] = first.setdefault(key, e)
+    return out
+
+
 # ----------------------------------------------------------------------------- running
 
 def run_league(directory: str | Path, seeds: Sequence[int], *,
@@ -437,10 +455,20 @@ def run_league(directory: str | Path, seeds: Sequence[int], *,
             backend = make_backend("process", jobs)
             try:
                 started = time.perf_counter()
+                twins = _twins(task, base_overrides)
                 for entrant in task.entrants:
                     if protocol.trials > 0 and entrant.space is not None:
-                        entrant.tuning = tune_entrant(task, entrant, protocol, base_overrides,
-                                                      backend, out)
+                        first = twins[entrant.label]
+                        if first is not entrant:  # the same entry under another label
+                            prefix = f"controllers.{first.index}."
+                            entrant.tuning = {
+                                **first.tuning, "controller": entrant.label,
+                                "same_as": first.label,
+                                "overrides": [f"controllers.{entrant.index}." + o[len(prefix):]
+                                              for o in first.tuning["overrides"]]}
+                        else:
+                            entrant.tuning = tune_entrant(task, entrant, protocol,
+                                                          base_overrides, backend, out)
                         entrant.overrides = list(entrant.tuning["overrides"])
                         if on_tuned is not None:
                             on_tuned(entrant.tuning)

@@ -1,7 +1,8 @@
 """The league's protocol: one criterion, equal tuning, randomised paired seeds, ties.
 
 A tiny league of its own (the paper's vehicle, 8 s runs from a randomised offset start)
-runs end to end: a tuned PID, two identical PIDs written in the file, and an open loop.
+runs end to end: a tuned PID and an identical copy of it, two identical PIDs written in
+the file, and an open loop.
 Its outputs are checked against independent computations: the criterion rebuilt by hand
 from each run's own figures, the comparisons against scipy.stats as the oracle, the
 identical entrants in one group, the open loop separated from the PIDs.
@@ -48,6 +49,11 @@ controllers:
              o: 0.02, observer_init: measurement}
     tune: {space: ["params.kp=[0.5, 2, log, scale]"]}
   - name: pid
+    label: pid_tuned_copy
+    params: {kp: [50, 40, 60, 50, 50, 35], ki: [1, 1, 1, 1, 1, 1], kd: [45, 25, 55, 40, 45, 25],
+             o: 0.02, observer_init: measurement}
+    tune: {space: ["params.kp=[0.5, 2, log, scale]"]}
+  - name: pid
     label: pid_a
     params: {kp: [50, 40, 60, 50, 50, 35], ki: [1, 1, 1, 1, 1, 1], kd: [45, 25, 55, 40, 45, 25],
              o: 0.02, observer_init: measurement}
@@ -88,14 +94,18 @@ def test_the_protocol_is_written_with_the_keys_tools_read(tiny_league):
     assert p["primary"] == "cost" and "t-test" in p["test"]
     assert p["objective"]["criterion"] == "cost"
     assert set(p["randomize"]["tiny"]) == {"initial.pose.0", "vehicle.hydrodynamics.mass_matrix.0"}
-    (tuning,) = data["tuning"]
+    tuning, copy = data["tuning"]
     assert tuning["controller"] == "pid_tuned" and tuning["task"] == "tiny"
+    # an identical entry under another label is the same entrant: one tuning, shared
+    assert copy["controller"] == "pid_tuned_copy" and copy["same_as"] == "pid_tuned"
+    assert copy["best_params"] == tuning["best_params"]
     assert tuning["trials"] == 2 and len(tuning["history"]) == 2
     assert tuning["best_value"] == min(tuning["history"]) == tuning["history"][-1]
     assert set(tuning["best_params"]) == {"kp_scale"}
     for row in data["tasks"][0]["table"]:
         assert row["rank_group"] and row["information"]
-    assert {r["controller"] for r in data["ranking"]} == {"pid_tuned", "pid_a", "pid_b", "openloop"}
+    assert {r["controller"] for r in data["ranking"]} == {"pid_tuned", "pid_tuned_copy", "pid_a",
+                                                         "pid_b", "openloop"}
     for r in data["ranking"]:
         assert r["rank_group"] and r["information"]
     info = {r["controller"]: r["information"] for r in data["ranking"]}
@@ -108,7 +118,7 @@ def test_the_protocol_is_written_with_the_keys_tools_read(tiny_league):
 def test_every_entrant_meets_the_same_randomised_instance_per_seed(tiny_league):
     _, _, data = tiny_league
     runs = data["tasks"][0]["runs"]
-    assert len(runs) == 4 * len(SEEDS)
+    assert len(runs) == 5 * len(SEEDS)
     by_seed: dict[int, list[dict]] = {}
     for r in runs:
         by_seed.setdefault(r["seed"], []).append(r["randomized"])
@@ -146,7 +156,7 @@ def test_comparisons_are_paired_t_tests_holm_corrected(tiny_league):
     task = data["tasks"][0]
     logs = {r["controller"]: np.log10(r["criterion_by_seed"]) for r in task["table"]}
     comps = [c for c in data["comparisons"] if c["task"] == "tiny"]
-    assert len(comps) == 6  # every pair of four entrants
+    assert len(comps) == 10  # every pair of five entrants
     raw = []
     for c in comps:
         assert c["metric"] == "log10_cost"
@@ -175,10 +185,12 @@ def test_identical_entrants_share_a_group_and_the_open_loop_is_separated(tiny_le
     pair = next(c for c in data["comparisons"] if {c["a"], c["b"]} == {"pid_a", "pid_b"}
                 and c["task"] == "tiny")
     assert pair["p_value"] == 1.0 and not pair["significant"]
-    assert rows["openloop"]["rank_group"] == "4"  # clearly worse than every PID
+    assert rows["pid_tuned"]["rank_group"] == rows["pid_tuned_copy"]["rank_group"]
+    assert rows["openloop"]["rank_group"] == "5"  # clearly worse than every PID
     ranking = {r["controller"]: r for r in data["ranking"]}
     assert ranking["pid_a"]["rank_group"] == ranking["pid_b"]["rank_group"]
-    assert ranking["openloop"]["place"] == 4
+    assert ranking["pid_tuned"]["rank_group"] == ranking["pid_tuned_copy"]["rank_group"]
+    assert ranking["openloop"]["place"] == 5
 
 
 def test_a_rerun_reuses_the_tuning_and_resume_reuses_the_runs(tiny_league, capsys):
@@ -189,7 +201,6 @@ def test_a_rerun_reuses_the_tuning_and_resume_reuses_the_runs(tiny_league, capsy
                         "--tune-trials", "2", "--jobs", "2", "--out", out, "--resume")
     assert rc == EXIT_OK, err
     assert "tuned pid_tuned on tiny (cached)" in text
-    assert " seed " not in text.split("tuned pid_tuned")[1].split("task 1/1")[0] or True
     assert record.stat().st_mtime_ns == before
     again = json.loads((out / "league.json").read_text())
     assert again["tasks"][0]["table"] == data["tasks"][0]["table"]
