@@ -83,14 +83,15 @@ def test_a_constant_current_task_gives_the_same_run_for_every_seed():
 
 def test_a_short_two_task_league_regenerates_with_consistent_tables(two_tasks, tmp_path, capsys):
     out = tmp_path / "out"
-    rc, _, err = cli(capsys, "league", two_tasks, "--seeds", "0", "--duration", "0.2",
-                     "--tune-trials", "0", "--controllers", ",".join(PICKED), "--jobs", "1",
+    rc, _, err = cli(capsys, "league", two_tasks, "--seeds", "0:2", "--duration", "0.2",
+                     "--tune-trials", "0", "--controllers", ",".join(PICKED), "--jobs", "2",
                      "--out", out, "--quiet")
     assert rc == EXIT_OK, err
     data = json.loads((out / "league.json").read_text())
     tasks = {t["file"]: t for t in data["tasks"]}
-    assert tasks[NOMINAL]["seeds"] == [0] and tasks[NOISE]["seeds"] == [0]
-    assert len(tasks[NOMINAL]["runs"]) == 4 and len(tasks[NOISE]["runs"]) == 4
+    # both tasks are randomised, so both run every seed
+    assert tasks[NOMINAL]["seeds"] == [0, 1] and tasks[NOISE]["seeds"] == [0, 1]
+    assert len(tasks[NOMINAL]["runs"]) == 8 and len(tasks[NOISE]["runs"]) == 8
     assert {r["status"] for t in tasks.values() for r in t["runs"]} == {"ok"}
     # table = numpy over the runs' own per-DOF figures
     for label in PICKED:
@@ -98,17 +99,19 @@ def test_a_short_two_task_league_regenerates_with_consistent_tables(two_tasks, t
         e_f_pos = [max(r["metrics"][d]["e_f"] for d in ("x", "y", "z")) for r in runs]
         iae_ang = [sum(r["metrics"][d]["iae"] for d in ("phi", "theta", "psi")) for r in runs]
         row = next(r for r in tasks[NOISE]["table"] if r["controller"] == label)
+        assert len(e_f_pos) == 2 and e_f_pos[0] != e_f_pos[1]  # two randomised instances
         assert row["stats"]["e_f_pos"]["mean"] == pytest.approx(np.mean(e_f_pos), rel=1e-12)
-        assert row["stats"]["e_f_pos"]["std"] == 0.0  # one run: no spread, no interval
-        assert row["stats"]["e_f_pos"]["low"] is None
+        assert row["stats"]["e_f_pos"]["std"] == pytest.approx(np.std(e_f_pos, ddof=1),
+                                                               rel=1e-12)
         assert row["stats"]["iae_ang"]["mean"] == pytest.approx(np.mean(iae_ang), rel=1e-12)
-        assert row["runs"] == row["ok"] == 1
+        assert row["runs"] == row["ok"] == 2
     # Markdown: the ranking and one table per task; CSV: one row per task x controller
     md = (out / "league.md").read_text()
     assert md.count("## Task `") == 2 and "## Overall ranking" in md
     rows = list(csv.DictReader((out / "league.csv").open()))
     assert len(rows) == 8 and {r["controller"] for r in rows} == set(PICKED)
     assert sorted(r["place"] for r in data["ranking"]) == list(range(1, 5))
+    assert all(r["rank_group"] for r in data["ranking"])
     assert (out / "league.png").stat().st_size > 1000
 
 
