@@ -98,9 +98,10 @@ MD_COLUMNS = ("criterion", "e_f_pos", "e_f_ang", "iae_pos", "iae_ang", "energy",
 DEFAULT_ALPHA = 0.05
 #: Level of every interval.
 CONFIDENCE = 0.95
-#: Trials a tuning asks at a time: a protocol constant, not the worker count, so that a
-#: league's result does not depend on the machine it ran on.
-TUNE_BATCH = 2
+#: Trials an entrant's tuning asks at a time: one (the entrants of a task are tuned in
+#: lockstep, so the workers stay busy), whatever the worker count, so that a league's result
+#: does not depend on the machine it ran on.
+TUNE_BATCH = 1
 #: Version of the tuning cache's records; bump it when a change makes old ones wrong.
 TUNING_FORMAT = 1
 #: Scenario sections whose content is known not to draw random numbers (except sensor
@@ -373,41 +374,59 @@ def _load_tuning(path: Path, key: str) -> dict[str, Any] | None:
     return record
 
 
-def tune_entrant(task: TaskResult, entrant: Entrant, protocol: Protocol,
-                 base: Sequence[str], backend: Any, cache: Path | None = None,
-                 on_trial: Callable[[dict[str, Any], float], None] | None = None,
-                 ) -> dict[str, Any]:
-    """Tune one entrant on one task with the protocol's budget (or take the cached result).
+def tune_entrants(task: TaskResult, entrants: Sequence[Entrant], protocol: Protocol,
+                  base: Sequence[str], backend: Any, cache: Path | None = None,
+                  ) -> dict[str, dict[str, Any]]:
+    """Tune entrants of one task with the protocol's budget, in lockstep (or take the
+    cached results).
 
-    Returns the ``league.json`` ``tuning`` record: ``{task, controller, trials, best_value,
-    best_params, history, sampler_seed, seeds, space, overrides, key, cached}``; with
-    ``cache`` (``<out>``), the record is read from and written to
-    ``<out>/tuning/<task file stem>/<label>.json``.
+    Each round asks one trial of every entrant still tuning and runs all their runs on
+    ``backend`` at once; each entrant's sampler sees its trials strictly one after the
+    other, so the result depends on neither the worker count nor the other entrants.
+    Returns ``{label: record}``, each record ``league.json``'s ``tuning`` entry: ``{task,
+    controller, trials, best_value, best_params, history, values, sampler_seed, seeds,
+    space, overrides, key, cached}``; with ``cache`` (``<out>``), records are read from and
+    written to ``<out>/tuning/<task file stem>/<label>.json``.
     """
     from auv_mj import tune
 
-    key = _tuning_key(task, entrant, base, protocol)
-    path = _tuning_path(cache, task, entrant) if cache is not None else None
-    if path is not None:
-        record = _load_tuning(path, key)
+    records: dict[str, dict[str, Any]] = {}
+    running = []
+    for e in entrants:
+        key = _tuning_key(task, e, base, protocol)
+        path = _tuning_path(cache, task, e) if cache is not None else None
+        record = _load_tuning(path, key) if path is not None else None
         if record is not None:
-            return {**record, "cached": True}
-    dims = tune.bind_scales(task.path, base, entrant.index, tune.parse_space(entrant.space or []))
-    sampler_seed = protocol.sampler_seed(task.name, entrant.label)
-    result = tune.tune(task.path, base, entrant.index, dims, task.criterion,
-                       list(protocol.tuning_seeds), protocol.trials, backend,
-                       sampler_seed=sampler_seed, batch=TUNE_BATCH, on_trial=on_trial)
-    overrides = tune.trial_overrides(entrant.index, dims, result.best)
-    record = to_jsonable({
-        "task": task.name, "file": task.path.name, "controller": entrant.label,
-        "trials": protocol.trials, "best_value": result.best_value,
-        "best_params": result.best, "history": result.history,
-        "values": [t["value"] for t in result.trials],
-        "sampler_seed": sampler_seed, "seeds": list(protocol.tuning_seeds),
-        "space": list(entrant.space or []), "overrides": overrides, "key": key})
-    if path is not None:
-        _write_text(path, json.dumps(record, indent=2, allow_nan=False) + "\n")
-    return {**record, "cached": False}
+            records[e.label] = {**record, "cached": True}
+            continue
+        dims = tune.bind_scales(task.path, base, e.index, tune.parse_space(e.space or []))
+        seed = protocol.sampler_seed(task.name, e.label)
+        running.append((e, key, path, dims, seed,
+                        tune.Tuning(task.path, base, e.index, dims, task.criterion,
+                                    list(protocol.tuning_seeds), protocol.trials,
+                                    sampler_seed=seed)))
+    while any(not t.done for *_, t in running):
+        active = [t for *_, t in running if not t.done]
+        asked = [t.ask(1) for t in active]
+        entries = tune.run_entries(backend, [job for jobs in asked for job in jobs])
+        k = 0
+        for t, jobs in zip(active, asked, strict=True):
+            t.tell(entries[k:k + len(jobs)])
+            k += len(jobs)
+    for e, key, path, dims, seed, t in running:
+        result = t.result()
+        record = to_jsonable({
+            "task": task.name, "file": task.path.name, "controller": e.label,
+            "trials": protocol.trials, "best_value": result.best_value,
+            "best_params": result.best, "history": result.history,
+            "values": [r["value"] for r in result.trials],
+            "sampler_seed": seed, "seeds": list(protocol.tuning_seeds),
+            "space": list(e.space or []),
+            "overrides": tune.trial_overrides(e.index, dims, result.best), "key": key})
+        if path is not None:
+            _write_text(path, json.dumps(record, indent=2, allow_nan=False) + "\n")
+        records[e.label] = {**record, "cached": False}
+    return records
 
 
 def _twins(task: TaskResult, base: Sequence[str]) -> dict[str, Entrant]:
@@ -456,22 +475,23 @@ def run_league(directory: str | Path, seeds: Sequence[int], *,
             try:
                 started = time.perf_counter()
                 twins = _twins(task, base_overrides)
+                tuned = [e for e in task.entrants if protocol.trials > 0
+                         and e.space is not None and twins[e.label] is e]
+                records = tune_entrants(task, tuned, protocol, base_overrides, backend, out)
                 for entrant in task.entrants:
-                    if protocol.trials > 0 and entrant.space is not None:
-                        first = twins[entrant.label]
-                        if first is not entrant:  # the same entry under another label
-                            prefix = f"controllers.{first.index}."
-                            entrant.tuning = {
-                                **first.tuning, "controller": entrant.label,
-                                "same_as": first.label,
-                                "overrides": [f"controllers.{entrant.index}." + o[len(prefix):]
-                                              for o in first.tuning["overrides"]]}
-                        else:
-                            entrant.tuning = tune_entrant(task, entrant, protocol,
-                                                          base_overrides, backend, out)
-                        entrant.overrides = list(entrant.tuning["overrides"])
-                        if on_tuned is not None:
-                            on_tuned(entrant.tuning)
+                    first = twins[entrant.label]
+                    if first.label not in records:
+                        continue
+                    record = records[first.label]
+                    if first is not entrant:  # the same entry under another label
+                        prefix = f"controllers.{first.index}."
+                        record = {**record, "controller": entrant.label, "same_as": first.label,
+                                  "overrides": [f"controllers.{entrant.index}." + o[len(prefix):]
+                                                for o in record["overrides"]]}
+                    entrant.tuning = record
+                    entrant.overrides = list(record["overrides"])
+                    if on_tuned is not None:
+                        on_tuned(record)
                 tuned_at = time.perf_counter()
                 points = sweep.expand_points(task.seeds, [])
                 run_jobs = []

@@ -288,6 +288,90 @@ def startup_trials(trials: int) -> int:
     return max(1, min(10, trials // 3))
 
 
+class Tuning:
+    """One tuning in progress, stepped from outside: :meth:`ask` trials as run jobs, run the
+    jobs on any backend, :meth:`tell` their entries back.
+
+    :func:`tune` drives one; the league drives several in lockstep (one trial of each
+    entrant per round, all their runs on one backend), so that no worker waits for the
+    slowest run of a single small batch.
+    """
+
+    def __init__(self, path: str | Path, base: Sequence[str], index: int,
+                 dims: Sequence[SearchDim], objective: Objective, seeds: Sequence[int],
+                 trials: int, *, sampler_seed: int = 0) -> None:
+        import optuna
+
+        optuna.logging.set_verbosity(optuna.logging.WARNING)
+        sampler = optuna.samplers.TPESampler(seed=sampler_seed,
+                                             n_startup_trials=startup_trials(trials))
+        self.study = optuna.create_study(direction="minimize", sampler=sampler)
+        self.path, self.base, self.index = path, list(base), index
+        self.dims, self.objective, self.trials = list(dims), objective, trials
+        self.distributions = {d.name: d.distribution() for d in dims}
+        self.points = [SweepPoint(k, int(s)) for k, s in enumerate(seeds)]
+        self.records: list[dict[str, Any]] = []
+        self.history: list[float] = []
+        self._asked: list[tuple[Any, list[Any]]] = []
+
+    @property
+    def done(self) -> bool:
+        return len(self.records) >= self.trials
+
+    def ask(self, n: int = 1) -> list[Any]:
+        """Ask up to ``n`` more trials (none past the budget); their runs as
+        :class:`~auv_mj.sweep.RunJob` s, trials outer, seeds inner."""
+        if self._asked:
+            raise RuntimeError("tell the results of the trials asked before asking again")
+        n = min(n, self.trials - len(self.records))
+        for _ in range(n):
+            trial = self.study.ask(self.distributions)
+            overrides = trial_overrides(self.index, self.dims, trial.params)
+            self._asked.append((trial, plan_runs(self.path, [*self.base, *overrides],
+                                                 self.points, [self.index])))
+        return [job for _, jobs in self._asked for job in jobs]
+
+    def tell(self, entries: Sequence[Mapping[str, Any]],
+             on_trial: Callable[[dict[str, Any], float], None] | None = None) -> None:
+        """Score the asked trials from their runs' entries (in :meth:`ask`'s order) and tell
+        the sampler; ``on_trial(record, best so far)`` after each, in trial order."""
+        asked, self._asked = self._asked, []
+        if len(entries) != sum(len(jobs) for _, jobs in asked):
+            raise ValueError("expected one entry per job asked")
+        k = 0
+        for trial, jobs in asked:
+            runs = []
+            for job in jobs:
+                entry = entries[k]
+                k += 1
+                value, status = self.objective.run_value(entry)
+                runs.append({"seed": job.point.seed, "status": status, "value": value,
+                             "metric": self.objective.weighted_sum(entry)[0],
+                             "reason": entry.get("reason")})
+            value = sum(r["value"] for r in runs) / len(runs)
+            self.study.tell(trial, value)
+            status = max((r["status"] for r in runs), key=TRIAL_STATUSES.index)
+            record = {"number": trial.number, "params": dict(trial.params), "value": value,
+                      "status": status, "runs": runs}
+            self.records.append(record)
+            self.history.append(min(value, self.history[-1]) if self.history else value)
+            if on_trial:
+                on_trial(record, self.history[-1])
+
+    def result(self) -> TuneResult:
+        best = self.study.best_trial
+        return TuneResult(self.records, dict(best.params), float(best.value), self.history)
+
+
+def run_entries(backend: Any, jobs: Sequence[Any]) -> list[dict[str, Any]]:
+    """Every job's summary entry, in job order (a run that failed: status ``failed``)."""
+    entries: list[dict[str, Any] | None] = [None] * len(jobs)
+    for k, result, failure in backend.run(execute_run, list(jobs)):
+        entries[k] = result["entry"] if failure is None else {"status": FAILED,
+                                                             "reason": failure}
+    return entries  # type: ignore[return-value]
+
+
 def tune(path: str | Path, base: Sequence[str], index: int, dims: Sequence[SearchDim],
          objective: Objective, seeds: Sequence[int], trials: int, backend: Any, *,
          sampler_seed: int = 0, batch: int = 1,
@@ -298,46 +382,11 @@ def tune(path: str | Path, base: Sequence[str], index: int, dims: Sequence[Searc
     parallel on ``backend``) and is told the mean score. ``on_trial(record, best)`` is
     called after each trial, in trial order.
     """
-    import optuna
-
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    sampler = optuna.samplers.TPESampler(seed=sampler_seed,
-                                         n_startup_trials=startup_trials(trials))
-    study = optuna.create_study(direction="minimize", sampler=sampler)
-    distributions = {d.name: d.distribution() for d in dims}
-    points = [SweepPoint(k, int(s)) for k, s in enumerate(seeds)]
-    records: list[dict[str, Any]] = []
-    history: list[float] = []
-    while len(records) < trials:
-        asked = [study.ask(distributions) for _ in range(min(batch, trials - len(records)))]
-        jobs = []
-        for trial in asked:
-            overrides = trial_overrides(index, dims, trial.params)
-            jobs.append(plan_runs(path, [*base, *overrides], points, [index]))
-        flat = [job for trial_jobs in jobs for job in trial_jobs]
-        entries: list[dict[str, Any] | None] = [None] * len(flat)
-        for k, result, failure in backend.run(execute_run, flat):
-            entries[k] = result["entry"] if failure is None else {"status": FAILED,
-                                                                 "reason": failure}
-        for n, trial in enumerate(asked):
-            runs = []
-            for k, job in enumerate(jobs[n]):
-                entry = entries[n * len(points) + k]
-                value, status = objective.run_value(entry)
-                runs.append({"seed": job.point.seed, "status": status, "value": value,
-                             "metric": objective.weighted_sum(entry)[0],
-                             "reason": entry.get("reason")})
-            value = sum(r["value"] for r in runs) / len(runs)
-            study.tell(trial, value)
-            status = max((r["status"] for r in runs), key=TRIAL_STATUSES.index)
-            record = {"number": trial.number, "params": dict(trial.params), "value": value,
-                      "status": status, "runs": runs}
-            records.append(record)
-            history.append(min(value, history[-1]) if history else value)
-            if on_trial:
-                on_trial(record, history[-1])
-    best = study.best_trial
-    return TuneResult(records, dict(best.params), float(best.value), history)
+    tuning = Tuning(path, base, index, dims, objective, seeds, trials, sampler_seed=sampler_seed)
+    while not tuning.done:
+        jobs = tuning.ask(batch)
+        tuning.tell(run_entries(backend, jobs), on_trial)
+    return tuning.result()
 
 
 def tuned_scenario_text(path: str | Path, base: Sequence[str], index: int,
