@@ -3,9 +3,13 @@
 Each kernel mirrors the Python code it replaces, which stays the readable reference the
 tests compare against:
 
+* :func:`plant_water` - :meth:`Plant._sample_water` (moving water): the field at the vehicle
+  into ``opt.wind`` and the plant's ``water_velocity``, before ``mj_step1``;
 * :func:`plant_begin` - :meth:`Hydrodynamics.inject_added_mass` and the custom body wrench
   of :meth:`Plant.begin_step` (``-D nu + H(nu) - g(q) + M_A (w x v) + Delta``, written to
-  ``qfrc_applied``); the caller runs ``mj_step1`` before and ``mj_factorM`` after;
+  ``qfrc_applied``; in moving water :meth:`Plant._water_wrench`: the terms at the relative
+  velocity ``nu_r`` plus the water's acceleration terms); the caller runs ``mj_step1``
+  before and ``mj_factorM`` after;
 * :func:`plant_end` - the kinematic drift of :meth:`Plant._drift` after ``mj_step2``
   (calling ``mju_quat2Mat`` and ``mj_integratePos`` themselves, as the Python code does
   through the bindings, so that both do the same float operations) and ``t += dt``;
@@ -26,9 +30,10 @@ what used to be six through the Python bindings:
   step inside, so that a block of rows costs one call from Python.
 
 A new plant term (a vehicle's thrusters, say) is one more kernel called where its Python
-counterpart runs: forces and mass-matrix terms in :func:`plant_begin` (between ``mj_step1``
-and ``mj_factorM``), the command to ``d.ctrl`` in :func:`apply_command`, terms after the
-integration in :func:`plant_end`; every entry above goes through these three.
+counterpart runs: what MuJoCo must see before ``mj_step1`` in :func:`_step1`, forces and
+mass-matrix terms in :func:`plant_begin` (between ``mj_step1`` and ``mj_factorM``), the
+command to ``d.ctrl`` in :func:`apply_command`, terms after the integration in
+:func:`plant_end`; every entry above goes through these four.
 
 MuJoCo's arrays reach a kernel as one float64 view ``mj`` over the span of ``MjData``'s
 buffer holding them, with their offsets ``mix`` (slots ``MJ_*``; its slots ``MJ_FN_*``,
@@ -58,7 +63,11 @@ MJ_MODEL, MJ_DATA = 14, 15
 # address and length of ``mj``, ``pv`` and the plant's thrust command, for the entries
 # called once per step from Python (plant_step ...): fewer arguments to unbox
 MJ_SPAN, MJ_SPAN_N, MJ_PV, MJ_PV_N, MJ_TC, MJ_TC_N = range(16, 22)
-MIX_SIZE = 22
+# moving water: the addresses of the model's opt.wind and of the plant's water_velocity
+# (3 each), and the address and length of the Gauss-Markov samples
+# (auv_mj._vehicle_kernels.water_series); zeros without water
+MJ_WIND, MJ_WV, MJ_WS, MJ_WS_N = range(22, 26)
+MIX_SIZE = 26
 
 # --- layout of the plant vector ``pv`` -----------------------------------------------------
 PV_MA = 0  # (3,) translational added mass
@@ -80,8 +89,10 @@ PV_WARN = 44  # (4,) indices of MuJoCo's fatal warnings (bad qpos, qvel, qacc, c
 PV_WARN_BASE = 48  # their count when the loop started
 PV_EVERY = 49  # control period in steps (the loop writes d.ctrl at k % every == 0)
 PV_GAIN = 50  # (6,) actuator gains (thrust command = gain * ctrl)
-PV_WAVES = 56  # (3 n,) amplitude, frequency, phase of each wave
-PV_SIZE = PV_WAVES  # plus 3 per wave
+PV_VBLOCK = 56  # offset of the vehicle block (auv_mj._vehicle_kernels), 0: none
+PV_WATER = 57  # offset of the water block (auv_mj._vehicle_kernels, WB_*), 0: no water
+PV_WAVES = 58  # (3 n,) amplitude, frequency, phase of each wave
+PV_SIZE = PV_WAVES  # plus 3 per wave, then the vehicle block and the water block if any
 
 # columns of the loop's row table (auv_mj.results.RunArrays.allocate_table)
 COL_Q, COL_NU, COL_QM, COL_TAU, COL_UA, COL_TEL = 0, 6, 12, 18, 24, 30
@@ -139,8 +150,8 @@ def _body_velocity(R, qvel, nu):
 def vehicle_block(pv):
     """Offset in ``pv`` of the vehicle block of :mod:`auv_mj._vehicle_kernels` (after the
     waves), or -1 when the plant has none (the paper vehicle: B = I, no fluid-vehicle terms)."""
-    o = PV_WAVES + 3 * int(pv[PV_NWAVES])
-    return o if pv.shape[0] > o else -1
+    o = int(pv[PV_VBLOCK])
+    return o if o > 0 else -1
 
 
 @njit(cache=True)
@@ -148,6 +159,30 @@ def _allocation(pv):
     """Offset of the vehicle block when it allocates thrust (placed thrusters), else -1."""
     o = vehicle_block(pv)
     return o if o >= 0 and pv[o + V.VB_N] > 0.0 else -1
+
+
+@njit(cache=True)
+def plant_water(mj, mix, pv):
+    """Plant._sample_water: the water at the vehicle's origin now (its velocity and rates
+    into the water block, the velocity into ``opt.wind`` for MuJoCo's fluid model and into
+    the plant's ``water_velocity``); before mj_step1."""
+    ow = int(pv[PV_WATER])
+    qpos = mj[mix[MJ_QPOS]:mix[MJ_QPOS] + 3]
+    qvel = mj[mix[MJ_QVEL]:mix[MJ_QVEL] + 3]
+    t = pv[PV_T]
+    sx, sy, sz = qvel[0], qvel[1], qvel[2]
+    if pv[PV_KIN] != 0.0:  # the drift moves the vehicle through the water too
+        A, om = pv[PV_KIN_A], pv[PV_KIN_W]
+        sx = sx + A * math.sin(om * t + _PHASES[0])
+        sy = sy + A * math.sin(om * t + _PHASES[1])
+        sz = sz + A * math.sin(om * t + _PHASES[2])
+    wb = pv[ow:]
+    V.sample_water(wb, f64_view(mix[MJ_WS], mix[MJ_WS_N]), qpos[0], qpos[1], qpos[2],
+                   sx, sy, sz, t)
+    wind, wv = f64_view(mix[MJ_WIND], 3), f64_view(mix[MJ_WV], 3)
+    for i in range(3):
+        wv[i] = wb[V.WB_V + i]
+        wind[i] = wb[V.WB_V + i]
 
 
 @njit(cache=True)
@@ -174,22 +209,35 @@ def plant_begin(mj, mix, pv):
     v = r01 * vx + r11 * vy + r21 * vz
     w = r02 * vx + r12 * vy + r22 * vz
     p, q, r = qvel[3], qvel[4], qvel[5]
+    # the hydrodynamic terms take the velocity relative to the water (Plant._water_wrench:
+    # nu_r = nu - [R^T v_c; 0]), Delta the body velocity itself
+    ur, vr, wr = u, v, w
+    ow = int(pv[PV_WATER])
+    if ow > 0:
+        cx, cy, cz = pv[ow + V.WB_V], pv[ow + V.WB_V + 1], pv[ow + V.WB_V + 2]
+        ur = u - (r00 * cx + r10 * cy + r20 * cz)
+        vr = v - (r01 * cx + r11 * cy + r21 * cz)
+        wr = w - (r02 * cx + r12 * cy + r22 * cz)
     # Hydrodynamics.body_wrench: -D nu + H(nu) - g(q) + M_A (w x v)
     ha, hb, hc = pv[PV_H], pv[PV_H + 1], pv[PV_H + 2]
-    f0 = -pv[PV_DAMP] * u + ha * u + hb * u * abs(u) + hc * u * u * u
-    f1 = -pv[PV_DAMP + 1] * v + ha * v + hb * v * abs(v) + hc * v * v * v
-    f2 = -pv[PV_DAMP + 2] * w + ha * w + hb * w * abs(w) + hc * w * w * w
+    f0 = -pv[PV_DAMP] * ur + ha * ur + hb * ur * abs(ur) + hc * ur * ur * ur
+    f1 = -pv[PV_DAMP + 1] * vr + ha * vr + hb * vr * abs(vr) + hc * vr * vr * vr
+    f2 = -pv[PV_DAMP + 2] * wr + ha * wr + hb * wr * abs(wr) + hc * wr * wr * wr
     f3 = -pv[PV_DAMP + 3] * p + ha * p + hb * p * abs(p) + hc * p * p * p
     f4 = -pv[PV_DAMP + 4] * q + ha * q + hb * q * abs(q) + hc * q * q * q
     f5 = -pv[PV_DAMP + 5] * r + ha * r + hb * r * abs(r) + hc * r * r * r
     f3 += pv[PV_C1] * r21
     f4 -= pv[PV_C2] * r20
-    f0 += a0 * (q * w - r * v)
-    f1 += a1 * (r * u - p * w)
-    f2 += a2 * (p * v - q * u)
+    f0 += a0 * (q * wr - r * vr)
+    f1 += a1 * (r * ur - p * wr)
+    f2 += a2 * (p * vr - q * ur)
     if o >= 0:  # quadratic damping, buoyancy at cb (fluid-model vehicles)
         f0, f1, f2, f3, f4, f5 = V.add_fluid_wrench(
-            pv[o:], u, v, w, p, q, r, r00, r01, r02, r10, r11, r12, r20, r21, r22,
+            pv[o:], ur, vr, wr, p, q, r, r00, r01, r02, r10, r11, r12, r20, r21, r22,
+            f0, f1, f2, f3, f4, f5)
+    if ow > 0:  # M_A R^T a_path and Froude-Krylov
+        f0, f1, f2, f3, f4, f5 = V.add_water_wrench(
+            pv[ow:], a0, a1, a2, r00, r01, r02, r10, r11, r12, r20, r21, r22,
             f0, f1, f2, f3, f4, f5)
     if pv[PV_DYN] != 0.0:  # WrenchDisturbance.value
         t = pv[PV_T]
@@ -332,6 +380,11 @@ def loop_end_record(mj, mix, pv, table, k, tel_src, tel_idx):
         V.thrust_rows(mj, f, vb, row[COL_UA:COL_UA + 6], row[ct:ct + n], row[ca:ca + n])
     for j in range(tel_idx.shape[0]):
         row[COL_TEL + j] = tel_src[tel_idx[j]]
+    ow = int(pv[PV_WATER])
+    if ow > 0 and pv[ow + V.WB_COL] >= 0.0:  # the water velocity sampled on row k's state
+        c = int(pv[ow + V.WB_COL])
+        for i in range(3):
+            row[c + i] = pv[ow + V.WB_V + i]
 
 
 # --- whole steps, MuJoCo's C functions called from here (auv_mj._mujoco_c) -----------------
@@ -355,9 +408,17 @@ def apply_command(mj, mix, pv, tau):
 
 
 @njit(cache=True)
+def _step1(mj, mix, pv):
+    """mj_step1, after the water at the vehicle (opt.wind) when the plant has moving water."""
+    if pv[PV_WATER] > 0.0:
+        plant_water(mj, mix, pv)
+    _mj(mix, MJ_FN_STEP1)
+
+
+@njit(cache=True)
 def _begin(mj, mix, pv):
     """Plant.begin_step: mj_step1, added mass and custom wrench, mj_factorM."""
-    _mj(mix, MJ_FN_STEP1)
+    _step1(mj, mix, pv)
     plant_begin(mj, mix, pv)
     _mj(mix, MJ_FN_FACTOR_M)
 
@@ -438,14 +499,14 @@ def loop_step(mj, mix, pv, table, k, noise, warnings, tel_src, tel_idx):
         apply_command(mj, mix, pv, pv[PV_TAU:PV_TAU + 6])
     _mj(mix, MJ_FN_STEP2)
     loop_end_record(mj, mix, pv, table, k, tel_src, tel_idx)
-    _mj(mix, MJ_FN_STEP1)
+    _step1(mj, mix, pv)
     flags = loop_begin_observe(mj, mix, pv, table, k + 1, noise, warnings)
     _mj(mix, MJ_FN_FACTOR_M)
     return flags
 
 
 #: Built-in controllers whose compiled step :func:`loop_block` calls (their ids).
-CTRL_PPC_NN, CTRL_NPPOFC, CTRL_PID, CTRL_OPENLOOP = 1, 2, 3, 4
+CTRL_PPC_NN, CTRL_NPPOFC, CTRL_PID, CTRL_OPENLOOP, CTRL_LCPPC, CTRL_STSMC = 1, 2, 3, 4, 5, 6
 
 
 # nogil: a block runs without the GIL, so a recording sends the previous block on its worker
@@ -477,6 +538,10 @@ def loop_block(controller, x, ix, q_d, dq_d, mj, mix, pv, table, k0, k1, noise, 
                 finite = C.nppofc_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
             elif controller == CTRL_PID:
                 finite = C.pid_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
+            elif controller == CTRL_LCPPC:
+                finite = C.lcppc_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
+            elif controller == CTRL_STSMC:
+                finite = C.stsmc_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
             else:
                 finite = C.openloop_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
             if not finite:

@@ -1,9 +1,11 @@
-"""Compiled (numba) per-step terms of the thruster and fluid-model vehicles (the BlueROV2s).
+"""Compiled (numba) per-step terms of the thruster and fluid-model vehicles (the BlueROV2s)
+and of moving water.
 
 Leaf kernels that :mod:`auv_mj._kernels` calls where their Python counterparts run, when
-the plant vector ``pv`` carries a vehicle block ``vb`` (after its waves). Each mirrors,
-statement for statement, the Python code it replaces, which stays the readable reference
-the tests compare against (``tests/test_vehicle_kernels.py``):
+the plant vector ``pv`` carries a vehicle block ``vb`` (after its waves) or a water block
+``wb`` (after that). Each mirrors, statement for statement, the Python code it replaces,
+which stays the readable reference the tests compare against
+(``tests/test_vehicle_kernels.py``, ``tests/test_water_kernels.py``):
 
 * :func:`add_inertia` - the rotational added inertia ``diag(I_A)`` on the rotational
   diagonal of ``d.M`` (:meth:`Hydrodynamics.inject_added_mass`; the translational block
@@ -15,21 +17,33 @@ the tests compare against (``tests/test_vehicle_kernels.py``):
   allocated (the box-constrained solver of :func:`auv_mj._thruster_kernels.allocate`)
   only when it changed, then ``thrust_command = f`` and ``d.ctrl = f / gain``;
 * :func:`thrust_rows` - the loop's per-thruster rows ``thrust_cmd``, ``thrust_applied``
-  (``actuator_force``) and ``u_applied = B actuator_force`` (:meth:`Plant.applied_wrench`).
+  (``actuator_force``) and ``u_applied = B actuator_force`` (:meth:`Plant.applied_wrench`);
+* :func:`sample_water` - :meth:`WaterField.sample`: the water velocity at the vehicle and
+  its rates ``a_path``, ``a_fluid`` (constant and Gauss-Markov current, depth profile,
+  wave components), from the tables :func:`water_block` and :func:`water_series` fill
+  before the steps: the Gauss-Markov samples are drawn ahead from the processes' own
+  streams, in the order the Python field draws them, so both see the same realisation;
+* :func:`add_water_wrench` - the water's acceleration terms of :meth:`Plant._water_wrench`
+  (``M_A R^T a_path`` and Froude-Krylov), added to the body wrench after the fluid terms.
 
 ``vb`` holds a header (slots ``VB_*``) followed by a copy of the allocator's arrays and
 warm start (their offsets in the header); MjData's arrays are reached through the ``mj``
 span of :class:`auv_mj.stepper.PlantKernels` at offsets the header holds (``VB_ROT``,
-``VB_CTRL``). This module imports nothing of :mod:`auv_mj._kernels`.
+``VB_CTRL``). ``wb`` holds a header (slots ``WB_*``: the field's constants, the sampled
+velocity and rates, the table column of the logged velocity) followed by the profile's
+table and the wave components' arrays. This module imports nothing of :mod:`auv_mj._kernels`.
 ``AUV_MJ_NO_JIT=1`` turns compilation off (the plant runs its Python code).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from auv_mj._thruster_kernels import allocate
 from auv_mj.thrusters import BVLS_RTOL
+from auv_mj.water import KNOT_TOLERANCE, PowerLawProfile, TableProfile
 from controllers._kernels import njit
 
 # --- header of the vehicle block ``vb`` ----------------------------------------------------
@@ -225,3 +239,230 @@ def thrust_rows(mj, force, vb, u_out, tc_out, ta_out):
     for k in range(n):
         tc_out[k] = vb[tc + k]
         ta_out[k] = mj[force + k]
+
+
+# --- moving water (auv_mj.water): the field at the vehicle and its plant terms --------------
+# header of the water block ``wb`` (after the vehicle block in ``pv``, or after the waves)
+WB_CONST = 0  # (3,) constant current vector (NED, m/s; zeros when absent)
+WB_HAS_GM = 3  # 1: a Gauss-Markov speed
+WB_HAS_DIR = 4  # 1: a Gauss-Markov heading (else the fixed WB_HEADING)
+WB_HEADING = 5  # the Gauss-Markov current's fixed heading (rad)
+WB_CA, WB_SA = 6, 7  # cos and sin of its vertical angle
+WB_GM_T, WB_GM_N = 8, 9  # the speed process: sample period (s), samples in the series
+WB_DIR_T, WB_DIR_N = 10, 11  # the heading process: idem (its samples follow the speed's)
+WB_PROFILE = 12  # depth profile: 0 none, 1 table, 2 power law
+WB_PROF_N, WB_PROF_OFF = 13, 14  # table points, offset in wb of depths then factors
+WB_POW_D, WB_POW_P = 15, 16  # power law: water depth D (m), exponent p
+WB_NWAVES, WB_WAVE_OFF = 17, 18  # wave components, offset of their arrays (_WAVE_ARRAYS)
+WB_WAVE_CB, WB_WAVE_SB = 19, 20  # cos and sin of the waves' direction
+WB_RV = 21  # rho V (kg) of the Froude-Krylov term (0: none)
+WB_CB = 22  # (3,) its point of action, body frame (m)
+WB_V = 25  # (3,) water velocity at the vehicle, sampled before mj_step1 (NED, m/s)
+WB_APATH = 28  # (3,) its rate along the vehicle's path a_path (m/s^2)
+WB_AFLUID = 31  # (3,) its rate along the water's path a_fluid (m/s^2)
+WB_COL = 34  # column of the logged water velocity in the loop's table (-1: not logged)
+WB_HEADER = 35
+#: per-component wave arrays stored after the profile table, in this order (each N long)
+_WAVE_ARRAYS = ("_kx", "_ky", "_w", "_ph", "_a_w", "_k")
+#: Gauss-Markov samples tabulated beyond the time asked for (fewer re-tabulations when a
+#: plant is stepped open loop, without a known end)
+_SERIES_MARGIN = 1024
+
+
+def water_block(plant) -> np.ndarray:
+    """The block ``wb`` of ``plant.water``: the field's constants (constant current,
+    Gauss-Markov parameters, profile table, wave components) and the plant's Froude-Krylov
+    constants. The Gauss-Markov samples are in a separate array (:func:`water_series`)."""
+    water = plant.water
+    prof, waves = water.profile, water.waves
+    n_prof = len(prof.depths) if type(prof) is TableProfile else 0
+    n_waves = 0 if waves is None else len(waves._w)
+    wb = np.zeros(WB_HEADER + 2 * n_prof + len(_WAVE_ARRAYS) * n_waves)
+    if water.constant is not None:
+        wb[WB_CONST:WB_CONST + 3] = water.constant
+    if water.speed is not None:
+        wb[WB_HAS_GM] = 1.0
+        wb[WB_GM_T] = water.speed.step
+        wb[WB_HEADING] = water.heading
+        wb[WB_CA], wb[WB_SA] = math.cos(water.vertical_angle), math.sin(water.vertical_angle)
+        if water.direction is not None:
+            wb[WB_HAS_DIR] = 1.0
+            wb[WB_DIR_T] = water.direction.step
+    o = WB_HEADER
+    if type(prof) is TableProfile:
+        wb[WB_PROFILE], wb[WB_PROF_N], wb[WB_PROF_OFF] = 1.0, n_prof, o
+        wb[o:o + n_prof] = prof.depths
+        wb[o + n_prof:o + 2 * n_prof] = prof.factors
+        o += 2 * n_prof
+    elif type(prof) is PowerLawProfile:
+        wb[WB_PROFILE], wb[WB_POW_D], wb[WB_POW_P] = 2.0, prof.water_depth, prof.exponent
+    if waves is not None:
+        wb[WB_NWAVES], wb[WB_WAVE_OFF] = n_waves, o
+        wb[WB_WAVE_CB], wb[WB_WAVE_SB] = waves._cb, waves._sb
+        for name in _WAVE_ARRAYS:
+            wb[o:o + n_waves] = getattr(waves, name)
+            o += n_waves
+    wb[WB_RV] = plant._volume_rho
+    wb[WB_CB:WB_CB + 3] = plant._cb
+    wb[WB_COL] = -1.0
+    return wb
+
+
+def water_series(water, wb: np.ndarray, t: float) -> tuple[np.ndarray, float]:
+    """The Gauss-Markov samples of ``water`` (speed, then heading) drawn up to time ``t``
+    (s) and a margin (:meth:`GaussMarkovProcess.cover`), their counts written into ``wb``;
+    and the time up to which the table covers every segment. Without a Gauss-Markov
+    current: one unused zero and infinity."""
+    if water.speed is None:
+        return np.zeros(1), math.inf
+    processes = [water.speed] + ([water.direction] if water.direction is not None else [])
+    for p in processes:
+        p.cover(t + _SERIES_MARGIN * p.step)
+    series = np.concatenate([np.asarray(p.samples, dtype=float) for p in processes])
+    wb[WB_GM_N] = len(water.speed.samples)
+    wb[WB_DIR_N] = len(water.direction.samples) if water.direction is not None else 0
+    # value(t) reads samples j and j + 1, j = segment(t) <= t / step + tolerance
+    until = min((len(p.samples) - 2) * p.step for p in processes)
+    return series, until
+
+
+@njit(cache=True)
+def _gauss_markov(series, o, n, step, t):
+    """GaussMarkovProcess.value from its ``n`` samples at ``series[o:]`` (NaN beyond them)."""
+    j = int(t / step + KNOT_TOLERANCE) if t > 0 else 0
+    if j + 1 >= n:  # (the caller tabulates far enough: this never happens in a run)
+        return math.nan, math.nan
+    x0, x1 = series[o + j], series[o + j + 1]
+    rate = (x1 - x0) / step
+    return x0 + rate * (t - j * step), rate
+
+
+@njit(cache=True)
+def _profile(wb, d):
+    """TableProfile.factor / PowerLawProfile.factor at depth ``d`` (m): (f, df/dd)."""
+    kind = wb[WB_PROFILE]
+    if kind == 1.0:
+        n, o = int(wb[WB_PROF_N]), int(wb[WB_PROF_OFF])
+        ds, fs = wb[o:o + n], wb[o + n:o + 2 * n]
+        if d <= ds[0]:
+            return fs[0], 0.0
+        if d >= ds[n - 1]:
+            return fs[n - 1], 0.0
+        i = 1
+        while ds[i] < d:
+            i += 1
+        slope = (fs[i] - fs[i - 1]) / (ds[i] - ds[i - 1])
+        return fs[i - 1] + slope * (d - ds[i - 1]), slope
+    if kind == 2.0:
+        D, p = wb[WB_POW_D], wb[WB_POW_P]
+        if d <= 0.0:
+            return 1.0, 0.0
+        if d >= D:
+            return 0.0, 0.0
+        h = (D - d) / D
+        f = h ** p
+        return f, -p * f / (D - d)
+    return 1.0, 0.0
+
+
+@njit(cache=True)
+def sample_water(wb, series, x, y, z, sx, sy, sz, t):
+    """WaterField.sample at the world point ``(x, y, z)`` (m) moving at ``(sx, sy, sz)``
+    (m/s), time ``t`` (s): ``v_c``, ``a_path`` and ``a_fluid`` into wb[WB_V], wb[WB_APATH],
+    wb[WB_AFLUID] (NED). ``series`` holds the Gauss-Markov samples (:func:`water_series`)."""
+    # WaterField.current: the uniform current and its rate
+    c0, c1, c2 = wb[WB_CONST], wb[WB_CONST + 1], wb[WB_CONST + 2]
+    dc0, dc1, dc2 = 0.0, 0.0, 0.0
+    if wb[WB_HAS_GM] != 0.0:
+        ns = int(wb[WB_GM_N])
+        V, Vd = _gauss_markov(series, 0, ns, wb[WB_GM_T], t)
+        if wb[WB_HAS_DIR] != 0.0:
+            beta, betad = _gauss_markov(series, ns, int(wb[WB_DIR_N]), wb[WB_DIR_T], t)
+        else:
+            beta, betad = wb[WB_HEADING], 0.0
+        ca, sa = wb[WB_CA], wb[WB_SA]
+        cb, sb = math.cos(beta), math.sin(beta)
+        e0, e1, e2 = ca * cb, ca * sb, sa
+        de0, de1, de2 = -ca * sb * betad, ca * cb * betad, 0.0
+        c0 += V * e0
+        c1 += V * e1
+        c2 += V * e2
+        dc0 += Vd * e0 + V * de0
+        dc1 += Vd * e1 + V * de1
+        dc2 += Vd * e2 + V * de2
+    f, fd = _profile(wb, z)
+    v0, v1, v2 = f * c0, f * c1, f * c2
+    a0, a1, a2 = f * dc0, f * dc1, f * dc2
+    # the gradient G[i][j] = dv_i / dx_j: the profile's along z
+    g00, g01, g02 = 0.0, 0.0, fd * c0
+    g10, g11, g12 = 0.0, 0.0, fd * c1
+    g20, g21, g22 = 0.0, 0.0, fd * c2
+    nw = int(wb[WB_NWAVES])
+    if nw > 0:  # WaveKinematics.sample: sums over the components
+        o = int(wb[WB_WAVE_OFF])
+        kx, ky, w = wb[o:o + nw], wb[o + nw:o + 2 * nw], wb[o + 2 * nw:o + 3 * nw]
+        ph, a_w, k = wb[o + 3 * nw:o + 4 * nw], wb[o + 4 * nw:o + 5 * nw], wb[o + 5 * nw:o + 6 * nw]
+        d = z if z > 0.0 else 0.0
+        C0 = S0 = C1 = S1 = C2 = S2 = 0.0
+        for i in range(nw):
+            theta = kx[i] * x + ky[i] * y - w[i] * t + ph[i]
+            E = a_w[i] * math.exp(-k[i] * d) if d > 0.0 else a_w[i]
+            sn, cs = math.sin(theta), math.cos(theta)
+            C0 += E * cs
+            S0 += E * sn
+            Ew = E * w[i]
+            C2 += Ew * cs
+            S2 += Ew * sn
+            Ek = E * k[i]
+            C1 += Ek * cs
+            S1 += Ek * sn
+        C1z, S1z = (C1, S1) if d > 0.0 else (0.0, 0.0)
+        cb, sb = wb[WB_WAVE_CB], wb[WB_WAVE_SB]
+        v0 += C0 * cb
+        v1 += C0 * sb
+        v2 += -S0
+        a0 += S2 * cb
+        a1 += S2 * sb
+        a2 += C2
+        g00 += -S1 * cb * cb
+        g01 += -S1 * cb * sb
+        g02 += -C1z * cb
+        g10 += -S1 * sb * cb
+        g11 += -S1 * sb * sb
+        g12 += -C1z * sb
+        g20 += -C1 * cb
+        g21 += -C1 * sb
+        g22 += S1z
+    wb[WB_V], wb[WB_V + 1], wb[WB_V + 2] = v0, v1, v2
+    wb[WB_APATH] = a0 + g00 * sx + g01 * sy + g02 * sz
+    wb[WB_APATH + 1] = a1 + g10 * sx + g11 * sy + g12 * sz
+    wb[WB_APATH + 2] = a2 + g20 * sx + g21 * sy + g22 * sz
+    wb[WB_AFLUID] = a0 + g00 * v0 + g01 * v1 + g02 * v2
+    wb[WB_AFLUID + 1] = a1 + g10 * v0 + g11 * v1 + g12 * v2
+    wb[WB_AFLUID + 2] = a2 + g20 * v0 + g21 * v1 + g22 * v2
+
+
+@njit(cache=True)
+def add_water_wrench(wb, ma0, ma1, ma2, r00, r01, r02, r10, r11, r12, r20, r21, r22,
+                     f0, f1, f2, f3, f4, f5):
+    """The body wrench ``f`` plus the water's acceleration terms (as 6 floats):
+    ``M_A R^T a_path`` and the Froude-Krylov ``rho V R^T a_fluid`` at its point
+    (Plant._water_wrench; ``M_A`` the translational added mass, kg)."""
+    ax, ay, az = wb[WB_APATH], wb[WB_APATH + 1], wb[WB_APATH + 2]
+    f0 += ma0 * (r00 * ax + r10 * ay + r20 * az)
+    f1 += ma1 * (r01 * ax + r11 * ay + r21 * az)
+    f2 += ma2 * (r02 * ax + r12 * ay + r22 * az)
+    rv = wb[WB_RV]
+    if rv > 0.0:  # hydrodynamics.add_world_force_at(R, a_fluid, cb, f, scale=rho V)
+        F0, F1, F2 = wb[WB_AFLUID], wb[WB_AFLUID + 1], wb[WB_AFLUID + 2]
+        b0 = rv * (r00 * F0 + r10 * F1 + r20 * F2)
+        b1 = rv * (r01 * F0 + r11 * F1 + r21 * F2)
+        b2 = rv * (r02 * F0 + r12 * F1 + r22 * F2)
+        cx, cy, cz = wb[WB_CB], wb[WB_CB + 1], wb[WB_CB + 2]
+        f0 += b0
+        f1 += b1
+        f2 += b2
+        f3 += cy * b2 - cz * b1
+        f4 += cz * b0 - cx * b2
+        f5 += cx * b1 - cy * b0
+    return f0, f1, f2, f3, f4, f5

@@ -221,6 +221,8 @@ class Plant:
                              R[6] * f[0] + R[7] * f[1] + R[8] * f[2], f[3], f[4], f[5]]
 
     # -- moving water (auv_mj.water: equations and derivation) -------------------------
+    # (compiled twins: auv_mj._kernels.plant_water and plant_begin with the water block of
+    # auv_mj._vehicle_kernels; keep them in step)
     def _init_water(self) -> None:
         m = self.model
         self._volume_rho = displaced_volume(m) * m.opt.density

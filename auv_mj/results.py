@@ -100,6 +100,7 @@ class RunArrays:
     def allocate_table(
         cls, steps: int, telemetry_shapes: dict[str, tuple[int, ...]] | None = None,
         with_nu_hat: bool = False, n_thrusters: int = 6, thrusters_in_table: bool = False,
+        with_current: bool = False,
     ) -> tuple[RunArrays, np.ndarray]:
         """Like :meth:`allocate`, but the per-step columns are views of one NaN table.
 
@@ -107,12 +108,14 @@ class RunArrays:
         ``q_meas`` 12-17, ``tau_cmd`` 18-23, ``u_applied`` 24-29, then ``nu_hat`` (if any)
         and the telemetry in the order of ``telemetry_shapes``, each flattened; a compiled
         loop writes one row per step in one call (:func:`auv_mj._kernels.loop_end_record`).
-        With ``thrusters_in_table`` the last ``2 n_thrusters`` columns are ``thrust_cmd`` and
-        ``thrust_applied`` (placed thrusters, :func:`auv_mj._vehicle_kernels.thrust_rows`).
+        With ``with_current`` the 3 columns after the telemetry are ``current`` (moving water,
+        :func:`auv_mj._kernels.loop_end_record`). With ``thrusters_in_table`` the last
+        ``2 n_thrusters`` columns are ``thrust_cmd`` and ``thrust_applied`` (placed thrusters,
+        :func:`auv_mj._vehicle_kernels.thrust_rows`).
         """
         shapes = dict(telemetry_shapes or {})
         sizes = [int(np.prod(s, dtype=np.int64)) for s in shapes.values()]
-        width = 30 + (6 if with_nu_hat else 0) + sum(sizes)
+        width = 30 + (6 if with_nu_hat else 0) + sum(sizes) + (3 if with_current else 0)
         n_th = n_thrusters if thrusters_in_table else 0
         table = np.full((steps, width + 2 * n_th), np.nan)
         arrays = cls(
@@ -131,6 +134,8 @@ class RunArrays:
         for (k, shape), size in zip(shapes.items(), sizes, strict=True):
             arrays.telemetry[k] = table[:, col:col + size].reshape((steps, *shape))
             col += size
+        if with_current:
+            arrays.current = table[:, col:col + 3]
         return arrays, table
 
     @property

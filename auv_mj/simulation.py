@@ -72,7 +72,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
         arrays, table = RunArrays.allocate_table(
             n_steps, {k: np.shape(v) for k, v in tel.items()},
             with_nu_hat=nu_hat_src is not None, n_thrusters=plant.thrusters.n,
-            thrusters_in_table=plant.allocator is not None)
+            thrusters_in_table=plant.allocator is not None, with_current=plant.water is not None)
     else:
         arrays = RunArrays.allocate(n_steps, {k: np.shape(v) for k, v in tel.items()},
                                     with_nu_hat=nu_hat_src is not None,

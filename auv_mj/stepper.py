@@ -5,11 +5,18 @@ with placed thrusters or fluid-model terms (the BlueROV2s) appends the block of
 :mod:`auv_mj._vehicle_kernels` to the plant vector; the same kernels then run its terms.
 
 Only a configuration whose every term has a kernel is compiled: the plant, its
-hydrodynamics and its environment must be exactly the known classes holding exactly the
-known attributes (:func:`unsupported_reason`). Anything else (a new plant term, a water
-current, an allocation too large to tabulate...) makes the plant and the loop run their
-Python code, which is the reference, until the kernels learn the new term.
+hydrodynamics, its environment and its water must be exactly the known classes holding
+exactly the known attributes (:func:`unsupported_reason`). Anything else (a new plant term,
+a new kind of water, an allocation too large to tabulate...) makes the plant and the loop
+run their Python code, which is the reference, until the kernels learn the new term.
 ``AUV_MJ_NO_JIT=1`` does the same.
+
+Moving water (:mod:`auv_mj.water`) is a block of ``pv`` too (:func:`auv_mj._vehicle_kernels.
+water_block`): the constant current, the depth profile's table and the wave components are
+copied in when the kernels are built; a Gauss-Markov current is its table of samples
+(:func:`auv_mj._vehicle_kernels.water_series`), drawn ahead from the process's own stream
+(the same draws in the same order as the Python plant's, so a run is the same realisation)
+and drawn further whenever a step would reach past it.
 
 MjData's arrays are reached through one float64 view over the span of MjData's buffer
 that holds them (MuJoCo allocates them in one block that never moves for the life of the
@@ -20,6 +27,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import math
 
 import mujoco
 import numpy as np
@@ -29,6 +37,13 @@ from auv_mj import _vehicle_kernels as V
 from auv_mj._mujoco_c import function_addresses
 from auv_mj.environment import Environment, KinematicDisturbance, WrenchDisturbance
 from auv_mj.hydrodynamics import Hydrodynamics
+from auv_mj.water import (
+    GaussMarkovProcess,
+    PowerLawProfile,
+    TableProfile,
+    WaterField,
+    WaveKinematics,
+)
 
 #: Attributes of the plant classes the kernels cover (a new one disables compilation).
 _PLANT_ATTRS = frozenset((
@@ -36,13 +51,25 @@ _PLANT_ATTRS = frozenset((
     "_hold", "_dq", "_mat", "_bid", "_truth_prev", "t", "pose_sensor", "kernels",
     # the thruster layout: B = I (d.ctrl = tau) or placed thrusters (auv_mj._vehicle_kernels)
     "thrusters", "allocator", "_inv_gain", "_last_tau", "thrust_command",
-    # moving water (auv_mj.water), covered when absent
-    "water", "water_velocity"))
+    # moving water (auv_mj.water): the field, the sampled velocity, the Froude-Krylov
+    # constants and the last rates (per-step temporaries of Plant._sample_water)
+    "water", "water_velocity", "_volume_rho", "_cb", "_a_path", "_a_fluid"))
 _HYDRO_ATTRS = frozenset(("ma", "damping", "h_a", "h_b", "h_c", "c1", "c2", "body_id",
                           "_m_adr", "_m_slice",
                           # fluid-model vehicle terms (auv_mj._vehicle_kernels)
                           "ia", "_has_ia", "quadratic", "_has_quadratic", "buoyancy",
                           "_f_buoy_world", "cb", "_rot_adr"))
+#: Attributes of the water classes the kernels cover (auv_mj._vehicle_kernels.water_block).
+_WATER_ATTRS = {
+    WaterField: frozenset(("constant", "speed", "direction", "heading", "vertical_angle",
+                           "profile", "waves")),
+    GaussMarkovProcess: frozenset(("mean", "mu", "sigma", "step", "lower", "upper", "_phi",
+                                   "_s", "_rng", "samples", "_xi")),
+    TableProfile: frozenset(("depths", "factors")),
+    PowerLawProfile: frozenset(("water_depth", "exponent")),
+    WaveKinematics: frozenset(("components", "_cb", "_sb", "_a_w", "_k", "_w", "_ph", "_kx",
+                               "_ky")),
+}
 #: The span of MjData may not exceed this many bytes (a sanity bound, not a limit in use).
 _MAX_SPAN = 1 << 26
 
@@ -53,10 +80,12 @@ def unsupported_reason(plant) -> str | None:
 
     if not K.enabled():
         return "AUV_MJ_NO_JIT is set"
-    if getattr(plant, "water", None) is not None:  # (before its own attributes are judged)
-        return "moving water is not compiled"
     if type(plant) is not Plant or not set(vars(plant)) <= _PLANT_ATTRS:
         return "the plant has terms the kernels do not cover"
+    if plant.water is not None:
+        reason = _water_reason(plant.water)
+        if reason is not None:
+            return reason
     alloc = getattr(plant, "allocator", None)
     if alloc is not None and not alloc.compiled:
         return "the thrust allocation has more thrusters than the compiled solver tabulates"
@@ -83,6 +112,19 @@ def unsupported_reason(plant) -> str | None:
         return "the model may have contacts or constraints"
     if function_addresses() is None:
         return "MuJoCo's shared library was not found"
+    return None
+
+
+def _water_reason(water: WaterField) -> str | None:
+    """Why the kernels cannot step ``water``, or None if they can."""
+    w = water
+    if type(w) is not WaterField or not set(vars(w)) <= _WATER_ATTRS[WaterField]:
+        return "the water has terms the kernels do not cover"
+    for part, kinds in ((w.speed, (GaussMarkovProcess,)), (w.direction, (GaussMarkovProcess,)),
+                        (w.profile, (TableProfile, PowerLawProfile)), (w.waves, (WaveKinematics,))):
+        if part is not None and (type(part) not in kinds
+                                 or not set(vars(part)) <= _WATER_ATTRS[type(part)]):
+            return "the water has terms the kernels do not cover"
     return None
 
 
@@ -134,14 +176,38 @@ class PlantKernels:
             for j, wave in enumerate(waves):
                 pv[K.PV_WAVES + 3 * j:K.PV_WAVES + 3 * j + 3] = wave
         #: the plant has fluid-vehicle terms or placed thrusters: their block
-        #: (auv_mj._vehicle_kernels) follows the waves in pv, where K.vehicle_block finds it
+        #: (auv_mj._vehicle_kernels) follows the waves in pv, at pv[K.PV_VBLOCK]
         self.vehicle_terms = alloc is not None or h.fluid_vehicle_terms
         self.allocation = alloc is not None
+        vb = V.vehicle_block(plant, self.mj) if self.vehicle_terms else None
+        # moving water: its block follows, at pv[K.PV_WATER]
+        water = plant.water
+        wb = V.water_block(plant) if water is not None else None
+        blocks = [pv]
+        for block, slot in ((vb, K.PV_VBLOCK), (wb, K.PV_WATER)):
+            if block is not None:
+                pv[slot] = sum(len(b) for b in blocks)
+                blocks.append(block)
+        self.pv = pv = np.concatenate(blocks)
+        #: views of the vehicle and water blocks in pv (None: absent)
         self.vb: np.ndarray | None = None
-        if self.vehicle_terms:
-            vb = V.vehicle_block(plant, self.mj)
-            self.pv = pv = np.concatenate([pv, vb])
-            self.vb = pv[len(pv) - len(vb):]
+        self.wb: np.ndarray | None = None
+        if vb is not None:
+            o = int(pv[K.PV_VBLOCK])
+            self.vb = pv[o:o + len(vb)]
+        #: the Gauss-Markov samples (one unused zero without them) and the time up to
+        #: which they cover the current (s)
+        self._series, self._water_until = np.zeros(1), math.inf
+        wind = water_velocity = 0
+        if wb is not None:
+            o = int(pv[K.PV_WATER])
+            self.wb = pv[o:o + len(wb)]
+            self._series, self._water_until = V.water_series(water, self.wb, plant.t)
+            wv = plant.water_velocity
+            if wv.shape != (3,) or wv.dtype != np.float64 or not wv.flags.c_contiguous:
+                raise ValueError("water_velocity is not a contiguous (3,) float64 array")
+            # (opt.wind is a view of the MjModel struct, which self.model keeps alive)
+            wind, water_velocity = m.opt.wind.ctypes.data, wv.ctypes.data
         self.plant = plant
         self._allocations = 0.0
         self.ctrl = d.ctrl
@@ -156,7 +222,8 @@ class PlantKernels:
             offsets, function_addresses(), np.array([
                 m._address, d._address, self.mj.ctypes.data, self.mj.size,
                 self.pv.ctypes.data, self.pv.size, self._thrust_command.ctypes.data,
-                self._thrust_command.size],
+                self._thrust_command.size, wind, water_velocity, self._series.ctypes.data,
+                self._series.size],
                 dtype=np.int64)])
         assert self.mix.shape == (K.MIX_SIZE,)
 
@@ -170,8 +237,17 @@ class PlantKernels:
         except ValueError:
             return None
 
+    def cover_water(self, t: float) -> None:
+        """Make the Gauss-Markov table reach every step that starts before ``t`` (s)."""
+        if t >= self._water_until:
+            self._series, self._water_until = V.water_series(self.plant.water, self.wb, t)
+            self.mix[K.MJ_WS], self.mix[K.MJ_WS_N] = self._series.ctypes.data, self._series.size
+
     def begin_step(self, t: float) -> None:
-        """``mj_step1``, added mass and custom wrench at time ``t``, ``mj_factorM``."""
+        """``mj_step1`` (after the water at the vehicle), added mass and custom wrench at
+        time ``t``, ``mj_factorM``."""
+        if t >= self._water_until:
+            self.cover_water(t)
         K.plant_begin_step(self.mix, t)
 
     def end_step(self, tau: np.ndarray, t: float) -> None:
@@ -186,6 +262,8 @@ class PlantKernels:
 
     def step(self, tau: np.ndarray, t: float) -> None:
         """:meth:`begin_step` then :meth:`end_step`, in one compiled call."""
+        if t >= self._water_until:
+            self.cover_water(t)
         if self.allocation:
             tau = np.asarray(tau, dtype=float)[:6]
         if type(tau) is not np.ndarray or tau.ndim != 1 or not K.plant_step(self.mix, tau, t):
@@ -258,9 +336,18 @@ class LoopKernels:
         self.table = table
         pv = self.pv
         self.allocation, self.vb = pk.allocation, pk.vb
+        n_th = 0
         if pk.allocation:  # thrust_cmd and thrust_applied: the table's last 2 N columns
-            n = int(pk.vb[V.VB_N])
+            n = n_th = int(pk.vb[V.VB_N])
             pk.vb[V.VB_COL_TC], pk.vb[V.VB_COL_TA] = table.shape[1] - 2 * n, table.shape[1] - n
+        if pk.wb is not None:
+            # the water velocity: the 3 columns after the telemetry; the samples of a
+            # Gauss-Markov current drawn for every step of the run (its last begins state N)
+            col = K.COL_TEL + sum(a.size for a in telemetry)
+            if table.shape[1] != col + 3 + 2 * n_th:
+                raise ValueError("the run's table has no columns for the water velocity")
+            pk.wb[V.WB_COL] = col
+            pk.cover_water(t + (table.shape[0] + 1) * float(pv[K.PV_DT]))
         pv[K.PV_T] = t
         pv[K.PV_TRUTH_PREV:K.PV_TRUTH_PREV + 3] = truth_angles
         pv[K.PV_SENS_PREV:K.PV_SENS_PREV + 3] = sensor_angles
@@ -320,7 +407,8 @@ def builtin_controller(fast_step) -> tuple[int, np.ndarray, np.ndarray] | None:
     from controllers import _kernels as C
 
     ids = {C.ppc_nn_step_row: K.CTRL_PPC_NN, C.nppofc_step_row: K.CTRL_NPPOFC,
-           C.pid_step_row: K.CTRL_PID, C.openloop_step_row: K.CTRL_OPENLOOP}
+           C.pid_step_row: K.CTRL_PID, C.openloop_step_row: K.CTRL_OPENLOOP,
+           C.lcppc_step_row: K.CTRL_LCPPC, C.stsmc_step_row: K.CTRL_STSMC}
     if (not isinstance(fast_step, functools.partial) or fast_step.keywords
             or len(fast_step.args) != 2):
         return None

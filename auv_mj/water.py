@@ -168,12 +168,24 @@ class GaussMarkovProcess:
             x = hi if x > hi else (lo if x < lo else x)
             xs.append(x)
 
+    def segment(self, t: float) -> int:
+        """Index ``j`` of the sample that starts the segment :meth:`value` uses at ``t`` (s)."""
+        # a time a hair before a knot (accumulated rounding of t += dt) counts as the knot,
+        # so a physics step starting there takes the next segment's rate
+        return int(t / self.step + KNOT_TOLERANCE) if t > 0 else 0
+
+    def cover(self, t: float) -> None:
+        """Draw now every sample :meth:`value` needs up to time ``t`` (s): the compiled plant
+        (:func:`auv_mj._vehicle_kernels.water_series`) reads them from a table. The draws and
+        their order are those :meth:`value` would make, so the realisation is unchanged."""
+        j = self.segment(t)
+        if j + 1 >= len(self.samples):
+            self._extend(j + 1)
+
     def value(self, t: float) -> tuple[float, float]:
         """``(X(t), X_dot(t))`` for ``t >= 0``: linear between samples, its slope the rate."""
         T = self.step
-        # a time a hair before a knot (accumulated rounding of t += dt) counts as the knot,
-        # so a physics step starting there takes the next segment's rate
-        j = int(t / T + KNOT_TOLERANCE) if t > 0 else 0
+        j = self.segment(t)
         if j + 1 >= len(self.samples):
             self._extend(j + 1)
         x0, x1 = self.samples[j], self.samples[j + 1]

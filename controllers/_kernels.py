@@ -1,4 +1,5 @@
-"""Compiled (numba) control steps of ``ppc_nn``, ``nppofc`` and ``pid``: one call per step.
+"""Compiled (numba) control steps of ``ppc_nn``, ``nppofc``, ``pid``, ``openloop`` and of the
+comparators ``lcppc``, ``stsmc``, ``fbl``: one call per step.
 
 Each kernel mirrors, statement for statement, the numpy code it replaces (the controllers'
 ``step`` methods and :mod:`~controllers.observers`, :mod:`~controllers.filters`,
@@ -7,6 +8,11 @@ readable reference, and the tests compare the two. A kernel sees the whole contr
 through two arguments: the flat float64 array ``x`` of a :class:`~controllers.state.FlatState`
 and ``ix``, the offsets of the named slots listed in this module's ``*_SLOTS`` (in that
 order), so a step costs one compiled call (each extra array argument would cost ~0.1 µs).
+
+Each controller but ``fbl`` also has a ``*_step_row`` entry for loops that hold the
+reference as tables (:func:`row_stepper`, :func:`auv_mj._kernels.loop_block`). That
+protocol carries the tables of ``q_d`` and ``dq_d`` only, and ``fbl``'s law reads ``ddq_d``,
+so a loop calls ``fbl``'s compiled :func:`fbl_step` through the controller's ``step``.
 
 ``AUV_MJ_NO_JIT=1`` in the environment turns compilation off: numba is not imported, the
 controllers run their numpy code, and the functions here stay plain (slow) Python.
@@ -66,6 +72,20 @@ NPP_SLOTS = OBS_SLOTS + DSC_SLOTS + NET_SLOTS + TIN_SLOTS + NPP_OWN
 PID_OWN = ("q", "J", "J_inv", "e_b", "de_b", "nu_hat", "integral", "tau", "w", "u", "kp", "ki",
            "kd", "kb", "ki_safe", "u_min", "u_max", "pid.c")
 PID_SLOTS = OBS_SLOTS + PID_OWN
+#: lcppc's own buffers; ``lc.c`` = [first-step flag, rho2_margin, 1 - KAPPA].
+LCPPC_OWN = ("q", "e1", "J", "J_inv", "nu_hat", "eps1", "nu_r", "e2", "eps2", "rho2",
+             "rho2_span", "lower", "upper", "violated1", "violated2", "tau", "w", "eta_span",
+             "eta_inf", "eta_rate", "alpha", "beta", "k1", "k2", "rho2_0", "rho2_inf",
+             "rho2_rate", "lc.c")
+LCPPC_SLOTS = OBS_SLOTS + LCPPC_OWN
+#: stsmc's own buffers (``integral`` is the super-twisting state w); ``st.c`` = [dt].
+STSMC_OWN = ("q", "e", "J", "J_inv", "nu_hat", "s", "integral", "w_used", "u_eta", "tau",
+             "slope", "k1", "k2", "k3", "w_max", "st.c")
+STSMC_SLOTS = OBS_SLOTS + STSMC_OWN
+#: fbl's own buffers; ``fbl.c`` = [h_a, h_b, h_c, c1, c2].
+FBL_OWN = ("q", "J", "J_inv", "nu_hat", "a_q", "a_nu", "tau", "w", "jdot_nu", "mass",
+           "damping", "quadratic", "kp", "kd", "fbl.c")
+FBL_SLOTS = OBS_SLOTS + FBL_OWN
 
 _OBS = 0
 _DSC = len(OBS_SLOTS)
@@ -75,6 +95,7 @@ _PP = _TIN + len(TIN_SLOTS)
 _PPC = _PP + len(PP_SLOTS)
 _NPP = _TIN + len(TIN_SLOTS)
 _PID = len(OBS_SLOTS)
+_LC = _ST = _FBL = len(OBS_SLOTS)
 
 
 @njit(cache=True)
@@ -119,6 +140,34 @@ def fill_jacobians(q, J, J_inv):
     J_inv[3, 3], J_inv[3, 4], J_inv[3, 5] = 1.0, 0.0, -sth
     J_inv[4, 3], J_inv[4, 4], J_inv[4, 5] = 0.0, cphi, cth * sphi
     J_inv[5, 3], J_inv[5, 4], J_inv[5, 5] = 0.0, -sphi, cth * cphi
+
+
+@njit(cache=True)
+def jacobian_rate_product(q, nu, out):
+    """controllers.kinematics.jacobian_rate_product: J_dot(q) nu into ``out`` (6,), NED."""
+    phi, theta, psi = q[3], q[4], q[5]
+    u, v, w, p, qr, r = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    cth, sth = math.cos(theta), math.sin(theta)
+    cpsi, spsi = math.cos(psi), math.sin(psi)
+    tth = sth / cth
+    a0, a1, a2 = qr * w - r * v, r * u - p * w, p * v - qr * u
+    out[0] = cpsi * cth * a0 + (-spsi * cphi + cpsi * sth * sphi) * a1 \
+        + (spsi * sphi + cpsi * cphi * sth) * a2
+    out[1] = spsi * cth * a0 + (cpsi * cphi + sphi * sth * spsi) * a1 \
+        + (-cpsi * sphi + sth * spsi * cphi) * a2
+    out[2] = -sth * a0 + cth * sphi * a1 + cth * cphi * a2
+    dphi = p + sphi * tth * qr + cphi * tth * r
+    dtheta = cphi * qr - sphi * r
+    sec2 = 1.0 / (cth * cth)
+    tp0 = cphi * tth * qr - sphi * tth * r
+    tp1 = -sphi * qr - cphi * r
+    tp2 = (cphi * qr - sphi * r) / cth
+    tt0 = (sphi * qr + cphi * r) * sec2
+    tt2 = (sphi * qr + cphi * r) * tth / cth
+    out[3] = dphi * tp0 + dtheta * tt0
+    out[4] = dphi * tp1
+    out[5] = dphi * tp2 + dtheta * tt2
 
 
 @njit(cache=True)
@@ -544,6 +593,151 @@ def pid_step(x, ix, t, q_meas, q_d, dq_d):
     observer_update(x, ix, _OBS, q)
 
 
+@njit(cache=True)
+def lcppc_step(x, ix, t, q_meas, q_d):
+    """LowComplexityPPCController.step ([T1], [A1], [T2], [U]); the command is left in slot
+    ``tau`` (the law uses no reference derivative)."""
+    P = _LC
+    q, e1 = _v(x, ix, P, 6), _v(x, ix, P + 1, 6)
+    J, J_inv = _m(x, ix, P + 2, 6, 6), _m(x, ix, P + 3, 6, 6)
+    nu_hat, eps1, nu_r = _v(x, ix, P + 4, 6), _v(x, ix, P + 5, 6), _v(x, ix, P + 6, 6)
+    e2, eps2, rho2 = _v(x, ix, P + 7, 6), _v(x, ix, P + 8, 6), _v(x, ix, P + 9, 6)
+    rho2_span, lower, upper = _v(x, ix, P + 10, 6), _v(x, ix, P + 11, 6), _v(x, ix, P + 12, 6)
+    v1, v2, tau, w = _v(x, ix, P + 13, 6), _v(x, ix, P + 14, 6), _v(x, ix, P + 15, 6), _v(x, ix, P + 16, 6)
+    eta_span, eta_inf, eta_rate = _v(x, ix, P + 17, 6), _v(x, ix, P + 18, 6), _v(x, ix, P + 19, 6)
+    alpha, beta = _v(x, ix, P + 20, 6), _v(x, ix, P + 21, 6)
+    k1, k2, rho2_0 = _v(x, ix, P + 22, 6), _v(x, ix, P + 23, 6), _v(x, ix, P + 24, 6)
+    rho2_inf, rho2_rate = _v(x, ix, P + 25, 6), _v(x, ix, P + 26, 6)
+    c = _v(x, ix, P + 27, 3)
+    inner = c[2]  # 1 - KAPPA
+    rate = _v(x, ix, _OBS + 2, 6)
+
+    for i in range(6):
+        q[i] = q_meas[i]
+        e1[i] = q[i] - q_d[i]
+    fill_jacobians(q, J, J_inv)
+    _matvec(J_inv, rate, nu_hat)
+    # level 1: eta(t), bounds, [T1] with the guard
+    for i in range(6):
+        eta = eta_span[i] * math.exp(-eta_rate[i] * t) + eta_inf[i]
+        lo, hi = -alpha[i] * eta, beta[i] * eta
+        lower[i], upper[i] = lo, hi
+        a = 1.0 + e1[i] / -lo
+        b = 1.0 - e1[i] / hi
+        if a > 0.0 and b > 0.0:
+            v1[i] = 0.0
+        else:  # on or beyond a bound (or NaN): clip e1 KAPPA inside the band
+            v1[i] = 1.0
+            e = hi * inner if e1[i] > 0.0 else lo * inner
+            a, b = 1.0 + e / -lo, 1.0 - e / hi
+        eps1[i] = math.log(a / b)
+    # [A1]
+    for i in range(6):
+        w[i] = -(k1[i] * eps1[i])
+    _matvec(J_inv, w, nu_r)
+    for i in range(6):
+        e2[i] = nu_hat[i] - nu_r[i]
+    if c[0] != 0.0:  # rho2(0) = max(rho2_0, margin |e2(0)|); NaN propagates as np.maximum
+        for i in range(6):
+            m = c[1] * abs(e2[i])
+            rho2[i] = rho2_0[i] if rho2_0[i] >= m else m
+            rho2_span[i] = rho2[i] - rho2_inf[i]
+        c[0] = 0.0
+    # level 2: rho2(t), [T2] with the guard, [U]
+    for i in range(6):
+        r = rho2_span[i] * math.exp(-rho2_rate[i] * t) + rho2_inf[i]
+        rho2[i] = r
+        xi = e2[i] / r
+        if -1.0 < xi < 1.0:
+            v2[i] = 0.0
+        else:
+            v2[i] = 1.0
+            xi = inner if xi > 0.0 else -inner
+        eps2[i] = math.log((1.0 + xi) / (1.0 - xi))
+        tau[i] = -k2[i] * eps2[i]
+    observer_update(x, ix, _OBS, q)
+
+
+@njit(cache=True)
+def stsmc_step(x, ix, t, q_meas, q_d, dq_d):
+    """SuperTwistingController.step ([S], [ST1], [ST2], [J]); the command is left in slot
+    ``tau``."""
+    P = _ST
+    q, e = _v(x, ix, P, 6), _v(x, ix, P + 1, 6)
+    J, J_inv = _m(x, ix, P + 2, 6, 6), _m(x, ix, P + 3, 6, 6)
+    nu_hat, s, w = _v(x, ix, P + 4, 6), _v(x, ix, P + 5, 6), _v(x, ix, P + 6, 6)
+    w_used, u, tau = _v(x, ix, P + 7, 6), _v(x, ix, P + 8, 6), _v(x, ix, P + 9, 6)
+    slope, k1, k2 = _v(x, ix, P + 10, 6), _v(x, ix, P + 11, 6), _v(x, ix, P + 12, 6)
+    k3, w_max = _v(x, ix, P + 13, 6), _v(x, ix, P + 14, 6)
+    dt = x[ix[P + 15]]
+    rate = _v(x, ix, _OBS + 2, 6)
+
+    for i in range(6):
+        q[i] = q_meas[i]
+    fill_jacobians(q, J, J_inv)
+    _matvec(J_inv, rate, nu_hat)
+    for i in range(6):
+        e[i] = q[i] - q_d[i]
+        s[i] = (rate[i] - dq_d[i]) + slope[i] * e[i]  # [S], e_dot = J nu_hat = rho2 / o
+        w_used[i] = w[i]
+    for i in range(6):
+        si = s[i]
+        sgn = 1.0 if si > 0.0 else (-1.0 if si < 0.0 else 0.0)
+        u[i] = -k1[i] * math.sqrt(abs(si)) * sgn - k3[i] * si + w[i]  # [ST1]
+        wi = w[i] - dt * k2[i] * sgn  # [ST2], explicit Euler
+        lim = w_max[i]
+        w[i] = lim if wi > lim else (-lim if wi < -lim else wi)
+    _vecmat(u, J, tau)  # [J]: J^T u_eta
+    observer_update(x, ix, _OBS, q)
+
+
+@njit(cache=True)
+def fbl_step(x, ix, t, q_meas, q_d, dq_d, ddq_d):
+    """FeedbackLinearizationController.step ([E], [PD], [K], [FL]); the command is left in
+    slot ``tau``."""
+    P = _FBL
+    q = _v(x, ix, P, 6)
+    J, J_inv = _m(x, ix, P + 1, 6, 6), _m(x, ix, P + 2, 6, 6)
+    nu, a_q, a_nu = _v(x, ix, P + 3, 6), _v(x, ix, P + 4, 6), _v(x, ix, P + 5, 6)
+    tau, w, jdn = _v(x, ix, P + 6, 6), _v(x, ix, P + 7, 6), _v(x, ix, P + 8, 6)
+    m, damping, quadratic = _v(x, ix, P + 9, 6), _v(x, ix, P + 10, 6), _v(x, ix, P + 11, 6)
+    kp, kd = _v(x, ix, P + 12, 6), _v(x, ix, P + 13, 6)
+    c = _v(x, ix, P + 14, 5)
+    h_a, h_b, h_c, c1, c2 = c[0], c[1], c[2], c[3], c[4]
+    rate = _v(x, ix, _OBS + 2, 6)
+
+    for i in range(6):
+        q[i] = q_meas[i]
+    fill_jacobians(q, J, J_inv)
+    _matvec(J_inv, rate, nu)
+    # [E], [PD]: a_q = q_d'' - Kd (J nu_hat - q_d') - Kp (q - q_d)
+    for i in range(6):
+        w[i] = (q[i] - q_d[i]) * kp[i]
+        a_q[i] = ddq_d[i] - (kd[i] * (rate[i] - dq_d[i]) + w[i])
+    # [K]: a_nu = J^-1 (a_q - J_dot nu_hat)
+    jacobian_rate_product(q, nu, jdn)
+    for i in range(6):
+        w[i] = a_q[i] - jdn[i]
+    _matvec(J_inv, w, a_nu)
+    # [FL]: tau = M a_nu + C(nu) nu + D nu + D_q(nu) nu + g(q) - H(nu)
+    u, v, wz, p, qr, r = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
+    m1u, m1v, m1w = m[0] * u, m[1] * v, m[2] * wz
+    m2p, m2q, m2r = m[3] * p, m[4] * qr, m[5] * r
+    tau[0] = qr * m1w - r * m1v  # C(nu) nu first, then the sum in the numpy code's order
+    tau[1] = r * m1u - p * m1w
+    tau[2] = p * m1v - qr * m1u
+    tau[3] = v * m1w - wz * m1v + qr * m2r - r * m2q
+    tau[4] = wz * m1u - u * m1w + r * m2p - p * m2r
+    tau[5] = u * m1v - v * m1u + p * m2q - qr * m2p
+    for i in range(6):
+        xi = nu[i]
+        h = h_a * xi + h_b * xi * abs(xi) + h_c * xi * xi * xi
+        tau[i] = m[i] * a_nu[i] + tau[i] + damping[i] * xi + quadratic[i] * abs(xi) * xi - h
+    tau[3] += -c1 * math.sin(q[3]) * math.cos(q[4])
+    tau[4] += -c2 * math.sin(q[4])
+    observer_update(x, ix, _OBS, q)
+
+
 # --- entries for a loop that holds the reference as tables -----------------------------------
 @njit(cache=True)
 def _finite_copy(tau, out):
@@ -574,6 +768,20 @@ def pid_step_row(x, ix, t, q_meas, q_d, dq_d, k, out):
     """pid_step with the reference at row ``k`` (see ppc_nn_step_row)."""
     pid_step(x, ix, t, q_meas, q_d[k], dq_d[k])
     return _finite_copy(_v(x, ix, _PID + 7, 6), out)
+
+
+@njit(cache=True)
+def lcppc_step_row(x, ix, t, q_meas, q_d, dq_d, k, out):
+    """lcppc_step with the reference at row ``k`` (see ppc_nn_step_row)."""
+    lcppc_step(x, ix, t, q_meas, q_d[k])
+    return _finite_copy(_v(x, ix, _LC + 15, 6), out)
+
+
+@njit(cache=True)
+def stsmc_step_row(x, ix, t, q_meas, q_d, dq_d, k, out):
+    """stsmc_step with the reference at row ``k`` (see ppc_nn_step_row)."""
+    stsmc_step(x, ix, t, q_meas, q_d[k], dq_d[k])
+    return _finite_copy(_v(x, ix, _ST + 9, 6), out)
 
 
 def row_stepper(kernel, state, ix):

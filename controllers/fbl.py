@@ -40,9 +40,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import _kernels
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
 from controllers.kinematics import fill_jacobians, jacobian_rate_product
 from controllers.observers import HighGainObserver, observer_parameters
+from controllers.state import FlatState
 
 #: The paper's vehicle (models/elhaki2020.xml <custom>): the default nominal model.
 PAPER_MASS_MATRIX = (25.0, 17.5, 30.0, 22.5, 22.5, 15.0)
@@ -87,6 +89,12 @@ class FeedbackLinearizationController:
     -----
     Telemetry: ``nu_hat``, ``a_q`` (desired NED acceleration), ``a_nu`` (desired body
     acceleration), all (6,).
+
+    All state lives in one :class:`~controllers.state.FlatState`; :meth:`step` runs the
+    compiled :func:`controllers._kernels.fbl_step` on it when :attr:`compiled` is True (the
+    default unless ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference. There is
+    no ``compiled_step()``: the loops' table protocol (:func:`controllers._kernels.row_stepper`)
+    passes no ``ddq_d``, which [PD] needs, so the loop calls :meth:`step` every period.
     """
 
     name: ClassVar[str] = "fbl"
@@ -102,17 +110,27 @@ class FeedbackLinearizationController:
         self.c1, self.c2 = (float(x) for x in p["restoring"])
         self.kp, self.kd = p["kp"], p["kd"]
         self.observer_init = p["observer_init"]
-        self.observer = HighGainObserver(p["o"], p["lambda1"])
-        self.q = np.zeros(6)
-        self.J = np.zeros((6, 6))
-        self.J_inv = np.zeros((6, 6))
-        self.nu_hat = np.zeros(6)
-        self.a_q = np.zeros(6)
-        self.a_nu = np.zeros(6)
-        self.tau = np.zeros(6)
-        self._w = np.zeros(6)
-        self._jdot_nu = np.zeros(6)
+        #: Run the compiled step (True unless ``AUV_MJ_NO_JIT=1``); False: the numpy code.
+        self.compiled = _kernels.enabled()
+        st = self._state = FlatState(256)
+        self.observer = HighGainObserver(p["o"], p["lambda1"], state=st)
+        self.q = st.take("q", 6)
+        self.J = st.take("J", (6, 6))
+        self.J_inv = st.take("J_inv", (6, 6))
+        self.nu_hat = st.take("nu_hat", 6)
+        self.a_q = st.take("a_q", 6)
+        self.a_nu = st.take("a_nu", 6)
+        self.tau = st.take("tau", 6)
+        self._w = st.take("w", 6)
+        self._jdot_nu = st.take("jdot_nu", 6)
+        st.take("mass", 6)[:] = self.mass
+        st.take("damping", 6)[:] = self.damping
+        st.take("quadratic", 6)[:] = self.quadratic
+        st.take("kp", 6)[:] = self.kp
+        st.take("kd", 6)[:] = self.kd
+        st.take("fbl.c", 5)[:] = self.h_a, self.h_b, self.h_c, self.c1, self.c2
         self._tel: dict[str, np.ndarray] = {}
+        self._ix = st.index(_kernels.FBL_SLOTS)
 
     def reset(self, task: Task) -> None:
         """Prepare a run: period and observer start (the law has no other state)."""
@@ -128,6 +146,10 @@ class FeedbackLinearizationController:
 
     def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
         """One control period: the commanded ``tau`` (6,), N and N m, body frame."""
+        if self.compiled:
+            _kernels.fbl_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d,
+                              ref.ddq_d)
+            return self.tau.copy()
         q, w, a_q = self.q, self._w, self.a_q
         q[:] = q_meas
         fill_jacobians(q, self.J, self.J_inv)

@@ -67,6 +67,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import _kernels
 from controllers.base import (
     ControllerParameterError,
     ParameterSpec,
@@ -77,6 +78,7 @@ from controllers.base import (
 from controllers.kinematics import fill_jacobians
 from controllers.observers import HighGainObserver, observer_parameters
 from controllers.performance import KAPPA
+from controllers.state import FlatState
 
 PARAMETERS: dict[str, ParameterSpec] = {
     "k1": ParameterSpec((1.0, 1.0, 1.0, 0.5, 0.5, 0.5), size=6, positive=True,
@@ -107,6 +109,10 @@ class LowComplexityPPCController:
     Telemetry (from :meth:`reset`): ``nu_hat``, ``eps1``, ``nu_r``, ``e2``, ``eps2``,
     ``rho2``, ``envelope_lower``, ``envelope_upper`` (bounds on ``e1``),
     ``envelope_violated``, ``velocity_envelope_violated``, all (6,).
+
+    All state lives in one :class:`~controllers.state.FlatState`; :meth:`step` runs the
+    compiled :func:`controllers._kernels.lcppc_step` on it when :attr:`compiled` is True
+    (the default unless ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference.
     """
 
     name: ClassVar[str] = "lcppc"
@@ -124,31 +130,49 @@ class LowComplexityPPCController:
         self.rho2_given, self.rho2_inf, self.rho2_rate = p["rho2_0"], p["rho2_inf"], p["rho2_rate"]
         self.rho2_margin = p["rho2_margin"]
         self.observer_init = p["observer_init"]
-        self.observer = HighGainObserver(p["o"], p["lambda1"])
-        self.q = np.zeros(6)
-        self.e1 = np.zeros(6)
-        self.J = np.zeros((6, 6))
-        self.J_inv = np.zeros((6, 6))
-        self.nu_hat = np.zeros(6)
-        self.eps1 = np.zeros(6)
-        self.nu_r = np.zeros(6)
-        self.e2 = np.zeros(6)
-        self.eps2 = np.zeros(6)
-        self.rho2 = np.zeros(6)
-        self.rho2_span = np.zeros(6)
-        self.lower = np.zeros(6)
-        self.upper = np.zeros(6)
-        self.violated1 = np.zeros(6)
-        self.violated2 = np.zeros(6)
-        self.tau = np.zeros(6)
-        self._w = np.zeros(6)
-        self._eta_span = np.zeros(6)
-        self._eta_inf = np.zeros(6)
-        self._eta_rate = np.zeros(6)
-        self._alpha = np.ones(6)
-        self._beta = np.ones(6)
-        self._first = True
+        #: Run the compiled step (True unless ``AUV_MJ_NO_JIT=1``); False: the numpy code.
+        self.compiled = _kernels.enabled()
+        st = self._state = FlatState(384)
+        self.observer = HighGainObserver(p["o"], p["lambda1"], state=st)
+        self.q = st.take("q", 6)
+        self.e1 = st.take("e1", 6)
+        self.J = st.take("J", (6, 6))
+        self.J_inv = st.take("J_inv", (6, 6))
+        self.nu_hat = st.take("nu_hat", 6)
+        self.eps1 = st.take("eps1", 6)
+        self.nu_r = st.take("nu_r", 6)
+        self.e2 = st.take("e2", 6)
+        self.eps2 = st.take("eps2", 6)
+        self.rho2 = st.take("rho2", 6)
+        self.rho2_span = st.take("rho2_span", 6)
+        self.lower = st.take("lower", 6)
+        self.upper = st.take("upper", 6)
+        self.violated1 = st.take("violated1", 6)
+        self.violated2 = st.take("violated2", 6)
+        self.tau = st.take("tau", 6)
+        self._w = st.take("w", 6)
+        self._eta_span = st.take("eta_span", 6)
+        self._eta_inf = st.take("eta_inf", 6)
+        self._eta_rate = st.take("eta_rate", 6)
+        self._alpha = st.take("alpha", 6)
+        self._beta = st.take("beta", 6)
+        self._alpha.fill(1.0)
+        self._beta.fill(1.0)
+        for name in ("k1", "k2", "rho2_0", "rho2_inf", "rho2_rate"):
+            st.take(name, 6)[:] = p[name]
+        self._c = st.take("lc.c", 3)  # first-step flag, rho2_margin, 1 - KAPPA
+        self._c[:] = 1.0, self.rho2_margin, 1.0 - KAPPA
         self._tel: dict[str, np.ndarray] = {}
+        self._ix = st.index(_kernels.LCPPC_SLOTS)
+
+    @property
+    def _first(self) -> bool:
+        """True until the first step has set rho2(0) (a state slot, for the compiled step)."""
+        return bool(self._c[0])
+
+    @_first.setter
+    def _first(self, value: bool) -> None:
+        self._c[0] = 1.0 if value else 0.0
 
     def reset(self, task: Task) -> None:
         """Prepare a run: period, the task's envelope, observer start."""
@@ -176,6 +200,14 @@ class LowComplexityPPCController:
             "velocity_envelope_violated": self.violated2,
         }
 
+    def compiled_step(self):
+        """The compiled step for loops holding the reference as tables, or None when
+        :attr:`compiled` is False; see :func:`controllers._kernels.row_stepper`. Valid
+        until the next :meth:`reset`."""
+        if not self.compiled:
+            return None
+        return _kernels.row_stepper(_kernels.lcppc_step_row, self._state, self._ix)
+
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
         return self._tel
@@ -185,6 +217,9 @@ class LowComplexityPPCController:
 
         Only ``ref.q_d`` is used (the law needs no reference derivative).
         """
+        if self.compiled:
+            _kernels.lcppc_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d)
+            return self.tau.copy()
         q, e1, w = self.q, self.e1, self._w
         q[:] = q_meas
         np.subtract(q, ref.q_d, out=e1)

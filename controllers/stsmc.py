@@ -40,9 +40,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import _kernels
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
 from controllers.kinematics import fill_jacobians
 from controllers.observers import HighGainObserver, observer_parameters
+from controllers.state import FlatState
 
 PARAMETERS: dict[str, ParameterSpec] = {
     "surface_slope": ParameterSpec((1.0, 1.0, 1.0, 3.0, 3.0, 1.0), size=6, positive=True,
@@ -70,6 +72,11 @@ class SuperTwistingController:
     -----
     Telemetry: ``nu_hat``, ``s`` (the surface used for the command), ``w`` (the integral
     state used for the command), ``u_eta`` (NED generalized force), all (6,).
+
+    All state lives in one :class:`~controllers.state.FlatState` (the integral state ``w``
+    in slot ``integral``); :meth:`step` runs the compiled
+    :func:`controllers._kernels.stsmc_step` on it when :attr:`compiled` is True (the
+    default unless ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference.
     """
 
     name: ClassVar[str] = "stsmc"
@@ -82,27 +89,48 @@ class SuperTwistingController:
         self.slope, self.k1 = p["surface_slope"], p["sqrt_gain"]
         self.k2, self.k3, self.w_max = p["integral_gain"], p["linear_gain"], p["integral_limit"]
         self.observer_init = p["observer_init"]
-        self.observer = HighGainObserver(p["o"], p["lambda1"])
-        self.q = np.zeros(6)
-        self.e = np.zeros(6)
-        self.J = np.zeros((6, 6))
-        self.J_inv = np.zeros((6, 6))
-        self.nu_hat = np.zeros(6)
-        self.s = np.zeros(6)
-        self.w = np.zeros(6)
-        self.w_used = np.zeros(6)
-        self.u_eta = np.zeros(6)
-        self.tau = np.zeros(6)
-        self._dt = 0.0
+        #: Run the compiled step (True unless ``AUV_MJ_NO_JIT=1``); False: the numpy code.
+        self.compiled = _kernels.enabled()
+        st = self._state = FlatState(256)
+        self.observer = HighGainObserver(p["o"], p["lambda1"], state=st)
+        self.q = st.take("q", 6)
+        self.e = st.take("e", 6)
+        self.J = st.take("J", (6, 6))
+        self.J_inv = st.take("J_inv", (6, 6))
+        self.nu_hat = st.take("nu_hat", 6)
+        self.s = st.take("s", 6)
+        self.w = st.take("integral", 6)
+        self.w_used = st.take("w_used", 6)
+        self.u_eta = st.take("u_eta", 6)
+        self.tau = st.take("tau", 6)
+        st.take("slope", 6)[:] = self.slope
+        st.take("k1", 6)[:] = self.k1
+        st.take("k2", 6)[:] = self.k2
+        st.take("k3", 6)[:] = self.k3
+        st.take("w_max", 6)[:] = self.w_max
+        self._c = st.take("st.c", 1)  # dt
         self._tel: dict[str, np.ndarray] = {}
+        self._ix = st.index(_kernels.STSMC_SLOTS)
+
+    @property
+    def _dt(self) -> float:
+        return float(self._c[0])
 
     def reset(self, task: Task) -> None:
         """Prepare a run: period, observer start, zero integral state."""
-        self._dt = float(task.control_period)
+        self._c[0] = float(task.control_period)
         self.observer.reset(self._dt, np.asarray(task.q0_meas, dtype=float), self.observer_init)
         for buf in (self.nu_hat, self.s, self.w, self.w_used, self.u_eta, self.tau):
             buf.fill(0.0)
         self._tel = {"nu_hat": self.nu_hat, "s": self.s, "w": self.w_used, "u_eta": self.u_eta}
+
+    def compiled_step(self):
+        """The compiled step for loops holding the reference as tables, or None when
+        :attr:`compiled` is False; see :func:`controllers._kernels.row_stepper`. Valid
+        until the next :meth:`reset`."""
+        if not self.compiled:
+            return None
+        return _kernels.row_stepper(_kernels.stsmc_step_row, self._state, self._ix)
 
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
@@ -110,6 +138,9 @@ class SuperTwistingController:
 
     def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
         """One control period: the commanded ``tau`` (6,), N and N m, body frame."""
+        if self.compiled:
+            _kernels.stsmc_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d)
+            return self.tau.copy()
         q, e, s, u, w = self.q, self.e, self.s, self.u_eta, self.w
         q[:] = q_meas
         fill_jacobians(q, self.J, self.J_inv)

@@ -97,7 +97,8 @@ def test_one_compiled_step_equals_the_numpy_step_on_a_random_state(name, params,
     _compare(ref, jit)
 
 
-@pytest.mark.parametrize(("name", "params"), CASES[:1] + CASES[3:4] + CASES[5:6])
+@pytest.mark.parametrize(("name", "params"), CASES[:1] + CASES[3:4] + CASES[5:6] + [
+    ("lcppc", {}), ("stsmc", {}), ("fbl", {})])
 def test_compiled_telemetry_buffers_are_the_same_objects_over_steps(name, params):
     _, jit = _pair(name, params)
     tel = jit.telemetry()
@@ -154,3 +155,173 @@ def test_compiled_openloop_step_equals_the_numpy_step():
         np.testing.assert_allclose(out, expected, rtol=1e-12, atol=1e-12)
     ctrl.compiled = False
     assert ctrl.compiled_step() is None
+
+
+# --- the comparators lcppc, stsmc, fbl -------------------------------------------------------
+COMPARATOR_CASES = [
+    ("lcppc", {}),
+    # rho2(0) set by the margin (rho2_0 small), constant rho2, the paper's observer start
+    ("lcppc", {"rho2_0": 0.05, "rho2_margin": 4.0, "rho2_rate": 0.0, "observer_init": "paper"}),
+    ("lcppc", {"rho2_0": [3.0, 2.0, 1.0, 0.5, 0.4, 0.3], "rho2_inf": [0.1, 0.2, 0.3, 0.05, 0.1, 0.2],
+               "rho2_rate": [0.1, 0.5, 1.0, 2.0, 0.0, 0.3], "rho2_margin": 1.01,
+               "k1": [2.0, 1.0, 0.5, 0.3, 0.2, 0.1], "k2": 7.0}),
+    ("stsmc", {}),
+    ("stsmc", {"integral_limit": 0.05}),  # a scalar limit the clamp reaches every step
+    ("stsmc", {"integral_limit": [20.0, 20.0, 20.0, 3.0, 3.0, 3.0], "linear_gain": 0.0,
+               "observer_init": "paper"}),  # Levant's algorithm, per-DOF limits
+    ("fbl", {}),
+    ("fbl", {"quadratic_damping": [12.0, 20.0, 30.0, 1.5, 2.0, 0.7], "observer_init": "paper"}),
+    ("fbl", {"mass_matrix": [19.9, 20.6, 32.2, 0.45, 0.37, 0.59], "linear_damping": [13.7, 0, 33, 0, 0.8, 0],
+             "quadratic_damping": [141, 217, 190, 1.2, 1.5, 0.5], "unmodeled": [0.0, 0.0, 0.0],
+             "restoring": [-1.0, -5.0], "kp": 4.0, "kd": 4.0, "o": 0.005}),
+]
+
+
+def _randomise_comparator(ctrl, rng):
+    """A random state of the slots a comparator carries from one step to the next."""
+    obs = ctrl.observer
+    obs.rho1[:] = rng.normal(0.0, 2.0, 6)
+    obs.rho2[:] = rng.normal(0.0, 1.0, 6) * obs.o * 10.0 ** rng.uniform(-2, 1)
+    obs.rate[:] = obs.rho2 / obs.o
+    if ctrl.name == "lcppc":
+        ctrl._first = bool(rng.integers(2))
+        ctrl.rho2_span[:] = rng.uniform(-0.1, 3.0, 6)  # (negative: a shrinking-from-below rho2)
+    elif ctrl.name == "stsmc":
+        ctrl.w[:] = rng.normal(0.0, 1.5, 6) * ctrl.w_max
+
+
+def _slot_checker(ctrl):
+    """``check(a, b)``: :func:`_compare` of two flat states of ``ctrl``'s layout, vectorised
+    (one pass over the whole state instead of one assertion per slot)."""
+    slots = [(name, off, int(np.prod(shape))) for name, (off, shape) in ctrl._state._slots.items()
+             if name not in SCRATCH]
+    idx = np.concatenate([np.arange(off, off + n) for _, off, n in slots])
+    starts = np.cumsum([0] + [n for _, _, n in slots[:-1]])
+    sizes = np.array([n for _, _, n in slots])
+
+    def check(a, b):
+        x, y = a[idx], b[idx]
+        scale = np.repeat(np.fmax(np.fmax.reduceat(np.abs(y), starts), 1.0), sizes)
+        ok = (x == y) | (np.abs(x - y) <= RTOL * (np.abs(y) + scale)) | (np.isnan(x) & np.isnan(y))
+        if not ok.all():
+            seg = np.searchsorted(starts, np.flatnonzero(~ok)[0], side="right") - 1
+            name, off, n = slots[seg]
+            np.testing.assert_allclose(a[off:off + n], b[off:off + n], rtol=RTOL, err_msg=name)
+
+    return check
+
+
+@pytest.mark.parametrize(("name", "params"), COMPARATOR_CASES)
+def test_compiled_comparator_step_equals_the_numpy_step_over_many_random_calls(name, params):
+    """300 calls per case, each from the same random state on both paths, with random
+    inputs: errors inside and far outside the envelopes, s = 0 exactly (stsmc's sign), a
+    NaN measurement now and then; the command and every state slot agree to 1e-12."""
+    rng = np.random.default_rng(len(name) + 7 * len(params))
+    ref, jit = _pair(name, params)
+    assert jit.compiled and not ref.compiled
+    check = _slot_checker(ref)
+    for k in range(300):
+        _randomise_comparator(ref, rng)
+        jit._state.flat[:] = ref._state.flat
+        spread = [0.01, 0.2, 0.5, 30.0][k % 4]
+        q_d = rng.normal(0.0, 2.0, 6)
+        q = q_d + rng.normal(0.0, spread, 6)
+        q[3:5] = np.clip(q[3:5], -1.2, 1.2)
+        sample = ReferenceSample(q_d=q_d, dq_d=rng.normal(0.0, 0.3, 6), ddq_d=rng.normal(0.0, 0.3, 6))
+        if k % 10 == 3:  # on the surface: e = 0 and e_dot = rate - dq_d = 0
+            q = q_d.copy()
+            sample.dq_d = ref.observer.rate.copy()
+        if k % 50 == 7:
+            q[rng.integers(6)] = math.nan
+        t = 0.0 if k % 25 == 0 else float(rng.uniform(0.0, 30.0))
+        tau_ref = ref.step(t, q.copy(), sample)
+        tau_jit = jit.step(t, q.copy(), sample)
+        scale = np.abs(tau_ref).max() if np.isfinite(tau_ref).all() else 1.0
+        np.testing.assert_allclose(tau_jit, tau_ref, rtol=RTOL, atol=RTOL * scale, err_msg=str(k))
+        check(jit._state.flat, ref._state.flat)
+
+
+@pytest.mark.parametrize(("name", "cid"), [("lcppc", "CTRL_LCPPC"), ("stsmc", "CTRL_STSMC"),
+                                           ("fbl", None)])
+def test_comparators_reach_the_loop_kernels(name, cid):
+    """lcppc and stsmc are stepped inside K.loop_block (their telemetry gathered from the
+    flat state); fbl, whose law reads ddq_d, is stepped (compiled) from the loop."""
+    from auv_mj import _kernels as K
+    from auv_mj.stepper import _gather_index, builtin_controller
+
+    _, jit = _pair(name, {})
+    tel = jit.telemetry()
+    assert _gather_index(list(tel.values())) is not None
+    if cid is None:
+        assert getattr(jit, "compiled_step", None) is None
+        return
+    found = builtin_controller(jit.compiled_step())
+    assert found is not None and found[0] == getattr(K, cid) and found[1] is jit._state.flat
+    jit.compiled = False
+    assert jit.compiled_step() is None
+
+
+def _league_entries(path, names, duration):
+    from auv_mj.scenario import load_scenario
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    sc = load_scenario(root / path, [f"simulation.duration={duration}"])
+    return sc, [(i, e) for i, e in enumerate(sc.controllers) if e.label in names]
+
+
+@pytest.mark.parametrize("path", ["scenarios/league/10_paper_nominal.yaml",
+                                  "scenarios/league/40_bluerov2_heavy_helix.yaml"])
+def test_closed_loop_compiled_comparators_equal_numpy(monkeypatch, path):
+    """3 s of two league tasks (the paper's vehicle, the BlueROV2 Heavy with its thrusters)
+    for lcppc, stsmc and fbl, everything compiled against everything in Python: the logged
+    arrays agree to 1e-9."""
+    from auv_mj.simulation import prepare, simulate
+
+    sc, entries = _league_entries(path, ("lcppc", "stsmc", "fbl"), 3)
+    assert [e.name for _, e in entries] == ["lcppc", "stsmc", "fbl"]
+    for i, entry in entries:
+        out = {}
+        for compiled in (False, True):
+            if compiled:
+                monkeypatch.delenv("AUV_MJ_NO_JIT", raising=False)
+            else:
+                monkeypatch.setenv("AUV_MJ_NO_JIT", "1")
+            run = prepare(sc, entry, i)
+            assert run.controller.compiled is compiled
+            out[compiled] = simulate(sc, run)
+            assert (run.plant.kernels is not None) is compiled
+            assert out[compiled].status == "ok", out[compiled].reason
+        a, b = out[True].arrays, out[False].arrays
+        assert a.n == b.n == 3000
+        # not the per-thruster rows: when the Heavy's allocation saturates, its solution is
+        # not unique (a null-space direction of the four horizontal thrusters), and commands
+        # 1e-12 apart can be allocated to thrust vectors newtons apart with the same wrench
+        for field in ("q", "nu", "q_meas", "tau_cmd", "u_applied", "nu_hat"):
+            x, y = getattr(a, field), getattr(b, field)
+            dev = np.abs(x - y).max(axis=0) / np.abs(y).max(axis=0).clip(1e-12)
+            assert dev.max() <= 1e-9, (entry.name, field, dev)
+        assert b.telemetry.keys() == a.telemetry.keys()
+        for key, y in b.telemetry.items():
+            x = a.telemetry[key]
+            assert np.abs(x - y).max() <= 1e-9 * max(np.abs(y).max(), 1.0), (entry.name, key)
+
+
+@pytest.mark.parametrize("name", ["lcppc", "stsmc"])
+def test_comparator_blocks_equal_compiled_steps_one_at_a_time(monkeypatch, name):
+    """K.loop_block with lcppc or stsmc inside gives the rows of their compiled step called
+    from Python every control period, bit for bit."""
+    import auv_mj.simulation as S
+
+    sc, entries = _league_entries("scenarios/league/10_paper_nominal.yaml", (name,), 1.5)
+    (i, entry), = entries
+    results = {}
+    for blocks in (True, False):
+        if not blocks:
+            monkeypatch.setattr(S, "builtin_controller", lambda fast_step: None)
+        res = S.simulate(sc, S.prepare(sc, entry, i))
+        results[blocks] = res
+    a, b = results[True], results[False]
+    assert (a.status, a.arrays.n) == (b.status, b.arrays.n) == ("ok", 1500)
+    ta, tb = a.arrays.trimmed(), b.arrays.trimmed()
+    for key in tb:
+        np.testing.assert_array_equal(ta[key], tb[key], err_msg=key)

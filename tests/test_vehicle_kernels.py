@@ -137,10 +137,13 @@ def test_what_stays_on_the_python_path():
     assert unsupported_reason(p) is None
     p.allocator.compiled = False  # e.g. more thrusters than the solver tabulates
     assert "allocation" in unsupported_reason(p)
-    # moving water (its relative-velocity terms have no kernel yet), said as such
+    # moving water of a kind the kernels do not know, said as such
     sc = load_scenario(REPO_ROOT / "scenarios/bluerov2_current.yaml", ["simulation.duration=0.01"])
     run = prepare(sc, sc.controllers[0], 0)
-    assert unsupported_reason(run.plant) == "moving water is not compiled"
+    assert unsupported_reason(run.plant) is None
+    run.plant.water.extra = 1.0
+    assert unsupported_reason(run.plant) == "the water has terms the kernels do not cover"
+    run.plant.reset(np.zeros(6), np.zeros(6))
     assert run.plant.kernels is None and simulate(sc, run).status == "ok"
 
 

@@ -179,8 +179,8 @@ def test_same_seed_same_water_and_independent_of_the_noise_stream():
 
 
 def test_no_water_is_bit_identical_to_the_still_water_plant(monkeypatch):
-    # moving water runs the Python loop (the compiled one covers still water only), so the
-    # bit-for-bit comparison is of the Python loop with and without the water path
+    # the bit-for-bit comparison is of the Python loop with and without the water path (the
+    # compiled twins of both are compared in tests/test_water_kernels.py)
     monkeypatch.setenv("AUV_MJ_NO_JIT", "1")
     sc = load_scenario(ROOT / "scenarios/paper_nominal.yaml", ["simulation.duration=0.3"])
     out = run(sc)
