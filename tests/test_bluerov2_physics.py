@@ -203,7 +203,10 @@ def test_heavy_drag_ellipsoid_fit_and_table_a1_added_mass():
     v = Vehicle(resolve_model("bluerov2_heavy"))
     g = v.hull_geom_id
     assert np.allclose(v.model.geom_size[g], HEAVY["semi_axes"], rtol=1e-5)
-    assert np.allclose(axis_drag(HEAVY), [141, 217, 190], rtol=1e-5)
+    # the model's own ellipsoid, through MuJoCo's documented drag law, gives Table A1's
+    # quadratic surge, sway and heave damping
+    fitted = {"semi_axes": v.model.geom_size[g].copy(), "fluidcoef": tuple(v.model.geom_fluid[g, 1:6])}
+    assert np.allclose(axis_drag(fitted), [141, 217, 190], rtol=1e-5)
     assert np.allclose(v.model.geom_fluid[g, 1:6], HEAVY["fluidcoef"])
     assert np.allclose(v.model.geom_fluid[g, 6:12] * RHO, HEAVY["added_mass"], rtol=1e-12)
     assert np.allclose(v.coefficients.quadratic_damping, [0, 0, 0, 1.19, 0.47, 1.5])

@@ -511,25 +511,26 @@ def test_non_finite_command_diverges_and_writes_no_nan(tmp_path, capsys):
 
 
 def test_huge_finite_command_is_saturated_not_called_divergence(tmp_path, capsys):
-    # kp = 1e308 gives enormous but finite commands: MuJoCo saturates them to the limits,
-    # the run goes on, and the applied thrust never leaves [-80, 80].
+    # kp = 1e308 on errors of at most 0.71 m along any body axis (q(0) = [0.5, -0.5, 0.5,
+    # 0, 0, 10 deg], q_d = 0) gives commands of up to 7e307, enormous but below the largest
+    # double (1.8e308): MuJoCo saturates them to the limits and the run goes on.
     out = tmp_path / "out"
     rc, _, _ = cli(capsys, "run", QUICK, "--out", out, "--no-rrd", "--duration", "0.1",
                    "--quiet", "--controller", "pid", "--set", "controllers.0.params.kp=1e308")
+    assert rc == EXIT_OK
     run = summary(out)["runs"][0]
+    assert (run["status"], run["reason"], run["steps"]) == ("ok", "", 100)
     arrays = load_npz(out / "pid.npz")
-    if rc == EXIT_DIVERGED:  # an overflow to inf is a command problem, and must say so
-        assert "command" in run["reason"], run["reason"]
-    else:
-        assert rc == EXIT_OK and run["status"] == "ok"
-        assert np.abs(arrays["tau_cmd"]).max() > 1e100
-        assert np.abs(arrays["u_applied"]).max() <= 80.0
     assert all(np.isfinite(v).all() for v in arrays.values())
+    assert np.abs(arrays["tau_cmd"]).max() > 1e307
+    # the applied thrust is the command clipped to [-80, 80], row by row
+    np.testing.assert_array_equal(arrays["u_applied"], np.clip(arrays["tau_cmd"], -80.0, 80.0))
 
 
 def test_command_mujoco_refuses_is_not_silently_dropped(tmp_path, capsys):
     # Actuator limits of 1e12 let a 1e12 N command through the saturation; MuJoCo zeroes any
-    # ctrl above 1e10 with a warning. The run must not end "ok" with no thrust applied.
+    # ctrl above 1e10 (its bad-ctrl warning) at the first step. The run must not end "ok"
+    # with no thrust applied: it stops after that step, diverged, naming the warning.
     out = tmp_path / "out"
     rc, _, _ = cli(capsys, "run", QUICK, "--out", out, "--no-rrd", "--duration", "0.05",
                    "--quiet", "--controller", "openloop",
@@ -537,28 +538,28 @@ def test_command_mujoco_refuses_is_not_silently_dropped(tmp_path, capsys):
                    "--set", "controllers.1.params.offset=[1e12,0,0,0,0,0]",
                    "--set", "simulation.bounds.position=1e30",
                    "--set", "simulation.bounds.velocity=1e30")
-    run = summary(out)["runs"][0] if (out / "summary.json").exists() else None
-    if rc == EXIT_OK:
-        arrays = load_npz(out / "openloop.npz")
-        np.testing.assert_allclose(arrays["u_applied"][1:], arrays["tau_cmd"][1:],
-                                   err_msg="status ok but the applied thrust is not the command")
-    else:
-        assert rc in (EXIT_DIVERGED, EXIT_BAD_INPUT)
-        if rc == EXIT_DIVERGED:
-            assert run is not None and run["status"] == "diverged"
+    assert rc == EXIT_DIVERGED
+    run = assert_diverged_outputs(out, "openloop", 50)
+    assert run["steps"] == 1
+    assert run["reason"] == ("MuJoCo reported a non-finite or huge value (badctrl) and would "
+                             "reset the state, at t = 0.0010 s")
+    arrays = load_npz(out / "openloop.npz")
+    assert arrays["tau_cmd"][0, 0] == 1e12 and not arrays["u_applied"].any()  # what MuJoCo did
 
 
-def test_initial_velocity_mujoco_refuses_does_not_restart_the_vehicle_elsewhere(tmp_path,
+def test_initial_velocity_beyond_the_bounds_is_bad_input_before_mujoco_sees_it(tmp_path,
                                                                                capsys):
-    # |nu(0)| = 1e200 is far beyond simulation.bounds.velocity = 100; MuJoCo resets such a
-    # state to qpos0. The run must not report "ok" from a pose the scenario never asked for.
+    # |nu(0)| = 1e200 is far beyond simulation.bounds.velocity = 100 (and MuJoCo would reset
+    # such a state to qpos0): the loader refuses it, so no run starts from a pose the
+    # scenario never asked for, and nothing is written.
     out = tmp_path / "out"
-    rc, _, _ = cli(capsys, "run", QUICK, "--out", out, "--no-rrd", "--duration", "0.05",
-                   "--quiet", "--controller", "pid",
-                   "--set", "initial.velocity=[1e200,0,0,0,0,0]")
-    assert rc in (EXIT_DIVERGED, EXIT_BAD_INPUT)
-    if rc == EXIT_DIVERGED:
-        assert summary(out)["runs"][0]["status"] == "diverged"
+    rc, _, err = cli(capsys, "run", QUICK, "--out", out, "--no-rrd", "--duration", "0.05",
+                     "--quiet", "--controller", "pid",
+                     "--set", "initial.velocity=[1e200,0,0,0,0,0]")
+    assert rc == EXIT_BAD_INPUT
+    assert ("initial.velocity: expected every |nu_i(0)| <= simulation.bounds.velocity = 100, "
+            "got 1e+200") in err
+    assert not out.exists()
 
 
 # ----------------------------------------------------------------------------- determinism

@@ -145,8 +145,10 @@ def test_ppc_nn_survives_the_paper_start_with_observer_peaking_inside_the_envelo
     assert np.all(logs["S_norm"] <= 100.0 + 1e-9)
     assert np.all(logs["F_norm"] <= 10.0 + 1e-9)
     assert np.all((logs["gamma_hat"] >= 0) & (logs["gamma_hat"] <= 0.2))
-    # the position errors fall well below their initial values (9, 9, 12)
-    assert np.all(np.abs(e[-1, :3]) < 0.75 * np.abs(e[0, :3]))
+    # the position errors (9, 9, 12 at t = 0) fall to 0.65, 0.67 and 0.60 of their initial
+    # values by 3 s (measured): z1 -> 0 steers them to (wp - alpha) eta(t) = 10 eta(t)
+    # (docs/paper.md P6), 5.5 m at 3 s, and the peaking saturates every channel at the start
+    assert np.all(np.abs(e[-1, :3]) < 0.7 * np.abs(e[0, :3])), np.abs(e[-1, :3]) / np.abs(e[0, :3])
 
 
 def test_nppofc_drives_a_constant_reference_error_down():

@@ -227,25 +227,51 @@ def test_fbl_with_the_exact_model_makes_the_error_the_linear_pd_loop():
 
 # --------------------------------------------------------------------------- closed loops
 
-@pytest.mark.parametrize("name, factor", [("lcppc", 0.7), ("stsmc", 0.05), ("fbl", 0.05)])
+def envelope(t: np.ndarray | float) -> np.ndarray:
+    """eta(t) of the paper's performance spec, (6,) or (N, 6)."""
+    return (SPEC.eta0 - SPEC.eta_inf) * np.exp(-SPEC.rate * np.asarray(t)[..., None]) + SPEC.eta_inf
+
+
+@pytest.mark.parametrize("name, factor", [("stsmc", 0.02), ("fbl", 1e-6)])
 def test_comparator_drives_a_constant_reference_error_down(name, factor):
-    """lcppc only promises the envelope (here -10 eta < e < 15 eta with eta decaying at
-    0.2 1/s on positions), so its position errors fall at the envelope's pace."""
+    """Over the last 0.2 s of 5 s from Q0_NEAR. stsmc: within 2 % of e(0) on every DOF
+    (measured 1.4, 1.4, 1.3, 0.2, 0.2, 1.3 %; on its surface s = e' + Lambda e = 0 the error
+    decays as exp(-Lambda t), exp(-4.8) = 0.8 % for Lambda = 1 1/s, after a reaching phase).
+    fbl: its model is the plant's but for H(nu), which vanishes with nu, so the error is the
+    critically damped PD loop's, e(0) (1 + w t) exp(-w t) < 1e-9 at 4.8 s with w = 5 rad/s
+    on the positions (50 on the angles); 1e-6 leaves room for the observer's lag."""
     ts, e, _, logs = run_closed_loop(name, {}, Q0_NEAR, constant_reference, 5.0)
     last = np.abs(e[-200:]).max(axis=0)
-    assert np.all(last < factor * np.abs(e[0]) + 1e-3), last
-    if name == "lcppc":
-        assert not logs["envelope_violated"].any()
-        assert np.all(np.diff(np.abs(e[::500, :3]), axis=0) < 0)  # steadily down
+    assert np.all(last < factor * np.abs(e[0])), last / np.abs(e[0])
+
+
+def test_lcppc_position_errors_fall_at_the_envelopes_pace_on_a_constant_reference():
+    """lcppc only promises the envelope -10 eta < e < 15 eta (eta from 1 to 0.002 at
+    0.2 1/s on the positions), and its position errors fall at about that pace: at 4.8 s
+    they are 1.03, 0.98 and 1.04 times |e(0)| eta(4.8) (measured), so below 1.1 times it,
+    steadily down. The angles, whose bands are narrow against e(0) (|e(0)| / (0.3 eta0) =
+    1/3 against 1/10 for the positions: a steeper logarithm for the same K1), settle within
+    1 % of e(0) (measured 0.15, 0.07, 0.09 %)."""
+    ts, e, _, logs = run_closed_loop("lcppc", {}, Q0_NEAR, constant_reference, 5.0)
+    assert not logs["envelope_violated"].any()
+    window = e[-200:]
+    pace = np.abs(e[0, :3]) * envelope(ts[-200])[:3]
+    assert np.all(np.abs(window[:, :3]).max(axis=0) < 1.1 * pace), np.abs(window[0, :3]) / pace
+    assert np.all(np.diff(np.abs(e[::500, :3]), axis=0) < 0)  # steadily down
+    assert np.all(np.abs(window[:, 3:]).max(axis=0) < 0.01 * np.abs(e[0, 3:]))
 
 
 def test_lcppc_keeps_the_paper_start_inside_the_envelope_on_the_helix():
+    """From the paper's start (e(0) = 9, 9, 12 m) the position errors lag the envelope's pace
+    a little more: at 3 s they are 1.24, 1.14, 1.11 times |e(0)| eta(3) = 0.55 |e(0)|
+    (measured), so below 0.72 |e(0)| (1.3 eta(3))."""
     q0 = np.array([10.0, 10.0, 10.0, 0.0, 0.0, math.pi / 4])
     ts, e, _, logs = run_closed_loop("lcppc", {}, q0, helix_reference, 3.0)
-    eta = (SPEC.eta0 - SPEC.eta_inf) * np.exp(-SPEC.rate * ts[:, None]) + SPEC.eta_inf
+    eta = envelope(ts)
     assert np.all((e > -SPEC.alpha * eta) & (e < SPEC.beta * eta))
     assert not logs["envelope_violated"].any()
-    assert np.all(np.abs(e[-1, :3]) < 0.8 * np.abs(e[0, :3]))
+    assert np.all(np.abs(e[-1, :3]) < 1.3 * eta[-1, :3] * np.abs(e[0, :3])), (
+        np.abs(e[-1, :3]) / (eta[-1, :3] * np.abs(e[0, :3])))
 
 
 # --------------------------------------------------------------------------- parameters

@@ -23,12 +23,24 @@ def taylor_expm(a: np.ndarray, terms: int = 60) -> np.ndarray:
     return out
 
 
-def test_zoh_matrices_equal_the_closed_form_values_at_1_ms():
-    phi, gamma = zoh_matrices(0.02, 4.0, 1e-3)
-    np.testing.assert_allclose(
-        phi, [[0.99882957, 0.04529844], [-0.04529844, 0.81763579]], atol=5e-9
-    )
-    np.testing.assert_allclose(gamma, [0.00117043, 0.04529844], atol=5e-9)
+def test_zoh_matrices_equal_sylvesters_closed_form_at_1_ms():
+    """The paper's observer, o = 0.02, lambda1 = 4: A = [[0, 1/o], [-1/o, -lambda1/o]] has
+    the real poles s = (-lambda1 -+ sqrt(lambda1^2 - 4)) / (2 o) = -100 -+ 50 sqrt(3), so by
+    Sylvester's formula exp(A T) = sum_i exp(s_i T) (A - s_j I) / (s_i - s_j) and
+    Gamma = int_0^T exp(A r) dr B = sum_i (exp(s_i T) - 1) / s_i (A - s_j I) B / (s_i - s_j),
+    B = [0, 1/o]."""
+    o, lambda1, dt = 0.02, 4.0, 1e-3
+    a = np.array([[0.0, 1 / o], [-1 / o, -lambda1 / o]])
+    b = np.array([0.0, 1 / o])
+    s1, s2 = -100 - 50 * math.sqrt(3), -100 + 50 * math.sqrt(3)
+    np.testing.assert_allclose(sorted(np.linalg.eigvals(a).real), [s1, s2], rtol=1e-12)
+    eye = np.eye(2)
+    phi_ref = (math.exp(s1 * dt) * (a - s2 * eye) - math.exp(s2 * dt) * (a - s1 * eye)) / (s1 - s2)
+    gamma_ref = ((math.exp(s1 * dt) - 1) / s1 * (a - s2 * eye)
+                 - (math.exp(s2 * dt) - 1) / s2 * (a - s1 * eye)) @ b / (s1 - s2)
+    phi, gamma = zoh_matrices(o, lambda1, dt)
+    np.testing.assert_allclose(phi, phi_ref, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(gamma, gamma_ref, rtol=1e-12, atol=1e-15)
 
 
 @pytest.mark.parametrize("dt", [1e-5, 1e-3, 1e-2, 0.1, 1.0])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -84,12 +86,26 @@ def test_zeta_matches_a_finite_difference_of_the_transformed_error(fr, t):
 
 
 def test_initial_values_match_the_closed_form_for_the_paper_start():
-    """eps(0) and zeta(0) for q(0) = [10, 10, 10, 0, 0, pi/4], q_d(0) = [1, 1, -2, 0, 0, 0],
-    worked out by hand from eqs. (2)-(6) (docs/paper.md §3)."""
-    e1 = np.array([9.0, 9.0, 12.0, 0.0, 0.0, np.pi / 4])
-    eps, z, _, violated = transformed_error(SPEC, WP, 0.0, e1)
-    np.testing.assert_allclose(eps, [-0.1168, -0.1168, 0.3031, 0, 0, 1.0593], atol=1e-4)
-    np.testing.assert_allclose(z, [0.1096, 0.1096, 0.1894, 3.333, 3.333, 2.610], atol=1e-3)
+    """eps(0) and zeta(0) for q(0) = [10, 10, 10, 0, 0, pi/4], q_d(0) = [1, 1, -2, 0, 0, 0]:
+    eqs. (2)-(6) as docs/paper.md §3 restates them, written out per DOF in scalars with the
+    paper's numbers (eta(0) = eta0 = [1, 1, 1, 1, 1, 2], alpha = [10, 10, 10, 0.3, 0.3, 0.5],
+    beta = [15, 15, 15, 0.3, 0.3, 0.5], wp = 20), not read from the spec:
+    e_bar = e1 / eta0, v = 1/2 ln(wp / (alpha + beta - wp)) (positions), 1/2 ln(alpha / beta)
+    (angles), eps = 1/2 ln((e_bar + alpha) / (beta - e_bar)) - v,
+    zeta = (1 / (2 eta0)) (1 / (e_bar + alpha) - 1 / (e_bar - beta))."""
+    e1 = [9.0, 9.0, 12.0, 0.0, 0.0, math.pi / 4]
+    eta0, alpha, beta = [1, 1, 1, 1, 1, 2], [10, 10, 10, 0.3, 0.3, 0.5], [15, 15, 15, 0.3, 0.3, 0.5]
+    eps_ref, zeta_ref = [], []
+    for i in range(6):
+        a, b, e_bar = alpha[i], beta[i], e1[i] / eta0[i]
+        v = 0.5 * math.log(20 / (a + b - 20)) if i < 3 else 0.5 * math.log(a / b)
+        eps_ref.append(0.5 * math.log((e_bar + a) / (b - e_bar)) - v)
+        zeta_ref.append((1 / (2 * eta0[i])) * (1 / (e_bar + a) - 1 / (e_bar - b)))
+    # e.g. eps_x = 1/2 ln(19/6) - 1/2 ln 4 = -0.1168, zeta_x = (1/19 + 1/6) / 2 = 0.1096
+    np.testing.assert_allclose(eps_ref[0], 0.5 * math.log(19 / 24), rtol=1e-13)
+    eps, z, _, violated = transformed_error(SPEC, WP, 0.0, np.array(e1))
+    np.testing.assert_allclose(eps, eps_ref, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(z, zeta_ref, rtol=1e-12)
     assert not violated.any()
 
 

@@ -159,11 +159,15 @@ def record_run(path: Path, model, arrays: RunArrays, root: str = "ppc_nn", thrus
 # -- contents of a single run ---------------------------------------------------------------
 
 
-def test_tracking_error_has_one_row_per_step_equal_to_q_minus_q_ref(tmp_path, model, rerun_cli):
+def write_tracking_run(tmp_path: Path, model) -> tuple[Path, RunArrays]:
     arrays = synthetic_arrays(2500)
     path = tmp_path / "run.rrd"
     record_run(path, model, arrays)
-    assert_verifies(rerun_cli, path)
+    return path, arrays
+
+
+def test_tracking_error_has_one_row_per_step_equal_to_q_minus_q_ref(tmp_path, model):
+    path, arrays = write_tracking_run(tmp_path, model)
     c = Contents(path)
     assert [r.recording_id for r in c.recordings] == ["test-ppc_nn-0"]
     for i, dof in enumerate(DOF_NAMES):
@@ -313,14 +317,16 @@ def test_saturation_and_envelope_events_are_logged_once_per_transition(tmp_path,
     assert np.all(np.diff(t) >= 0), "events in time order"
 
 
-def test_diverged_run_stopping_early_leaves_a_verifiable_file_with_the_reason(
-    tmp_path, model, rerun_cli,
-):
+def write_diverged_run(tmp_path: Path, model) -> tuple[Path, RunArrays]:
     arrays = synthetic_arrays(1234, capacity=5000)
     arrays.q[1233] = np.nan                          # the row where the state blew up
     path = tmp_path / "diverged.rrd"
     record_run(path, model, arrays, status="diverged", reason="non-finite state at t=1.233")
-    assert_verifies(rerun_cli, path)
+    return path, arrays
+
+
+def test_diverged_run_stopping_early_leaves_a_file_with_the_reason(tmp_path, model):
+    path, arrays = write_diverged_run(tmp_path, model)
     c = Contents(path)
     t, e = c.scalars("/ppc_nn/tracking/x/error")
     assert len(t) == 1234 and np.isnan(e[-1, 0])
@@ -333,9 +339,7 @@ def test_diverged_run_stopping_early_leaves_a_verifiable_file_with_the_reason(
     assert len(c.blueprints) == 1
 
 
-def test_exception_inside_the_with_block_still_leaves_a_verifiable_file(
-    tmp_path, model, rerun_cli,
-):
+def write_crashed_run(tmp_path: Path, model) -> tuple[Path, RunArrays]:
     arrays = synthetic_arrays(1500, capacity=3000)
     path = tmp_path / "crashed.rrd"
     with pytest.raises(RuntimeError, match="controller blew up"):
@@ -343,7 +347,11 @@ def test_exception_inside_the_with_block_still_leaves_a_verifiable_file(
             run = rec.add_run("ppc_nn", arrays, model=model, u_min=U_MIN, u_max=U_MAX)
             run.flush(1000)
             raise RuntimeError("controller blew up")
-    assert_verifies(rerun_cli, path)
+    return path, arrays
+
+
+def test_exception_inside_the_with_block_still_flushes_and_closes_the_file(tmp_path, model):
+    path, _ = write_crashed_run(tmp_path, model)
     c = Contents(path)
     t, _ = c.scalars("/ppc_nn/tracking/psi/error")
     assert len(t) == 1500, "close() flushes the rows written before the exception"
@@ -352,7 +360,7 @@ def test_exception_inside_the_with_block_still_leaves_a_verifiable_file(
     assert len(c.blueprints) == 1
 
 
-def test_close_is_idempotent_and_roots_are_checked(tmp_path, model, rerun_cli):
+def write_closed_twice(tmp_path: Path, model) -> tuple[Path, None]:
     path = tmp_path / "run.rrd"
     rec = Recording(path, "test-x-0")
     rec.add_run("a", synthetic_arrays(10), model=model, u_min=U_MIN, u_max=U_MAX)
@@ -362,8 +370,14 @@ def test_close_is_idempotent_and_roots_are_checked(tmp_path, model, rerun_cli):
         rec.add_run("a/b", synthetic_arrays(10), model=model, u_min=U_MIN, u_max=U_MAX)
     rec.close()
     rec.close()
-    assert_verifies(rerun_cli, path)
-    assert len(Contents(path).blueprints) == 1
+    return path, None
+
+
+def test_close_is_idempotent_and_roots_are_checked(tmp_path, model):
+    path, _ = write_closed_twice(tmp_path, model)
+    c = Contents(path)
+    assert len(c.blueprints) == 1
+    assert [r.recording_id for r in c.recordings] == ["test-x-0"]
 
 
 # -- blueprint and comparisons ---------------------------------------------------------------
@@ -382,7 +396,7 @@ def test_blueprint_is_in_the_file_with_a_panel_per_dof(tmp_path, model):
     assert {"3D", "TimeSeries", "TextLog"} <= kinds
 
 
-def test_comparison_file_holds_every_controllers_series(tmp_path, model, rerun_cli):
+def write_comparison(tmp_path: Path, model) -> tuple[Path, dict[str, RunArrays]]:
     arrays = {"a": synthetic_arrays(2100, seed=1), "b": synthetic_arrays(2100, seed=2)}
     path = tmp_path / "compare.rrd"
     with Recording(path, make_recording_id("test", "compare", 0), rrd_rate=None) as rec:
@@ -393,7 +407,11 @@ def test_comparison_file_holds_every_controllers_series(tmp_path, model, rerun_c
                 run.flush(k)
         for run in runs.values():
             run.finish("ok")
-    assert_verifies(rerun_cli, path)
+    return path, arrays
+
+
+def test_comparison_file_holds_every_controllers_series(tmp_path, model):
+    path, arrays = write_comparison(tmp_path, model)
     c = Contents(path)
     assert len(c.recordings) == 1 and len(c.blueprints) == 1
     for root, arr in arrays.items():
@@ -570,14 +588,22 @@ def test_run_without_an_envelope_plan_has_no_normalised_series(tmp_path, model):
     assert not [n for n in read_views(path) if "/eta_" in n]
 
 
-def test_blueprint_is_the_first_chunk_of_the_file(tmp_path, model, rerun_cli):
+def write_decimated_run(tmp_path: Path, model) -> tuple[Path, None]:
     path = tmp_path / "run.rrd"
     record_run(path, model, synthetic_arrays(2100), rrd_rate=100.0, plans=[envelope_plan()])
-    assert_verifies(rerun_cli, path)
-    assert first_chunk_store_kind(rerun_cli, path) == "Blueprint"
+    return path, None
+
+
+def test_blueprint_is_sent_first_and_again_at_the_end_with_the_data_ranges(tmp_path, model):
+    path, _ = write_decimated_run(tmp_path, model)
     c = Contents(path)
     assert len(c.blueprints) == 2, "sent first, and again at the end with the data's ranges"
     assert "e_x [m]" in read_views(path, which=0)
+
+
+def test_blueprint_is_the_first_chunk_of_the_file(tmp_path, model, rerun_cli):
+    path, _ = write_decimated_run(tmp_path, model)
+    assert first_chunk_store_kind(rerun_cli, path) == "Blueprint"  # `rerun rrd print`
 
 
 def test_blueprint_panels_have_units_ranges_and_one_envelope(tmp_path, model):
@@ -652,3 +678,17 @@ def test_layout_has_thruster_and_water_tabs_only_when_planned(tmp_path, model):
     with Recording(path, "test-x-0", plans=[envelope_plan()]):
         pass
     assert not [n for n in read_views(path, which=0) if "force" in n or "water" in n]
+
+
+# -- every file the content tests above write passes `rerun rrd verify` -----------------------
+# (the only part that needs the `rerun` command; the contents are read with the SDK)
+
+WRITERS = {"tracking": write_tracking_run, "diverged": write_diverged_run,
+           "crashed": write_crashed_run, "closed_twice": write_closed_twice,
+           "comparison": write_comparison, "decimated": write_decimated_run}
+
+
+@pytest.mark.parametrize("name", WRITERS)
+def test_the_files_of_the_content_tests_pass_rrd_verify(name, tmp_path, model, rerun_cli):
+    path, _ = WRITERS[name](tmp_path, model)
+    assert_verifies(rerun_cli, path)

@@ -7,6 +7,10 @@ import time
 
 import numpy as np
 import pytest
+from fossen_reference import D as FOSSEN_D
+from fossen_reference import M as FOSSEN_M
+from fossen_reference import coriolis, j_matrix, restoring
+from scipy.integrate import solve_ivp
 
 from auv_mj.reference import (
     ConstantReference,
@@ -85,26 +89,36 @@ def test_vehicle_reference_velocity_is_J_times_nu() -> None:
         np.testing.assert_allclose(dq[k], jacobian(q[k]) @ ref.nu_d[k], atol=1e-12)
 
 
-# The virtual reference vehicle of docs/paper.md, P2 (physical restoring sign, RK4 at 1 ms),
-# tabulated by an independent RK4 written when the paper was first reproduced.
-FIRST_REPRODUCTION_TABLE = {
-    10: [3.110, 1.878, -2.530, 0.223, 0.339, 0.962],
-    20: [3.517, 4.267, -3.327, 0.436, 0.251, 2.017],
-    40: [-0.642, 4.700, -4.382, 0.574, 0.160, 4.273],
-    60: [1.819, 1.404, -5.178, 0.594, 0.143, 6.639],
-}
+def virtual_vehicle_by_solve_ivp(t_eval: np.ndarray, tau_d, restoring_coef) -> np.ndarray:
+    """The virtual reference vehicle of docs/paper.md, P2, integrated independently: the
+    nominal eq. (1) (no H, no disturbances, no saturation) written from tests/
+    fossen_reference.py, q(0) = q_d(0), nu(0) = 0, by scipy's adaptive DOP853 to 1e-11.
+    Returns the (len(t_eval), 12) states [q, nu]."""
+    tau_d = np.asarray(tau_d, dtype=float)
+
+    def rhs(_t, x):
+        q, nu = x[:6], x[6:]
+        force = tau_d - coriolis(nu) @ nu - FOSSEN_D * nu - restoring(q, restoring_coef)
+        return np.concatenate([j_matrix(q) @ nu, force / FOSSEN_M])
+
+    x0 = np.concatenate([[1.0, 1.0, -2.0, 0.0, 0.0, 0.0], np.zeros(6)])
+    sol = solve_ivp(rhs, (0.0, float(t_eval[-1])), x0, method="DOP853", rtol=1e-11, atol=1e-11,
+                    t_eval=t_eval)
+    assert sol.success, sol.message
+    return sol.y.T
 
 
-def test_vehicle_reference_reproduces_the_first_reproduction_table() -> None:
+def test_vehicle_reference_matches_an_adaptive_integration_of_the_nominal_model() -> None:
+    # the physical restoring sign (c1, c2) = (-1, -5) is the reference vehicle's default (P3);
+    # RK4 at 1 ms agrees with DOP853 to ~1e-8 over the 60 s
     ref = build_reference({"type": "vehicle", "input": [8, 0, 0, 0, 2, 2]})
     q, _, _ = ref.tabulate(np.arange(60_001) * DT)
-    np.testing.assert_allclose(q[0], [1, 1, -2, 0, 0, 0])
-    for t_s, expected in FIRST_REPRODUCTION_TABLE.items():
-        np.testing.assert_allclose(q[t_s * 1000], expected, atol=2e-3, err_msg=f"t = {t_s}")
+    seconds = np.arange(61)
+    expected = virtual_vehicle_by_solve_ivp(seconds.astype(float), [8, 0, 0, 0, 2, 2], (-1.0, -5.0))
+    np.testing.assert_allclose(q[seconds * 1000], expected[:, :6], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(ref.nu_d[seconds * 1000], expected[:, 6:], rtol=0, atol=1e-7)
     # angles are never wrapped: psi_d keeps growing past 2 pi
     assert q[-1, 5] > 2 * math.pi
-    np.testing.assert_allclose(ref.nu_d[-1], [0.264, -0.022, 0.014, -0.017, 0.066, 0.098],
-                               atol=2e-3)
 
 
 def test_vehicle_reference_with_the_printed_restoring_sign_capsizes() -> None:

@@ -1,7 +1,9 @@
 """The Ray backend: the same sweep gives the same ``sweep.json`` as local processes.
 
 One local Ray instance serves the whole module (its start-up costs seconds); the sweep's
-backend uses an instance that is already initialised as it is.
+backend uses an instance that is already initialised as it is. One test runs the command
+line in a fresh process instead, where the backend starts (and stops) an instance itself,
+its default.
 """
 
 from __future__ import annotations
@@ -9,6 +11,11 @@ from __future__ import annotations
 import json
 import logging
 import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
 from pathlib import Path
 
 import pytest
@@ -101,3 +108,61 @@ def test_tune_on_ray_tries_what_it_tries_on_processes(local_ray, tmp_path, capsy
         assert rc == EXIT_OK, err
         results.append(json.loads((out / "tune.json").read_text()))
     assert results[0]["trials"] == results[1]["trials"]
+
+
+def processes_mentioning(text: str) -> list[str]:
+    """Command lines of the live processes that contain ``text`` (read from /proc)."""
+    found = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            args = cmdline.read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:  # the process has exited meanwhile
+            continue
+        if text in args:
+            found.append(args)
+    return found
+
+
+def test_sweep_on_ray_starts_and_stops_its_own_local_instance(tmp_path):
+    """A fresh process with no Ray instance: ``sweep --backend ray`` starts a local one
+    (``--jobs`` CPUs, in a temporary directory of its own), runs the sweep on it and shuts
+    it down at the end: neither a Ray process nor the temporary directory outlives the
+    command. (That the results equal those on local processes is the first test's; this
+    one costs a Ray start-up, ~10 s, so it runs one worker and two runs.)"""
+    if not Path("/proc/self/cmdline").exists():
+        pytest.skip("needs /proc to look for the instance's processes")
+    # Ray's unix sockets live under the instance's directory: keep TMPDIR short (108 bytes)
+    tmp = Path(tempfile.mkdtemp(prefix="auvmj-test-"))
+    out = tmp_path / "sweep"
+    try:
+        env = dict(os.environ, TMPDIR=str(tmp), MUJOCO_GL="disable", RAY_USAGE_STATS_ENABLED="0")
+        env.pop("RAY_ADDRESS", None)  # no cluster to join
+        log = tmp_path / "stderr.txt"
+        with log.open("w") as stderr:
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "auv_mj.cli", "sweep", str(QUICK), "--duration", "0.2",
+                 "--seeds", "0:1", "--jobs", "1", "--quiet", "--backend", "ray", "--out",
+                 str(out)], env=env, stdout=subprocess.DEVNULL, stderr=stderr)
+            raylets = set()  # the instance's raylet, seen while the command runs
+            deadline = time.monotonic() + 300
+            while proc.poll() is None and time.monotonic() < deadline:
+                raylets |= {a for a in processes_mentioning(str(tmp)) if "raylet" in a.split()[0]}
+                time.sleep(0.1)
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+        err = log.read_text()
+        assert proc.returncode == EXIT_OK, err
+        assert "Traceback" not in err
+        assert raylets, "no Ray instance was started in the command's temporary directory"
+        deadline = time.monotonic() + 30
+        while processes_mentioning(str(tmp)) and time.monotonic() < deadline:
+            time.sleep(0.2)  # the instance's processes exit after ray.shutdown()
+        assert not processes_mentioning(str(tmp)), "a Ray process of the sweep outlived it"
+        assert list(tmp.iterdir()) == [], "the instance's temporary directory is left behind"
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    runs = json.loads((out / "sweep.json").read_text())["runs"]
+    assert sorted((r["controller"], r["status"]) for r in runs) == [("openloop", "ok"), ("pid", "ok")]
+    records = [json.loads(p.read_text()) for p in (out / "runs").glob("*.json")]
+    assert len(records) == 2 and {r["backend"] for r in records} == {"ray"}

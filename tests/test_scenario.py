@@ -77,7 +77,6 @@ def test_every_shipped_scenario_validates(path: Path, model_file: Path) -> None:
     assert q.shape == dq.shape == ddq.shape == (200, 6)
 
 
-@pytest.mark.skipif(not REAL_MODEL.exists(), reason="models/elhaki2020.xml not written yet")
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
 def test_every_shipped_scenario_loads_with_its_model(path: Path) -> None:
     sc = load_scenario(path)
@@ -99,7 +98,8 @@ def test_paper_nominal_matches_the_paper(model_file: Path) -> None:
     for name in ("eta0", "eta_inf", "rate", "alpha", "beta"):
         np.testing.assert_array_equal(getattr(spec, name), getattr(paper, name))
     lo, hi = sc.actuator_limits()
-    np.testing.assert_array_equal(lo, -80.0) and np.testing.assert_array_equal(hi, 80.0)
+    np.testing.assert_array_equal(lo, np.full(6, -80.0))
+    np.testing.assert_array_equal(hi, np.full(6, 80.0))
     assert sc.vehicle.hydrodynamics is None
     dyn = sc.disturbances.dynamic
     assert dyn.coulomb == 0.3
@@ -219,8 +219,7 @@ def test_scalar_noise_broadcasts_to_six(tmp_path: Path, model_file: Path) -> Non
 
 
 def test_model_by_name_resolves_in_models_dir(tmp_path: Path) -> None:
-    if not REAL_MODEL.exists():
-        pytest.skip("models/elhaki2020.xml not written yet")
+    assert REAL_MODEL.is_file()  # the paper's model ships with the package
     sc = load_scenario(write(tmp_path, scenario_text(vehicle="vehicle: {model: elhaki2020}")))
     assert sc.model_path == REAL_MODEL.resolve()
 

@@ -254,9 +254,9 @@ def test_allocation_warm_start_gives_the_cold_start_answer(heavy):
     assert np.mean(iters) < 3  # the active set is mostly right from the previous step
 
 
-def test_allocation_weights_trade_dofs_when_saturated():
-    # one surge thruster cannot give 2 x its limit: the weights decide nothing here, but with
-    # a shared thruster for surge and yaw the heavier-weighted DOF wins
+def test_allocation_weights_trade_dofs_outside_the_range_of_B():
+    # one thruster shared by surge and yaw cannot give +10 in one and -10 in the other (the
+    # demand is outside the range of B, no limit is reached): the heavier-weighted DOF wins
     B = np.zeros((6, 1))
     B[0, 0], B[5, 0] = 1.0, 1.0
     tau = np.array([10.0, 0, 0, 0, 0, -10.0])
@@ -265,6 +265,31 @@ def test_allocation_weights_trade_dofs_when_saturated():
     # closed form of min w0^2 (f - 10)^2 + w5^2 (f + 10)^2: f = 10 (w0^2 - w5^2)/(w0^2 + w5^2)
     assert f_surge == pytest.approx(10 * 99 / 101)
     assert f_yaw == pytest.approx(-10 * 99 / 101)
+
+
+def test_allocation_weights_trade_dofs_when_saturated():
+    # thruster 1 pushes surge and yaw, thruster 2 surge against yaw: tau = (30, 30) needs
+    # f = (30, 0), beyond the limit of 20. With f1 at its limit the second thruster can
+    # only serve one DOF: f2 = 10 (w0^2 - w5^2) / (w0^2 + w5^2) (minimise
+    # w0^2 (20 + f2 - 30)^2 + w5^2 (20 - f2 - 30)^2), so the heavier-weighted DOF gets
+    # 30 - 10 * 2/101 and the other 10 + 10 * 2/101
+    B = np.zeros((6, 2))
+    B[0], B[5] = [1.0, 1.0], [1.0, -1.0]
+    tau = np.array([30.0, 0, 0, 0, 0, 30.0])
+    lo, hi = np.full(2, -20.0), np.full(2, 20.0)
+    np.testing.assert_allclose(np.linalg.lstsq(B, tau, rcond=None)[0], [30.0, 0.0],
+                               atol=1e-12)  # the exact answer breaks the limit of 20
+    heavy, light = 30 - 20 / 101, 10 + 20 / 101
+    for weights, f2, wrench in (([10, 1, 1, 1, 1, 1], 10 * 99 / 101, (heavy, light)),
+                                ([1, 1, 1, 1, 1, 10], -10 * 99 / 101, (light, heavy))):
+        alloc = Allocator(B, lo, hi, weights)
+        f = alloc.allocate(tau).copy()
+        assert alloc.saturated
+        np.testing.assert_allclose(f, [20.0, f2], atol=1e-9)
+        np.testing.assert_allclose((B @ f)[[0, 5]], wrench, atol=1e-9)
+        w = np.asarray(weights, dtype=float)
+        oracle = lsq_linear(w[:, None] * B, w * tau, bounds=(lo, hi), method="bvls", tol=1e-13)
+        np.testing.assert_allclose(f, oracle.x, atol=1e-9)
 
 
 def test_allocator_rejects_bad_weights():
