@@ -506,18 +506,18 @@ def loop_step(mj, mix, pv, table, k, noise, warnings, tel_src, tel_idx):
 
 
 #: Built-in controllers whose compiled step :func:`loop_block` calls (their ids).
-CTRL_PPC_NN, CTRL_NPPOFC, CTRL_PID, CTRL_OPENLOOP, CTRL_LCPPC, CTRL_STSMC = 1, 2, 3, 4, 5, 6
+CTRL_PPC_NN, CTRL_NPPOFC, CTRL_PID, CTRL_OPENLOOP, CTRL_LCPPC, CTRL_STSMC, CTRL_FBL = range(1, 8)
 
 
 # nogil: a block runs without the GIL, so a recording sends the previous block on its worker
 # thread meanwhile (auv_mj.recording, background=True); nothing here touches Python objects.
 @njit(cache=True, nogil=True)
-def loop_block(controller, x, ix, q_d, dq_d, mj, mix, pv, table, k0, k1, noise, warnings,
-               tel_src, tel_idx, flags):
+def loop_block(controller, x, ix, q_d, dq_d, ddq_d, mj, mix, pv, table, k0, k1, noise,
+               warnings, tel_src, tel_idx, flags):
     """Steps ``k0 .. k1 - 1`` of the compiled loop with the built-in controller
     ``controller`` (``CTRL_*``; its state ``x``, ``ix``, reference tables ``q_d``,
-    ``dq_d``) stepped every pv[PV_EVERY] steps at ``t = k dt``, exactly as
-    :func:`auv_mj.simulation._run_compiled` steps one at a time.
+    ``dq_d``, ``ddq_d``, each (N, 6), NED) stepped every pv[PV_EVERY] steps at
+    ``t = k dt``, exactly as :func:`auv_mj.simulation._run_compiled` steps one at a time.
 
     ``flags`` are those of the state the block starts from. Returns ``(k, flags, bad)``:
     the steps done so far (rows [0, k) are complete), the flags of the state reached, and
@@ -533,17 +533,19 @@ def loop_block(controller, x, ix, q_d, dq_d, mj, mix, pv, table, k0, k1, noise, 
         if k % every == 0:
             t = k * dt
             if controller == CTRL_PPC_NN:
-                finite = C.ppc_nn_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
+                finite = C.ppc_nn_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, tau)
             elif controller == CTRL_NPPOFC:
-                finite = C.nppofc_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
+                finite = C.nppofc_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, tau)
             elif controller == CTRL_PID:
-                finite = C.pid_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
+                finite = C.pid_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, tau)
             elif controller == CTRL_LCPPC:
-                finite = C.lcppc_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
+                finite = C.lcppc_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, tau)
             elif controller == CTRL_STSMC:
-                finite = C.stsmc_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
+                finite = C.stsmc_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, tau)
+            elif controller == CTRL_FBL:
+                finite = C.fbl_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, tau)
             else:
-                finite = C.openloop_step_row(x, ix, t, q_meas, q_d, dq_d, k, tau)
+                finite = C.openloop_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, tau)
             if not finite:
                 return k, flags, True
         flags = loop_step(mj, mix, pv, table, k, noise, warnings, tel_src, tel_idx)

@@ -249,9 +249,9 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
             while k < n_steps and not flags:
                 k1 = min(n_steps, (k // block + 1) * block)
                 k1 = next((e for e in early if k < e < k1), k1)
-                k, flags, bad = _kernels.loop_block(cid, cx, cix, q_d, dq_d, mj, mix, pv, table,
-                                                    k, k1, noise, warnings, tel_src, tel_idx,
-                                                    flags)
+                k, flags, bad = _kernels.loop_block(cid, cx, cix, q_d, dq_d, ddq_d, mj, mix, pv,
+                                                    table, k, k1, noise, warnings, tel_src,
+                                                    tel_idx, flags)
                 arrays.n = k
                 if bad:
                     bad_command = f"non-finite command at t = {k * dt:.4f} s"
@@ -300,7 +300,7 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
                 break
             if k % every == 0:
                 if fast_step is not None:
-                    finite = fast_step(k * dt, qm, q_d, dq_d, k, tau)
+                    finite = fast_step(k * dt, qm, q_d, dq_d, ddq_d, k, tau)
                 else:
                     out = ctrl.step(k * dt, qm, ReferenceSample(q_d[k], dq_d[k], ddq_d[k]))
                     finite = all(map(math.isfinite, out.tolist()))

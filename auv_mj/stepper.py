@@ -408,7 +408,8 @@ def builtin_controller(fast_step) -> tuple[int, np.ndarray, np.ndarray] | None:
 
     ids = {C.ppc_nn_step_row: K.CTRL_PPC_NN, C.nppofc_step_row: K.CTRL_NPPOFC,
            C.pid_step_row: K.CTRL_PID, C.openloop_step_row: K.CTRL_OPENLOOP,
-           C.lcppc_step_row: K.CTRL_LCPPC, C.stsmc_step_row: K.CTRL_STSMC}
+           C.lcppc_step_row: K.CTRL_LCPPC, C.stsmc_step_row: K.CTRL_STSMC,
+           C.fbl_step_row: K.CTRL_FBL}
     if (not isinstance(fast_step, functools.partial) or fast_step.keywords
             or len(fast_step.args) != 2):
         return None

@@ -9,10 +9,10 @@ through two arguments: the flat float64 array ``x`` of a :class:`~controllers.st
 and ``ix``, the offsets of the named slots listed in this module's ``*_SLOTS`` (in that
 order), so a step costs one compiled call (each extra array argument would cost ~0.1 µs).
 
-Each controller but ``fbl`` also has a ``*_step_row`` entry for loops that hold the
-reference as tables (:func:`row_stepper`, :func:`auv_mj._kernels.loop_block`). That
-protocol carries the tables of ``q_d`` and ``dq_d`` only, and ``fbl``'s law reads ``ddq_d``,
-so a loop calls ``fbl``'s compiled :func:`fbl_step` through the controller's ``step``.
+Each controller also has a ``*_step_row`` entry for loops that hold the reference as
+tables (:func:`row_stepper`, :func:`auv_mj._kernels.loop_block`). Every one takes the
+tables of ``q_d``, ``dq_d`` and ``ddq_d``, whether its law reads them or not (only ``fbl``'s
+reads ``ddq_d``), so that a loop calls them all the same way.
 
 ``AUV_MJ_NO_JIT=1`` in the environment turns compilation off: numba is not imported, the
 controllers run their numpy code, and the functions here stay plain (slow) Python.
@@ -749,45 +749,55 @@ def _finite_copy(tau, out):
 
 
 @njit(cache=True)
-def ppc_nn_step_row(x, ix, t, q_meas, q_d, dq_d, k, out):
-    """ppc_nn_step with the reference at row ``k`` of the tables ``q_d``, ``dq_d`` (N, 6);
-    copies the command to ``out`` and returns True when it is finite."""
+def ppc_nn_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
+    """ppc_nn_step with the reference at row ``k`` of the tables ``q_d``, ``dq_d`` (N, 6)
+    (``ddq_d`` is not read); copies the command to ``out`` and returns True when it is
+    finite."""
     ppc_nn_step(x, ix, t, q_meas, q_d[k], dq_d[k])
     return _finite_copy(_v(x, ix, _PPC + 9, 6), out)
 
 
 @njit(cache=True)
-def nppofc_step_row(x, ix, t, q_meas, q_d, dq_d, k, out):
+def nppofc_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
     """nppofc_step with the reference at row ``k`` (see ppc_nn_step_row)."""
     nppofc_step(x, ix, t, q_meas, q_d[k], dq_d[k])
     return _finite_copy(_v(x, ix, _NPP + 7, 6), out)
 
 
 @njit(cache=True)
-def pid_step_row(x, ix, t, q_meas, q_d, dq_d, k, out):
+def pid_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
     """pid_step with the reference at row ``k`` (see ppc_nn_step_row)."""
     pid_step(x, ix, t, q_meas, q_d[k], dq_d[k])
     return _finite_copy(_v(x, ix, _PID + 7, 6), out)
 
 
 @njit(cache=True)
-def lcppc_step_row(x, ix, t, q_meas, q_d, dq_d, k, out):
+def lcppc_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
     """lcppc_step with the reference at row ``k`` (see ppc_nn_step_row)."""
     lcppc_step(x, ix, t, q_meas, q_d[k])
     return _finite_copy(_v(x, ix, _LC + 15, 6), out)
 
 
 @njit(cache=True)
-def stsmc_step_row(x, ix, t, q_meas, q_d, dq_d, k, out):
+def stsmc_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
     """stsmc_step with the reference at row ``k`` (see ppc_nn_step_row)."""
     stsmc_step(x, ix, t, q_meas, q_d[k], dq_d[k])
     return _finite_copy(_v(x, ix, _ST + 9, 6), out)
 
 
+@njit(cache=True)
+def fbl_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
+    """fbl_step with the reference at row ``k`` of the tables ``q_d``, ``dq_d``, ``ddq_d``
+    (N, 6) (see ppc_nn_step_row)."""
+    fbl_step(x, ix, t, q_meas, q_d[k], dq_d[k], ddq_d[k])
+    return _finite_copy(_v(x, ix, _FBL + 6, 6), out)
+
+
 def row_stepper(kernel, state, ix):
-    """``f(t, q_meas, q_d, dq_d, k, out) -> bool``: one compiled control step with the
-    reference at row ``k`` of the (N, 6) tables, the command copied to ``out`` (6,);
-    False when the command is not finite. For loops that hold the reference as tables."""
+    """``f(t, q_meas, q_d, dq_d, ddq_d, k, out) -> bool``: one compiled control step with
+    the reference at row ``k`` of the (N, 6) tables (NED; m, rad and their first and second
+    time derivatives), the command copied to ``out`` (6,; N, N m, body frame); False when
+    the command is not finite. For loops that hold the reference as tables."""
     return functools.partial(kernel, state.flat, ix)
 
 
@@ -796,9 +806,9 @@ OPENLOOP_SLOTS = ("offset", "amplitude", "frequency", "phase", "tau")
 
 
 @njit(cache=True)
-def openloop_step_row(x, ix, t, q_meas, q_d, dq_d, k, out):
+def openloop_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
     """OpenLoopController.step: tau = offset + amplitude sin(frequency t + phase), copied to
-    ``out``; returns True when it is finite (the reference is not used)."""
+    ``out``; returns True when it is finite (the reference tables are not read)."""
     o, a, f, p, tau = ix[0], ix[1], ix[2], ix[3], ix[4]
     for i in range(6):
         x[tau + i] = math.sin(x[f + i] * t + x[p + i]) * x[a + i] + x[o + i]

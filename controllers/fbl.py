@@ -92,9 +92,9 @@ class FeedbackLinearizationController:
 
     All state lives in one :class:`~controllers.state.FlatState`; :meth:`step` runs the
     compiled :func:`controllers._kernels.fbl_step` on it when :attr:`compiled` is True (the
-    default unless ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference. There is
-    no ``compiled_step()``: the loops' table protocol (:func:`controllers._kernels.row_stepper`)
-    passes no ``ddq_d``, which [PD] needs, so the loop calls :meth:`step` every period.
+    default unless ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference.
+    :meth:`compiled_step` is the same kernel for loops that hold the reference as tables
+    (:func:`auv_mj._kernels.loop_block` steps it without returning to Python).
     """
 
     name: ClassVar[str] = "fbl"
@@ -139,6 +139,15 @@ class FeedbackLinearizationController:
         for buf in (self.nu_hat, self.a_q, self.a_nu, self.tau):
             buf.fill(0.0)
         self._tel = {"nu_hat": self.nu_hat, "a_q": self.a_q, "a_nu": self.a_nu}
+
+    def compiled_step(self):
+        """The compiled step for loops holding the reference as tables, or None when
+        :attr:`compiled` is False; see :func:`controllers._kernels.row_stepper` (it reads
+        row ``k`` of all three tables: [PD] needs ``ddq_d``). Valid until the next
+        :meth:`reset`."""
+        if not self.compiled:
+            return None
+        return _kernels.row_stepper(_kernels.fbl_step_row, self._state, self._ix)
 
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""

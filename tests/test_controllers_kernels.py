@@ -151,7 +151,7 @@ def test_compiled_openloop_step_equals_the_numpy_step():
     for t in (0.0, 0.37, 2.5, 11.0):
         expected = ctrl.step(t, np.zeros(6), ReferenceSample(table[0], table[0]))
         out = np.full(6, np.nan)
-        assert step(t, np.zeros(6), table, table, 1, out)
+        assert step(t, np.zeros(6), table, table, table, 1, out)
         np.testing.assert_allclose(out, expected, rtol=1e-12, atol=1e-12)
     ctrl.compiled = False
     assert ctrl.compiled_step() is None
@@ -242,23 +242,47 @@ def test_compiled_comparator_step_equals_the_numpy_step_over_many_random_calls(n
 
 
 @pytest.mark.parametrize(("name", "cid"), [("lcppc", "CTRL_LCPPC"), ("stsmc", "CTRL_STSMC"),
-                                           ("fbl", None)])
+                                           ("fbl", "CTRL_FBL")])
 def test_comparators_reach_the_loop_kernels(name, cid):
-    """lcppc and stsmc are stepped inside K.loop_block (their telemetry gathered from the
-    flat state); fbl, whose law reads ddq_d, is stepped (compiled) from the loop."""
+    """lcppc, stsmc and fbl are stepped inside K.loop_block (their telemetry gathered from
+    the flat state)."""
     from auv_mj import _kernels as K
     from auv_mj.stepper import _gather_index, builtin_controller
 
     _, jit = _pair(name, {})
     tel = jit.telemetry()
     assert _gather_index(list(tel.values())) is not None
-    if cid is None:
-        assert getattr(jit, "compiled_step", None) is None
-        return
     found = builtin_controller(jit.compiled_step())
     assert found is not None and found[0] == getattr(K, cid) and found[1] is jit._state.flat
     jit.compiled = False
     assert jit.compiled_step() is None
+
+
+@pytest.mark.parametrize(("name", "params"), COMPARATOR_CASES)
+def test_compiled_row_step_reads_row_k_of_each_table(name, params):
+    """compiled_step() at row k of reference tables whose rows all differ equals the numpy
+    step given row k of each (q_d, dq_d and, for fbl, ddq_d) to 1e-12, over 50 calls."""
+    rng = np.random.default_rng(3 + len(name) + 5 * len(params))
+    ref, jit = _pair(name, params)
+    step = jit.compiled_step()
+    check = _slot_checker(ref)
+    n = 8
+    out = np.empty(6)
+    for call in range(50):
+        _randomise_comparator(ref, rng)
+        jit._state.flat[:] = ref._state.flat
+        q_d = rng.normal(0.0, 2.0, (n, 6))
+        dq_d, ddq_d = rng.normal(0.0, 0.3, (n, 6)), rng.normal(0.0, 0.3, (n, 6))
+        k = int(rng.integers(n))
+        q = q_d[k] + rng.normal(0.0, [0.01, 0.2, 0.5][call % 3], 6)
+        q[3:5] = np.clip(q[3:5], -1.2, 1.2)
+        t = float(rng.uniform(0.0, 30.0))
+        tau_ref = ref.step(t, q.copy(), ReferenceSample(q_d[k], dq_d[k], ddq_d[k]))
+        out.fill(np.nan)
+        assert step(t, q.copy(), q_d, dq_d, ddq_d, k, out)
+        np.testing.assert_allclose(out, tau_ref, rtol=RTOL, atol=RTOL * np.abs(tau_ref).max(),
+                                   err_msg=str(call))
+        check(jit._state.flat, ref._state.flat)
 
 
 def _league_entries(path, names, duration):
@@ -306,10 +330,10 @@ def test_closed_loop_compiled_comparators_equal_numpy(monkeypatch, path):
             assert np.abs(x - y).max() <= 1e-9 * max(np.abs(y).max(), 1.0), (entry.name, key)
 
 
-@pytest.mark.parametrize("name", ["lcppc", "stsmc"])
+@pytest.mark.parametrize("name", ["lcppc", "stsmc", "fbl"])
 def test_comparator_blocks_equal_compiled_steps_one_at_a_time(monkeypatch, name):
-    """K.loop_block with lcppc or stsmc inside gives the rows of their compiled step called
-    from Python every control period, bit for bit."""
+    """K.loop_block with lcppc, stsmc or fbl inside gives the rows of their compiled step
+    called from Python every control period, bit for bit."""
     import auv_mj.simulation as S
 
     sc, entries = _league_entries("scenarios/league/10_paper_nominal.yaml", (name,), 1.5)

@@ -190,16 +190,23 @@ def test_a_loop_hands_over_at_every_block_and_twice_before_the_end(tmp_path):
     from auv_mj.simulation import prepare, simulate
 
     root = Path(__file__).resolve().parents[1] / "scenarios"
-    # the compiled block loop; the compiled plant stepped after a Python controller (lcppc);
-    # the Python loop (moving water is not compiled)
-    for scenario, ctrl in (("paper_nominal", "pid"), ("paper_nominal", "lcppc"),
-                           ("paper_current", "pid")):
+    # the compiled block loop; the compiled plant stepped after a controller run from Python
+    # (its compiled step switched off); the Python loop (a water term the kernels do not
+    # know keeps the Python plant)
+    for scenario, ctrl, how in (("paper_nominal", "pid", "block"),
+                                ("paper_nominal", "pid", "python controller"),
+                                ("paper_current", "pid", "python loop")):
         sc = load_scenario(root / f"{scenario}.yaml",
                            ["simulation.duration=2.5", f"controllers=[{{name: {ctrl}}}]"])
         run = prepare(sc, sc.controllers[0], 0)
-        assert (run.plant.kernels is None) == (scenario == "paper_current")
+        if how == "python controller":
+            run.controller.compiled = False
+        if how == "python loop":
+            run.plant.water.unknown_term = 0.0
+            run.plant.reset(sc.initial_pose, sc.initial_velocity)
+        assert (run.plant.kernels is None) == (how == "python loop")
         seen: list[int] = []
-        with Recording(tmp_path / f"{scenario}-{ctrl}.rrd", scenario, rrd_rate=None,
+        with Recording(tmp_path / f"{scenario}-{how.replace(' ', '_')}.rrd", scenario, rrd_rate=None,
                        background=True) as rec:
             res = simulate(sc, run, [rec], progress=seen.append)
         assert res.status == "ok"
