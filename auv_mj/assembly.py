@@ -246,10 +246,22 @@ def check_first_command(scenario: Scenario, controller: Controller, entry: Contr
                         index: int, ref0: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
     """The command at t = 0 (noise-free pose) must be finite: a non-finite one follows from
     the input alone (parameters, envelope, initial state), so it is bad input, not a run
-    that diverged. :func:`simulate` resets the controller again before its first step."""
-    with np.errstate(all="ignore"):
-        tau = np.asarray(controller.step(0.0, scenario.initial_pose.copy(),
-                                         ReferenceSample(*(np.array(r) for r in ref0))))
+    that diverged. :func:`simulate` resets the controller again before its first step.
+
+    A controller with a compiled step takes its numpy step here (its reference, equal to
+    1e-12): the loop calls the compiled *row* steps, never this per-call kernel, so calling
+    it would load (or, in a fresh cache, compile: ~1-2 s each) a kernel only for this check,
+    and ``validate`` would initialise numba (~1 s, with a scipy import) for nothing."""
+    compiled = getattr(controller, "compiled", None) is True
+    try:
+        if compiled:
+            controller.compiled = False  # type: ignore[attr-defined]
+        with np.errstate(all="ignore"):
+            tau = np.asarray(controller.step(0.0, scenario.initial_pose.copy(),
+                                             ReferenceSample(*(np.array(r) for r in ref0))))
+    finally:
+        if compiled:
+            controller.compiled = True  # type: ignore[attr-defined]
     if tau.shape != (6,) or not np.isfinite(tau).all():
         raise ScenarioError(
             scenario.source, f"controllers.{index}",

@@ -27,6 +27,7 @@ import os
 import shutil
 import signal
 import socket
+import sys
 import tempfile
 import time
 from collections import deque
@@ -76,21 +77,46 @@ def describe_exit(exitcode: int | None) -> str:
 
 # ----------------------------------------------------------------------------- processes
 
-def _worker_main(conn: Connection, preload: str | None) -> None:
-    """Body of a worker process: import ``preload`` (the run function's module, so that its
-    imports are not timed as part of a run), then run ``(fn, payload)`` from ``conn`` until
-    it sends ``None``."""
+def preload_modules(fn: Callable[[Any], Any]) -> tuple[str, ...]:
+    """What a worker imports before it reports ready: ``fn``'s module and the modules
+    ``fn.worker_imports`` names (what ``fn`` imports on its first call), so that neither is
+    timed as part of a run and both happen while the driver still validates."""
+    module = getattr(fn, "__module__", None)
+    return tuple(m for m in (module, *getattr(fn, "worker_imports", ())) if m)
+
+
+def _import_all(preload: str | Sequence[str] | None) -> None:
+    for name in [preload] if isinstance(preload, str) else (preload or ()):
+        importlib.import_module(name)
+
+
+def _exit_now(conn: Connection) -> None:
+    """End the worker without the interpreter's teardown: with the loop's modules loaded
+    (numba, MuJoCo, Rerun) it takes 0.5-1 s, which the driver's :meth:`close` would wait
+    for. A worker keeps nothing to flush but its standard streams (results go through
+    ``conn``, the driver writes every file)."""
+    conn.close()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(0)
+
+
+def _worker_main(conn: Connection, preload: str | Sequence[str] | None) -> None:
+    """Body of a worker process: import ``preload`` (:func:`preload_modules`), then run
+    ``(fn, payload)`` from ``conn`` until it sends ``None``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver handles Ctrl-C
-    if preload:
-        importlib.import_module(preload)
+    _import_all(preload)
     conn.send(("ready", None))
     while True:
         try:
             message = conn.recv()
         except EOFError:  # the driver is gone
-            return
+            _exit_now(conn)
         if message is None:
-            return
+            _exit_now(conn)
         fn, payload = message
         try:
             result = fn(payload)
@@ -124,7 +150,14 @@ class ProcessBackend:
     name: str = field(default="process", init=False)
     _pool: list[_Worker] = field(default_factory=list, init=False, repr=False)
 
-    def _start(self, preload: str | None) -> _Worker:
+    def prestart(self, fn: Callable[[Any], Any], count: int) -> None:
+        """Start up to ``count`` (at most :attr:`workers`) workers for ``fn`` now, so that
+        their start-up (a fresh interpreter importing the loop: 1-3 s) overlaps the
+        driver's own work before :meth:`run`; :meth:`run` takes them as they are."""
+        while len(self._pool) < max(1, min(self.workers, count)):
+            self._start(preload_modules(fn))
+
+    def _start(self, preload: str | Sequence[str] | None) -> _Worker:
         ctx = mp.get_context("spawn")
         mine, theirs = ctx.Pipe(duplex=True)
         proc = ctx.Process(target=_worker_main, args=(theirs, preload), daemon=True)
@@ -149,16 +182,26 @@ class ProcessBackend:
         todo = deque(range(len(payloads)))
         pool = self._pool
         n_slots = max(1, min(self.workers, len(payloads)))
+
+        def give(w: _Worker) -> None:
+            w.job = todo.popleft()
+            w.started = time.monotonic()
+            try:
+                w.conn.send((fn, payloads[w.job]))
+            except OSError:  # it died since: the next wait() sees it, its run is failed
+                pass
+
+        def hand_out() -> None:
+            for w in pool:  # hand out work to idle, ready workers
+                if w.ready and w.job is None and todo:
+                    give(w)
+
         try:
             while todo or any(w.job is not None for w in pool):
                 while len(pool) < n_slots and len(pool) < len(todo) + sum(
                         w.job is not None for w in pool):
-                    self._start(getattr(fn, "__module__", None))
-                for w in pool:  # hand out work to idle, ready workers
-                    if w.ready and w.job is None and todo:
-                        w.job = todo.popleft()
-                        w.started = time.monotonic()
-                        w.conn.send((fn, payloads[w.job]))
+                    self._start(preload_modules(fn))
+                hand_out()
                 timeout = None
                 if self.run_timeout is not None:
                     deadlines = [w.started + self.run_timeout for w in pool if w.job is not None]
@@ -177,6 +220,8 @@ class ProcessBackend:
                             continue
                         if kind in ("ok", "error"):
                             job, w.job = w.job, None
+                            if todo:  # its next run first: the caller's handling of
+                                give(w)  # this result (a JSON file, the bar) overlaps it
                             if job is not None:
                                 yield (job, value, None) if kind == "ok" else (job, None, value)
                             continue
@@ -201,15 +246,20 @@ class ProcessBackend:
                 self._retire(w)
 
     def close(self) -> None:
-        """Stop every worker: idle ones are asked to exit, the others killed."""
+        """Stop every worker: idle ones are asked to exit, the others killed (a worker
+        still starting, e.g. one :meth:`prestart` began before the input was refused, is
+        not waited for)."""
+        asked = []
         for w in self._pool:
             if w.ready and w.job is None:
                 try:
                     w.conn.send(None)
+                    asked.append(w)
                 except OSError:
                     pass
         for w in list(self._pool):
-            w.process.join(timeout=5)
+            if w in asked:
+                w.process.join(timeout=5)
             self._retire(w)
 
 
@@ -246,9 +296,8 @@ def import_ray() -> Any:
 class RunActor:
     """A Ray actor holding one worker process: imports paid once, one run at a time."""
 
-    def __init__(self, preload: str | None = None) -> None:
-        if preload:  # the run function's module, so that its imports are not timed
-            importlib.import_module(preload)
+    def __init__(self, preload: str | Sequence[str] | None = None) -> None:
+        _import_all(preload)  # :func:`preload_modules`, so that its imports are not timed
 
     def ready(self) -> bool:
         return True
@@ -350,13 +399,18 @@ class RayBackend:
         actors = self._actors
 
         def start() -> _Actor:
-            handle = self._actor_class.remote(getattr(fn, "__module__", None))
+            handle = self._actor_class.remote(preload_modules(fn))
             actors.append(_Actor(handle, handle.ready.remote()))
             return actors[-1]
 
         def retire(a: _Actor) -> None:
             actors.remove(a)
             ray.kill(a.handle, no_restart=True)
+
+        def give(a: _Actor) -> None:
+            a.job = todo.popleft()
+            a.started = time.monotonic()
+            a.ref = a.handle.run.remote(fn, payloads[a.job])
 
         try:
             while todo or any(a.job is not None for a in actors):
@@ -365,9 +419,7 @@ class RayBackend:
                     start()
                 for a in actors:
                     if a.ref is None and a.job is None and todo and a.ready:
-                        a.job = todo.popleft()
-                        a.started = time.monotonic()
-                        a.ref = a.handle.run.remote(fn, payloads[a.job])
+                        give(a)
                 timeout = None
                 if self.run_timeout is not None:
                     deadlines = [a.started + self.run_timeout for a in actors if a.job is not None]
@@ -397,6 +449,8 @@ class RayBackend:
                                 retire(a)
                             yield job, None, reason
                         else:
+                            if todo:  # its next run first: the caller's handling of this
+                                give(a)  # result overlaps it
                             yield job, result, None
                     elif (self.run_timeout is not None and a.job is not None
                           and time.monotonic() - a.started > self.run_timeout):

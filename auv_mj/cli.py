@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import importlib
 import os
 import signal
 import sys
@@ -17,19 +18,39 @@ import tempfile
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from auv_mj import __version__, limits
-from auv_mj.assembly import check_run_memory
-from auv_mj.blueprint import plan_of
+from auv_mj.assembly import PreparedRun, check_run_memory, prepare
 from auv_mj.metrics import run_metrics
 from auv_mj.npz import BackgroundWriter, save_npz
-from auv_mj.recording import Recording, make_recording_id
 from auv_mj.report import markdown_report, new_file_mode, summary_dict, write_summary, write_table
 from auv_mj.results import RunResult
 from auv_mj.scenario import REPO_ROOT, Scenario, ScenarioError, list_scenarios, load_scenario
-from auv_mj.simulation import PreparedRun, prepare, progress_bar, simulate
 from auv_mj.vehicle import list_vehicles
 from controllers.base import available_controllers
+
+#: Names of this module imported on first use (PEP 562): the loop and the recording pull in
+#: Rerun (0.7-1.2 s), which ``validate``, ``list``, ``plot`` and ``--no-rrd`` runs never use.
+_LAZY = {"plan_of": "auv_mj.blueprint", "Recording": "auv_mj.recording",
+         "make_recording_id": "auv_mj.recording", "progress_bar": "auv_mj.simulation",
+         "simulate": "auv_mj.simulation"}
+
+
+def __getattr__(name: str) -> Any:
+    """The names of :data:`_LAZY`, imported when first asked for (then module globals)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def _lazy(name: str) -> Any:
+    """A name of :data:`_LAZY` as the module holds it now (so a monkeypatch is seen)."""
+    return globals()[name] if name in globals() else __getattr__(name)
+
 
 SCENARIOS_DIR = REPO_ROOT / "scenarios"
 EXIT_OK, EXIT_DIVERGED, EXIT_BAD_INPUT = 0, 1, 2
@@ -178,11 +199,16 @@ def _select(scenario: Scenario, wanted: Sequence[str] | None, flag: str) -> list
     return out
 
 
-def _prepare_all(scenario: Scenario, indices: list[int]) -> list[PreparedRun]:
+def _prepare_all(scenario: Scenario, indices: list[int],
+                 reference_markers: bool = True) -> list[PreparedRun]:
+    """Prepare the runs ``indices`` of ``scenario``; ``reference_markers``: draw the reference
+    path into the model, for the recordings only (200 visual sites, no physics, but
+    serialising them is most of the ~0.3 s of building the vehicle's MJCF)."""
     check_run_memory(scenario, runs=len(indices))  # before the reference tables exist
     tables = scenario.reference_table()
     vehicles: dict = {}  # one scenario, one vehicle: compiled once, copied per run
-    return [prepare(scenario, scenario.controllers[i], i, tables, vehicles=vehicles)
+    return [prepare(scenario, scenario.controllers[i], i, tables,
+                    reference_markers=reference_markers, vehicles=vehicles)
             for i in indices]
 
 
@@ -248,7 +274,8 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
     elif not compare and args.controller:
         wanted = [args.controller]
     indices = _select(scenario, wanted, "--controllers" if compare else "--controller")
-    runs = _prepare_all(scenario, indices)  # every bad input is caught before writing
+    # every bad input is caught before writing; without a recording nobody sees the markers
+    runs = _prepare_all(scenario, indices, reference_markers=not args.no_rrd)
     files = _run_files([r.entry.label for r in runs], compare, not args.no_rrd,
                        getattr(args, "per_run_rrd", False))
     out = _make_out_dir(args, scenario, files)
@@ -257,7 +284,13 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
     entries, any_diverged, interrupted = [], False, False
     comparison = None
     rrd_rate = scenario.recording.rrd_rate_hz
-    plans = [plan_of(scenario, run, i) for i, run in enumerate(runs)]
+    simulate, progress_bar = _lazy("simulate"), _lazy("progress_bar")
+    if args.no_rrd:  # the plans only describe recordings: without one, Rerun is not imported
+        plans: list[Any] = [None] * len(runs)
+    else:
+        plan_of, Recording, make_recording_id = (  # noqa: N806 -- the imported names
+            _lazy("plan_of"), _lazy("Recording"), _lazy("make_recording_id"))
+        plans = [plan_of(scenario, run, i) for i, run in enumerate(runs)]
     writer = BackgroundWriter()  # a run's npz is written while the next one steps
     if compare and not args.no_rrd:
         comparison = Recording(out / "comparison.rrd",
@@ -402,18 +435,38 @@ def _sweep(args: argparse.Namespace) -> int:
         sweep.check_run_count(len(points) * len(indices), "runs (points x controllers)")
     except ValueError as exc:
         raise sweep.scenario_error(args.scenario, "--grid" if grid else "--seeds", exc) from None
-    # all bad input before writing
-    sweep.check_points(args.scenario, base, points, indices,
-                       jobs=min(args.jobs, len(points) * len(indices)))
-    if args.resume and args.out is None:
-        raise ScenarioError(args.scenario, "--resume",
-                            "expected --out DIR too: the directory of the sweep to resume")
-    jobs = sweep.plan_runs(args.scenario, base, points, indices, keep_arrays=args.npz)
-    backend = _make_backend(args)
+    n_runs = len(points) * len(indices)
+    backend = _early_process_backend(args, n_runs)
     try:
+        # all bad input before writing
+        sweep.check_points(args.scenario, base, points, indices, jobs=min(args.jobs, n_runs))
+        if args.resume and args.out is None:
+            raise ScenarioError(args.scenario, "--resume",
+                                "expected --out DIR too: the directory of the sweep to resume")
+        jobs = sweep.plan_runs(args.scenario, base, points, indices, keep_arrays=args.npz)
+        if backend is None:
+            backend = _make_backend(args)
         return _run_sweep(args, scenario, points, jobs, backend)
     finally:
-        backend.close()
+        if backend is not None:
+            backend.close()
+
+
+def _early_process_backend(args: argparse.Namespace, n_runs: int):
+    """The local process backend with its workers starting now, or None (another backend,
+    or flags :func:`_make_backend` will refuse, in their usual order).
+
+    A worker's start (a fresh interpreter importing the loop) takes 1-3 s; started before
+    :func:`auv_mj.sweep.check_points`, it overlaps the driver's validation of every point.
+    """
+    if args.backend != "process" or args.address is not None or (
+            args.run_timeout is not None and not args.run_timeout > 0):
+        return None
+    from auv_mj import sweep
+
+    backend = _make_backend(args)
+    backend.prestart(sweep.execute_run, n_runs)
+    return backend
 
 
 def _make_backend(args: argparse.Namespace):
@@ -450,7 +503,7 @@ def _run_sweep(args: argparse.Namespace, scenario: Scenario, points: list, jobs:
     cache = sweep.RunCache(out / "runs")
     npz_dir = out if args.npz else None
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
-    bar = None if args.quiet else progress_bar(len(jobs), "sweep")
+    bar = None if args.quiet else _lazy("progress_bar")(len(jobs), "sweep")
     finished = [0]
 
     def done(entry: dict, from_cache: bool) -> None:
@@ -521,7 +574,7 @@ def _tune(args: argparse.Namespace) -> int:
     try:
         out = _make_out_dir(args, scenario)
         say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
-        bar = None if args.quiet else progress_bar(args.trials, f"tune {label}")
+        bar = None if args.quiet else _lazy("progress_bar")(args.trials, f"tune {label}")
         if bar is not None:
             bar.unit, bar.unit_scale = "trial", False
 
@@ -561,7 +614,7 @@ def _tune(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     scenario = _load(args)
-    _prepare_all(scenario, list(range(len(scenario.controllers))))
+    _prepare_all(scenario, list(range(len(scenario.controllers))), reference_markers=False)
     if not args.quiet:
         sim = scenario.simulation
         print(f"{args.scenario}: ok - {scenario.name}: {sim.n_steps} steps of {sim.dt:g} s, "

@@ -26,17 +26,20 @@ import math
 import sys
 import time
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from auv_mj import _kernels, startup
 from auv_mj.assembly import PreparedRun, make_task, prepare
 from auv_mj.metrics import envelope_bounds
-from auv_mj.recording import Recording
 from auv_mj.results import RunArrays, RunResult
 from auv_mj.scenario import Scenario
 from auv_mj.stepper import LoopKernels, builtin_controller
 from controllers.base import ReferenceSample
+
+if TYPE_CHECKING:  # Rerun is imported only by a run that records
+    from auv_mj.recording import Recording
 
 __all__ = ["PreparedRun", "prepare", "simulate", "progress_bar"]
 

@@ -25,8 +25,10 @@ import itertools
 import json
 import math
 import os
+import pickle
 import re
 import tempfile
+from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,7 +38,7 @@ import numpy as np
 import yaml
 
 from auv_mj import limits
-from auv_mj.assembly import check_run_memory
+from auv_mj.assembly import check_run_memory, prepare, vehicle_overrides
 from auv_mj.metrics import dof_metrics, run_metrics, to_jsonable
 from auv_mj.report import new_file_mode, write_summary
 from auv_mj.results import DOF_NAMES
@@ -49,7 +51,6 @@ from auv_mj.scenario import (
     scenario_data,
     scenario_from_dict,
 )
-from auv_mj.simulation import prepare, simulate
 
 #: Per-DOF metrics summarised over a sweep.
 SWEPT_METRICS = ("e_f", "rms", "rms_paper", "iae", "overshoot", "settling_time")
@@ -59,6 +60,11 @@ FAILED = "failed"
 VOLATILE_KEYS = ("wall_time_s", "steps_per_second", "realtime_factor")
 #: Version of a run's identity; bump it when a change makes old cached results wrong.
 RUN_FORMAT = 1
+#: Compiled vehicles a worker process keeps (the most recently used), by model file and
+#: overrides: every run of a sweep point set usually shares one.
+WORKER_VEHICLES = 8
+
+_worker_vehicles: OrderedDict[tuple[Any, ...], dict[bool, Any]] = OrderedDict()
 
 
 @dataclass(frozen=True)
@@ -100,6 +106,16 @@ class SweepResult:
     @property
     def any_diverged(self) -> bool:
         return any(r["status"] != "ok" for r in self.runs)
+
+
+def __getattr__(name: str) -> Any:
+    """``simulate``, imported on first use: the driver of a sweep never steps a run."""
+    if name == "simulate":
+        from auv_mj.simulation import simulate
+
+        globals()[name] = simulate
+        return simulate
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -262,8 +278,11 @@ def execute_run(job: RunJob) -> dict[str, Any]:
     The entry is :func:`auv_mj.metrics.run_metrics`'s plus ``point``, ``seed`` and
     ``overrides``; ``arrays`` are the run's trimmed arrays when ``job.keep_arrays``.
     """
+    from auv_mj.simulation import simulate  # the loop (and Rerun, by its imports): workers only
+
     sc = scenario_from_dict(job.scenario, source=job.source)
-    run = prepare(sc, sc.controllers[0], 0, reference_markers=False)  # nothing is drawn
+    run = prepare(sc, sc.controllers[0], 0, reference_markers=False,  # nothing is drawn
+                  vehicles=worker_vehicles(sc))
     result = simulate(sc, run)
     v = run.plant  # per-DOF wrench bounds (the vehicle's limits when B = I)
     entry = run_metrics(result, sc.performance_spec(), v.u_min, v.u_max, gain=v.gain,
@@ -275,6 +294,38 @@ def execute_run(job: RunJob) -> dict[str, Any]:
         entry["randomized"] = sc.randomized
     arrays = result.arrays.trimmed() if job.keep_arrays else None
     return {"entry": to_jsonable(entry), "arrays": arrays}
+
+
+#: What :func:`execute_run` imports on its first call: a worker imports it before it takes
+#: its first run (:func:`auv_mj.backends.preload_modules`).
+execute_run.worker_imports = ("auv_mj.simulation",)  # type: ignore[attr-defined]
+
+
+def worker_vehicles(sc: Scenario) -> dict[bool, Any]:
+    """This process's cache of ``sc``'s compiled vehicle, for :func:`auv_mj.assembly.prepare`.
+
+    Building the vehicle (parsing the MJCF, applying the overrides, serialising and
+    compiling it) took 40-50 ms of a 10 s run's ~0.2 s in a worker, the same for every run
+    of a sweep without vehicle overrides in its grid; :meth:`auv_mj.vehicle.Vehicle.copy` of
+    the compiled one is bit-identical (the runs of ``compare`` share one the same way). The
+    key is the model file (path, modification time and size) and the overrides, pickled
+    (exact floats: a randomised or gridded coefficient never hits another's vehicle).
+    """
+    path = sc.model_path
+    try:
+        st = path.stat()
+        stamp: tuple[int, int] | None = (st.st_mtime_ns, st.st_size)
+    except OSError:
+        stamp = None  # Vehicle() reports the missing file
+    key = (str(path), stamp, pickle.dumps(vehicle_overrides(sc), protocol=pickle.HIGHEST_PROTOCOL))
+    cache = _worker_vehicles
+    if key in cache:
+        cache.move_to_end(key)
+    else:
+        cache[key] = {}
+        while len(cache) > WORKER_VEHICLES:
+            cache.popitem(last=False)
+    return cache[key]
 
 
 def failed_entry(job: RunJob, reason: str) -> dict[str, Any]:

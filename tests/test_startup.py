@@ -56,3 +56,126 @@ def test_the_line_only_when_asked_and_once(monkeypatch, capsys):
     startup.first_step()
     startup.first_step()
     assert capsys.readouterr().err.count(LINE_PREFIX) == 1
+
+
+# ------------------------------------------------------------------ imports a command pays for
+
+#: Libraries a command must not import unless it uses them (issue 22, item 4).
+HEAVY = ("rerun", "matplotlib", "optuna", "ray", "scipy.linalg", "numba.np.arraymath")
+
+
+def _modules_after(code: str) -> set[str]:
+    """The heavy modules of :data:`HEAVY` loaded after ``code`` ran in a fresh interpreter."""
+    probe = (f"import sys\n{code}\n"
+             f"print(' '.join(m for m in {HEAVY!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True,
+                         text=True, check=True)
+    return set(out.stdout.split())
+
+
+def test_importing_the_cli_sweep_and_league_loads_no_heavy_library():
+    assert _modules_after("import auv_mj.cli, auv_mj.sweep, auv_mj.league, auv_mj.tune, "
+                          "auv_mj.backends, auv_mj.report, auv_mj.metrics") == set()
+
+
+def test_validate_imports_no_recording_and_starts_no_compiler():
+    # numba is imported (the plant's module holds its kernels) but never initialised:
+    # numba.np.arraymath (and with it scipy.linalg) loads at a kernel's first call
+    code = ("from auv_mj.cli import main\n"
+            "assert main(['validate', 'scenarios/paper_nominal.yaml', '--quiet']) == 0")
+    assert _modules_after(code) == set()
+
+
+def test_a_no_rrd_run_imports_no_recording_blueprint():
+    code = ("import tempfile\nfrom auv_mj.cli import main\n"
+            "out = tempfile.mkdtemp()\n"
+            "assert main(['run', 'scenarios/quick_pid.yaml', '--duration', '0.01', '--no-rrd',"
+            " '--quiet', '--out', out + '/o']) == 0")
+    # (auv_mj.simulation imports the recording module for its type hints; the blueprint
+    # and the plans are only built for a recording)
+    assert not {"matplotlib", "optuna", "ray"} & _modules_after(code)
+
+
+def test_the_lazy_names_of_the_cli_and_sweep_are_the_modules_ones():
+    import auv_mj.cli as cli
+    import auv_mj.sweep as sweep
+    from auv_mj import blueprint, recording, simulation
+
+    assert cli.simulate is simulation.simulate and cli.progress_bar is simulation.progress_bar
+    assert cli.Recording is recording.Recording and cli.plan_of is blueprint.plan_of
+    assert cli.make_recording_id is recording.make_recording_id
+    assert sweep.simulate is simulation.simulate and sweep.prepare is simulation.prepare
+    try:
+        cli.no_such_name  # noqa: B018
+    except AttributeError as exc:
+        assert "no_such_name" in str(exc)
+    else:
+        raise AssertionError("expected an AttributeError")
+
+
+def test_the_first_command_check_takes_the_numpy_step_and_leaves_the_flag():
+    from auv_mj.assembly import prepare
+    from auv_mj.scenario import load_scenario
+
+    sc = load_scenario(REPO / "scenarios" / "paper_nominal.yaml", ["simulation.duration=0.01"])
+    for i, entry in enumerate(sc.controllers):
+        run = prepare(sc, entry, i, reference_markers=False)
+        assert run.controller.compiled is True  # the loop still runs the compiled step
+
+
+# ------------------------------------------------------------------ sweeps: per-worker caches
+
+def _entries(jobs, fresh_vehicle_each_run: bool) -> list[dict]:
+    from auv_mj import sweep
+
+    out = []
+    sweep._worker_vehicles.clear()
+    for job in jobs:
+        if fresh_vehicle_each_run:
+            sweep._worker_vehicles.clear()
+        out.append(sweep.sweep_entry(sweep.execute_run(job)["entry"]))
+    return out
+
+
+def test_a_workers_cached_vehicle_changes_no_entry():
+    from auv_mj import sweep
+
+    grid = sweep.parse_grid(["vehicle.actuators.limits=[[-80, 80], [-60, 60]]"])
+    points = sweep.expand_points([0, 1], grid)
+    jobs = sweep.plan_runs(REPO / "scenarios" / "paper_nominal.yaml",
+                           ["simulation.duration=0.3"], points, [0, 1])
+    cached = _entries(jobs, fresh_vehicle_each_run=False)
+    assert len(sweep._worker_vehicles) == 2  # one per distinct set of vehicle overrides
+    fresh = _entries(jobs, fresh_vehicle_each_run=True)
+    assert cached == fresh
+    # the limits of the grid reached the runs: the two vehicles were not mixed up
+    by_limits = {e["overrides"][0]: e["max_abs_command"] for e in cached}
+    assert len(by_limits) == 2
+
+
+def test_the_worker_cache_keeps_a_bounded_number_of_vehicles():
+    from auv_mj import sweep
+    from auv_mj.scenario import load_scenario
+
+    sweep._worker_vehicles.clear()
+    path = REPO / "scenarios" / "paper_nominal.yaml"
+    for k in range(sweep.WORKER_VEHICLES + 3):
+        sc = load_scenario(path, [f"vehicle.actuators.limits=[-{80 + k}, {80 + k}]"])
+        sweep.worker_vehicles(sc)
+    assert len(sweep._worker_vehicles) == sweep.WORKER_VEHICLES
+    again = sweep.worker_vehicles(load_scenario(path, ["vehicle.actuators.limits=[-90, 90]"]))
+    assert again is sweep.worker_vehicles(
+        load_scenario(path, ["vehicle.actuators.limits=[-90.0, 90.0]"]))
+    sweep._worker_vehicles.clear()
+
+
+def test_closing_a_prestarted_backend_does_not_wait_for_its_workers():
+    from auv_mj import sweep
+    from auv_mj.backends import ProcessBackend
+
+    backend = ProcessBackend(workers=2)
+    backend.prestart(sweep.execute_run, 5)
+    assert len(backend._pool) == 2
+    t0 = time.perf_counter()
+    backend.close()  # the workers are still importing: killed, not joined for 5 s
+    assert time.perf_counter() - t0 < 2.0 and backend._pool == []
