@@ -13,6 +13,8 @@ third-party package adds one by declaring, in its own ``pyproject.toml``::
 
 from __future__ import annotations
 
+import functools
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
@@ -158,10 +160,18 @@ def _builtin_controllers() -> dict[str, str]:
 
 
 def _registry() -> dict[str, str]:
+    # scanning the installed packages' entry points costs milliseconds and a run asks
+    # several times: once per process and import path (a directory put on sys.path, as a
+    # plug-in's tests do, is scanned anew)
+    return dict(_scan_registry(tuple(sys.path)))
+
+
+@functools.lru_cache(maxsize=8)
+def _scan_registry(path: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
     found = dict(_builtin_controllers())
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         found[ep.name] = ep.value
-    return found
+    return tuple(found.items())
 
 
 def available_controllers() -> list[str]:

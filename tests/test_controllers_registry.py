@@ -171,9 +171,9 @@ def test_controllers_package_source_never_imports_the_simulator():
     for path in files:
         bad = _imported_names(path) & set(FORBIDDEN)
         assert not bad, f"{path.name} imports {bad}"
-        assert _imported_names(path) <= {"__future__", "collections", "dataclasses",
-                                         "importlib", "typing", "math", "numpy",
-                                         "numba", "os", "functools", "controllers"}, path.name
+        allowed = {"__future__", "collections", "dataclasses", "importlib", "typing", "math",
+                   "numpy", "numba", "os", "functools", "sys", "controllers"}
+        assert _imported_names(path) <= allowed, path.name
 
 
 def test_importing_every_controllers_module_loads_no_mujoco_dm_control_or_auv_mj():
