@@ -51,12 +51,19 @@ import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Any, Literal, Union
 
 from pydantic import BaseModel
 
 from auv_mj import limits
-from auv_mj.scenario import Scenario, ScenarioError, parse_angle, parse_int, parse_number
+from auv_mj.scenario import (
+    Scenario,
+    ScenarioError,
+    parse_angle,
+    parse_int,
+    parse_number,
+    unwrap_annotations,
+)
 from auv_mj.sensors import RandomStreams
 
 Kind = Literal["uniform", "normal", "offset", "scale"]
@@ -198,22 +205,6 @@ def _parse_entry(key: Any, value: Any) -> Distribution:
     return Distribution(key, kind, a, b, angle)
 
 
-def _unwrap(tp: Any, meta: list[Any]) -> tuple[Any, list[Any]]:
-    """``tp`` without Annotated and Optional, and the metadata collected on the way."""
-    while True:
-        origin = typing.get_origin(tp)
-        if origin is Annotated:
-            args = typing.get_args(tp)
-            tp, meta = args[0], [*meta, *args[1:]]
-            continue
-        if origin in (Union, types.UnionType):
-            args = [a for a in typing.get_args(tp) if a is not type(None)]
-            if len(args) == 1:
-                tp = args[0]
-                continue
-        return tp, meta
-
-
 def _models(tp: Any) -> list[type[BaseModel]]:
     if isinstance(tp, type) and issubclass(tp, BaseModel):
         return [tp]
@@ -229,7 +220,7 @@ def _holds_number(tp: Any) -> bool:
     if origin is tuple:  # a whole vector: only a broadcasting one takes a number
         return True
     if origin in (Union, types.UnionType):
-        return any(_holds_number(_unwrap(a, [])[0]) for a in typing.get_args(tp))
+        return any(_holds_number(unwrap_annotations(a, [])[0]) for a in typing.get_args(tp))
     return False
 
 
@@ -243,7 +234,7 @@ def _check_schema_key(key: str, parts: Sequence[str]) -> bool:
     meta: list[Any] = []
     for depth, part in enumerate(parts):
         here = ".".join(parts[:depth]) or "the top level"
-        tp, meta = _unwrap(tp, meta)
+        tp, meta = unwrap_annotations(tp, meta)
         if tp is Any or typing.get_origin(tp) is dict:
             return False
         models = _models(tp)
@@ -268,7 +259,7 @@ def _check_schema_key(key: str, parts: Sequence[str]) -> bool:
             continue
         raise RandomizeError(key, f"expected a scenario key: {here} holds a value, not a "
                                   "section or a list")
-    tp, meta = _unwrap(tp, meta)
+    tp, meta = unwrap_annotations(tp, meta)
     if not _holds_number(tp):
         what = "a section" if _models(tp) else "a list" if typing.get_origin(tp) is list else (
             "a mapping" if typing.get_origin(tp) is dict else "text")

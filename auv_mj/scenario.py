@@ -998,18 +998,26 @@ def parse_reference(data: Any) -> Any:
 # Error translation
 
 
-def _unwrap(tp: Any) -> Any:
+def unwrap_annotations(tp: Any, meta: Sequence[Any] = ()) -> tuple[Any, list[Any]]:
+    """``tp`` without ``Annotated`` and ``Optional``, and the metadata collected on the way
+    (validators, ``Field`` constraints), after ``meta``."""
+    found = list(meta)
     while True:
         origin = typing.get_origin(tp)
         if origin is Annotated:
-            tp = typing.get_args(tp)[0]
+            args = typing.get_args(tp)
+            tp, found = args[0], [*found, *args[1:]]
             continue
         if origin in (Union, types.UnionType):
             args = [a for a in typing.get_args(tp) if a is not type(None)]
             if len(args) == 1:
                 tp = args[0]
                 continue
-        return tp
+        return tp, found
+
+
+def _unwrap(tp: Any) -> Any:
+    return unwrap_annotations(tp)[0]
 
 
 def _walk(loc: Sequence[str | int]) -> tuple[list[str], Any]:
