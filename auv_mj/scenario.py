@@ -308,13 +308,19 @@ class Vehicle(_Model):
     allocation: Allocation | None = None
 
 
+#: MuJoCo's largest state value (``mjMAXVAL``): it resets a qpos or qvel beyond it to the
+#: model's initial state (with a warning), so no bound may admit a state past it.
+MUJOCO_MAX_STATE = 1e10
+BoundFloat = Annotated[float, BeforeValidator(parse_number), Field(gt=0, le=MUJOCO_MAX_STATE)]
+
+
 class Bounds(_Model):
     """Divergence limits: the run stops as ``diverged`` beyond them."""
 
-    position: PosFloat = 1000.0
-    """Largest |x|, |y|, |z| (m)."""
-    velocity: PosFloat = 100.0
-    """Largest |nu_i| (m/s or rad/s)."""
+    position: BoundFloat = 1000.0
+    """Largest |x|, |y|, |z| (m); at most MuJoCo's 1e10, beyond which it resets the state."""
+    velocity: BoundFloat = 100.0
+    """Largest |nu_i| (m/s or rad/s); at most MuJoCo's 1e10."""
 
 
 class Simulation(_Model):

@@ -536,8 +536,8 @@ def test_command_mujoco_refuses_is_not_silently_dropped(tmp_path, capsys):
                    "--quiet", "--controller", "openloop",
                    "--set", "vehicle.actuators.limits=[-1e12,1e12]",
                    "--set", "controllers.1.params.offset=[1e12,0,0,0,0,0]",
-                   "--set", "simulation.bounds.position=1e30",
-                   "--set", "simulation.bounds.velocity=1e30")
+                   "--set", "simulation.bounds.position=1e10",
+                   "--set", "simulation.bounds.velocity=1e10")
     assert rc == EXIT_DIVERGED
     run = assert_diverged_outputs(out, "openloop", 50)
     assert run["steps"] == 1
@@ -545,6 +545,22 @@ def test_command_mujoco_refuses_is_not_silently_dropped(tmp_path, capsys):
                              "reset the state, at t = 0.0010 s")
     arrays = load_npz(out / "openloop.npz")
     assert arrays["tau_cmd"][0, 0] == 1e12 and not arrays["u_applied"].any()  # what MuJoCo did
+
+
+@pytest.mark.parametrize("override, key", [
+    ("simulation.bounds.velocity=1e300", "simulation.bounds.velocity"),
+    ("simulation.bounds.position=1e11", "simulation.bounds.position"),
+])
+def test_bounds_beyond_what_mujoco_keeps_are_bad_input(tmp_path, capsys, override, key):
+    # MuJoCo resets a state beyond 1e10 to the model's initial one: a bound above it would
+    # let a run start from (or carry on past) a state MuJoCo silently replaced
+    out = tmp_path / "out"
+    rc, _, err = cli(capsys, "run", QUICK, "--out", out, "--no-rrd", "--duration", "0.05",
+                     "--quiet", "--controller", "pid", "--set", override,
+                     "--set", "initial.velocity=[1e12,0,0,0,0,0]")
+    assert rc == EXIT_BAD_INPUT
+    assert key in err and "10000000000" in err and "Traceback" not in err, err
+    assert not out.exists()
 
 
 def test_initial_velocity_beyond_the_bounds_is_bad_input_before_mujoco_sees_it(tmp_path,
