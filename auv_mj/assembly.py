@@ -15,6 +15,7 @@ import numpy as np
 from auv_mj import limits
 from auv_mj.environment import Environment, KinematicDisturbance, WrenchDisturbance
 from auv_mj.plant import Plant
+from auv_mj.randomize import explain_refusal
 from auv_mj.results import DOF_NAMES, RunArrays
 from auv_mj.scenario import ControllerEntry, Scenario, ScenarioError
 from auv_mj.sensors import RandomStreams
@@ -286,7 +287,22 @@ def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
             tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
             reference_markers: bool = True,
             vehicles: dict[bool, Vehicle] | None = None) -> PreparedRun:
-    """Build and check one run. Raises :class:`ScenarioError` on any bad input.
+    """Build and check one run. Raises :class:`ScenarioError` on any bad input; a refusal
+    at a key that ``randomize:`` drew (or holding one) names the drawn value, as the
+    schema's refusals do (:func:`auv_mj.randomize.explain_refusal`). See :func:`_prepare`.
+    """
+    try:
+        return _prepare(scenario, entry, index, tables, reference_markers, vehicles)
+    except ScenarioError as exc:
+        if not scenario.randomized:
+            raise
+        raise explain_refusal(exc, scenario.randomized) from None
+
+
+def _prepare(scenario: Scenario, entry: ControllerEntry, index: int,
+             tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+             reference_markers: bool, vehicles: dict[bool, Vehicle] | None) -> PreparedRun:
+    """Build and check one run (:func:`prepare`).
 
     The controller is built and reset once here (with the noise-free initial pose), so
     that a parameter it can only check against the task (e.g. ``wp`` against the

@@ -370,3 +370,16 @@ def test_a_sweep_checks_every_seed_of_a_randomized_scenario():
         check_points(QUICK, base, expand_points([good, bad], []), [0, 1])
     assert info.value.key == key
     assert info.value.expected.startswith(f"randomize drew {value:.6g}, which is refused: ")
+
+
+def test_a_draw_a_controller_refuses_is_named_with_its_value(tmp_path, capsys):
+    """Refusals raised while a run is prepared (here pid's kp >= 0) name the draw too."""
+    from auv_mj.cli import EXIT_BAD_INPUT, main
+
+    quick = Path(__file__).resolve().parents[1] / "scenarios" / "quick_pid.yaml"
+    rc = main(["validate", str(quick), "--set",
+               "randomize={controllers.0.params.kp: {uniform: [-5, -1]}}"])
+    err = capsys.readouterr().err
+    assert rc == EXIT_BAD_INPUT, err
+    assert "controllers.0.params.kp: randomize drew -" in err and "which is refused" in err
+    assert "Traceback" not in err
