@@ -25,8 +25,8 @@ case (``storm``: ``scenarios/bluerov2_heavy_helix.yaml`` with :data:`STORM_OVERR
 Gauss-Markov current, JONSWAP waves and pose noise), each run ``S`` steps (default 3000: 3 s
 at the shipped 1 ms) after a warm-up round, with its ratio to bare ``mj_step`` on a copy of
 its own plant's model (same MJCF, fluid model on) timed just before it, and the path it ran
-on: ``not_compiled_reason`` is :func:`auv_mj.stepper.unsupported_reason` of its plant (None:
-the compiled loop), ``controller_in_block`` whether :func:`auv_mj.stepper.builtin_controller`
+on: ``not_compiled_reason`` is :func:`auv_mj.compiled.stepper.unsupported_reason` of its plant (None:
+the compiled loop), ``controller_in_block`` whether :func:`auv_mj.compiled.stepper.builtin_controller`
 knows the controller's compiled step, i.e. ``loop_block`` steps it (False: the loop calls the
 controller from Python every control period). The loop's rate is over all of
 :func:`simulate`, so a run's fixed setup (arrays, kernels' state, the water drawn ahead:
@@ -60,13 +60,13 @@ from time import process_time as clock
 import mujoco
 import numpy as np
 
-from auv_mj.environment import Environment
-from auv_mj.plant import Plant
-from auv_mj.recording import Recording
-from auv_mj.scenario import load_scenario
-from auv_mj.simulation import prepare, simulate
-from auv_mj.stepper import builtin_controller, unsupported_reason
-from auv_mj.vehicle import Vehicle, resolve_model
+from auv_mj.physics.disturbances import Environment
+from auv_mj.physics.plant import Plant
+from auv_mj.outputs.recording.recorder import Recording
+from auv_mj.scenario.schema import load_scenario
+from auv_mj.run.loop import prepare, simulate
+from auv_mj.compiled.stepper import builtin_controller, unsupported_reason
+from auv_mj.physics.vehicle import Vehicle, resolve_model
 
 try:
     from controllers._kernels import enabled as _compiled

@@ -1,7 +1,7 @@
-"""Overhead of the ``.rrd`` recording (auv_mj.recording) on a closed-loop run's wall time.
+"""Overhead of the ``.rrd`` recording (auv_mj.outputs.recording.recorder) on a closed-loop run's wall time.
 
 Times a 60 s run (60 000 physics steps at 1 ms) without and with a
-:class:`~auv_mj.recording.Recording`, per repetition, and prints the recording's overhead as
+:class:`~auv_mj.outputs.recording.recorder.Recording`, per repetition, and prints the recording's overhead as
 a percentage of the loop's wall time (target: <= 10 %). The simulation loop records as
 ``auv-mj run``/``compare`` do: in the background (``Recording(background=True)``: the loop
 hands each block to a worker thread and steps on); ``--sync`` sends in the loop's thread.
@@ -19,9 +19,9 @@ Three figures are given:
 
 Loops (``--loop``):
 
-* ``simulation`` (default): the real loop, ``auv_mj.simulation.simulate`` on a scenario
+* ``simulation`` (default): the real loop, ``auv_mj.run.loop.simulate`` on a scenario
   (default ``scenarios/paper_nominal.yaml``, each of its controllers or ``--controller``);
-* ``plant``: auv_mj.plant.Plant on models/elhaki2020.xml driven by a plain PD law on a
+* ``plant``: auv_mj.physics.plant.Plant on models/elhaki2020.xml driven by a plain PD law on a
   helix, writing RunArrays as the loop does (a cheap controller: the worst case);
 * ``synthetic``: no MuJoCo, comparable per-step Python work.
 
@@ -49,8 +49,8 @@ sys.path.insert(0, str(REPO))
 
 import mujoco  # noqa: E402
 
-from auv_mj.recording import Recording, make_recording_id  # noqa: E402
-from auv_mj.results import RunArrays  # noqa: E402
+from auv_mj.outputs.recording.recorder import Recording, make_recording_id  # noqa: E402
+from auv_mj.run.results import RunArrays  # noqa: E402
 
 MODEL = REPO / "models" / "elhaki2020.xml"
 DT = 1e-3  # (Seconds) physics step
@@ -86,8 +86,8 @@ def helix(t: np.ndarray) -> np.ndarray:
 def make_step(loop: str) -> tuple[Callable[[int, RunArrays], None], Callable[[], None]]:
     """(step(k, arrays) writing row k, reset()) for the chosen loop."""
     if loop == "plant":
-        from auv_mj.plant import Plant
-        from auv_mj.vehicle import Vehicle
+        from auv_mj.physics.plant import Plant
+        from auv_mj.physics.vehicle import Vehicle
 
         plant = Plant(Vehicle(MODEL), dt=DT)
         tau = np.zeros(6)
@@ -192,7 +192,7 @@ class TimedRecording(Recording):
 def run_simulation(scenario, index: int, out: Path | None,
                    background: bool = True) -> tuple[float, float, int, float]:
     """One real run: (wall time incl. recording set-up and close, in-recorder, n, CPU time)."""
-    from auv_mj.simulation import prepare, simulate
+    from auv_mj.run.loop import prepare, simulate
 
     entry = scenario.controllers[index]
     prepared = prepare(scenario, entry, index)
@@ -246,7 +246,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         if args.loop == "simulation":
             try:
-                from auv_mj.scenario import load_scenario
+                from auv_mj.scenario.schema import load_scenario
 
                 scenario = load_scenario(args.scenario, [])
             except Exception as exc:  # noqa: BLE001 -- fall back, say why

@@ -15,7 +15,7 @@ CPU. Four measurements, each as a child process, median of ``R`` (default 3):
   recording on), with ``AUV_MJ_STARTUP_LOG=1``: the loop prints the time from the
   process's start (the kernel's record of it, so the interpreter's start and every import
   count) to its first step, and its CPU time (all threads), on stderr
-  (:mod:`auv_mj.startup`). The child is stopped as soon as the line arrives;
+  (:mod:`auv_mj.run.startup`). The child is stopped as soon as the line arrives;
 * **1-step run**: ``... --duration 0.001 --no-rrd --quiet`` to its exit (one step per
   controller: imports, scenario, models, every kernel the loop calls, the outputs): wall
   and CPU, an upper bound that includes the loop's own kernels.
@@ -41,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 CLI = Path(sys.executable).with_name("auv-mj")
 
-from auv_mj.startup import ENV, parse_line  # noqa: E402
+from auv_mj.run.startup import ENV, parse_line  # noqa: E402
 
 
 def first_step(env: dict[str, str], command: tuple[str, ...] = ("compare",)) -> tuple[float, float]:

@@ -12,11 +12,11 @@ import time
 
 import numpy as np
 
-from auv_mj.environment import Environment
-from auv_mj.plant import Plant
-from auv_mj.sensors import RandomStreams
-from auv_mj.vehicle import Vehicle, resolve_model
-from auv_mj.water import GaussMarkovProcess, WaterField, WaveComponents
+from auv_mj.physics.disturbances import Environment
+from auv_mj.physics.plant import Plant
+from auv_mj.physics.sensors import RandomStreams
+from auv_mj.physics.vehicle import Vehicle, resolve_model
+from auv_mj.physics.water import GaussMarkovProcess, WaterField, WaveComponents
 
 
 def fields() -> dict[str, WaterField | None]:

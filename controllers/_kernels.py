@@ -10,7 +10,7 @@ and ``ix``, the offsets of the named slots listed in this module's ``*_SLOTS`` (
 order), so a step costs one compiled call (each extra array argument would cost ~0.1 µs).
 
 Each controller also has a ``*_step_row`` entry for loops that hold the reference as
-tables (:func:`row_stepper`, :func:`auv_mj._kernels.loop_block`). Every one takes the
+tables (:func:`row_stepper`, :func:`auv_mj.compiled.loop.loop_block`). Every one takes the
 tables of ``q_d``, ``dq_d`` and ``ddq_d``, whether its law reads them or not (only ``fbl``'s
 reads ``ddq_d``), so that a loop calls them all the same way.
 

@@ -94,7 +94,7 @@ class FeedbackLinearizationController:
     compiled :func:`controllers._kernels.fbl_step` on it when :attr:`compiled` is True (the
     default unless ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference.
     :meth:`compiled_step` is the same kernel for loops that hold the reference as tables
-    (:func:`auv_mj._kernels.loop_block` steps it without returning to Python).
+    (:func:`auv_mj.compiled.loop.loop_block` steps it without returning to Python).
     """
 
     name: ClassVar[str] = "fbl"

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 
-from auv_mj.plant import Plant
-from auv_mj.vehicle import Vehicle, VehicleError, VehicleOverrides, resolve_model
+from auv_mj.physics.plant import Plant
+from auv_mj.physics.vehicle import Vehicle, VehicleError, VehicleOverrides, resolve_model
 
 RHO = 1000.0  # kg/m^3, both files
 
@@ -468,8 +468,8 @@ def test_added_mass_override_replaces_the_virtual_masses():
 
 
 def test_scenario_hydrodynamics_keys_reach_a_fluid_vehicle(tmp_path):
-    from auv_mj.assembly import vehicle_overrides
-    from auv_mj.scenario import ScenarioError, load_scenario
+    from auv_mj.run.assembly import vehicle_overrides
+    from auv_mj.scenario.schema import ScenarioError, load_scenario
 
     text = """name: trim
 vehicle:

@@ -113,8 +113,8 @@ def test_compiled_telemetry_buffers_are_the_same_objects_over_steps(name, params
 def test_closed_loop_compiled_equals_numpy_through_the_observer_peaking(monkeypatch):
     """5 s of the paper's nominal case on the MuJoCo plant, everything compiled (controller,
     plant, loop) against everything in Python: state and command agree to 1e-9."""
-    from auv_mj.scenario import load_scenario
-    from auv_mj.simulation import prepare, simulate
+    from auv_mj.scenario.schema import load_scenario
+    from auv_mj.run.loop import prepare, simulate
 
     root = pathlib.Path(__file__).resolve().parents[1]
     sc = load_scenario(root / "scenarios/paper_nominal.yaml", [
@@ -246,8 +246,8 @@ def test_compiled_comparator_step_equals_the_numpy_step_over_many_random_calls(n
 def test_comparators_reach_the_loop_kernels(name, cid):
     """lcppc, stsmc and fbl are stepped inside K.loop_block (their telemetry gathered from
     the flat state)."""
-    from auv_mj import _kernels as K
-    from auv_mj.stepper import _gather_index, builtin_controller
+    from auv_mj.compiled import loop as K
+    from auv_mj.compiled.stepper import _gather_index, builtin_controller
 
     _, jit = _pair(name, {})
     tel = jit.telemetry()
@@ -286,7 +286,7 @@ def test_compiled_row_step_reads_row_k_of_each_table(name, params):
 
 
 def _league_entries(path, names, duration):
-    from auv_mj.scenario import load_scenario
+    from auv_mj.scenario.schema import load_scenario
 
     root = pathlib.Path(__file__).resolve().parents[1]
     sc = load_scenario(root / path, [f"simulation.duration={duration}"])
@@ -299,7 +299,7 @@ def test_closed_loop_compiled_comparators_equal_numpy(monkeypatch, path):
     """3 s of two league tasks (the paper's vehicle, the BlueROV2 Heavy with its thrusters)
     for lcppc, stsmc and fbl, everything compiled against everything in Python: the logged
     arrays agree to 1e-9."""
-    from auv_mj.simulation import prepare, simulate
+    from auv_mj.run.loop import prepare, simulate
 
     sc, entries = _league_entries(path, ("lcppc", "stsmc", "fbl"), 3)
     assert [e.name for _, e in entries] == ["lcppc", "stsmc", "fbl"]
@@ -334,7 +334,7 @@ def test_closed_loop_compiled_comparators_equal_numpy(monkeypatch, path):
 def test_comparator_blocks_equal_compiled_steps_one_at_a_time(monkeypatch, name):
     """K.loop_block with lcppc, stsmc or fbl inside gives the rows of their compiled step
     called from Python every control period, bit for bit."""
-    import auv_mj.simulation as S
+    import auv_mj.run.loop as S
 
     sc, entries = _league_entries("scenarios/league/10_paper_nominal.yaml", (name,), 1.5)
     (i, entry), = entries

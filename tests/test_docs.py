@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 from pydantic import BaseModel
 
-from auv_mj import docgen
-from auv_mj.scenario import Scenario
+from auv_mj.scenario import docs as docgen
+from auv_mj.scenario.schema import Scenario
 from controllers.base import available_controllers, controller_class
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,7 +23,7 @@ DOCS = ROOT / "docs"
 def test_generated_reference_page_is_current(page):
     committed = (DOCS / page).read_text(encoding="utf-8")
     assert committed == docgen.PAGES[page](), (
-        f"docs/{page} is out of date: run `python -m auv_mj.docgen`")
+        f"docs/{page} is out of date: run `python -m auv_mj.scenario.docs`")
 
 
 def _schema_keys(model: type[BaseModel], prefix: str = "") -> set[str]:
@@ -105,7 +105,7 @@ def test_scalar_angle_fields_are_typed_angle():
 
 
 def test_docgen_check_mode_agrees():
-    out = subprocess.run([sys.executable, "-m", "auv_mj.docgen", "--check"], cwd=ROOT,
+    out = subprocess.run([sys.executable, "-m", "auv_mj.scenario.docs", "--check"], cwd=ROOT,
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
 

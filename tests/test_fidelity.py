@@ -10,9 +10,9 @@ import fossen_reference as ref
 import numpy as np
 import pytest
 
-from auv_mj.environment import Environment
-from auv_mj.plant import Plant
-from auv_mj.vehicle import Vehicle, resolve_model
+from auv_mj.physics.disturbances import Environment
+from auv_mj.physics.plant import Plant
+from auv_mj.physics.vehicle import Vehicle, resolve_model
 
 AMPLITUDE = np.array([40.0, 30.0, 40.0, 8.0, 10.0, 8.0])  # below the ±80 saturation
 FREQUENCY = np.array([0.3, 0.4, 0.25, 0.5, 0.35, 0.45])

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from auv_mj.league import overall_ranking, run_scalars, seed_dependent, task_table
-from auv_mj.scenario import load_scenario
+from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.studies.league import overall_ranking, run_scalars, seed_dependent, task_table
+from auv_mj.scenario.schema import load_scenario
 
 LEAGUE = Path(__file__).resolve().parents[1] / "scenarios" / "league"
 NOMINAL, NOISE = "10_paper_nominal.yaml", "30_paper_noise.yaml"
@@ -72,7 +72,7 @@ def test_seed_dependence_is_the_sensor_noise_a_random_current_or_randomize():
 
 def test_a_constant_current_task_gives_the_same_run_for_every_seed():
     """Why the current task runs once: two seeds, bit-identical figures (0.3 s, pid)."""
-    from auv_mj.sweep import SweepPoint, execute_run, plan_runs
+    from auv_mj.studies.sweep import SweepPoint, execute_run, plan_runs
 
     base = ["simulation.duration=0.3", "randomize=null"]
     entries = [execute_run(plan_runs(LEAGUE / "60_paper_current.yaml", base,

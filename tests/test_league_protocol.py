@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 from scipy import stats as st
 
-from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from auv_mj.criteria import FAILURE_COST, Criterion
-from auv_mj.metrics import thrust_variation
+from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.studies.criteria import FAILURE_COST, Criterion
+from auv_mj.run.metrics import thrust_variation
 
 TASK = """\
 name: tiny

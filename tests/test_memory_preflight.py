@@ -1,4 +1,4 @@
-"""The memory preflight (auv_mj.limits.available_memory, auv_mj.assembly.check_run_memory):
+"""The memory preflight (auv_mj.limits.available_memory, auv_mj.run.assembly.check_run_memory):
 each source of the figure, and each fallback, taken in turn.
 
 ``available_memory`` is the least of ``$AUV_MJ_MAX_MEMORY``, MemAvailable of /proc/meminfo
@@ -21,9 +21,9 @@ from pathlib import Path
 import pytest
 
 from auv_mj import limits
-from auv_mj.assembly import check_run_memory, run_memory_bytes
-from auv_mj.cli import EXIT_BAD_INPUT
-from auv_mj.scenario import ScenarioError, load_scenario
+from auv_mj.run.assembly import check_run_memory, run_memory_bytes
+from auv_mj.cli.commands import EXIT_BAD_INPUT
+from auv_mj.scenario.schema import ScenarioError, load_scenario
 
 GiB = 2**30
 REPO = Path(__file__).resolve().parents[1]
@@ -208,7 +208,7 @@ def test_a_real_address_space_limit_is_the_figure_the_command_line_refuses_with(
                 "hard = resource.getrlimit(resource.RLIMIT_AS)[1]\n"
                 f"resource.setrlimit(resource.RLIMIT_AS, ({soft}, hard))\n"
                 "sys.argv[0] = 'auv-mj'\n"
-                "runpy.run_module('auv_mj.cli', run_name='__main__')\n")
+                "runpy.run_module('auv_mj.cli.commands', run_name='__main__')\n")
     env = {k: v for k, v in os.environ.items() if k != limits.MEMORY_ENV}
     env["MUJOCO_GL"] = "disable"
     out = tmp_path / "out"

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from auv_mj.metrics import (
+from auv_mj.run.metrics import (
     control_energy,
     dof_metrics,
     envelope_bounds,
@@ -17,7 +17,7 @@ from auv_mj.metrics import (
     saturation_fraction,
     to_jsonable,
 )
-from auv_mj.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays, RunResult
+from auv_mj.run.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays, RunResult
 from controllers.base import PerformanceSpec
 
 DT = 1e-3

@@ -1,12 +1,12 @@
-"""The ctypes fallback of auv_mj._mujoco_c: compilation off at import (``AUV_MJ_NO_JIT=1``).
+"""The ctypes fallback of auv_mj.compiled.mujoco_c: compilation off at import (``AUV_MJ_NO_JIT=1``).
 
-The kernels of auv_mj._kernels are then plain Python, and they call MuJoCo's C functions
+The kernels of auv_mj.compiled.loop are then plain Python, and they call MuJoCo's C functions
 (``mj_step1``, ``mj_step2``, ``mj_factorM``, ``mju_quat2Mat``, ``mj_integratePos``) and view
 MjData's memory (``f64_view``) through ctypes instead of numba. The switch is read when the
 modules are imported, so the checks run in a fresh interpreter started with the variable set;
 there, unsetting it afterwards lets the stepper build its kernels (as Python) for a plant.
 The references are the code that never calls through those addresses: the plant's own
-steps through the MuJoCo bindings, and the Python loop of auv_mj.simulation.
+steps through the MuJoCo bindings, and the Python loop of auv_mj.run.loop.
 """
 
 from __future__ import annotations
@@ -24,13 +24,13 @@ REPO = Path(__file__).resolve().parents[1]
 SCRIPT = r'''
 import json, os, sys, types
 import numpy as np
-from auv_mj import _mujoco_c
-from auv_mj.environment import Environment
-from auv_mj.plant import Plant
-from auv_mj.scenario import load_scenario
-from auv_mj.simulation import prepare, simulate
-from auv_mj.stepper import PlantKernels
-from auv_mj.vehicle import Vehicle, resolve_model
+from auv_mj.compiled import mujoco_c as _mujoco_c
+from auv_mj.physics.disturbances import Environment
+from auv_mj.physics.plant import Plant
+from auv_mj.scenario.schema import load_scenario
+from auv_mj.run.loop import prepare, simulate
+from auv_mj.compiled.stepper import PlantKernels
+from auv_mj.physics.vehicle import Vehicle, resolve_model
 
 out = {"numba_imported": "numba" in sys.modules,
        "plain_functions": all(isinstance(f, types.FunctionType) for f in (

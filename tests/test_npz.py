@@ -1,4 +1,4 @@
-"""``auv_mj.npz.save_npz``: what numpy.load reads back, and where it deflates."""
+"""``auv_mj.outputs.npz.save_npz``: what numpy.load reads back, and where it deflates."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import zipfile
 
 import numpy as np
 
-from auv_mj.npz import deflate_level, save_npz
+from auv_mj.outputs.npz import deflate_level, save_npz
 
 
 def arrays() -> dict[str, np.ndarray]:
@@ -65,7 +65,7 @@ def test_writes_to_a_file_object():
 def test_background_writer_runs_in_order_waits_and_reraises_the_first_error(tmp_path):
     import time
 
-    from auv_mj.npz import BackgroundWriter
+    from auv_mj.outputs.npz import BackgroundWriter
 
     done: list[int] = []
 

@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auv_mj.metrics import run_metrics
-from auv_mj.report import PAPER_TABLES
-from auv_mj.scenario import load_scenario
-from auv_mj.simulation import prepare, simulate
+from auv_mj.run.metrics import run_metrics
+from auv_mj.outputs.report import PAPER_TABLES
+from auv_mj.scenario.schema import load_scenario
+from auv_mj.run.loop import prepare, simulate
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
@@ -123,7 +123,7 @@ def test_every_listed_deviation_is_a_cell_of_the_tables_with_an_item_that_exists
 
 def test_the_paper_columns_of_docs_paper_md_are_the_tables_the_reports_print():
     """Two transcriptions of the paper's Tables 2 and 3 (docs/paper.md and
-    auv_mj.report.PAPER_TABLES, whose settling "inf" is None) agree figure by figure."""
+    auv_mj.outputs.report.PAPER_TABLES, whose settling "inf" is None) agree figure by figure."""
     for controller, rows in DOC["tables"].items():
         printed = PAPER_TABLES[controller]
         for dof, row in rows.items():

@@ -1,6 +1,6 @@
 """The scenario key ``randomize:``: draws per seed, applied before validation.
 
-Expected values are computed here independently of :mod:`auv_mj.randomize` (and of
+Expected values are computed here independently of :mod:`auv_mj.scenario.randomize` (and of
 ``RandomStreams``): the stream of a key is ``SeedSequence(seed, spawn_key=(crc32(name),))``
 with PCG64, a uniform draw is ``lo + (hi - lo) * random()`` and a normal one
 ``mean + std * standard_normal()`` (numpy's documented transforms), and moments are checked
@@ -19,12 +19,12 @@ import numpy as np
 import pytest
 import yaml
 
-from auv_mj import randomize
-from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from auv_mj.league import seed_dependent
-from auv_mj.randomize import Distribution
-from auv_mj.scenario import ScenarioError, load_scenario, scenario_from_dict
-from auv_mj.sweep import VOLATILE_KEYS, check_points, execute_run, expand_points, plan_runs
+from auv_mj.scenario import randomize
+from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.studies.league import seed_dependent
+from auv_mj.scenario.randomize import Distribution
+from auv_mj.scenario.schema import ScenarioError, load_scenario, scenario_from_dict
+from auv_mj.studies.sweep import VOLATILE_KEYS, check_points, execute_run, expand_points, plan_runs
 
 QUICK = Path(__file__).resolve().parents[1] / "scenarios" / "quick_pid.yaml"
 BASE = {
@@ -374,7 +374,7 @@ def test_a_sweep_checks_every_seed_of_a_randomized_scenario():
 
 def test_a_draw_a_controller_refuses_is_named_with_its_value(tmp_path, capsys):
     """Refusals raised while a run is prepared (here pid's kp >= 0) name the draw too."""
-    from auv_mj.cli import EXIT_BAD_INPUT, main
+    from auv_mj.cli.commands import EXIT_BAD_INPUT, main
 
     quick = Path(__file__).resolve().parents[1] / "scenarios" / "quick_pid.yaml"
     rc = main(["validate", str(quick), "--set",

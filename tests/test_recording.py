@@ -1,4 +1,4 @@
-"""Specification of the ``.rrd`` recordings (auv_mj.recording), read back with RrdReader."""
+"""Specification of the ``.rrd`` recordings (auv_mj.outputs.recording.recorder), read back with RrdReader."""
 
 from __future__ import annotations
 
@@ -16,8 +16,8 @@ import pytest
 from blueprint_reader import first_chunk_store_kind, read_views
 from rerun.chunk import RrdReader
 
-from auv_mj.blueprint import RunPlan
-from auv_mj.recording import (
+from auv_mj.outputs.recording.layout import RunPlan
+from auv_mj.outputs.recording.recorder import (
     NU_NAMES,
     Recording,
     entity_tree_markdown,
@@ -25,7 +25,7 @@ from auv_mj.recording import (
     make_recording_id,
     record_stride,
 )
-from auv_mj.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays
+from auv_mj.run.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays
 
 REPO = Path(__file__).parents[1]
 U_MAX = np.full(6, 80.0)

@@ -21,10 +21,10 @@ from test_recording import (
     synthetic_arrays,
 )
 
-from auv_mj import recording
-from auv_mj.blueprint import VELOCITY_RANGE_MARGIN
-from auv_mj.recording import Recording, _path_strip, make_recording_id
-from auv_mj.worker_thread import WorkerThread
+from auv_mj.outputs.recording import recorder as recording
+from auv_mj.outputs.recording.layout import VELOCITY_RANGE_MARGIN
+from auv_mj.outputs.recording.recorder import Recording, _path_strip, make_recording_id
+from auv_mj.outputs.background import WorkerThread
 
 
 def _span(values: np.ndarray) -> np.ndarray:
@@ -174,7 +174,7 @@ def test_worker_thread_runs_in_order_skips_after_a_failure_and_raises_once():
 
 
 def test_the_last_block_ends_a_third_and_a_tenth_of_a_block_before_the_end():
-    from auv_mj.simulation import early_block_ends
+    from auv_mj.run.loop import early_block_ends
 
     assert early_block_ends(20_000, 10_000) == (16_667, 19_000)
     assert early_block_ends(60_000, 10_000) == (56_667, 59_000)
@@ -186,8 +186,8 @@ def test_the_last_block_ends_a_third_and_a_tenth_of_a_block_before_the_end():
 
 
 def test_a_loop_hands_over_at_every_block_and_twice_before_the_end(tmp_path):
-    from auv_mj.scenario import load_scenario
-    from auv_mj.simulation import prepare, simulate
+    from auv_mj.scenario.schema import load_scenario
+    from auv_mj.run.loop import prepare, simulate
 
     root = Path(__file__).resolve().parents[1] / "scenarios"
     # the compiled block loop; the compiled plant stepped after a controller run from Python

@@ -10,7 +10,7 @@ import pytest
 from blueprint_reader import read_views
 from rerun.chunk import RrdReader
 
-from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
 
 REPO = Path(__file__).resolve().parents[1]
 NOMINAL = REPO / "scenarios" / "paper_nominal.yaml"

@@ -12,7 +12,7 @@ from fossen_reference import M as FOSSEN_M
 from fossen_reference import coriolis, j_matrix, restoring
 from scipy.integrate import solve_ivp
 
-from auv_mj.reference import (
+from auv_mj.run.reference import (
     ConstantReference,
     HelixReference,
     LissajousReference,

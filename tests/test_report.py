@@ -9,8 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from auv_mj.metrics import dof_metrics
-from auv_mj.report import (
+from auv_mj.run.metrics import dof_metrics
+from auv_mj.outputs.report import (
     PAPER_TABLE_2,
     PAPER_TABLE_3,
     csv_table,
@@ -22,7 +22,7 @@ from auv_mj.report import (
     write_summary,
     write_table,
 )
-from auv_mj.results import DOF_NAMES
+from auv_mj.run.results import DOF_NAMES
 
 PAPER_HEADERS = ("Overshoot", "Peak time", "Settling time (0.05 criteria)", "RMS", "e_f")
 ROWS = ("x_e", "y_e", "z_e", "φ_e", "θ_e", "ψ_e")

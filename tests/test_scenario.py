@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from auv_mj.scenario import (
+from auv_mj.scenario.schema import (
     Scenario,
     ScenarioError,
     list_scenarios,

@@ -8,8 +8,8 @@ import sys
 import time
 from pathlib import Path
 
-from auv_mj import startup
-from auv_mj.startup import ENV, LINE_PREFIX, parse_line, process_age
+from auv_mj.run import startup
+from auv_mj.run.startup import ENV, LINE_PREFIX, parse_line, process_age
 
 REPO = Path(__file__).resolve().parents[1]
 CLI = Path(sys.executable).with_name("auv-mj")
@@ -18,7 +18,7 @@ CLI = Path(sys.executable).with_name("auv-mj")
 def test_process_age_is_the_time_since_the_process_started():
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, "-c", "import time; time.sleep(0.3); "
-                          "from auv_mj.startup import process_age; print(process_age())"],
+                          "from auv_mj.run.startup import process_age; print(process_age())"],
                          capture_output=True, text=True, check=True)
     wall = time.perf_counter() - t0
     age = float(out.stdout)
@@ -74,32 +74,34 @@ def _modules_after(code: str) -> set[str]:
 
 
 def test_importing_the_cli_sweep_and_league_loads_no_heavy_library():
-    assert _modules_after("import auv_mj.cli, auv_mj.sweep, auv_mj.league, auv_mj.tune, "
-                          "auv_mj.backends, auv_mj.report, auv_mj.metrics") == set()
+    assert _modules_after("import auv_mj.cli.commands, auv_mj.studies.sweep, auv_mj.studies.league, auv_mj.studies.tune, "
+                          "auv_mj.studies.backends, auv_mj.outputs.report, auv_mj.run.metrics") == set()
 
 
 def test_validate_imports_no_recording_and_starts_no_compiler():
     # numba is imported (the plant's module holds its kernels) but never initialised:
     # numba.np.arraymath (and with it scipy.linalg) loads at a kernel's first call
-    code = ("from auv_mj.cli import main\n"
+    code = ("from auv_mj.cli.commands import main\n"
             "assert main(['validate', 'scenarios/paper_nominal.yaml', '--quiet']) == 0")
     assert _modules_after(code) == set()
 
 
 def test_a_no_rrd_run_imports_no_recording_blueprint():
-    code = ("import tempfile\nfrom auv_mj.cli import main\n"
+    code = ("import tempfile\nfrom auv_mj.cli.commands import main\n"
             "out = tempfile.mkdtemp()\n"
             "assert main(['run', 'scenarios/quick_pid.yaml', '--duration', '0.01', '--no-rrd',"
             " '--quiet', '--out', out + '/o']) == 0")
-    # (auv_mj.simulation imports the recording module for its type hints; the blueprint
+    # (auv_mj.run.loop imports the recording module for its type hints; the blueprint
     # and the plans are only built for a recording)
     assert not {"matplotlib", "optuna", "ray"} & _modules_after(code)
 
 
 def test_the_lazy_names_of_the_cli_and_sweep_are_the_modules_ones():
-    import auv_mj.cli as cli
-    import auv_mj.sweep as sweep
-    from auv_mj import blueprint, recording, simulation
+    import auv_mj.cli.commands as cli
+    import auv_mj.studies.sweep as sweep
+    from auv_mj.outputs.recording import layout as blueprint
+    from auv_mj.outputs.recording import recorder as recording
+    from auv_mj.run import loop as simulation
 
     assert cli.simulate is simulation.simulate and cli.progress_bar is simulation.progress_bar
     assert cli.Recording is recording.Recording and cli.plan_of is blueprint.plan_of
@@ -114,8 +116,8 @@ def test_the_lazy_names_of_the_cli_and_sweep_are_the_modules_ones():
 
 
 def test_the_first_command_check_takes_the_numpy_step_and_leaves_the_flag():
-    from auv_mj.assembly import prepare
-    from auv_mj.scenario import load_scenario
+    from auv_mj.run.assembly import prepare
+    from auv_mj.scenario.schema import load_scenario
 
     sc = load_scenario(REPO / "scenarios" / "paper_nominal.yaml", ["simulation.duration=0.01"])
     for i, entry in enumerate(sc.controllers):
@@ -126,7 +128,7 @@ def test_the_first_command_check_takes_the_numpy_step_and_leaves_the_flag():
 # ------------------------------------------------------------------ sweeps: per-worker caches
 
 def _entries(jobs, fresh_vehicle_each_run: bool) -> list[dict]:
-    from auv_mj import sweep
+    from auv_mj.studies import sweep
 
     out = []
     sweep._worker_vehicles.clear()
@@ -138,7 +140,7 @@ def _entries(jobs, fresh_vehicle_each_run: bool) -> list[dict]:
 
 
 def test_a_workers_cached_vehicle_changes_no_entry():
-    from auv_mj import sweep
+    from auv_mj.studies import sweep
 
     grid = sweep.parse_grid(["vehicle.actuators.limits=[[-80, 80], [-60, 60]]"])
     points = sweep.expand_points([0, 1], grid)
@@ -154,8 +156,8 @@ def test_a_workers_cached_vehicle_changes_no_entry():
 
 
 def test_the_worker_cache_keeps_a_bounded_number_of_vehicles():
-    from auv_mj import sweep
-    from auv_mj.scenario import load_scenario
+    from auv_mj.studies import sweep
+    from auv_mj.scenario.schema import load_scenario
 
     sweep._worker_vehicles.clear()
     path = REPO / "scenarios" / "paper_nominal.yaml"
@@ -170,8 +172,8 @@ def test_the_worker_cache_keeps_a_bounded_number_of_vehicles():
 
 
 def test_closing_a_prestarted_backend_does_not_wait_for_its_workers():
-    from auv_mj import sweep
-    from auv_mj.backends import ProcessBackend
+    from auv_mj.studies import sweep
+    from auv_mj.studies.backends import ProcessBackend
 
     backend = ProcessBackend(workers=2)
     backend.prestart(sweep.execute_run, 5)

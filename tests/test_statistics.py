@@ -1,6 +1,6 @@
 """The league's statistics against scipy.stats (the oracle) and hand-worked examples.
 
-scipy is only the oracle here: :mod:`auv_mj.statistics` itself is pure Python + numpy.
+scipy is only the oracle here: :mod:`auv_mj.studies.statistics` itself is pure Python + numpy.
 Near the centre of the t distribution (|t| < 1e-2, |p - 1/2| < 1e-2) scipy's ``stdtr`` and
 ``stdtrit`` lose digits (at df = 4, ``t.ppf(0.5 + 1e-7)`` is off by 4e-4 relative), so there
 the closed forms of df = 1 (Cauchy) and df = 2 are the oracle instead.
@@ -16,7 +16,7 @@ import scipy.stats as st
 from hypothesis import given, settings
 from hypothesis import strategies as hs
 
-from auv_mj.statistics import (
+from auv_mj.studies.statistics import (
     Interval,
     PairedComparison,
     better_from_pairwise,

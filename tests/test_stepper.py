@@ -1,4 +1,4 @@
-"""The compiled plant and loop (auv_mj._kernels, auv_mj.stepper) against MuJoCo and the
+"""The compiled plant and loop (auv_mj.compiled.loop, auv_mj.compiled.stepper) against MuJoCo and the
 Python code they mirror."""
 
 from __future__ import annotations
@@ -10,13 +10,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from auv_mj import _kernels as K
-from auv_mj.environment import Environment
-from auv_mj.plant import Plant
-from auv_mj.scenario import load_scenario
-from auv_mj.simulation import prepare, simulate
-from auv_mj.stepper import unsupported_reason
-from auv_mj.vehicle import Vehicle, resolve_model
+from auv_mj.compiled import loop as K
+from auv_mj.physics.disturbances import Environment
+from auv_mj.physics.plant import Plant
+from auv_mj.scenario.schema import load_scenario
+from auv_mj.run.loop import prepare, simulate
+from auv_mj.compiled.stepper import unsupported_reason
+from auv_mj.physics.vehicle import Vehicle, resolve_model
 
 pytestmark = pytest.mark.skipif(not K.enabled(), reason="AUV_MJ_NO_JIT is set")
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -134,7 +134,7 @@ def test_compiled_plants_of_different_models_stay_independent():
     """Two compiled plants of different MjModels in one process, stepped interleaved: each
     follows its own Python reference stepped alone (the kernels take each plant's model
     and data addresses, nothing process-global)."""
-    from auv_mj.vehicle import VehicleOverrides
+    from auv_mj.physics.vehicle import VehicleOverrides
 
     heavy = VehicleOverrides(hydrodynamics={"mass_matrix": [400, 400, 400, 40, 60, 60]},
                              actuator_gain=1.5)
@@ -277,7 +277,7 @@ def test_blocks_of_compiled_steps_equal_compiled_steps_one_at_a_time(monkeypatch
     """K.loop_block (a built-in controller stepped inside the kernel, one call per block)
     gives the same rows, bit for bit, the same status and the same progress calls as the
     controller's compiled step called from Python every control period."""
-    import auv_mj.simulation as S
+    import auv_mj.run.loop as S
 
     sc = load_scenario(ROOT / scenario, overrides)
     results = {}

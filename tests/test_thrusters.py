@@ -1,4 +1,4 @@
-"""Specification of the thruster layer (auv_mj.thrusters): B from MuJoCo, allocation, lag.
+"""Specification of the thruster layer (auv_mj.physics.thrusters): B from MuJoCo, allocation, lag.
 
 Independent computations: the allocation matrix against the geometric ``[d; r x d]`` of the
 published thruster layouts (numpy), the bounded least squares against
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog, lsq_linear
 
-from auv_mj.thrusters import (
+from auv_mj.physics.thrusters import (
     Allocator,
     ThrusterLayout,
     actuated_dofs,
@@ -117,7 +117,7 @@ def test_vectored_layout_at_the_cg_height_cannot_pitch(standard):
 
 
 def vehicle_layout(name: str) -> tuple[ThrusterLayout, object]:
-    from auv_mj.vehicle import Vehicle, resolve_model
+    from auv_mj.physics.vehicle import Vehicle, resolve_model
 
     v = Vehicle(resolve_model(name))
     return ThrusterLayout.from_model(v.model, v.body_id), v
@@ -159,7 +159,7 @@ def test_heavy_is_fully_actuated(heavy):
 
 
 def test_paper_vehicle_is_the_identity_layout():
-    from auv_mj.vehicle import Vehicle, resolve_model
+    from auv_mj.physics.vehicle import Vehicle, resolve_model
 
     v = Vehicle(resolve_model("elhaki2020"))
     layout = ThrusterLayout.from_model(v.model, v.body_id)
@@ -333,8 +333,8 @@ def test_thrust_commands_beyond_a_limit_give_exactly_the_limit(standard):
 
 
 def _plant(name: str):
-    from auv_mj.plant import Plant
-    from auv_mj.vehicle import Vehicle, resolve_model
+    from auv_mj.physics.plant import Plant
+    from auv_mj.physics.vehicle import Vehicle, resolve_model
 
     return Plant(Vehicle(resolve_model(name)), dt=1e-3)
 
@@ -380,7 +380,7 @@ def test_heavy_top_speeds_of_von_benzon_table_4_through_the_allocation(axis, for
 
 
 def test_compiled_allocation_matches_the_numpy_reference():
-    from auv_mj import _thruster_kernels
+    from auv_mj.compiled import thrusters as _thruster_kernels
 
     if not _thruster_kernels.enabled():
         pytest.skip("AUV_MJ_NO_JIT is set")
@@ -411,14 +411,14 @@ VEHICLE_SCENARIOS = ("bluerov2_station", "bluerov2_helix", "bluerov2_heavy_helix
 
 
 def _scenario(name: str, *sets: str):
-    from auv_mj.scenario import REPO_ROOT, load_scenario
+    from auv_mj.scenario.schema import REPO_ROOT, load_scenario
 
     return load_scenario(REPO_ROOT / "scenarios" / f"{name}.yaml", list(sets))
 
 
 @pytest.mark.parametrize("name", VEHICLE_SCENARIOS)
 def test_vehicle_scenarios_run_every_controller_to_ok(name):
-    from auv_mj.simulation import prepare, simulate
+    from auv_mj.run.loop import prepare, simulate
 
     sc = _scenario(name, "simulation.duration=1.0")
     labels = []
@@ -436,8 +436,8 @@ def test_vehicle_scenarios_run_every_controller_to_ok(name):
 
 
 def test_heavy_ppc_nn_stays_inside_its_envelope():
-    from auv_mj.metrics import run_metrics
-    from auv_mj.simulation import prepare, simulate
+    from auv_mj.run.metrics import run_metrics
+    from auv_mj.run.loop import prepare, simulate
 
     sc = _scenario("bluerov2_heavy_helix", "simulation.duration=6.0")
     run = prepare(sc, sc.controllers[0], 0)
@@ -452,7 +452,7 @@ def test_heavy_ppc_nn_stays_inside_its_envelope():
 
 
 def test_thruster_runs_are_deterministic():
-    from auv_mj.simulation import prepare, simulate
+    from auv_mj.run.loop import prepare, simulate
 
     sc = _scenario("bluerov2_station", "simulation.duration=0.3")
     first, second = (simulate(sc, prepare(sc, sc.controllers[2], 2)).arrays for _ in range(2))
@@ -461,7 +461,7 @@ def test_thruster_runs_are_deterministic():
 
 
 def test_task_tells_controllers_the_wrench_bounds_and_the_actuated_dofs():
-    from auv_mj.assembly import build_plant, make_task
+    from auv_mj.run.assembly import build_plant, make_task
 
     sc = _scenario("bluerov2_station")
     plant = build_plant(sc)
@@ -478,7 +478,7 @@ def test_task_tells_controllers_the_wrench_bounds_and_the_actuated_dofs():
     ("fast", "expected a list of 6"),
 ])
 def test_bad_allocation_weights_name_the_key(value, expected):
-    from auv_mj.scenario import ScenarioError
+    from auv_mj.scenario.schema import ScenarioError
 
     with pytest.raises(ScenarioError) as exc:
         _scenario("bluerov2_station", f"vehicle.allocation.weights={value}")
@@ -487,8 +487,8 @@ def test_bad_allocation_weights_name_the_key(value, expected):
 
 
 def test_allocation_weights_on_the_paper_vehicle_are_bad_input():
-    from auv_mj.assembly import build_plant
-    from auv_mj.scenario import ScenarioError
+    from auv_mj.run.assembly import build_plant
+    from auv_mj.scenario.schema import ScenarioError
 
     sc = _scenario("quick_pid", "vehicle.allocation.weights=[1, 1, 1, 1, 1, 2]")
     with pytest.raises(ScenarioError) as exc:
@@ -497,14 +497,14 @@ def test_allocation_weights_on_the_paper_vehicle_are_bad_input():
 
 
 def test_allocation_weights_reach_the_allocator():
-    from auv_mj.assembly import build_plant
+    from auv_mj.run.assembly import build_plant
 
     sc = _scenario("bluerov2_heavy_helix", "vehicle.allocation.weights=[1, 1, 1, 5, 5, 5]")
     np.testing.assert_array_equal(build_plant(sc).allocator.w, [1, 1, 1, 5, 5, 5])
 
 
 def test_list_shows_vehicles_with_their_thrusters(capsys):
-    from auv_mj.cli import main
+    from auv_mj.cli.commands import main
 
     assert main(["list"]) == 0
     out = capsys.readouterr().out
@@ -526,8 +526,8 @@ def test_step_thrust_bypasses_the_allocation():
 
 
 def test_standard_bluerov2_saturation_leaves_out_its_unactuated_pitch():
-    from auv_mj.metrics import run_metrics
-    from auv_mj.simulation import prepare, simulate
+    from auv_mj.run.metrics import run_metrics
+    from auv_mj.run.loop import prepare, simulate
 
     sc = _scenario("bluerov2_station", "simulation.duration=2.0")
     run = prepare(sc, sc.controllers[0], 0)
@@ -546,8 +546,8 @@ def test_standard_bluerov2_saturation_leaves_out_its_unactuated_pitch():
 
 
 def test_a_zero_time_constant_override_removes_the_thruster_lag():
-    from auv_mj.plant import Plant
-    from auv_mj.vehicle import Vehicle, VehicleOverrides, resolve_model
+    from auv_mj.physics.plant import Plant
+    from auv_mj.physics.vehicle import Vehicle, VehicleOverrides, resolve_model
 
     lagged = _plant("bluerov2")
     assert lagged.model.na == lagged.thrusters.n  # one activation per lagged thruster

@@ -9,11 +9,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from auv_mj.environment import Environment, KinematicDisturbance, WrenchDisturbance
-from auv_mj.frames import euler_zyx_to_quat, quat_to_euler_zyx
-from auv_mj.plant import Plant
-from auv_mj.sensors import RandomStreams
-from auv_mj.vehicle import Vehicle, VehicleError, VehicleOverrides, resolve_model
+from auv_mj.physics.disturbances import Environment, KinematicDisturbance, WrenchDisturbance
+from auv_mj.physics.frames import euler_zyx_to_quat, quat_to_euler_zyx
+from auv_mj.physics.plant import Plant
+from auv_mj.physics.sensors import RandomStreams
+from auv_mj.physics.vehicle import Vehicle, VehicleError, VehicleOverrides, resolve_model
 from controllers.kinematics import jacobian, jacobian_inv
 
 RNG = np.random.default_rng(1234)

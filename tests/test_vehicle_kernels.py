@@ -1,4 +1,4 @@
-"""The compiled terms of the thruster / fluid-model vehicles (auv_mj._vehicle_kernels)
+"""The compiled terms of the thruster / fluid-model vehicles (auv_mj.compiled.vehicle)
 against the Python plant and loop they mirror, on both BlueROV2s."""
 
 from __future__ import annotations
@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 from test_stepper import PlainController, _assert_same_rows, _runs
 
-from auv_mj import _kernels as K
-from auv_mj import _vehicle_kernels as V
-from auv_mj.environment import Environment
-from auv_mj.plant import Plant
-from auv_mj.scenario import REPO_ROOT, load_scenario
-from auv_mj.simulation import prepare, simulate
-from auv_mj.stepper import unsupported_reason
-from auv_mj.vehicle import Vehicle, resolve_model
+from auv_mj.compiled import loop as K
+from auv_mj.compiled import vehicle as V
+from auv_mj.physics.disturbances import Environment
+from auv_mj.physics.plant import Plant
+from auv_mj.scenario.schema import REPO_ROOT, load_scenario
+from auv_mj.run.loop import prepare, simulate
+from auv_mj.compiled.stepper import unsupported_reason
+from auv_mj.physics.vehicle import Vehicle, resolve_model
 
 pytestmark = pytest.mark.skipif(not K.enabled(), reason="AUV_MJ_NO_JIT is set")
 VEHICLES = ("bluerov2", "bluerov2_heavy")

@@ -18,14 +18,14 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from auv_mj.assembly import prepare, water_of
-from auv_mj.environment import Environment
-from auv_mj.plant import Plant
-from auv_mj.scenario import load_scenario, scenario_from_dict
-from auv_mj.sensors import RandomStreams
-from auv_mj.simulation import simulate
-from auv_mj.vehicle import Vehicle, VehicleOverrides, resolve_model
-from auv_mj.water import (
+from auv_mj.run.assembly import prepare, water_of
+from auv_mj.physics.disturbances import Environment
+from auv_mj.physics.plant import Plant
+from auv_mj.scenario.schema import load_scenario, scenario_from_dict
+from auv_mj.physics.sensors import RandomStreams
+from auv_mj.run.loop import simulate
+from auv_mj.physics.vehicle import Vehicle, VehicleOverrides, resolve_model
+from auv_mj.physics.water import (
     GaussMarkovProcess,
     PowerLawProfile,
     TableProfile,
@@ -70,7 +70,7 @@ def test_gauss_markov_is_clamped_and_interpolated_linearly():
 
 # -- waves -------------------------------------------------------------------------------
 def jonswap_here(w, hs, tp, gamma):
-    """DNV-RP-C205 JONSWAP, written independently of auv_mj.water."""
+    """DNV-RP-C205 JONSWAP, written independently of auv_mj.physics.water."""
     wp = 2 * np.pi / tp
     sig = 0.07 if w <= wp else 0.09
     pm = 5 / 16 * hs**2 * wp**4 / w**5 * np.exp(-5 / 4 * (wp / w) ** 4)

@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from auv_mj.plant import Plant
-from auv_mj.vehicle import Vehicle, resolve_model
-from auv_mj.water import WaterField
+from auv_mj.physics.plant import Plant
+from auv_mj.physics.vehicle import Vehicle, resolve_model
+from auv_mj.physics.water import WaterField
 
 
 @pytest.mark.parametrize("name", ["bluerov2", "bluerov2_heavy"])

@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 from test_fidelity import NU0, Q0, dynamic, kinematic, thrust
 
-from auv_mj.environment import Environment
-from auv_mj.plant import Plant
-from auv_mj.sensors import RandomStreams
-from auv_mj.vehicle import Vehicle, resolve_model
-from auv_mj.water import GaussMarkovProcess, TableProfile, WaterField, WaveComponents
+from auv_mj.physics.disturbances import Environment
+from auv_mj.physics.plant import Plant
+from auv_mj.physics.sensors import RandomStreams
+from auv_mj.physics.vehicle import Vehicle, resolve_model
+from auv_mj.physics.water import GaussMarkovProcess, TableProfile, WaterField, WaveComponents
 
 DURATION = 10.0
 SAMPLE = 0.1

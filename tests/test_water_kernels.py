@@ -1,5 +1,5 @@
-"""The compiled twin of the moving water (the water block of auv_mj._vehicle_kernels, run by
-auv_mj._kernels.plant_water and plant_begin) against the Python plant it mirrors: every
+"""The compiled twin of the moving water (the water block of auv_mj.compiled.vehicle, run by
+auv_mj.compiled.loop.plant_water and plant_begin) against the Python plant it mirrors: every
 kind of water on the paper's vehicle and both BlueROV2s, per step and in closed loop."""
 
 from __future__ import annotations
@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 from test_stepper import _assert_same_rows, _runs
 
-from auv_mj import _kernels as K
-from auv_mj.environment import Environment
-from auv_mj.plant import Plant
-from auv_mj.scenario import REPO_ROOT, load_scenario
-from auv_mj.sensors import RandomStreams
-from auv_mj.stepper import PlantKernels, unsupported_reason
-from auv_mj.vehicle import Vehicle, resolve_model
-from auv_mj.water import (
+from auv_mj.compiled import loop as K
+from auv_mj.physics.disturbances import Environment
+from auv_mj.physics.plant import Plant
+from auv_mj.scenario.schema import REPO_ROOT, load_scenario
+from auv_mj.physics.sensors import RandomStreams
+from auv_mj.compiled.stepper import PlantKernels, unsupported_reason
+from auv_mj.physics.vehicle import Vehicle, resolve_model
+from auv_mj.physics.water import (
     GaussMarkovProcess,
     PowerLawProfile,
     TableProfile,

@@ -1,0 +1,411 @@
+"""The default viewer layout (a Rerun blueprint) of a recording, one function per view group.
+
+The layout is computed from :class:`RunPlan` s, what is known about each run before its
+first step (root, colour, limits, envelope, whether it estimates the velocity, telemetry
+keys), so :class:`auv_mj.outputs.recording.recorder.Recording` can write it *first* in the file: the viewer
+shows the intended layout while a large file is still loading. Near the end of the file the
+same layout is sent again with what only the data can tell (the true velocity's span).
+
+Layout: on the left, the 3-D view (vehicles tinted in their controller's colour and
+labelled, the reference path in grey, NED axes, the camera framing the reference path),
+a text panel saying which colour is which controller, and the event log; on the right,
+tabs, each a grid of time-series panels with units in their titles and hidden legends:
+
+- ``e/eta`` (only when a run's controller needs the envelope): ``e/eta(t)`` per DOF
+  against the constant bounds ``-alpha`` and ``beta``: inside over the whole run means
+  inside the prescribed envelope;
+- ``error``: ``e = q - q_d`` per DOF with the envelope (drawn once), the y-range set to
+  the envelope at ``t = 20 s`` (the steady state; the initial errors are one zoom away);
+- ``thrust``: commanded (thin, light) and applied (thick) per channel, the limits (drawn
+  once), crosses where the command saturated; y-range +-1.5x the limits;
+- ``velocity``: true (thick) and estimated (thin) nu, y-range the true velocity's span;
+- ``telemetry <root>``: one tab per run, one panel per kind of signal.
+
+To add a view group (e.g. per-thruster commands, the water current), write a function
+``(plans) -> list of tabs`` and append it to :data:`TAB_GROUPS`; left-column views go in
+:func:`left_column`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import rerun.blueprint as rrb
+
+from auv_mj.outputs.palette import BOUND_RGB, REFERENCE_RGB, controller_color_name, controller_rgb
+from auv_mj.run.results import ACTUATOR_NAMES, DOF_NAMES
+
+if TYPE_CHECKING:
+    from auv_mj.run.assembly import PreparedRun
+    from auv_mj.scenario.schema import Scenario
+
+#: Names of the body-velocity components, in the order of ``nu``.
+NU_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
+DOF_UNITS: tuple[str, ...] = ("m", "m", "m", "rad", "rad", "rad")
+NU_UNITS: tuple[str, ...] = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
+#: Thrust channels: symbol of the generalized force and its unit (Fossen's X Y Z K M N).
+THRUST_SYMBOLS: tuple[str, ...] = ("X", "Y", "Z", "K", "M", "N")
+THRUST_UNITS: tuple[str, ...] = ("N", "N", "N", "N m", "N m", "N m")
+#: The raw error panels open on the envelope at this time (s), or at half the run if that
+#: is shorter: the steady state. (At 10 s the paper's x band is still -1.4..2.1 m, a
+#: hundred times the steady error; at 20 s it is -0.2..0.3 m.)
+STEADY_VIEW_TIME = 20.0
+
+
+def steady_view_time(duration: float) -> float:
+    """The time (s) whose envelope sets the raw error panels' initial y-range."""
+    return min(STEADY_VIEW_TIME, 0.5 * float(duration))
+#: Margins of the initial y-ranges: error and e/eta panels, thrust panels (x the limits),
+#: velocity panels (x the true velocity's span).
+ERROR_RANGE_MARGIN = 1.2
+THRUST_RANGE_FACTOR = 1.5
+VELOCITY_RANGE_MARGIN = 0.1
+
+#: Telemetry keys of the bundled controllers, grouped into panels of one kind and scale:
+#: key -> panel title. Keys not listed get a panel of their own, titled by the key.
+TELEMETRY_GROUPS: dict[str, str] = {
+    "z1": "z1: first error variable (PPC: transformed error eps [-]; else e [m, rad])",
+    "z2_hat": "z2_hat: velocity error estimate [m/s, rad/s]",
+    "envelope_lower": "controller's envelope bounds [m, rad]",
+    "envelope_upper": "controller's envelope bounds [m, rad]",
+    "S_norm": "network weight norms ||S_hat||_F, ||F_hat||_F [-]",
+    "F_norm": "network weight norms ||S_hat||_F, ||F_hat||_F [-]",
+    "gamma_hat": "adaptive gains gamma_hat, h_bar [-]",
+    "h_bar": "adaptive gains gamma_hat, h_bar [-]",
+    "P_hat": "P_hat: saturation compensation estimate [N, N m]",
+    "envelope_violated": "envelope guard active per DOF [0/1]",
+    "integral": "PID integral of the body-frame error [m s, rad s]",
+}
+
+
+@dataclass
+class RunPlan:
+    """What the layout needs to know about one run, before the run starts.
+
+    Attributes
+    ----------
+    root : the run's root entity (the controller entry's label).
+    index : the run's position among the runs of the output; fixes its colour
+        (:func:`auv_mj.outputs.palette.controller_rgb`).
+    u_min, u_max : (6,) saturation limits of the thrust channels (N, N m).
+    normalised : ``(alpha, beta)``, each (6,), for a controller that needs the prescribed
+        envelope (it gets the ``e/eta`` series and panels); None otherwise.
+    has_nu_hat : the controller estimates the body velocity.
+    telemetry : the controller's telemetry keys (without ``nu_hat``).
+    error_range : (6, 2) initial y-range of each raw error panel (m, rad), or None (auto).
+    reference_box : (2, 3) NED min and max of the reference path (m), or None.
+    velocity_range : (6, 2) y-range of each velocity panel, known only after the run
+        (set by the recording at its end), or None (auto).
+    thrusters : names of the vehicle's placed thrusters (``/<root>/thrusters/<name>``), if
+        its allocation is not the identity; ``thruster_limits`` their (f_min, f_max) (N).
+    has_current : the run is in moving water (``/<root>/water/current``).
+    """
+
+    root: str
+    index: int
+    u_min: np.ndarray
+    u_max: np.ndarray
+    normalised: tuple[np.ndarray, np.ndarray] | None = None
+    has_nu_hat: bool = False
+    telemetry: tuple[str, ...] = ()
+    error_range: np.ndarray | None = None
+    reference_box: np.ndarray | None = None
+    velocity_range: np.ndarray | None = field(default=None)
+    thrusters: tuple[str, ...] = ()
+    thruster_limits: tuple[np.ndarray, np.ndarray] | None = None
+    has_current: bool = False
+
+    @property
+    def rgb(self) -> tuple[int, int, int]:
+        return controller_rgb(self.index)
+
+
+def error_range_of(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """(6, 2) y-ranges of the raw error panels from the envelope at the steady-view time."""
+    lo = np.asarray(lower, dtype=np.float64).reshape(6)
+    hi = np.asarray(upper, dtype=np.float64).reshape(6)
+    return np.column_stack([ERROR_RANGE_MARGIN * lo, ERROR_RANGE_MARGIN * hi])
+
+
+def plan_of(scenario: Scenario, run: PreparedRun, index: int) -> RunPlan:
+    """The :class:`RunPlan` of a prepared run (its controller has been reset once)."""
+    from auv_mj.run.metrics import envelope_bounds
+
+    spec = scenario.performance_spec()
+    ctrl = run.controller
+    tel = dict(ctrl.telemetry())
+    has_nu_hat = tel.pop("nu_hat", None) is not None
+    t_view = steady_view_time(scenario.simulation.duration)
+    lo, hi = envelope_bounds(spec, np.array([t_view]))
+    n = scenario.simulation.n_steps
+    ref = np.asarray(run.q_d[:n, :3], dtype=np.float64)
+    ref = ref[np.all(np.isfinite(ref), axis=1)]
+    box = np.vstack([ref.min(axis=0), ref.max(axis=0)]) if len(ref) else None
+    normalised = None
+    if getattr(type(ctrl), "requires_envelope", False):
+        normalised = (np.asarray(spec.alpha, dtype=np.float64).copy(),
+                      np.asarray(spec.beta, dtype=np.float64).copy())
+    plant = run.plant
+    thrusters, thruster_limits = (), None
+    layout = getattr(plant, "thrusters", None)
+    if layout is not None and not layout.identity:  # placed thrusters, B != I
+        thrusters = tuple(layout.names)
+        thruster_limits = (np.asarray(layout.f_min, dtype=np.float64).copy(),
+                           np.asarray(layout.f_max, dtype=np.float64).copy())
+    return RunPlan(
+        root=run.entry.label, index=index,
+        u_min=np.broadcast_to(np.asarray(plant.u_min, dtype=np.float64), (6,)).copy(),
+        u_max=np.broadcast_to(np.asarray(plant.u_max, dtype=np.float64), (6,)).copy(),
+        normalised=normalised, has_nu_hat=has_nu_hat, telemetry=tuple(tel),
+        error_range=error_range_of(lo[0], hi[0]), reference_box=box,
+        thrusters=thrusters, thruster_limits=thruster_limits,
+        has_current=getattr(plant, "water", None) is not None,
+    )
+
+
+# -- small helpers ---------------------------------------------------------------------------
+
+
+def _hidden_legend() -> rrb.PlotLegend:
+    # the controller's colour is the legend (see the text panel): legends covered the data
+    return rrb.PlotLegend(visible=False)
+
+
+def _axis(lo: float, hi: float) -> rrb.ScalarAxis | None:
+    if not (np.isfinite(lo) and np.isfinite(hi)) or hi <= lo:
+        return None
+    return rrb.ScalarAxis(range=(float(lo), float(hi)), zoom_lock=False)
+
+
+def _series_view(name: str, origin: str, contents: list[str],
+                 y_range: tuple[float, float] | None = None) -> rrb.TimeSeriesView:
+    kwargs: dict[str, Any] = {}
+    if y_range is not None and (axis := _axis(*y_range)) is not None:
+        kwargs["axis_y"] = axis
+    return rrb.TimeSeriesView(name=name, origin=origin, contents=contents,
+                              plot_legend=_hidden_legend(), **kwargs)
+
+
+def _union_range(ranges: Sequence[np.ndarray | None], i: int) -> tuple[float, float] | None:
+    rows = [np.asarray(r)[i] for r in ranges if r is not None]
+    if not rows:
+        return None
+    return (float(min(r[0] for r in rows)), float(max(r[1] for r in rows)))
+
+
+def error_title(i: int) -> str:
+    return f"e_{DOF_NAMES[i]} [{DOF_UNITS[i]}]"
+
+
+def normalised_title(i: int) -> str:
+    d = DOF_NAMES[i]
+    return f"e_{d}/eta_{d} [-] vs -alpha, beta"
+
+
+def thrust_title(i: int) -> str:
+    return f"{ACTUATOR_NAMES[i]} thrust {THRUST_SYMBOLS[i]} [{THRUST_UNITS[i]}]"
+
+
+def velocity_title(i: int) -> str:
+    return f"{NU_NAMES[i]} vs {NU_NAMES[i]}_hat [{NU_UNITS[i]}]"
+
+
+# -- view groups -----------------------------------------------------------------------------
+
+
+def normalised_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
+    """``e/eta`` per DOF for the envelope controllers, bounds ``-alpha``, ``beta`` drawn once."""
+    env = [p for p in plans if p.normalised is not None]
+    if not env:
+        return []
+    first = env[0]
+    views = []
+    for i, dof in enumerate(DOF_NAMES):
+        contents = [f"/{p.root}/normalised/{dof}/ratio" for p in env]
+        contents += [f"/{first.root}/normalised/{dof}/lower", f"/{first.root}/normalised/{dof}/upper"]
+        lo = -ERROR_RANGE_MARGIN * float(max(p.normalised[0][i] for p in env))  # type: ignore[index]
+        hi = ERROR_RANGE_MARGIN * float(max(p.normalised[1][i] for p in env))  # type: ignore[index]
+        views.append(_series_view(normalised_title(i), f"/{first.root}/normalised/{dof}",
+                                  contents, (lo, hi)))
+    return [rrb.Grid(*views, grid_columns=2, name="e/eta (inside = within the envelope)")]
+
+
+def tracking_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
+    """Raw error per DOF, every run, the envelope of the first run drawn once."""
+    first = plans[0]
+    views = []
+    for i, dof in enumerate(DOF_NAMES):
+        contents = [f"/{p.root}/tracking/{dof}/error" for p in plans]
+        contents += [f"/{first.root}/tracking/{dof}/upper", f"/{first.root}/tracking/{dof}/lower"]
+        views.append(_series_view(error_title(i), f"/{first.root}/tracking/{dof}", contents,
+                                  _union_range([p.error_range for p in plans], i)))
+    return [rrb.Grid(*views, grid_columns=2, name="error e = q - q_d")]
+
+
+def thrust_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
+    """Commanded vs applied thrust per channel, saturation marks, limits drawn once."""
+    first = plans[0]
+    views = []
+    for i, act in enumerate(ACTUATOR_NAMES):
+        contents = []
+        for p in plans:
+            contents += [f"/{p.root}/thrust/{act}/commanded_applied",
+                         f"/{p.root}/thrust/{act}/saturated"]
+        contents += [f"/{first.root}/thrust/{act}/limit_upper",
+                     f"/{first.root}/thrust/{act}/limit_lower"]
+        lo = THRUST_RANGE_FACTOR * float(min(p.u_min[i] for p in plans))
+        hi = THRUST_RANGE_FACTOR * float(max(p.u_max[i] for p in plans))
+        views.append(_series_view(thrust_title(i), f"/{first.root}/thrust/{act}", contents,
+                                  (lo, hi)))
+    return [rrb.Grid(*views, grid_columns=2, name="thrust (thin: commanded, thick: applied)")]
+
+
+def velocity_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
+    """True vs estimated body velocity, for the runs that estimate it."""
+    est = [p for p in plans if p.has_nu_hat]
+    if not est:
+        return []
+    views = []
+    for i, nu in enumerate(NU_NAMES):
+        contents = [f"/{p.root}/velocity/{nu}/true_estimated" for p in est]
+        views.append(_series_view(velocity_title(i), f"/{est[0].root}/velocity/{nu}", contents,
+                                  _union_range([p.velocity_range for p in est], i)))
+    return [rrb.Grid(*views, grid_columns=2, name="velocity (thick: true, thin: estimate)")]
+
+
+def thrusters_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
+    """Demanded vs applied force per placed thruster, limits drawn once, +-1.5x the limits."""
+    runs = [p for p in plans if p.thrusters]
+    if not runs:
+        return []
+    names = list(dict.fromkeys(n for p in runs for n in p.thrusters))
+    views = []
+    for name in names:
+        having = [p for p in runs if name in p.thrusters]
+        contents = [f"/{p.root}/thrusters/{name}/commanded_applied" for p in having]
+        contents += [f"/{having[0].root}/thrusters/{name}/limit_upper",
+                     f"/{having[0].root}/thrusters/{name}/limit_lower"]
+        y_range = None
+        lims = [(p.thruster_limits, p.thrusters.index(name)) for p in having
+                if p.thruster_limits is not None]
+        if lims:
+            y_range = (THRUST_RANGE_FACTOR * min(float(lo[j]) for (lo, _), j in lims),
+                       THRUST_RANGE_FACTOR * max(float(hi[j]) for (_, hi), j in lims))
+        views.append(_series_view(f"{name} force [N]", f"/{having[0].root}/thrusters/{name}",
+                                  contents, y_range))
+    return [rrb.Grid(*views, grid_columns=2, name="thrusters (thin: demanded, thick: applied)")]
+
+
+def water_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
+    """The water velocity at each vehicle in moving water (NED)."""
+    wet = [p for p in plans if p.has_current]
+    if not wet:
+        return []
+    return [rrb.Grid(_series_view("water velocity at the vehicle v_N, v_E, v_D [m/s]",
+                                  f"/{wet[0].root}/water",
+                                  [f"/{p.root}/water/current" for p in wet]),
+                     grid_columns=1, name="water")]
+
+
+def telemetry_groups(keys: Sequence[str]) -> dict[str, list[str]]:
+    """Panel title -> the telemetry keys shown in it (see :data:`TELEMETRY_GROUPS`)."""
+    groups: dict[str, list[str]] = {}
+    for key in keys:
+        groups.setdefault(TELEMETRY_GROUPS.get(key, key), []).append(key)
+    return groups
+
+
+def telemetry_tabs(plans: Sequence[RunPlan]) -> list[rrb.Container]:
+    """One tab per run with telemetry, one panel per kind of signal."""
+    tabs: list[rrb.Container] = []
+    for p in plans:
+        if not p.telemetry:
+            continue
+        views = [
+            _series_view(f"{p.root}: {title}", f"/{p.root}/telemetry",
+                         [f"/{p.root}/telemetry/{k}" for k in keys])
+            for title, keys in telemetry_groups(p.telemetry).items()
+        ]
+        tabs.append(rrb.Grid(*views, grid_columns=2, name=f"telemetry {p.root}"))
+    return tabs
+
+
+#: The right-hand tabs, in order; each function returns zero or more tabs.
+TAB_GROUPS: list[Callable[[Sequence[RunPlan]], list[rrb.Container]]] = [
+    normalised_tab, tracking_tab, thrust_tab, thrusters_tab, velocity_tab, water_tab,
+    telemetry_tabs,
+]
+
+
+def camera_of(plans: Sequence[RunPlan]) -> rrb.EyeControls3D | None:
+    """An orbital camera looking at the reference path's box from above south-west."""
+    boxes = [p.reference_box for p in plans if p.reference_box is not None]
+    if not boxes:
+        return None
+    lo = np.min([b[0] for b in boxes], axis=0)
+    hi = np.max([b[1] for b in boxes], axis=0)
+    centre = 0.5 * (lo + hi)
+    size = max(float(np.max(hi - lo)), 1.0)
+    # NED: "up" is -z; look from the south-west (-x, -y), above (-z)
+    direction = np.array([-0.55, -0.65, -0.52])
+    position = centre + 2.2 * size * direction / np.linalg.norm(direction)
+    return rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=position.tolist(),
+                             look_target=centre.tolist(), eye_up=[0.0, 0.0, -1.0])
+
+
+def spatial_view(plans: Sequence[RunPlan]) -> rrb.Spatial3DView:
+    """Every vehicle and travelled path, one reference path (the first run's), NED axes."""
+    contents = ["/world/**"] + [f"- /world/{p.root}/path/reference" for p in plans[1:]]
+    kwargs: dict[str, Any] = {}
+    if (eye := camera_of(plans)) is not None:
+        kwargs["eye_controls"] = eye
+    return rrb.Spatial3DView(name="3-D path (NED, m)", origin="/world", contents=contents,
+                             **kwargs)
+
+
+def legend_markdown(plans: Sequence[RunPlan]) -> str:
+    """The text panel: which colour is which controller, and the line styles."""
+    rows = "\n".join(
+        f"- **{p.root}**: {controller_color_name(p.index)} "
+        f"(#{p.rgb[0]:02x}{p.rgb[1]:02x}{p.rgb[2]:02x})" for p in plans)
+    grey = "#{:02x}{:02x}{:02x}".format(*BOUND_RGB)
+    ref = "#{:02x}{:02x}{:02x}".format(*REFERENCE_RGB)
+    return (
+        "### Colour = controller\n\n"
+        f"{rows}\n\n"
+        f"Grey ({grey}): the prescribed envelope, the bounds -alpha and beta, the thrust "
+        f"limits; the reference path is dark grey ({ref}).\n\n"
+        "Thrust: thin light line = commanded, thick = applied, crosses = saturated. "
+        "Velocity: thick = true nu, thin light = estimate nu_hat.\n\n"
+        "The error panels open on the steady state: zoom out (double-click) for the "
+        "initial errors. Units: m, rad, s, N, N m.\n"
+    )
+
+
+def left_column(plans: Sequence[RunPlan]) -> rrb.Container:
+    """3-D view, the colour legend and the event log."""
+    return rrb.Vertical(
+        spatial_view(plans),
+        rrb.TextDocumentView(name="legend", origin="/legend"),
+        rrb.TextLogView(name="events", origin="/",
+                        contents=[f"/{p.root}/events" for p in plans]),
+        row_shares=[4, 2, 2],
+    )
+
+
+def build_blueprint(plans: Sequence[RunPlan]) -> rrb.Blueprint:
+    """The layout of a recording holding the runs of ``plans`` (at least one)."""
+    if not plans:
+        raise ValueError("a blueprint needs at least one run plan")
+    tabs: list[rrb.Container] = []
+    for group in TAB_GROUPS:
+        tabs += group(plans)
+    return rrb.Blueprint(
+        rrb.Horizontal(left_column(plans), rrb.Tabs(*tabs, active_tab=0), column_shares=[2, 3]),
+        # following: the 3-D view shows the latest state (the vehicles on the reference)
+        rrb.TimePanel(state="collapsed", timeline="sim_time", play_state="following"),
+        collapse_panels=True,
+    )
