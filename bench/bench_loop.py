@@ -60,13 +60,13 @@ from time import process_time as clock
 import mujoco
 import numpy as np
 
+from auv_mj.compiled.stepper import builtin_controller, unsupported_reason
+from auv_mj.outputs.recording.recorder import Recording
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
-from auv_mj.outputs.recording.recorder import Recording
-from auv_mj.scenario.schema import load_scenario
-from auv_mj.run.loop import prepare, simulate
-from auv_mj.compiled.stepper import builtin_controller, unsupported_reason
 from auv_mj.physics.vehicle import Vehicle, resolve_model
+from auv_mj.run.loop import prepare, simulate
+from auv_mj.scenario.schema import load_scenario
 
 try:
     from controllers._kernels import enabled as _compiled

@@ -113,8 +113,8 @@ def test_compiled_telemetry_buffers_are_the_same_objects_over_steps(name, params
 def test_closed_loop_compiled_equals_numpy_through_the_observer_peaking(monkeypatch):
     """5 s of the paper's nominal case on the MuJoCo plant, everything compiled (controller,
     plant, loop) against everything in Python: state and command agree to 1e-9."""
-    from auv_mj.scenario.schema import load_scenario
     from auv_mj.run.loop import prepare, simulate
+    from auv_mj.scenario.schema import load_scenario
 
     root = pathlib.Path(__file__).resolve().parents[1]
     sc = load_scenario(root / "scenarios/paper_nominal.yaml", [

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
-from auv_mj.studies.league import overall_ranking, run_scalars, seed_dependent, task_table
 from auv_mj.scenario.schema import load_scenario
+from auv_mj.studies.league import overall_ranking, run_scalars, seed_dependent, task_table
 
 LEAGUE = Path(__file__).resolve().parents[1] / "scenarios" / "league"
 NOMINAL, NOISE = "10_paper_nominal.yaml", "30_paper_noise.yaml"

@@ -21,8 +21,8 @@ from pathlib import Path
 import pytest
 
 from auv_mj import limits
-from auv_mj.run.assembly import check_run_memory, run_memory_bytes
 from auv_mj.cli.commands import EXIT_BAD_INPUT
+from auv_mj.run.assembly import check_run_memory, run_memory_bytes
 from auv_mj.scenario.schema import ScenarioError, load_scenario
 
 GiB = 2**30

@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auv_mj.run.metrics import run_metrics
 from auv_mj.outputs.report import PAPER_TABLES
-from auv_mj.scenario.schema import load_scenario
 from auv_mj.run.loop import prepare, simulate
+from auv_mj.run.metrics import run_metrics
+from auv_mj.scenario.schema import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"

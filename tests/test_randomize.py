@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 import yaml
 
-from auv_mj.scenario import randomize
 from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
-from auv_mj.studies.league import seed_dependent
+from auv_mj.scenario import randomize
 from auv_mj.scenario.randomize import Distribution
 from auv_mj.scenario.schema import ScenarioError, load_scenario, scenario_from_dict
+from auv_mj.studies.league import seed_dependent
 from auv_mj.studies.sweep import VOLATILE_KEYS, check_points, execute_run, expand_points, plan_runs
 
 QUICK = Path(__file__).resolve().parents[1] / "scenarios" / "quick_pid.yaml"

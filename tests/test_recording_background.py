@@ -21,10 +21,10 @@ from test_recording import (
     synthetic_arrays,
 )
 
+from auv_mj.outputs.background import WorkerThread
 from auv_mj.outputs.recording import recorder as recording
 from auv_mj.outputs.recording.layout import VELOCITY_RANGE_MARGIN
 from auv_mj.outputs.recording.recorder import Recording, _path_strip, make_recording_id
-from auv_mj.outputs.background import WorkerThread
 
 
 def _span(values: np.ndarray) -> np.ndarray:
@@ -186,8 +186,8 @@ def test_the_last_block_ends_a_third_and_a_tenth_of_a_block_before_the_end():
 
 
 def test_a_loop_hands_over_at_every_block_and_twice_before_the_end(tmp_path):
-    from auv_mj.scenario.schema import load_scenario
     from auv_mj.run.loop import prepare, simulate
+    from auv_mj.scenario.schema import load_scenario
 
     root = Path(__file__).resolve().parents[1] / "scenarios"
     # the compiled block loop; the compiled plant stepped after a controller run from Python

@@ -9,7 +9,6 @@ import json
 import numpy as np
 import pytest
 
-from auv_mj.run.metrics import dof_metrics
 from auv_mj.outputs.report import (
     PAPER_TABLE_2,
     PAPER_TABLE_3,
@@ -22,6 +21,7 @@ from auv_mj.outputs.report import (
     write_summary,
     write_table,
 )
+from auv_mj.run.metrics import dof_metrics
 from auv_mj.run.results import DOF_NAMES
 
 PAPER_HEADERS = ("Overshoot", "Peak time", "Settling time (0.05 criteria)", "RMS", "e_f")

@@ -74,7 +74,8 @@ def _modules_after(code: str) -> set[str]:
 
 
 def test_importing_the_cli_sweep_and_league_loads_no_heavy_library():
-    assert _modules_after("import auv_mj.cli.commands, auv_mj.studies.sweep, auv_mj.studies.league, auv_mj.studies.tune, "
+    assert _modules_after("import auv_mj.cli.commands, auv_mj.studies.sweep, auv_mj.studies.league, "
+                          "auv_mj.studies.tune, "
                           "auv_mj.studies.backends, auv_mj.outputs.report, auv_mj.run.metrics") == set()
 
 
@@ -156,8 +157,8 @@ def test_a_workers_cached_vehicle_changes_no_entry():
 
 
 def test_the_worker_cache_keeps_a_bounded_number_of_vehicles():
-    from auv_mj.studies import sweep
     from auv_mj.scenario.schema import load_scenario
+    from auv_mj.studies import sweep
 
     sweep._worker_vehicles.clear()
     path = REPO / "scenarios" / "paper_nominal.yaml"

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from auv_mj.compiled import loop as K
+from auv_mj.compiled.stepper import unsupported_reason
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
-from auv_mj.scenario.schema import load_scenario
-from auv_mj.run.loop import prepare, simulate
-from auv_mj.compiled.stepper import unsupported_reason
 from auv_mj.physics.vehicle import Vehicle, resolve_model
+from auv_mj.run.loop import prepare, simulate
+from auv_mj.scenario.schema import load_scenario
 
 pytestmark = pytest.mark.skipif(not K.enabled(), reason="AUV_MJ_NO_JIT is set")
 ROOT = pathlib.Path(__file__).resolve().parents[1]

@@ -436,8 +436,8 @@ def test_vehicle_scenarios_run_every_controller_to_ok(name):
 
 
 def test_heavy_ppc_nn_stays_inside_its_envelope():
-    from auv_mj.run.metrics import run_metrics
     from auv_mj.run.loop import prepare, simulate
+    from auv_mj.run.metrics import run_metrics
 
     sc = _scenario("bluerov2_heavy_helix", "simulation.duration=6.0")
     run = prepare(sc, sc.controllers[0], 0)
@@ -526,8 +526,8 @@ def test_step_thrust_bypasses_the_allocation():
 
 
 def test_standard_bluerov2_saturation_leaves_out_its_unactuated_pitch():
-    from auv_mj.run.metrics import run_metrics
     from auv_mj.run.loop import prepare, simulate
+    from auv_mj.run.metrics import run_metrics
 
     sc = _scenario("bluerov2_station", "simulation.duration=2.0")
     run = prepare(sc, sc.controllers[0], 0)

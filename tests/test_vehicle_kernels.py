@@ -10,12 +10,12 @@ from test_stepper import PlainController, _assert_same_rows, _runs
 
 from auv_mj.compiled import loop as K
 from auv_mj.compiled import vehicle as V
+from auv_mj.compiled.stepper import unsupported_reason
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
-from auv_mj.scenario.schema import REPO_ROOT, load_scenario
-from auv_mj.run.loop import prepare, simulate
-from auv_mj.compiled.stepper import unsupported_reason
 from auv_mj.physics.vehicle import Vehicle, resolve_model
+from auv_mj.run.loop import prepare, simulate
+from auv_mj.scenario.schema import REPO_ROOT, load_scenario
 
 pytestmark = pytest.mark.skipif(not K.enabled(), reason="AUV_MJ_NO_JIT is set")
 VEHICLES = ("bluerov2", "bluerov2_heavy")

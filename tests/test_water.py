@@ -18,12 +18,9 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from auv_mj.run.assembly import prepare, water_of
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
-from auv_mj.scenario.schema import load_scenario, scenario_from_dict
 from auv_mj.physics.sensors import RandomStreams
-from auv_mj.run.loop import simulate
 from auv_mj.physics.vehicle import Vehicle, VehicleOverrides, resolve_model
 from auv_mj.physics.water import (
     GaussMarkovProcess,
@@ -33,6 +30,9 @@ from auv_mj.physics.water import (
     WaveComponents,
     WaveKinematics,
 )
+from auv_mj.run.assembly import prepare, water_of
+from auv_mj.run.loop import simulate
+from auv_mj.scenario.schema import load_scenario, scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 G = 9.81

@@ -9,11 +9,10 @@ import pytest
 from test_stepper import _assert_same_rows, _runs
 
 from auv_mj.compiled import loop as K
+from auv_mj.compiled.stepper import PlantKernels, unsupported_reason
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
-from auv_mj.scenario.schema import REPO_ROOT, load_scenario
 from auv_mj.physics.sensors import RandomStreams
-from auv_mj.compiled.stepper import PlantKernels, unsupported_reason
 from auv_mj.physics.vehicle import Vehicle, resolve_model
 from auv_mj.physics.water import (
     GaussMarkovProcess,
@@ -22,6 +21,7 @@ from auv_mj.physics.water import (
     WaterField,
     WaveComponents,
 )
+from auv_mj.scenario.schema import REPO_ROOT, load_scenario
 
 pytestmark = pytest.mark.skipif(not K.enabled(), reason="AUV_MJ_NO_JIT is set")
 VEHICLES = ("elhaki2020", "bluerov2", "bluerov2_heavy")

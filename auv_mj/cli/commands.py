@@ -21,13 +21,13 @@ from pathlib import Path
 from typing import Any
 
 from auv_mj import __version__, limits
-from auv_mj.run.assembly import PreparedRun, check_run_memory, prepare
-from auv_mj.run.metrics import run_metrics
 from auv_mj.outputs.npz import BackgroundWriter, save_npz
 from auv_mj.outputs.report import markdown_report, new_file_mode, summary_dict, write_summary, write_table
+from auv_mj.physics.vehicle import list_vehicles
+from auv_mj.run.assembly import PreparedRun, check_run_memory, prepare
+from auv_mj.run.metrics import run_metrics
 from auv_mj.run.results import RunResult
 from auv_mj.scenario.schema import REPO_ROOT, Scenario, ScenarioError, list_scenarios, load_scenario
-from auv_mj.physics.vehicle import list_vehicles
 from controllers.base import available_controllers
 
 #: Names of this module imported on first use (PEP 562): the loop and the recording pull in
@@ -546,8 +546,7 @@ def _run_sweep(args: argparse.Namespace, scenario: Scenario, points: list, jobs:
 
 
 def _tune(args: argparse.Namespace) -> int:
-    from auv_mj.studies import sweep
-    from auv_mj.studies import tune
+    from auv_mj.studies import sweep, tune
 
     scenario = _load(args)
     base = _base_overrides(args)

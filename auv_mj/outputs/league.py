@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from auv_mj.run.metrics import to_jsonable
 from auv_mj.studies.criteria import FAILURE_COST
 from auv_mj.studies.league import (
     COLUMNS,
@@ -26,7 +27,6 @@ from auv_mj.studies.league import (
     Protocol,
     _write_text,
 )
-from auv_mj.run.metrics import to_jsonable
 
 
 def _fmt(value: float | None, digits: int = 3) -> str:

@@ -29,6 +29,7 @@ import matplotlib as mpl
 import numpy as np
 from matplotlib.figure import Figure
 
+from auv_mj.outputs.palette import BOUND_RGB, REFERENCE_RGB, controller_color
 from auv_mj.outputs.recording.layout import (
     DOF_UNITS,
     ERROR_RANGE_MARGIN,
@@ -39,7 +40,6 @@ from auv_mj.outputs.recording.layout import (
     VELOCITY_RANGE_MARGIN,
     steady_view_time,
 )
-from auv_mj.outputs.palette import BOUND_RGB, REFERENCE_RGB, controller_color
 from auv_mj.run.results import ACTUATOR_NAMES, DOF_NAMES
 
 #: Figures of a run or compare output, by file stem.

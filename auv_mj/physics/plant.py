@@ -22,11 +22,11 @@ import math
 import mujoco
 import numpy as np
 
+from auv_mj.compiled.stepper import PlantKernels
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.frames import euler_zyx_to_quat, quat_to_euler_zyx, unwrap_near
 from auv_mj.physics.hydrodynamics import Hydrodynamics, add_world_force_at
 from auv_mj.physics.sensors import PoseSensor, RandomStreams
-from auv_mj.compiled.stepper import PlantKernels
 from auv_mj.physics.thrusters import Allocator, ThrusterLayout
 from auv_mj.physics.vehicle import Vehicle
 from auv_mj.physics.water import WaterField, displaced_volume

@@ -15,9 +15,6 @@ import numpy as np
 from auv_mj import limits
 from auv_mj.physics.disturbances import Environment, KinematicDisturbance, WrenchDisturbance
 from auv_mj.physics.plant import Plant
-from auv_mj.scenario.randomize import explain_refusal
-from auv_mj.run.results import DOF_NAMES, RunArrays
-from auv_mj.scenario.schema import ControllerEntry, Scenario, ScenarioError
 from auv_mj.physics.sensors import RandomStreams
 from auv_mj.physics.thrusters import ThrusterError
 from auv_mj.physics.vehicle import Vehicle, VehicleError, VehicleOverrides
@@ -28,6 +25,9 @@ from auv_mj.physics.water import (
     WaterField,
     WaveComponents,
 )
+from auv_mj.run.results import DOF_NAMES, RunArrays
+from auv_mj.scenario.randomize import explain_refusal
+from auv_mj.scenario.schema import ControllerEntry, Scenario, ScenarioError
 from controllers.base import (
     Controller,
     ControllerParameterError,

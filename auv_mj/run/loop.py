@@ -15,7 +15,8 @@ Per physics step ``k`` (period ``dt``, ``t = k dt``):
 
 A diverged run stops with ``status="diverged"``, the time and the reason; the rows up to
 that step are kept and recorded. Recording is columnar: the loop hands blocks of rows to
-:class:`auv_mj.outputs.recording.recorder.RunRecorder` every :attr:`~auv_mj.outputs.recording.recorder.RunRecorder.block`
+:class:`~auv_mj.outputs.recording.recorder.RunRecorder` every
+:attr:`~auv_mj.outputs.recording.recorder.RunRecorder.block`
 steps (1000 recorded rows) and a third and a tenth of a block before the end
 (:func:`early_block_ends`), never one log call per step.
 """
@@ -31,13 +32,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from auv_mj.compiled import loop as _kernels
-
+from auv_mj.compiled.stepper import LoopKernels, builtin_controller
 from auv_mj.run import startup
 from auv_mj.run.assembly import PreparedRun, make_task, prepare
 from auv_mj.run.metrics import envelope_bounds
 from auv_mj.run.results import RunArrays, RunResult
 from auv_mj.scenario.schema import Scenario
-from auv_mj.compiled.stepper import LoopKernels, builtin_controller
 from controllers.base import ReferenceSample
 
 if TYPE_CHECKING:  # Rerun is imported only by a run that records

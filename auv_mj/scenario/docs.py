@@ -385,7 +385,8 @@ PAGES = {"scenarios.md": scenarios_page, "controllers.md": controllers_page}
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m auv_mj.scenario.docs", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m auv_mj.scenario.docs",
+                                     description=__doc__.split("\n")[0])
     parser.add_argument("--check", action="store_true", help="exit 1 if a page is out of date")
     parser.add_argument("--dir", type=Path, default=DOCS_DIR, help="docs folder (default: docs/)")
     args = parser.parse_args(argv)

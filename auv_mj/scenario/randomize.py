@@ -56,6 +56,7 @@ from typing import Any, Literal, Union
 from pydantic import BaseModel
 
 from auv_mj import limits
+from auv_mj.physics.sensors import RandomStreams
 from auv_mj.scenario.schema import (
     Scenario,
     ScenarioError,
@@ -64,7 +65,6 @@ from auv_mj.scenario.schema import (
     parse_number,
     unwrap_annotations,
 )
-from auv_mj.physics.sensors import RandomStreams
 
 Kind = Literal["uniform", "normal", "offset", "scale"]
 #: The distributions, and how their two parameters are written.

@@ -61,9 +61,10 @@ from typing import Any
 
 import numpy as np
 
-from auv_mj.studies import statistics
-
-from auv_mj.studies import sweep
+from auv_mj.outputs.report import new_file_mode
+from auv_mj.run.metrics import to_jsonable
+from auv_mj.scenario.schema import Scenario, ScenarioError, load_scenario
+from auv_mj.studies import statistics, sweep
 from auv_mj.studies.backends import make_backend
 from auv_mj.studies.criteria import (
     DEFAULT_EFFORT_WEIGHT,
@@ -73,9 +74,6 @@ from auv_mj.studies.criteria import (
     Criterion,
     actuated_dofs,
 )
-from auv_mj.run.metrics import to_jsonable
-from auv_mj.outputs.report import new_file_mode
-from auv_mj.scenario.schema import Scenario, ScenarioError, load_scenario
 from controllers.base import ControllerParameterError, controller_information, make_controller
 
 POSITIONS, ANGLES = ("x", "y", "z"), ("phi", "theta", "psi")

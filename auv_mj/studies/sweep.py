@@ -38,9 +38,9 @@ import numpy as np
 import yaml
 
 from auv_mj import limits
+from auv_mj.outputs.report import new_file_mode, write_summary
 from auv_mj.run.assembly import check_run_memory, prepare, vehicle_overrides
 from auv_mj.run.metrics import dof_metrics, run_metrics, to_jsonable
-from auv_mj.outputs.report import new_file_mode, write_summary
 from auv_mj.run.results import DOF_NAMES
 from auv_mj.scenario.schema import (
     MODELS_DIR,

@@ -128,6 +128,8 @@ import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
+from auv_mj.outputs.background import WorkerThread
+from auv_mj.outputs.palette import BOUND_RGB, PALETTE, REFERENCE_RGB, faint_rgb
 from auv_mj.outputs.recording.layout import (
     NU_NAMES,
     VELOCITY_RANGE_MARGIN,
@@ -137,9 +139,7 @@ from auv_mj.outputs.recording.layout import (
     legend_markdown,
     steady_view_time,
 )
-from auv_mj.outputs.palette import BOUND_RGB, PALETTE, REFERENCE_RGB, faint_rgb
 from auv_mj.run.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays
-from auv_mj.outputs.background import WorkerThread
 
 if TYPE_CHECKING:
     import mujoco
