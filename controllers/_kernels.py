@@ -23,25 +23,10 @@ from __future__ import annotations
 
 import functools
 import math
-import os
 
 import numpy as np
 
-
-def enabled() -> bool:
-    """True unless ``AUV_MJ_NO_JIT`` is set to something other than ``""`` or ``"0"``."""
-    return os.environ.get("AUV_MJ_NO_JIT", "").strip() in ("", "0")
-
-
-if enabled():
-    from numba import njit
-else:  # the numpy path: keep this module importable without numba
-
-    def njit(*args, **kwargs):
-        if args and callable(args[0]):
-            return args[0]
-        return lambda f: f
-
+from controllers.jit import enabled, njit  # noqa: F401  (enabled: re-exported)
 
 # --- slot lists: the order of a kernel's index array ``ix`` --------------------------------
 #: High-gain observer (controllers.observers).

@@ -11,24 +11,9 @@ numpy code). Compiled code is cached on disk (``cache=True``).
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
-
-def enabled() -> bool:
-    """True unless ``AUV_MJ_NO_JIT`` is set to something other than ``""`` or ``"0"``."""
-    return os.environ.get("AUV_MJ_NO_JIT", "").strip() in ("", "0")
-
-
-if enabled():
-    from numba import njit
-else:  # keep this module importable without numba
-
-    def njit(*args, **kwargs):
-        if args and callable(args[0]):
-            return args[0]
-        return lambda f: f
+from controllers.jit import enabled, njit  # noqa: F401  (enabled: re-exported)
 
 
 @njit(cache=True)
