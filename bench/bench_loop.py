@@ -15,8 +15,8 @@ time, and both again on a run of the paper's 60 s, ``recording_overhead_paper_le
 Prints the median steps/s and the median of the per-repeat ratio ``bare rate / rate`` ("x
 slower than bare mj_step"); with ``--json``, the same as one JSON object.
 ``AUV_MJ_NO_JIT=1`` measures the numpy path.
-The thruster vehicles (key ``vehicles``): bare ``mj_step`` on ``models/bluerov2.xml`` and
-``models/bluerov2_heavy.xml`` and the closed loops of ``scenarios/bluerov2_helix.yaml`` and
+The thruster vehicles (key ``vehicles``): bare ``mj_step`` on ``models/bluerov2/bluerov2.xml`` and
+``models/bluerov2_heavy/bluerov2_heavy.xml`` and the closed loops of ``scenarios/bluerov2_helix.yaml`` and
 ``scenarios/bluerov2_heavy_helix.yaml``, each ratio to its own vehicle's bare step.
 
 Every shipped scenario (key ``scenarios``, one row per closed loop; ``scenario_steps``):
@@ -25,10 +25,11 @@ case (``storm``: ``scenarios/bluerov2_heavy_helix.yaml`` with :data:`STORM_OVERR
 Gauss-Markov current, JONSWAP waves and pose noise), each run ``S`` steps (default 3000: 3 s
 at the shipped 1 ms) after a warm-up round, with its ratio to bare ``mj_step`` on a copy of
 its own plant's model (same MJCF, fluid model on) timed just before it, and the path it ran
-on: ``not_compiled_reason`` is :func:`auv_mj.compiled.stepper.unsupported_reason` of its plant (None:
-the compiled loop), ``controller_in_block`` whether :func:`auv_mj.compiled.stepper.builtin_controller`
-knows the controller's compiled step, i.e. ``loop_block`` steps it (False: the loop calls the
-controller from Python every control period). The loop's rate is over all of
+on: ``not_compiled_reason`` is why the run stepped on the Python loop (its ``stepping``
+without ``python: ``; None: the compiled loop), ``controller_in_block`` whether
+:func:`auv_mj.compiled.stepper.builtin_controller` knows the controller's compiled step,
+i.e. ``loop_block`` steps it (False: the loop calls the controller from Python every
+control period). The loop's rate is over all of
 :func:`simulate`, so a run's fixed setup (arrays, kernels' state, the water drawn ahead:
 a few ms) weighs more on these short runs than on a 60 s one (about +0.1 to +0.3 on the
 ratio at 3000 steps against 20 000). ``--scenarios`` keeps the cases whose name
@@ -60,19 +61,24 @@ from time import process_time as clock
 import mujoco
 import numpy as np
 
-from auv_mj.compiled.stepper import builtin_controller, unsupported_reason
-from auv_mj.outputs.recording.recorder import Recording
+from auv_mj.compiled import accelerate
+from auv_mj.compiled.stepper import builtin_controller
+from auv_mj.outputs.recording.file import Recording
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
 from auv_mj.physics.vehicle import Vehicle, resolve_model
 from auv_mj.run.loop import prepare, simulate
-from auv_mj.scenario.schema import load_scenario
+from auv_mj.run.task import reference_table
+from auv_mj.scenario.loader import load_scenario
 
 try:
-    from controllers._kernels import enabled as _compiled
-except ImportError:  # a checkout from before the compiled steps (for "before" figures)
-    def _compiled() -> bool:
-        return False
+    from controllers.jit import enabled as _compiled
+except ImportError:
+    try:  # a checkout from before the one switch
+        from controllers._kernels import enabled as _compiled
+    except ImportError:  # a checkout from before the compiled steps (for "before" figures)
+        def _compiled() -> bool:
+            return False
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ("openloop", "pid", "nppofc", "ppc_nn")
@@ -112,6 +118,7 @@ def bare_mujoco(steps: int, model: str = "elhaki2020") -> float:
 
 def plant_only(steps: int) -> float:
     p = Plant(Vehicle(resolve_model("elhaki2020")), Environment.paper(), dt=1e-3)
+    accelerate(p)  # its compiled twins, as a run's plant
     tau = np.full(6, 10.0)
     p.step(tau)  # first call: compiled code loaded
     t0 = clock()
@@ -199,7 +206,7 @@ class ScenarioLoops:
             case.path, [*case.overrides, f"simulation.duration={steps * base.simulation.dt!r}"])
         self.labels = [lab for lab in self.scenario.controller_labels()
                        if any(fnmatch(lab, p) for p in case.controllers)]
-        self.tables = self.scenario.reference_table()
+        self.tables = reference_table(self.scenario)
         self._vehicles: dict = {}
 
     def measure(self, label: str) -> dict:
@@ -220,7 +227,8 @@ class ScenarioLoops:
             raise RuntimeError(f"{self.case.name}: ran {res.label!r} instead of {label!r}")
         return {"bare": bare, "loop": rate, "status": res.status, "reason": res.reason,
                 "steps": res.arrays.n, "model": sc.vehicle.model,
-                "not_compiled_reason": unsupported_reason(run.plant),
+                "not_compiled_reason": (None if res.stepping == "compiled"
+                                        else res.stepping.removeprefix("python: ")),
                 "controller_in_block": _controller_in_block(run.controller)}
 
 

@@ -1,7 +1,7 @@
-"""Overhead of the ``.rrd`` recording (auv_mj.outputs.recording.recorder) on a closed-loop run's wall time.
+"""Overhead of the ``.rrd`` recording (auv_mj.outputs.recording) on a closed-loop run's wall time.
 
 Times a 60 s run (60 000 physics steps at 1 ms) without and with a
-:class:`~auv_mj.outputs.recording.recorder.Recording`, per repetition, and prints the recording's overhead as
+:class:`~auv_mj.outputs.recording.file.Recording`, per repetition, and prints the recording's overhead as
 a percentage of the loop's wall time (target: <= 10 %). The simulation loop records as
 ``auv-mj run``/``compare`` do: in the background (``Recording(background=True)``: the loop
 hands each block to a worker thread and steps on); ``--sync`` sends in the loop's thread.
@@ -21,7 +21,7 @@ Loops (``--loop``):
 
 * ``simulation`` (default): the real loop, ``auv_mj.run.loop.simulate`` on a scenario
   (default ``scenarios/paper_nominal.yaml``, each of its controllers or ``--controller``);
-* ``plant``: auv_mj.physics.plant.Plant on models/elhaki2020.xml driven by a plain PD law on a
+* ``plant``: auv_mj.physics.plant.Plant on models/elhaki2020/elhaki2020.xml driven by a plain PD law on a
   helix, writing RunArrays as the loop does (a cheap controller: the worst case);
 * ``synthetic``: no MuJoCo, comparable per-step Python work.
 
@@ -49,10 +49,10 @@ sys.path.insert(0, str(REPO))
 
 import mujoco  # noqa: E402
 
-from auv_mj.outputs.recording.recorder import Recording, make_recording_id  # noqa: E402
+from auv_mj.outputs.recording.file import Recording, make_recording_id  # noqa: E402
 from auv_mj.run.results import RunArrays  # noqa: E402
 
-MODEL = REPO / "models" / "elhaki2020.xml"
+MODEL = REPO / "models" / "elhaki2020" / "elhaki2020.xml"
 DT = 1e-3  # (Seconds) physics step
 U_LIM = 80.0  # (N, N m) the paper's thrust limits
 KP = np.array([40.0, 40.0, 40.0, 30.0, 30.0, 30.0])
@@ -86,10 +86,12 @@ def helix(t: np.ndarray) -> np.ndarray:
 def make_step(loop: str) -> tuple[Callable[[int, RunArrays], None], Callable[[], None]]:
     """(step(k, arrays) writing row k, reset()) for the chosen loop."""
     if loop == "plant":
+        from auv_mj.compiled import accelerate
         from auv_mj.physics.plant import Plant
         from auv_mj.physics.vehicle import Vehicle
 
         plant = Plant(Vehicle(MODEL), dt=DT)
+        accelerate(plant)  # its compiled twins, as a run's plant
         tau = np.zeros(6)
 
         def reset() -> None:
@@ -246,7 +248,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         if args.loop == "simulation":
             try:
-                from auv_mj.scenario.schema import load_scenario
+                from auv_mj.scenario.loader import load_scenario
 
                 scenario = load_scenario(args.scenario, [])
             except Exception as exc:  # noqa: BLE001 -- fall back, say why

@@ -12,11 +12,12 @@ import time
 
 import numpy as np
 
+from auv_mj.compiled import accelerate
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
-from auv_mj.physics.sensors import RandomStreams
 from auv_mj.physics.vehicle import Vehicle, resolve_model
 from auv_mj.physics.water import GaussMarkovProcess, WaterField, WaveComponents
+from auv_mj.streams import RandomStreams
 
 
 def fields() -> dict[str, WaterField | None]:
@@ -34,6 +35,7 @@ def main(steps: int = 20_000) -> None:
     tau = np.array([10.0, 5.0, 3.0, 0.5, 0.5, 0.5])
     for name, field in fields().items():
         plant = Plant(Vehicle(resolve_model("elhaki2020")), Environment.paper(), water=field)
+        accelerate(plant)  # its compiled twins, as a run's plant
         plant.reset(np.array([0, 0, 5.0, 0, 0, 0]), np.zeros(6))
         t0 = time.perf_counter()
         for _ in range(steps):

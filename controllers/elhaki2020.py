@@ -63,7 +63,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers import _kernels
 from controllers.base import (
     ControllerParameterError,
     ParameterSpec,
@@ -71,19 +70,28 @@ from controllers.base import (
     Task,
     parse_parameters,
 )
+from controllers.compiled.elhaki2020 import (
+    PPC_CONSTANTS,
+    PPC_SLOTS,
+    TANH_CONSTANT,
+    ppc_nn_step,
+    ppc_nn_step_row,
+)
+from controllers.compiled.rows import CompiledRowStep
 from controllers.filters import CommandFilter
+from controllers.jit import enabled
 from controllers.kinematics import fill_jacobians
-from controllers.networks import SigmoidNetwork, TauInput, network_parameters
+from controllers.networks import N_INPUTS, SigmoidNetwork, TauInput, network_parameters
 from controllers.observers import HighGainObserver, observer_parameters
 from controllers.performance import N_POSITION, PrescribedPerformance
 from controllers.state import FlatState
+
+_C = PPC_CONSTANTS
 
 #: Default k3 (the paper only requires k3 > 1; project decision).
 DEFAULT_K3 = 1.1
 #: Default DSC filter time constant tau_b (s) (not printed; project decision).
 DEFAULT_TAU_B = 0.01
-#: Constant of Property 4 / eq. (16).
-TANH_CONSTANT = 0.2785
 
 PARAMETERS: dict[str, ParameterSpec] = {
     "k1": ParameterSpec(3.0, size=6, positive=True, doc="K1 of eq. (16), 1/s"),
@@ -112,7 +120,7 @@ _ORDER = (
 PARAMETERS = {name: PARAMETERS[name] for name in _ORDER}
 
 
-class PPCNNController:
+class PPCNNController(CompiledRowStep):
     """Prescribed-performance NN output-feedback controller (``ppc_nn``), Table 1.
 
     Parameters
@@ -132,13 +140,15 @@ class PPCNNController:
     command just returned, i.e. before this step's update.
 
     All state lives in one :class:`~controllers.state.FlatState`; :meth:`step` runs the
-    compiled :func:`controllers._kernels.ppc_nn_step` on it when :attr:`compiled` is True
-    (the default unless ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference.
+    compiled :func:`controllers.compiled.elhaki2020.ppc_nn_step` on it when
+    :attr:`compiled` is True (the default unless ``AUV_MJ_NO_JIT=1``), else the numpy code
+    below, its reference.
     """
 
     name: ClassVar[str] = "ppc_nn"
     requires_envelope: ClassVar[bool] = True
     estimates_velocity: ClassVar[bool] = True
+    STEP_ROW = staticmethod(ppc_nn_step_row)
 
     def __init__(self, **params: Any):
         p = parse_parameters(self.name, PARAMETERS, params)
@@ -152,8 +162,8 @@ class PPCNNController:
         self.observer_init = p["observer_init"]
         self.nn_tau_input = p["nn_tau_input"]
         #: Run the compiled step (True unless ``AUV_MJ_NO_JIT=1``); False: the numpy code.
-        self.compiled = _kernels.enabled()
-        st = self._state = FlatState(512 + SigmoidNetwork.state_size(30, p["Nh"], 6))
+        self.compiled = enabled()
+        st = self._state = FlatState(512 + SigmoidNetwork.state_size(N_INPUTS, p["Nh"], 6))
         self.observer = HighGainObserver(p["o"], p["lambda1"], state=st)
         self.net = SigmoidNetwork.from_parameters(p, state=st)  # eqs. (26), (28)-(29)
         self.pp: PrescribedPerformance | None = None
@@ -179,24 +189,24 @@ class PPCNNController:
         self._P_decay = st.take("P_decay", 6)
         self._P_drive = st.take("P_drive", 6)
         self._dt_Q = st.take("dt_Q", 6)
-        # k3, gamma_d, gamma_max, Gamma_gamma, delta_gamma, dt, gamma_hat
-        self._c = st.take("ppc.c", 7)
-        self._c[:5] = self.k3, self.gamma_d, self.gamma_max, self.Gamma_gamma, self.delta_gamma
+        self._c = st.take("ppc.c", len(_C))  # the constants of the compiled step, and gamma_hat
+        for name in ("k3", "gamma_d", "gamma_max", "Gamma_gamma", "delta_gamma"):
+            self._c[getattr(_C, name)] = getattr(self, name)
         self._tel: dict[str, np.ndarray] = {}
         self._ix = np.zeros(0, dtype=np.int64)
 
     @property
     def gamma_hat(self) -> float:
         """Kinematic disturbance bound estimate (eq. 17)."""
-        return float(self._c[6])
+        return float(self._c[_C.gamma_hat])
 
     @gamma_hat.setter
     def gamma_hat(self, value: float) -> None:
-        self._c[6] = value
+        self._c[_C.gamma_hat] = value
 
     @property
     def _dt(self) -> float:
-        return float(self._c[5])
+        return float(self._c[_C.dt])
 
     # ------------------------------------------------------------------ protocol
     def reset(self, task: Task) -> None:
@@ -212,7 +222,7 @@ class PPCNNController:
         except ValueError as exc:
             raise ControllerParameterError(f"{self.name}: parameter 'wp': {exc}", "wp") from exc
         dt = float(task.control_period)
-        self._c[5] = dt
+        self._c[_C.dt] = dt
         self.dsc.reset(dt)
         self._P_decay[:] = 1.0 - dt * self.Q * self.Theta_P
         self._P_drive[:] = dt * self.Q * self.Theta_P * self.P0
@@ -247,15 +257,7 @@ class PPCNNController:
         self._tel_g = self._tel["gamma_hat"]
         self._tel_h = self._tel["h_bar"]
         self._tel_P = self._tel["P_hat"]
-        self._ix = st.index(_kernels.PPC_SLOTS)
-
-    def compiled_step(self):
-        """The compiled step for loops holding the reference as tables, or None when
-        :attr:`compiled` is False; see :func:`controllers._kernels.row_stepper`. Valid
-        until the next :meth:`reset`."""
-        if not self.compiled:
-            return None
-        return _kernels.row_stepper(_kernels.ppc_nn_step_row, self._state, self._ix)
+        self._ix = st.index(PPC_SLOTS)
 
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
@@ -277,7 +279,7 @@ class PPCNNController:
         if pp is None:
             raise RuntimeError("reset(task) must be called before step()")
         if self.compiled:
-            _kernels.ppc_nn_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d)
+            ppc_nn_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d)
             return self.tau.copy()
         q, e1, w1, w2 = self.q, self.e1, self._w1, self._w2
         q[:] = q_meas
@@ -285,7 +287,7 @@ class PPCNNController:
         pp.update(t, e1)  # eqs. (2)-(6) with the guard
         z1, zeta = pp.eps, pp.zeta
         J, J_inv = self.J, self.J_inv
-        fill_jacobians(q, J, J_inv)
+        fill_jacobians.py_func(q, J, J_inv)
         obs = self.observer
         np.dot(J_inv, obs.rate, out=self.nu_hat)  # eq. (10)
 

@@ -3,7 +3,7 @@
 The reference for what knowing the model is worth. The controller is *told* a nominal
 model in its parameters (the scenario decides what it knows; the truth is the plant's),
 with the names and meanings of ``vehicle.hydrodynamics`` and of the MJCF ``<custom>``
-fields, defaulting to the coefficients of the paper's vehicle (``models/elhaki2020.xml``;
+fields, defaulting to the coefficients of the paper's vehicle (``models/elhaki2020/elhaki2020.xml``;
 its ``quadratic_damping`` is 0: the paper's vehicle has none)::
 
     M nu' + C(nu) nu + D nu + g(q) = tau + H(nu)                     (model, eq. 1 without
@@ -40,13 +40,15 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers import _kernels
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
+from controllers.compiled.fbl import FBL_CONSTANTS, FBL_SLOTS, fbl_step, fbl_step_row
+from controllers.compiled.rows import CompiledRowStep
+from controllers.jit import enabled
 from controllers.kinematics import fill_jacobians, jacobian_rate_product
 from controllers.observers import HighGainObserver, observer_parameters
 from controllers.state import FlatState
 
-#: The paper's vehicle (models/elhaki2020.xml <custom>): the default nominal model.
+#: The paper's vehicle (models/elhaki2020/elhaki2020.xml <custom>): the default nominal model.
 PAPER_MASS_MATRIX = (25.0, 17.5, 30.0, 22.5, 22.5, 15.0)
 PAPER_LINEAR_DAMPING = (30.0, 30.0, 30.0, 30.0, 20.0, 20.0)
 PAPER_UNMODELED = (0.5, 0.25, 0.15)
@@ -77,7 +79,7 @@ PARAMETERS: dict[str, ParameterSpec] = {
 }
 
 
-class FeedbackLinearizationController:
+class FeedbackLinearizationController(CompiledRowStep):
     """Computed torque with a nominal model and PD on the error (``fbl``).
 
     Parameters
@@ -91,15 +93,17 @@ class FeedbackLinearizationController:
     acceleration), all (6,).
 
     All state lives in one :class:`~controllers.state.FlatState`; :meth:`step` runs the
-    compiled :func:`controllers._kernels.fbl_step` on it when :attr:`compiled` is True (the
+    compiled :func:`controllers.compiled.fbl.fbl_step` on it when :attr:`compiled` is True (the
     default unless ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference.
     :meth:`compiled_step` is the same kernel for loops that hold the reference as tables
-    (:func:`auv_mj.compiled.loop.loop_block` steps it without returning to Python).
+    (:func:`auv_mj.compiled.loop.loop_block` steps it without returning to Python); it reads
+    row ``k`` of all three tables ([PD] needs ``ddq_d``).
     """
 
     name: ClassVar[str] = "fbl"
     requires_envelope: ClassVar[bool] = False
     estimates_velocity: ClassVar[bool] = True
+    STEP_ROW = staticmethod(fbl_step_row)
 
     def __init__(self, **params: Any):
         p = parse_parameters(self.name, PARAMETERS, params)
@@ -111,7 +115,7 @@ class FeedbackLinearizationController:
         self.kp, self.kd = p["kp"], p["kd"]
         self.observer_init = p["observer_init"]
         #: Run the compiled step (True unless ``AUV_MJ_NO_JIT=1``); False: the numpy code.
-        self.compiled = _kernels.enabled()
+        self.compiled = enabled()
         st = self._state = FlatState(256)
         self.observer = HighGainObserver(p["o"], p["lambda1"], state=st)
         self.q = st.take("q", 6)
@@ -128,9 +132,11 @@ class FeedbackLinearizationController:
         st.take("quadratic", 6)[:] = self.quadratic
         st.take("kp", 6)[:] = self.kp
         st.take("kd", 6)[:] = self.kd
-        st.take("fbl.c", 5)[:] = self.h_a, self.h_b, self.h_c, self.c1, self.c2
+        c = st.take("fbl.c", len(FBL_CONSTANTS))
+        for name, i in zip(FBL_CONSTANTS._fields, FBL_CONSTANTS, strict=True):
+            c[i] = getattr(self, name)
         self._tel: dict[str, np.ndarray] = {}
-        self._ix = st.index(_kernels.FBL_SLOTS)
+        self._ix = st.index(FBL_SLOTS)
 
     def reset(self, task: Task) -> None:
         """Prepare a run: period and observer start (the law has no other state)."""
@@ -140,15 +146,6 @@ class FeedbackLinearizationController:
             buf.fill(0.0)
         self._tel = {"nu_hat": self.nu_hat, "a_q": self.a_q, "a_nu": self.a_nu}
 
-    def compiled_step(self):
-        """The compiled step for loops holding the reference as tables, or None when
-        :attr:`compiled` is False; see :func:`controllers._kernels.row_stepper` (it reads
-        row ``k`` of all three tables: [PD] needs ``ddq_d``). Valid until the next
-        :meth:`reset`."""
-        if not self.compiled:
-            return None
-        return _kernels.row_stepper(_kernels.fbl_step_row, self._state, self._ix)
-
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
         return self._tel
@@ -156,12 +153,11 @@ class FeedbackLinearizationController:
     def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
         """One control period: the commanded ``tau`` (6,), N and N m, body frame."""
         if self.compiled:
-            _kernels.fbl_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d,
-                              ref.ddq_d)
+            fbl_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d, ref.ddq_d)
             return self.tau.copy()
         q, w, a_q = self.q, self._w, self.a_q
         q[:] = q_meas
-        fill_jacobians(q, self.J, self.J_inv)
+        fill_jacobians.py_func(q, self.J, self.J_inv)
         obs = self.observer
         nu = self.nu_hat
         np.dot(self.J_inv, obs.rate, out=nu)
@@ -173,7 +169,8 @@ class FeedbackLinearizationController:
         a_q += w
         np.subtract(ref.ddq_d, a_q, out=a_q)
         # [K]: a_nu = J^-1 (a_q - J_dot nu_hat)
-        jdn = jacobian_rate_product(q, nu, self._jdot_nu)
+        jdn = self._jdot_nu
+        jacobian_rate_product.py_func(q, nu, jdn)
         np.subtract(a_q, jdn, out=w)
         np.dot(self.J_inv, w, out=self.a_nu)
         # [FL]: tau = M a_nu + C(nu) nu + D nu + D_q(nu) nu + g(q) - H(nu)

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from controllers.state import FlatState, detached
+from controllers.state import FlatState, detached, positions
 
 
 class CommandFilter:
@@ -26,33 +26,39 @@ class CommandFilter:
         Its derivative ``(z_d - z_df) / tau_b``, from the last :meth:`derivative`.
 
     ``state`` (optional) holds the buffers: slots ``dsc.z_f``, ``dsc.dz_f`` and ``dsc.c``
-    = [1/tau_b, exp(-dt/tau_b), first-input flag], read by the compiled controller steps.
+    (the entries :data:`CONSTANTS` names: 1/tau_b, exp(-dt/tau_b), first-input flag), read
+    by the compiled controller steps (:mod:`controllers.compiled.filters`).
     """
+
+    #: The slots it lives in, in the order its compiled twin reads them.
+    SLOTS = ("dsc.z_f", "dsc.dz_f", "dsc.c")
+    #: The entries of the slot ``dsc.c``.
+    CONSTANTS = positions("CommandFilterConstants", ("inv_tau", "decay", "first"))
 
     def __init__(self, time_constant: float, state: FlatState | None = None) -> None:
         state = state or detached()
         self.time_constant = float(time_constant)
         self.z_f = state.take("dsc.z_f", 6)
         self.dz_f = state.take("dsc.dz_f", 6)
-        self._c = state.take("dsc.c", 3)
-        self._c[0] = 1.0 / self.time_constant
+        self._c = state.take("dsc.c", len(self.CONSTANTS))
+        self._c[self.CONSTANTS.inv_tau] = 1.0 / self.time_constant
         self._first = True
 
     @property
     def _decay(self) -> float:
-        return float(self._c[1])
+        return float(self._c[self.CONSTANTS.decay])
 
     @_decay.setter
     def _decay(self, value: float) -> None:
-        self._c[1] = value
+        self._c[self.CONSTANTS.decay] = value
 
     @property
     def _first(self) -> bool:
-        return bool(self._c[2])
+        return bool(self._c[self.CONSTANTS.first])
 
     @_first.setter
     def _first(self, value: bool) -> None:
-        self._c[2] = 1.0 if value else 0.0
+        self._c[self.CONSTANTS.first] = 1.0 if value else 0.0
 
     def reset(self, dt: float) -> None:
         """Forget the state; the next input initialises it (``z_df(0) = z_d(0)``)."""

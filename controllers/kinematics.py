@@ -3,6 +3,11 @@
 ``J(q) = blockdiag(R(Θ), T(Θ))`` with ``Θ = [phi, theta, psi]``. ``R`` maps body (FRD)
 linear velocity to NED world velocity; ``T`` maps body angular velocity to Euler-angle
 rates. Closed-form inverses are used (``R⁻¹ = Rᵀ``), never a generic solver.
+
+The two per-step helpers, :func:`fill_jacobians` and :func:`jacobian_rate_product`, are
+written once for both paths: compiled under the one switch (:mod:`controllers.jit`) for the
+kernels of :mod:`controllers.compiled`, called as ``.py_func`` (plain Python) by the numpy
+steps.
 """
 
 from __future__ import annotations
@@ -10,6 +15,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from controllers.jit import njit
 
 
 def rotation_zyx(phi: float, theta: float, psi: float) -> np.ndarray:
@@ -65,12 +72,14 @@ def jacobian_inv(q: np.ndarray) -> np.ndarray:
     return out
 
 
+@njit(cache=True)
 def fill_jacobians(q: np.ndarray, J: np.ndarray, J_inv: np.ndarray) -> None:
     """Write ``J(q)`` and ``J(q)⁻¹`` into preallocated (6, 6) arrays, in place.
 
     The per-step variant of :func:`jacobian` and :func:`jacobian_inv` (no allocation). Only
     the two diagonal 3x3 blocks are written: the off-diagonal blocks of ``J`` and ``J_inv``
-    must already be zero (e.g. allocated with ``np.zeros((6, 6))``).
+    must already be zero (e.g. allocated with ``np.zeros((6, 6))``). Compiled; the numpy
+    steps call ``fill_jacobians.py_func``.
 
     Parameters
     ----------
@@ -105,7 +114,8 @@ def fill_jacobians(q: np.ndarray, J: np.ndarray, J_inv: np.ndarray) -> None:
     J_inv[5, 3], J_inv[5, 4], J_inv[5, 5] = 0.0, -sphi, cth * cphi
 
 
-def jacobian_rate_product(q: np.ndarray, nu: np.ndarray, out: np.ndarray) -> np.ndarray:
+@njit(cache=True)
+def jacobian_rate_product(q: np.ndarray, nu: np.ndarray, out: np.ndarray) -> None:
     """``J̇(q) ν`` along the motion ``q̇ = J(q) ν``, written into ``out`` (6,), in place.
 
     Differentiating ``q̇ = J(q) ν`` gives ``q̈ = J(q) ν̇ + J̇(q) ν``. With ``ν = (v, ω)``:
@@ -121,9 +131,12 @@ def jacobian_rate_product(q: np.ndarray, nu: np.ndarray, out: np.ndarray) -> np.
         Body velocity (m/s, rad/s).
     out : ndarray (6,)
         Output, NED (m/s², rad/s²).
+
+    Compiled; the numpy steps call ``jacobian_rate_product.py_func``.
     """
     phi, theta, psi = float(q[3]), float(q[4]), float(q[5])
-    u, v, w, p, qr, r = (float(x) for x in nu)
+    u, v, w = float(nu[0]), float(nu[1]), float(nu[2])
+    p, qr, r = float(nu[3]), float(nu[4]), float(nu[5])
     cphi, sphi = math.cos(phi), math.sin(phi)
     cth, sth = math.cos(theta), math.sin(theta)
     cpsi, spsi = math.cos(psi), math.sin(psi)
@@ -147,4 +160,3 @@ def jacobian_rate_product(q: np.ndarray, nu: np.ndarray, out: np.ndarray) -> np.
     out[3] = dphi * tp0 + dtheta * tt0
     out[4] = dphi * tp1
     out[5] = dphi * tp2 + dtheta * tt2
-    return out

@@ -67,7 +67,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers import _kernels
 from controllers.base import (
     ControllerParameterError,
     ParameterSpec,
@@ -75,10 +74,15 @@ from controllers.base import (
     Task,
     parse_parameters,
 )
+from controllers.compiled.lcppc import LCPPC_CONSTANTS, LCPPC_SLOTS, lcppc_step, lcppc_step_row
+from controllers.compiled.rows import CompiledRowStep
+from controllers.jit import enabled
 from controllers.kinematics import fill_jacobians
 from controllers.observers import HighGainObserver, observer_parameters
 from controllers.performance import KAPPA
 from controllers.state import FlatState
+
+_C = LCPPC_CONSTANTS
 
 PARAMETERS: dict[str, ParameterSpec] = {
     "k1": ParameterSpec((1.0, 1.0, 1.0, 0.5, 0.5, 0.5), size=6, positive=True,
@@ -95,7 +99,7 @@ PARAMETERS: dict[str, ParameterSpec] = {
 }
 
 
-class LowComplexityPPCController:
+class LowComplexityPPCController(CompiledRowStep):
     """Approximation-free prescribed-performance output feedback (``lcppc``).
 
     Parameters
@@ -111,13 +115,14 @@ class LowComplexityPPCController:
     ``envelope_violated``, ``velocity_envelope_violated``, all (6,).
 
     All state lives in one :class:`~controllers.state.FlatState`; :meth:`step` runs the
-    compiled :func:`controllers._kernels.lcppc_step` on it when :attr:`compiled` is True
+    compiled :func:`controllers.compiled.lcppc.lcppc_step` on it when :attr:`compiled` is True
     (the default unless ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference.
     """
 
     name: ClassVar[str] = "lcppc"
     requires_envelope: ClassVar[bool] = True
     estimates_velocity: ClassVar[bool] = True
+    STEP_ROW = staticmethod(lcppc_step_row)
 
     def __init__(self, **params: Any):
         p = parse_parameters(self.name, PARAMETERS, params)
@@ -131,7 +136,7 @@ class LowComplexityPPCController:
         self.rho2_margin = p["rho2_margin"]
         self.observer_init = p["observer_init"]
         #: Run the compiled step (True unless ``AUV_MJ_NO_JIT=1``); False: the numpy code.
-        self.compiled = _kernels.enabled()
+        self.compiled = enabled()
         st = self._state = FlatState(384)
         self.observer = HighGainObserver(p["o"], p["lambda1"], state=st)
         self.q = st.take("q", 6)
@@ -160,19 +165,21 @@ class LowComplexityPPCController:
         self._beta.fill(1.0)
         for name in ("k1", "k2", "rho2_0", "rho2_inf", "rho2_rate"):
             st.take(name, 6)[:] = p[name]
-        self._c = st.take("lc.c", 3)  # first-step flag, rho2_margin, 1 - KAPPA
-        self._c[:] = 1.0, self.rho2_margin, 1.0 - KAPPA
+        self._c = st.take("lc.c", len(_C))
+        self._c[_C.first] = 1.0
+        self._c[_C.rho2_margin] = self.rho2_margin
+        self._c[_C.inner] = 1.0 - KAPPA
         self._tel: dict[str, np.ndarray] = {}
-        self._ix = st.index(_kernels.LCPPC_SLOTS)
+        self._ix = st.index(LCPPC_SLOTS)
 
     @property
     def _first(self) -> bool:
         """True until the first step has set rho2(0) (a state slot, for the compiled step)."""
-        return bool(self._c[0])
+        return bool(self._c[_C.first])
 
     @_first.setter
     def _first(self, value: bool) -> None:
-        self._c[0] = 1.0 if value else 0.0
+        self._c[_C.first] = 1.0 if value else 0.0
 
     def reset(self, task: Task) -> None:
         """Prepare a run: period, the task's envelope, observer start."""
@@ -200,14 +207,6 @@ class LowComplexityPPCController:
             "velocity_envelope_violated": self.violated2,
         }
 
-    def compiled_step(self):
-        """The compiled step for loops holding the reference as tables, or None when
-        :attr:`compiled` is False; see :func:`controllers._kernels.row_stepper`. Valid
-        until the next :meth:`reset`."""
-        if not self.compiled:
-            return None
-        return _kernels.row_stepper(_kernels.lcppc_step_row, self._state, self._ix)
-
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
         return self._tel
@@ -218,12 +217,12 @@ class LowComplexityPPCController:
         Only ``ref.q_d`` is used (the law needs no reference derivative).
         """
         if self.compiled:
-            _kernels.lcppc_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d)
+            lcppc_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d)
             return self.tau.copy()
         q, e1, w = self.q, self.e1, self._w
         q[:] = q_meas
         np.subtract(q, ref.q_d, out=e1)
-        fill_jacobians(q, self.J, self.J_inv)
+        fill_jacobians.py_func(q, self.J, self.J_inv)
         np.dot(self.J_inv, self.observer.rate, out=self.nu_hat)
         # level 1: eta(t), bounds, [T1] with the guard
         lower, upper, eps1, v1 = self.lower, self.upper, self.eps1, self.violated1

@@ -33,7 +33,7 @@ import math
 import numpy as np
 
 from controllers.base import ParameterSpec
-from controllers.state import FlatState, detached
+from controllers.state import FlatState, detached, positions
 
 
 def sigmoid(s: np.ndarray) -> np.ndarray:
@@ -112,6 +112,17 @@ class SigmoidNetwork:
         Frobenius norms of the weights (after :meth:`reset` / :meth:`update`).
     """
 
+    #: The slots it lives in, in the order its compiled twin
+    #: (:mod:`controllers.compiled.networks`) reads them.
+    SLOTS = ("net.k", "net.x_hat", "net.S_hat", "net.F_hat", "net.s", "net.sigma", "net.dsigma",
+             "net.output", "net.c", "net.ds_s")
+    #: The entries of the slot ``net.k``: the constants and the dimensions.
+    CONSTANTS = positions("SigmoidNetworkConstants", (
+        "Gamma_s", "Gamma_f", "delta_s", "delta_f", "S_radius", "F_radius", "n_inputs",
+        "n_hidden", "n_outputs"))
+    #: The entries of the slot ``net.c``: what :meth:`forward` and :meth:`update` leave.
+    RESULTS = positions("SigmoidNetworkResults", ("h_bar", "S_norm", "F_norm"))
+
     def __init__(
         self,
         n_inputs: int = 30,
@@ -132,9 +143,9 @@ class SigmoidNetwork:
         self.delta_s, self.delta_f = float(delta_s), float(delta_f)
         self.S_radius, self.F_radius = float(S_radius), float(F_radius)
         # the constants and the dimensions, for the compiled step
-        self._k = state.take("net.k", 9)
-        self._k[:] = (self.Gamma_s, self.Gamma_f, self.delta_s, self.delta_f, self.S_radius,
-                      self.F_radius, n_inputs, n_hidden, n_outputs)
+        self._k = state.take("net.k", len(self.CONSTANTS))
+        for name, i in zip(self.CONSTANTS._fields, self.CONSTANTS, strict=True):
+            self._k[i] = getattr(self, name)
         self.x_hat = state.take("net.x_hat", n_inputs + 1)
         self.S_hat = state.take("net.S_hat", (n_hidden + 1, n_outputs))
         self.F_hat = state.take("net.F_hat", (n_inputs + 1, n_hidden))
@@ -142,7 +153,7 @@ class SigmoidNetwork:
         self.sigma = state.take("net.sigma", n_hidden + 1)
         self.dsigma = state.take("net.dsigma", n_hidden)
         self.output = state.take("net.output", n_outputs)
-        self._c = state.take("net.c", 3)  # h_bar, S_norm, F_norm
+        self._c = state.take("net.c", len(self.RESULTS))
         # work buffers and views (no allocation per step)
         self._g_hidden = self.sigma[1:]
         self._S_hidden = self.S_hat[1:]
@@ -161,33 +172,34 @@ class SigmoidNetwork:
 
     @property
     def h_bar(self) -> float:
-        return float(self._c[0])
+        return float(self._c[self.RESULTS.h_bar])
 
     @h_bar.setter
     def h_bar(self, value: float) -> None:
-        self._c[0] = value
+        self._c[self.RESULTS.h_bar] = value
 
     @property
     def S_norm(self) -> float:
-        return float(self._c[1])
+        return float(self._c[self.RESULTS.S_norm])
 
     @S_norm.setter
     def S_norm(self, value: float) -> None:
-        self._c[1] = value
+        self._c[self.RESULTS.S_norm] = value
 
     @property
     def F_norm(self) -> float:
-        return float(self._c[2])
+        return float(self._c[self.RESULTS.F_norm])
 
     @F_norm.setter
     def F_norm(self, value: float) -> None:
-        self._c[2] = value
+        self._c[self.RESULTS.F_norm] = value
 
     @staticmethod
     def state_size(n_inputs: int, n_hidden: int, n_outputs: int) -> int:
         """Float64 entries the ``net.*`` slots take in a :class:`FlatState`."""
-        return (9 + n_inputs + 1 + (n_hidden + 1) * n_outputs + (n_inputs + 1) * n_hidden
-                + 4 * n_hidden + 1 + n_outputs + 3)
+        return (len(SigmoidNetwork.CONSTANTS) + n_inputs + 1 + (n_hidden + 1) * n_outputs
+                + (n_inputs + 1) * n_hidden + 4 * n_hidden + 1 + n_outputs
+                + len(SigmoidNetwork.RESULTS))
 
     @classmethod
     def from_parameters(cls, p: dict, state: FlatState | None = None) -> SigmoidNetwork:
@@ -327,7 +339,12 @@ class TauInput:
     the network cannot model the saturation, "without compensation" of the paper's Fig. 19).
     """
 
-    MODES = ("command", "applied", "none")
+    MODES = NN_TAU_INPUTS
+    #: The slots it lives in, in the order its compiled twin
+    #: (:func:`controllers.compiled.networks.tau_input_store`) reads them.
+    SLOTS = ("tin.value", "tin.u_min", "tin.u_max", "tin.c")
+    #: The entries of the slot ``tin.c``: the index of ``mode`` in :data:`MODES`, the gain l.
+    CONSTANTS = positions("TauInputConstants", ("mode", "gain"))
 
     def __init__(self, mode: str, state: FlatState | None = None) -> None:
         if mode not in self.MODES:
@@ -339,18 +356,19 @@ class TauInput:
         self._u_max = state.take("tin.u_max", 6)
         self._u_min.fill(-np.inf)
         self._u_max.fill(np.inf)
-        self._c = state.take("tin.c", 2)  # mode index, gain l (for the compiled step)
-        self._c[:] = self.MODES.index(mode), 1.0
+        self._c = state.take("tin.c", len(self.CONSTANTS))
+        self._c[self.CONSTANTS.mode] = self.MODES.index(mode)
+        self._c[self.CONSTANTS.gain] = 1.0
 
     @property
     def _gain(self) -> float:
-        return float(self._c[1])
+        return float(self._c[self.CONSTANTS.gain])
 
     def reset(self, u_min: np.ndarray, u_max: np.ndarray, gain: float) -> None:
         """``tau_{-1} = 0``; the actuator limits and gain define ``sat(l tau)``."""
         self._u_min[:] = np.asarray(u_min, dtype=float)
         self._u_max[:] = np.asarray(u_max, dtype=float)
-        self._c[1] = float(gain)
+        self._c[self.CONSTANTS.gain] = float(gain)
         self.value.fill(0.0)
 
     def store(self, tau: np.ndarray) -> None:

@@ -23,15 +23,19 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers import _kernels
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
+from controllers.compiled.nppofc import NPP_CONSTANTS, NPP_SLOTS, nppofc_step, nppofc_step_row
+from controllers.compiled.rows import CompiledRowStep
 from controllers.elhaki2020 import DEFAULT_K3, DEFAULT_TAU_B
 from controllers.elhaki2020 import PARAMETERS as PPC_PARAMETERS
 from controllers.filters import CommandFilter
+from controllers.jit import enabled
 from controllers.kinematics import fill_jacobians
-from controllers.networks import SigmoidNetwork, TauInput, network_parameters
+from controllers.networks import N_INPUTS, SigmoidNetwork, TauInput, network_parameters
 from controllers.observers import HighGainObserver, observer_parameters
 from controllers.state import FlatState
+
+_C = NPP_CONSTANTS
 
 PARAMETERS: dict[str, ParameterSpec] = {
     "k1": ParameterSpec(3.0, size=6, positive=True, doc="K1 (1/s)"),
@@ -43,7 +47,7 @@ PARAMETERS: dict[str, ParameterSpec] = {
 }
 
 
-class NPPOFCController:
+class NPPOFCController(CompiledRowStep):
     """The comparator of Section 4.2 (``nppofc``), see the module docstring.
 
     Parameters
@@ -56,13 +60,14 @@ class NPPOFCController:
     -----
     Telemetry: ``nu_hat``, ``z1``, ``z2_hat`` (6,), ``S_norm``, ``F_norm``, ``h_bar`` (1,);
     the norms are those used for the command just returned. :meth:`step` runs the
-    compiled :func:`controllers._kernels.nppofc_step` when :attr:`compiled` is True (the
+    compiled :func:`controllers.compiled.nppofc.nppofc_step` when :attr:`compiled` is True (the
     default unless ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference.
     """
 
     name: ClassVar[str] = "nppofc"
     requires_envelope: ClassVar[bool] = False
     estimates_velocity: ClassVar[bool] = True
+    STEP_ROW = staticmethod(nppofc_step_row)
 
     def __init__(self, **params: Any):
         p = parse_parameters(self.name, PARAMETERS, params)
@@ -71,8 +76,8 @@ class NPPOFCController:
         self.observer_init = p["observer_init"]
         self.nn_tau_input = p["nn_tau_input"]
         #: Run the compiled step (True unless ``AUV_MJ_NO_JIT=1``); False: the numpy code.
-        self.compiled = _kernels.enabled()
-        st = self._state = FlatState(384 + SigmoidNetwork.state_size(30, p["Nh"], 6))
+        self.compiled = enabled()
+        st = self._state = FlatState(384 + SigmoidNetwork.state_size(N_INPUTS, p["Nh"], 6))
         self.observer = HighGainObserver(p["o"], p["lambda1"], state=st)
         self.net = SigmoidNetwork.from_parameters(p, state=st)  # eqs. (26), (28)-(29)
         self.q = st.take("q", 6)
@@ -90,19 +95,19 @@ class NPPOFCController:
         self._w = st.take("w", 6)
         st.take("k1", 6)[:] = self.k1
         st.take("k2", 6)[:] = self.k2
-        self._c = st.take("npp.c", 2)  # k3, dt
-        self._c[0] = self.k3
+        self._c = st.take("npp.c", len(_C))
+        self._c[_C.k3] = self.k3
         self._tel: dict[str, np.ndarray] = {}
         self._ix = np.zeros(0, dtype=np.int64)
 
     @property
     def _dt(self) -> float:
-        return float(self._c[1])
+        return float(self._c[_C.dt])
 
     def reset(self, task: Task) -> None:
         """Prepare a run: period, actuator limits, observer start, zero NN weights."""
         dt = float(task.control_period)
-        self._c[1] = dt
+        self._c[_C.dt] = dt
         self.dsc.reset(dt)
         self.observer.reset(dt, np.asarray(task.q0_meas, dtype=float), self.observer_init)
         self.net.reset()
@@ -120,15 +125,7 @@ class NPPOFCController:
         }
         self._tel_S, self._tel_F = self._tel["S_norm"], self._tel["F_norm"]
         self._tel_h = self._tel["h_bar"]
-        self._ix = self._state.index(_kernels.NPP_SLOTS)
-
-    def compiled_step(self):
-        """The compiled step for loops holding the reference as tables, or None when
-        :attr:`compiled` is False; see :func:`controllers._kernels.row_stepper`. Valid
-        until the next :meth:`reset`."""
-        if not self.compiled:
-            return None
-        return _kernels.row_stepper(_kernels.nppofc_step_row, self._state, self._ix)
+        self._ix = self._state.index(NPP_SLOTS)
 
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
@@ -137,13 +134,13 @@ class NPPOFCController:
     def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
         """One control period: the commanded ``tau`` (6,), N and N m, body frame."""
         if self.compiled:
-            _kernels.nppofc_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d)
+            nppofc_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d)
             return self.tau.copy()
         q, z1, w = self.q, self.z1, self._w
         q[:] = q_meas
         np.subtract(q, ref.q_d, out=z1)
         J, J_inv = self.J, self.J_inv
-        fill_jacobians(q, J, J_inv)
+        fill_jacobians.py_func(q, J, J_inv)
         obs = self.observer
         np.dot(J_inv, obs.rate, out=self.nu_hat)  # eq. (10)
         # z_d = J^-1 (-K1 z1 + q_d')

@@ -121,6 +121,10 @@ class HighGainObserver:
         and :meth:`reset`.
     """
 
+    #: The slots of a :class:`~controllers.state.FlatState` it lives in, in the order its
+    #: compiled twin (:func:`controllers.compiled.observers.observer_update`) reads them.
+    SLOTS = ("obs.x", "obs.aug", "obs.rate", "obs.inv_o")
+
     def __init__(self, o: float = DEFAULT_O, lambda1: float = DEFAULT_LAMBDA1, n: int = 6,
                  state: FlatState | None = None):
         if not o > 0 or not lambda1 > 0:

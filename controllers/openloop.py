@@ -14,8 +14,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers import _kernels
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
+from controllers.compiled.openloop import OPENLOOP_SLOTS, openloop_step_row
+from controllers.compiled.rows import CompiledRowStep
+from controllers.jit import enabled
 from controllers.state import FlatState
 
 PARAMETERS: dict[str, ParameterSpec] = {
@@ -26,12 +28,13 @@ PARAMETERS: dict[str, ParameterSpec] = {
 }
 
 
-class OpenLoopController:
+class OpenLoopController(CompiledRowStep):
     """``tau(t) = offset + amplitude sin(frequency t + phase)``; no telemetry."""
 
     name: ClassVar[str] = "openloop"
     requires_envelope: ClassVar[bool] = False
     estimates_velocity: ClassVar[bool] = False
+    STEP_ROW = staticmethod(openloop_step_row)
 
     def __init__(self, **params: Any):
         p = parse_parameters(self.name, PARAMETERS, params)
@@ -39,22 +42,15 @@ class OpenLoopController:
         self.offset, self.amplitude = p["offset"], p["amplitude"]
         self.frequency, self.phase = p["frequency"], p["phase"]
         #: Offer the compiled step (True unless ``AUV_MJ_NO_JIT=1``).
-        self.compiled = _kernels.enabled()
+        self.compiled = enabled()
         st = self._state = FlatState(32)
         for name in ("offset", "amplitude", "frequency", "phase"):
             st.take(name, 6)[:] = p[name]
         self._tau = st.take("tau", 6)
-        self._ix = st.index(_kernels.OPENLOOP_SLOTS)
+        self._ix = st.index(OPENLOOP_SLOTS)
 
     def reset(self, task: Task) -> None:
         """Nothing to prepare (the command depends on time only)."""
-
-    def compiled_step(self):
-        """The compiled step for loops holding the reference as tables, or None when
-        :attr:`compiled` is False; see :func:`controllers._kernels.row_stepper`."""
-        if not self.compiled:
-            return None
-        return _kernels.row_stepper(_kernels.openloop_step_row, self._state, self._ix)
 
     def telemetry(self) -> dict[str, np.ndarray]:
         """No internal signals."""

@@ -188,15 +188,17 @@ class PrescribedPerformance:
         1.0 where the guard clipped this step, else 0.0.
     """
 
-    #: Slots of the (6,) buffers, in the order the compiled step reads them.
-    SLOTS = ("alpha", "beta", "rate", "eta_inf", "span", "v", "lo", "hi", "minus_alpha",
-             "eta", "eta_dot", "theta_eta", "lower", "upper", "e_bar", "eps", "zeta",
-             "violated", "a", "b", "minus_rate_span", "half_width", "flag")
+    #: Slots of the (6,) buffers, in the order its compiled twin
+    #: (:func:`controllers.compiled.performance.pp_update`) reads them.
+    SLOTS = tuple(f"pp.{name}" for name in (
+        "alpha", "beta", "rate", "eta_inf", "span", "v", "lo", "hi", "minus_alpha", "eta",
+        "eta_dot", "theta_eta", "lower", "upper", "e_bar", "eps", "zeta", "violated", "a", "b",
+        "minus_rate_span", "half_width", "flag"))
 
     def __init__(self, spec: PerformanceSpec, wp: np.ndarray, state: FlatState | None = None):
         v = offsets(spec, wp)  # raises before any slot is touched
         state = state or detached()
-        buf = {name: state.take(f"pp.{name}", 6) for name in self.SLOTS}
+        buf = {name.removeprefix("pp."): state.take(name, 6) for name in self.SLOTS}
         self.alpha, self.beta, self.rate = buf["alpha"], buf["beta"], buf["rate"]
         self.eta_inf, self.span, self.v = buf["eta_inf"], buf["span"], buf["v"]
         self.alpha[:] = spec.alpha

@@ -29,14 +29,15 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers import _kernels
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
+from controllers.compiled.pid import ANTI_WINDUP, PID_CONSTANTS, PID_SLOTS, pid_step, pid_step_row
+from controllers.compiled.rows import CompiledRowStep
+from controllers.jit import enabled
 from controllers.kinematics import fill_jacobians
 from controllers.observers import HighGainObserver, observer_parameters
 from controllers.state import FlatState
 
-#: Anti-windup schemes.
-ANTI_WINDUP = ("conditional", "back_calculation", "none")
+_C = PID_CONSTANTS
 
 PARAMETERS: dict[str, ParameterSpec] = {
     "kp": ParameterSpec(
@@ -60,7 +61,7 @@ PARAMETERS: dict[str, ParameterSpec] = {
 }
 
 
-class PIDController:
+class PIDController(CompiledRowStep):
     """Body-frame PID with anti-windup on the observer's velocity estimate (``pid``).
 
     Parameters
@@ -73,13 +74,14 @@ class PIDController:
     -----
     Telemetry: ``nu_hat`` (6,) body velocity estimate, ``integral`` (6,) the integrator
     state ``I`` after this step (m s, rad s in body axes). :meth:`step` runs the compiled
-    :func:`controllers._kernels.pid_step` when :attr:`compiled` is True (the default unless
+    :func:`controllers.compiled.pid.pid_step` when :attr:`compiled` is True (the default unless
     ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference.
     """
 
     name: ClassVar[str] = "pid"
     requires_envelope: ClassVar[bool] = False
     estimates_velocity: ClassVar[bool] = True
+    STEP_ROW = staticmethod(pid_step_row)
 
     def __init__(self, **params: Any):
         p = parse_parameters(self.name, PARAMETERS, params)
@@ -88,7 +90,7 @@ class PIDController:
         self.anti_windup, self.kb = p["anti_windup"], p["kb"]
         self.observer_init = p["observer_init"]
         #: Run the compiled step (True unless ``AUV_MJ_NO_JIT=1``); False: the numpy code.
-        self.compiled = _kernels.enabled()
+        self.compiled = enabled()
         st = self._state = FlatState(384)
         self.observer = HighGainObserver(p["o"], p["lambda1"], state=st)
         self.q = st.take("q", 6)
@@ -110,38 +112,31 @@ class PIDController:
         self._u_max = st.take("u_max", 6)
         self._u_min.fill(-np.inf)
         self._u_max.fill(np.inf)
-        self._c = st.take("pid.c", 3)  # anti-windup scheme index, gain l, dt
-        self._c[:] = ANTI_WINDUP.index(self.anti_windup), 1.0, 0.0
+        self._c = st.take("pid.c", len(_C))
+        self._c[_C.anti_windup] = ANTI_WINDUP.index(self.anti_windup)
+        self._c[_C.gain] = 1.0
         self._tel: dict[str, np.ndarray] = {}
-        self._ix = st.index(_kernels.PID_SLOTS)
+        self._ix = st.index(PID_SLOTS)
 
     @property
     def _gain(self) -> float:
-        return float(self._c[1])
+        return float(self._c[_C.gain])
 
     @property
     def _dt(self) -> float:
-        return float(self._c[2])
+        return float(self._c[_C.dt])
 
     def reset(self, task: Task) -> None:
         """Prepare a run: period, actuator limits, observer start, zero integral."""
-        self._c[2] = float(task.control_period)
+        self._c[_C.dt] = float(task.control_period)
         self._u_min[:] = np.asarray(task.u_min, dtype=float)
         self._u_max[:] = np.asarray(task.u_max, dtype=float)
-        self._c[1] = float(task.gain)
+        self._c[_C.gain] = float(task.gain)
         self.observer.reset(self._dt, np.asarray(task.q0_meas, dtype=float), self.observer_init)
         self.integral.fill(0.0)
         self.nu_hat.fill(0.0)
         self.tau.fill(0.0)
         self._tel = {"nu_hat": self.nu_hat, "integral": self.integral}
-
-    def compiled_step(self):
-        """The compiled step for loops holding the reference as tables, or None when
-        :attr:`compiled` is False; see :func:`controllers._kernels.row_stepper`. Valid
-        until the next :meth:`reset`."""
-        if not self.compiled:
-            return None
-        return _kernels.row_stepper(_kernels.pid_step_row, self._state, self._ix)
 
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
@@ -150,11 +145,11 @@ class PIDController:
     def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
         """One control period: the commanded ``tau`` (6,), N and N m, body frame."""
         if self.compiled:
-            _kernels.pid_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d)
+            pid_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d)
             return self.tau.copy()
         q, w, u = self.q, self._w, self._u
         q[:] = q_meas
-        fill_jacobians(q, self.J, self.J_inv)
+        fill_jacobians.py_func(q, self.J, self.J_inv)
         obs = self.observer
         np.dot(self.J_inv, obs.rate, out=self.nu_hat)
         np.subtract(q, ref.q_d, out=w)

@@ -40,8 +40,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers import _kernels
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
+from controllers.compiled.rows import CompiledRowStep
+from controllers.compiled.stsmc import STSMC_SLOTS, stsmc_step, stsmc_step_row
+from controllers.jit import enabled
 from controllers.kinematics import fill_jacobians
 from controllers.observers import HighGainObserver, observer_parameters
 from controllers.state import FlatState
@@ -60,7 +62,7 @@ PARAMETERS: dict[str, ParameterSpec] = {
 }
 
 
-class SuperTwistingController:
+class SuperTwistingController(CompiledRowStep):
     """Super-twisting SMC through ``J(q)`` (``stsmc``), see the module docstring.
 
     Parameters
@@ -75,13 +77,14 @@ class SuperTwistingController:
 
     All state lives in one :class:`~controllers.state.FlatState` (the integral state ``w``
     in slot ``integral``); :meth:`step` runs the compiled
-    :func:`controllers._kernels.stsmc_step` on it when :attr:`compiled` is True (the
+    :func:`controllers.compiled.stsmc.stsmc_step` on it when :attr:`compiled` is True (the
     default unless ``AUV_MJ_NO_JIT=1``), else the numpy code below, its reference.
     """
 
     name: ClassVar[str] = "stsmc"
     requires_envelope: ClassVar[bool] = False
     estimates_velocity: ClassVar[bool] = True
+    STEP_ROW = staticmethod(stsmc_step_row)
 
     def __init__(self, **params: Any):
         p = parse_parameters(self.name, PARAMETERS, params)
@@ -90,7 +93,7 @@ class SuperTwistingController:
         self.k2, self.k3, self.w_max = p["integral_gain"], p["linear_gain"], p["integral_limit"]
         self.observer_init = p["observer_init"]
         #: Run the compiled step (True unless ``AUV_MJ_NO_JIT=1``); False: the numpy code.
-        self.compiled = _kernels.enabled()
+        self.compiled = enabled()
         st = self._state = FlatState(256)
         self.observer = HighGainObserver(p["o"], p["lambda1"], state=st)
         self.q = st.take("q", 6)
@@ -110,7 +113,7 @@ class SuperTwistingController:
         st.take("w_max", 6)[:] = self.w_max
         self._c = st.take("st.c", 1)  # dt
         self._tel: dict[str, np.ndarray] = {}
-        self._ix = st.index(_kernels.STSMC_SLOTS)
+        self._ix = st.index(STSMC_SLOTS)
 
     @property
     def _dt(self) -> float:
@@ -124,14 +127,6 @@ class SuperTwistingController:
             buf.fill(0.0)
         self._tel = {"nu_hat": self.nu_hat, "s": self.s, "w": self.w_used, "u_eta": self.u_eta}
 
-    def compiled_step(self):
-        """The compiled step for loops holding the reference as tables, or None when
-        :attr:`compiled` is False; see :func:`controllers._kernels.row_stepper`. Valid
-        until the next :meth:`reset`."""
-        if not self.compiled:
-            return None
-        return _kernels.row_stepper(_kernels.stsmc_step_row, self._state, self._ix)
-
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
         return self._tel
@@ -139,11 +134,11 @@ class SuperTwistingController:
     def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
         """One control period: the commanded ``tau`` (6,), N and N m, body frame."""
         if self.compiled:
-            _kernels.stsmc_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d)
+            stsmc_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d)
             return self.tau.copy()
         q, e, s, u, w = self.q, self.e, self.s, self.u_eta, self.w
         q[:] = q_meas
-        fill_jacobians(q, self.J, self.J_inv)
+        fill_jacobians.py_func(q, self.J, self.J_inv)
         np.dot(self.J_inv, self.observer.rate, out=self.nu_hat)
         np.subtract(q, ref.q_d, out=e)
         np.subtract(self.observer.rate, ref.dq_d, out=s)  # e_dot: J nu_hat = rho2 / o

@@ -1,4 +1,4 @@
-# BlueROV2 (standard, models/bluerov2.xml) holding a pose 1 m deep in a 0.3 m/s first-order
+# BlueROV2 (standard, models/bluerov2/) holding a pose 1 m deep in a 0.3 m/s first-order
 # Gauss-Markov current (docs/water.md), PPC-NN vs NPPOFC vs PID.
 #
 # The water: speed V_dot + 0.05 (V - 0.3) = w, sigma 0.02 m/s per sqrt(s) (stationary std

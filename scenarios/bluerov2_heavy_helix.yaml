@@ -1,4 +1,4 @@
-# BlueROV2 Heavy (models/bluerov2_heavy.xml: von Benzon et al. 2022, eight thrusters of
+# BlueROV2 Heavy (models/bluerov2_heavy/: von Benzon et al. 2022, eight thrusters of
 # +-30.4 N, fully actuated) on a helix scaled to the vehicle, PPC-NN vs NPPOFC vs PID.
 #
 # The reference: radius 1 m at 0.2 rad/s (0.2 m/s horizontally, a quarter of the Heavy's

@@ -1,4 +1,4 @@
-# BlueROV2 (standard, models/bluerov2.xml: six T200 thrusters, vectored frame, pitch not
+# BlueROV2 (standard, models/bluerov2/: six T200 thrusters, vectored frame, pitch not
 # actuated) on a helix scaled to the vehicle, PPC-NN vs NPPOFC vs PID.
 #
 # The reference: radius 1 m at 0.2 rad/s (0.2 m/s horizontally, an eighth of the BlueROV2's

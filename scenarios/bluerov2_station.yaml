@@ -1,4 +1,4 @@
-# BlueROV2 (standard, models/bluerov2.xml: six T200 thrusters, vectored frame, pitch not
+# BlueROV2 (standard, models/bluerov2/: six T200 thrusters, vectored frame, pitch not
 # actuated) holding a pose 1 m deep against the paper's disturbances, PPC-NN vs NPPOFC vs PID.
 #
 # The vehicle starts 0.3 / 0.2 / 0.2 m and 0.2 rad of yaw off the set point. Disturbances:

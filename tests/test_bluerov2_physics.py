@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 
+from auv_mj.compiled import accelerate
 from auv_mj.physics.plant import Plant
 from auv_mj.physics.vehicle import Vehicle, VehicleError, VehicleOverrides, resolve_model
 
@@ -162,7 +163,9 @@ def fossen_acceleration(spec: dict, q: np.ndarray, nu: np.ndarray) -> np.ndarray
 # --- plant helpers -------------------------------------------------------------------------
 def make_plant(spec: dict, dt: float = 2e-3, **hydro) -> Plant:
     o = VehicleOverrides(hydrodynamics=hydro) if hydro else None
-    return Plant(Vehicle(resolve_model(spec["name"]), o), dt=dt)
+    plant = Plant(Vehicle(resolve_model(spec["name"]), o), dt=dt)
+    accelerate(plant)  # its compiled twins, as a run's plant
+    return plant
 
 
 def trimmed(spec: dict) -> dict:
@@ -469,7 +472,8 @@ def test_added_mass_override_replaces_the_virtual_masses():
 
 def test_scenario_hydrodynamics_keys_reach_a_fluid_vehicle(tmp_path):
     from auv_mj.run.assembly import vehicle_overrides
-    from auv_mj.scenario.schema import ScenarioError, load_scenario
+    from auv_mj.scenario.errors import ScenarioError
+    from auv_mj.scenario.loader import load_scenario
 
     text = """name: trim
 vehicle:

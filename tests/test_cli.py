@@ -1,6 +1,6 @@
 """The ``auv-mj`` command line: outputs, bad input, divergence, determinism, end to end.
 
-Most tests call :func:`auv_mj.cli.commands.main` in-process (fast); a few run the console script
+Most tests call :func:`auv_mj.cli.main` in-process (fast); a few run the console script
 as a subprocess to check the real exit status and that no traceback reaches stderr.
 Every run is short (``--duration`` well under a second) and skips the Rerun recordings
 unless they are the point of the test.
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import yaml
 
-from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main
 
 REPO = Path(__file__).resolve().parents[1]
 QUICK = REPO / "scenarios" / "quick_pid.yaml"
@@ -72,7 +72,7 @@ def console_script() -> list[str]:
     if exe.is_file():
         return [str(exe)]
     found = shutil.which("auv-mj")
-    return [found] if found else [sys.executable, "-m", "auv_mj.cli.commands"]
+    return [found] if found else [sys.executable, "-m", "auv_mj.cli"]
 
 
 def run_subprocess(args: list[object], cwd: Path) -> subprocess.CompletedProcess:
@@ -373,6 +373,25 @@ def test_unknown_controller_flag_is_bad_input_and_lists_the_entries(tmp_path, ca
 def test_unknown_entry_in_controllers_flag_is_bad_input(tmp_path, capsys):
     assert_bad_input(capsys, tmp_path, "compare", QUICK, "--controllers", "pid,lqr",
                      expect=("--controllers", "'lqr'"))
+
+
+def test_one_controller_selection_for_every_command():
+    """run, compare, sweep, tune and the league pick entries alike: a label, else a registry
+    name; in the order asked, each once; a name no entry has is bad input, named."""
+    from auv_mj.scenario.errors import ScenarioError
+    from auv_mj.scenario.loader import load_scenario
+    from auv_mj.scenario.selection import match_controllers, select_controllers
+
+    sc = load_scenario(QUICK)
+    assert sc.controller_labels() == ["pid", "openloop"]
+    assert select_controllers(sc, None, "--controllers") == [0, 1]
+    assert select_controllers(sc, [], "--controllers") == [0, 1]
+    assert select_controllers(sc, ["openloop", "pid", "openloop"], "--controllers") == [1, 0]
+    assert match_controllers(sc, ["lqr", "pid", "x"]) == ([0], ["lqr", "x"])
+    with pytest.raises(ScenarioError) as info:
+        select_controllers(sc, ["pid", "lqr", "x"], "--controller")
+    assert str(info.value) == (f"{QUICK}: --controller: no controller entry 'lqr' in this "
+                               "scenario; expected one of: pid, openloop")
 
 
 @pytest.mark.parametrize("command", ["run", "compare"])
@@ -700,10 +719,10 @@ def test_console_script_bad_input_exits_2_without_traceback_or_output(tmp_path):
 
 def test_module_entry_point_validate_and_list(tmp_path):
     env = dict(os.environ, MUJOCO_GL="disable")
-    proc = subprocess.run([sys.executable, "-m", "auv_mj.cli.commands", "validate", str(QUICK)],
+    proc = subprocess.run([sys.executable, "-m", "auv_mj.cli", "validate", str(QUICK)],
                           cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == EXIT_OK and "quick_pid" in proc.stdout
-    proc = subprocess.run([sys.executable, "-m", "auv_mj.cli.commands", "list"], cwd=tmp_path, env=env,
+    proc = subprocess.run([sys.executable, "-m", "auv_mj.cli", "list"], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == EXIT_OK and "quick_pid" in proc.stdout
 

@@ -176,7 +176,8 @@ def test_jacobian_rate_product_equals_central_differences():
     for _ in range(50):
         q = rng.uniform(-1, 1, 6) * np.array([5, 5, 5, 1.2, 1.2, 3.0])
         nu = rng.uniform(-1, 1, 6)
-        np.testing.assert_allclose(jacobian_rate_product(q, nu, out), j_dot_fd(q, nu),
+        jacobian_rate_product(q, nu, out)
+        np.testing.assert_allclose(out, j_dot_fd(q, nu),
                                    rtol=1e-6, atol=1e-8)
 
 

@@ -1,4 +1,4 @@
-"""The compiled control steps (controllers._kernels) against the numpy code they mirror.
+"""The compiled control steps (controllers.compiled) against the numpy code they mirror.
 
 Both paths work on the same flat state layout, so a controller built twice with the same
 parameters can be given the same (random) state, stepped once on each path, and compared
@@ -13,9 +13,10 @@ import pathlib
 import numpy as np
 import pytest
 
-from controllers import PerformanceSpec, ReferenceSample, Task, _kernels, make_controller
+from controllers import PerformanceSpec, ReferenceSample, Task, make_controller
+from controllers.jit import enabled
 
-pytestmark = pytest.mark.skipif(not _kernels.enabled(), reason="AUV_MJ_NO_JIT is set")
+pytestmark = pytest.mark.skipif(not enabled(), reason="AUV_MJ_NO_JIT is set")
 
 RTOL = 1e-12
 Q0 = np.array([10.0, 10.0, 10.0, 0.0, 0.0, math.pi / 4])
@@ -114,7 +115,7 @@ def test_closed_loop_compiled_equals_numpy_through_the_observer_peaking(monkeypa
     """5 s of the paper's nominal case on the MuJoCo plant, everything compiled (controller,
     plant, loop) against everything in Python: state and command agree to 1e-9."""
     from auv_mj.run.loop import prepare, simulate
-    from auv_mj.scenario.schema import load_scenario
+    from auv_mj.scenario.loader import load_scenario
 
     root = pathlib.Path(__file__).resolve().parents[1]
     sc = load_scenario(root / "scenarios/paper_nominal.yaml", [
@@ -286,7 +287,7 @@ def test_compiled_row_step_reads_row_k_of_each_table(name, params):
 
 
 def _league_entries(path, names, duration):
-    from auv_mj.scenario.schema import load_scenario
+    from auv_mj.scenario.loader import load_scenario
 
     root = pathlib.Path(__file__).resolve().parents[1]
     sc = load_scenario(root / path, [f"simulation.duration={duration}"])

@@ -166,14 +166,57 @@ def _imported_names(path: pathlib.Path) -> set[str]:
 
 
 def test_controllers_package_source_never_imports_the_simulator():
-    files = sorted(PACKAGE_DIR.glob("*.py"))
-    assert len(files) >= 9
+    files = sorted(PACKAGE_DIR.rglob("*.py"))
+    assert len(files) >= 9 and PACKAGE_DIR / "compiled" / "elhaki2020.py" in files
     for path in files:
+        name = path.relative_to(PACKAGE_DIR)
         bad = _imported_names(path) & set(FORBIDDEN)
-        assert not bad, f"{path.name} imports {bad}"
+        assert not bad, f"{name} imports {bad}"
         allowed = {"__future__", "collections", "dataclasses", "importlib", "typing", "math",
-                   "numpy", "numba", "os", "functools", "sys", "controllers"}
-        assert _imported_names(path) <= allowed, path.name
+                   "numpy", "os", "functools", "sys", "controllers"}
+        if path.name == "jit.py":  # numba only through the one switch
+            allowed.add("numba")
+        assert _imported_names(path) <= allowed, name
+
+
+def test_the_shared_scalar_helpers_are_one_function_on_both_paths():
+    """fill_jacobians and jacobian_rate_product are written once (controllers.kinematics):
+    compiled for the kernels, their ``.py_func`` for the numpy steps, the same numbers."""
+    from controllers.kinematics import fill_jacobians, jacobian, jacobian_inv, jacobian_rate_product
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = rng.uniform(-1.2, 1.2, 6) * np.array([5, 5, 5, 1, 1, 3])
+        nu = rng.normal(0.0, 1.0, 6)
+        J, J_inv, J2, J2_inv = (np.zeros((6, 6)) for _ in range(4))
+        fill_jacobians(q, J, J_inv)
+        fill_jacobians.py_func(q, J2, J2_inv)
+        np.testing.assert_array_equal(J, J2)
+        np.testing.assert_array_equal(J_inv, J2_inv)
+        np.testing.assert_allclose(J, jacobian(q), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(J_inv, jacobian_inv(q), rtol=0, atol=1e-15)
+        a, b = np.zeros(6), np.zeros(6)
+        jacobian_rate_product(q, nu, a)
+        jacobian_rate_product.py_func(q, nu, b)
+        np.testing.assert_array_equal(a, b)
+
+
+def test_slot_numbers_come_from_names():
+    """positions() numbers a tuple of names; a controller's kernel index follows its list."""
+    from controllers.compiled.pid import PID_SLOTS
+    from controllers.state import block_start, positions
+
+    p = positions("P", ("obs.x", "obs.rate", "tau"))
+    assert (p.obs_x, p.obs_rate, p.tau, len(p)) == (0, 1, 2, 3)
+    assert positions("O", ("obs.x", "obs.rate"), "obs.").rate == 1
+    with pytest.raises(ValueError):
+        positions("Q", ("a.b", "a_b"))  # the same field twice
+    assert block_start(("a", "b", "c", "d"), ("b", "c")) == 1
+    with pytest.raises(ValueError):
+        block_start(("a", "b", "c"), ("a", "c"))
+    ctrl = make_controller("pid")
+    ix = ctrl._state.index(PID_SLOTS)
+    assert [int(o) for o in ix] == [ctrl._state.offset(n) for n in PID_SLOTS]
 
 
 def test_importing_every_controllers_module_loads_no_mujoco_dm_control_or_auv_mj():
@@ -182,8 +225,8 @@ def test_importing_every_controllers_module_loads_no_mujoco_dm_control_or_auv_mj
 import importlib, json, pkgutil, sys
 import numpy as np
 import controllers
-for mod in pkgutil.iter_modules(controllers.__path__):
-    importlib.import_module("controllers." + mod.name)
+for mod in pkgutil.walk_packages(controllers.__path__, "controllers."):
+    importlib.import_module(mod.name)
 from controllers import make_controller, Task, PerformanceSpec, ReferenceSample
 for name in {BUILTINS!r}:
     c = make_controller(name)

@@ -10,6 +10,7 @@ import fossen_reference as ref
 import numpy as np
 import pytest
 
+from auv_mj.compiled import accelerate
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
 from auv_mj.physics.vehicle import Vehicle, resolve_model
@@ -44,6 +45,7 @@ def reference_trajectory(h: float = 5e-4) -> np.ndarray:
 def plant_errors(x_ref: np.ndarray, dt: float) -> dict[str, float]:
     """Max position (m), attitude (deg) and velocity errors of the plant against ``x_ref``."""
     plant = Plant(Vehicle(resolve_model("elhaki2020")), Environment.paper(td=1.0), dt=dt)
+    accelerate(plant)
     plant.reset(Q0, NU0)
     q, nu = np.zeros(6), np.zeros(6)
     every = round(SAMPLE / dt)

@@ -8,7 +8,7 @@ Each example applies one to three mutations to a shipped file: type swaps, sign 
 scaling by 1e±12 and 1e±300, NaN/inf as numbers and as angle strings, deleted and added
 keys, list length changes, booleans. The mutant goes to the loader
 (:func:`scenario_from_dict`) and, written back as YAML, to ``validate`` in-process
-(:func:`auv_mj.cli.commands.main`), which must agree with the loader.
+(:func:`auv_mj.cli.main`), which must agree with the loader.
 
 Profiles: ``hostile-ci`` (the default) is derandomized with no example database, so CI
 always runs the same examples; ``HYPOTHESIS_PROFILE=fuzz`` runs thousands of random ones
@@ -36,8 +36,9 @@ import yaml
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
-from auv_mj.scenario.schema import ScenarioError, scenario_from_dict
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.scenario.errors import ScenarioError
+from auv_mj.scenario.loader import scenario_from_dict
 
 # degenerate but accepted inputs (a tiny envelope) make controllers divide by ~0 at reset
 pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")

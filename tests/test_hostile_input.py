@@ -5,7 +5,7 @@ the dotted key and what was expected, no traceback, and nothing written, neither
 working directory nor at ``--out``; a bug exits 3; an interrupted command exits 130 and
 marks what it wrote.
 
-Every case runs in-process through :func:`auv_mj.cli.commands.main` in an empty working directory
+Every case runs in-process through :func:`auv_mj.cli.main` in an empty working directory
 (fast); one case of each class also runs through the real console script in a subprocess.
 Runs that are allowed to start last 50 ms of simulated time and write no recording.
 """
@@ -26,14 +26,14 @@ import numpy as np
 import pytest
 
 from auv_mj import limits
-from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_INTERRUPTED, EXIT_OK, main
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_INTERRUPTED, EXIT_OK, main
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
 QUICK = SCENARIOS / "quick_pid.yaml"
 NOMINAL = SCENARIOS / "paper_nominal.yaml"
 VIRTUAL = SCENARIOS / "paper_nominal_virtual_reference.yaml"
-MODEL = REPO / "models" / "elhaki2020.xml"
+MODEL = REPO / "models" / "elhaki2020" / "elhaki2020.xml"
 SHORT = ["--duration", "0.05", "--no-rrd", "--quiet"]
 LONG_LABEL = "a" * 300
 
@@ -287,7 +287,7 @@ def test_hostile_cases_through_the_console_script(tmp_path):
 
 def _console_script() -> list[str]:
     exe = Path(sys.executable).parent / "auv-mj"
-    return [str(exe)] if exe.is_file() else [sys.executable, "-m", "auv_mj.cli.commands"]
+    return [str(exe)] if exe.is_file() else [sys.executable, "-m", "auv_mj.cli"]
 
 
 # ------------------------------------------------------------------ accepted, not refused
@@ -325,7 +325,7 @@ def test_frequency_at_nyquist_is_accepted_and_just_above_is_refused(capsys):
 
 def test_memory_preflight_counts_with_python_ints_near_the_step_limit():
     from auv_mj.run.assembly import run_memory_bytes
-    from auv_mj.scenario.schema import load_scenario
+    from auv_mj.scenario.loader import load_scenario
 
     sc = load_scenario(QUICK, ["simulation.duration=10000", "simulation.dt=0.001"])
     assert sc.simulation.n_steps == limits.MAX_STEPS
@@ -339,7 +339,7 @@ def test_memory_preflight_counts_with_python_ints_near_the_step_limit():
 # ------------------------------------------------------------------ internal errors, signals
 
 def test_internal_error_exits_3_with_one_line_and_a_log(tmp_path, capsys, monkeypatch):
-    import auv_mj.cli.commands as cli
+    import auv_mj.cli.run as cli
 
     def boom(*args, **kwargs):
         raise RuntimeError("simulated bug\nwith a second line")
@@ -411,7 +411,8 @@ def test_interrupt_inside_the_loop_keeps_the_rows_done(tmp_path, capsys, monkeyp
 
 
 def test_recursive_or_shared_mapping_given_to_the_python_api_is_refused():
-    from auv_mj.scenario.schema import ScenarioError, scenario_from_dict
+    from auv_mj.scenario.errors import ScenarioError
+    from auv_mj.scenario.loader import scenario_from_dict
 
     loop: dict = {}
     loop["a"] = loop

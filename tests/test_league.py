@@ -15,9 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
-from auv_mj.scenario.schema import load_scenario
-from auv_mj.studies.league import overall_ranking, run_scalars, seed_dependent, task_table
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.scenario.loader import load_scenario
+from auv_mj.studies.league.judging import overall_ranking, run_scalars, task_table
+from auv_mj.studies.league.tasks import seed_dependent
 
 LEAGUE = Path(__file__).resolve().parents[1] / "scenarios" / "league"
 NOMINAL, NOISE = "10_paper_nominal.yaml", "30_paper_noise.yaml"
@@ -130,6 +131,24 @@ def test_bad_league_input_is_reported_before_anything_runs(two_tasks, tmp_path, 
     assert not out.exists()
 
 
+def test_a_name_some_tasks_lack_selects_where_it_is_and_one_no_task_has_is_refused(tmp_path):
+    from auv_mj.scenario.errors import ScenarioError
+    from auv_mj.studies.league.tasks import plan_tasks
+
+    d = tmp_path / "tasks"
+    d.mkdir()
+    for name in (NOMINAL, "40_bluerov2_heavy_helix.yaml"):
+        shutil.copy(LEAGUE / name, d / name)
+    base = ["simulation.duration=0.1"]
+    planned = plan_tasks(d, [0], base, ["pid", "ppc_nn_paper"])  # the paper tasks only
+    assert [task.labels for task, _ in planned] == [["ppc_nn_paper", "pid"], ["pid"]]
+    assert [indices for _, indices in planned] == [[1, 3], [2]]  # in each file's order
+    with pytest.raises(ScenarioError) as info:
+        plan_tasks(d, [0], base, ["pid", "lqr", "ppc_nn_paper", "abc"])
+    assert info.value.key == "--controllers"
+    assert str(info.value).endswith("no task has a controller entry 'abc', 'lqr'")
+
+
 def test_a_bad_task_file_is_named_and_nothing_is_written(two_tasks, tmp_path, capsys):
     text = (two_tasks / NOMINAL).read_text()
     assert "params: {k1: [1, 1, 1, 0.5, 0.5, 0.5]" in text
@@ -194,8 +213,8 @@ def test_ranking_puts_a_failed_controller_last_and_orders_by_final_error():
 # ------------------------------------------------------------- fbl's model of the BlueROV2s
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
-BLUEROV2_TASKS = {"40_bluerov2_heavy_helix.yaml": "bluerov2_heavy.xml",
-                  "50_bluerov2_station.yaml": "bluerov2.xml"}
+BLUEROV2_TASKS = {"40_bluerov2_heavy_helix.yaml": "bluerov2_heavy/bluerov2_heavy.xml",
+                  "50_bluerov2_station.yaml": "bluerov2/bluerov2.xml"}
 
 
 def _numeric(root, name: str) -> np.ndarray | None:

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from scipy import stats as st
 
-from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from auv_mj.run.metrics import thrust_variation
 from auv_mj.studies.criteria import FAILURE_COST, Criterion
 

@@ -21,9 +21,10 @@ from pathlib import Path
 import pytest
 
 from auv_mj import limits
-from auv_mj.cli.commands import EXIT_BAD_INPUT
+from auv_mj.cli import EXIT_BAD_INPUT
 from auv_mj.run.assembly import check_run_memory, run_memory_bytes
-from auv_mj.scenario.schema import ScenarioError, load_scenario
+from auv_mj.scenario.errors import ScenarioError
+from auv_mj.scenario.loader import load_scenario
 
 GiB = 2**30
 REPO = Path(__file__).resolve().parents[1]
@@ -208,7 +209,7 @@ def test_a_real_address_space_limit_is_the_figure_the_command_line_refuses_with(
                 "hard = resource.getrlimit(resource.RLIMIT_AS)[1]\n"
                 f"resource.setrlimit(resource.RLIMIT_AS, ({soft}, hard))\n"
                 "sys.argv[0] = 'auv-mj'\n"
-                "runpy.run_module('auv_mj.cli.commands', run_name='__main__')\n")
+                "runpy.run_module('auv_mj.cli', run_name='__main__')\n")
     env = {k: v for k, v in os.environ.items() if k != limits.MEMORY_ENV}
     env["MUJOCO_GL"] = "disable"
     out = tmp_path / "out"

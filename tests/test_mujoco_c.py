@@ -27,8 +27,9 @@ import numpy as np
 from auv_mj.compiled import mujoco_c as _mujoco_c
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
-from auv_mj.scenario.schema import load_scenario
+from auv_mj.scenario.loader import load_scenario
 from auv_mj.run.loop import prepare, simulate
+from auv_mj.compiled import accelerate
 from auv_mj.compiled.stepper import PlantKernels
 from auv_mj.physics.vehicle import Vehicle, resolve_model
 
@@ -49,10 +50,11 @@ plants = [Plant(Vehicle(resolve_model("elhaki2020")), Environment.paper(), dt=1e
 q0, nu0 = np.array([0.3, -0.2, 0.1, 0.05, -0.04, 0.2]), np.array([0.2, 0.1, -0.1, 0.05, 0.02, -0.1])
 for p in plants:
     p.reset(q0, nu0)
+out["stepping_while_set"] = [accelerate(p) for p in plants]
 out["kernels_while_set"] = [p.kernels is not None for p in plants]
 through_ctypes, bindings = plants
 os.environ.pop("AUV_MJ_NO_JIT")
-through_ctypes.kernels = PlantKernels(through_ctypes)
+through_ctypes.use_kernels(PlantKernels)  # (built as admission would, the switch now off)
 start = through_ctypes.data.qpos.copy()
 for k in range(300):
     tau = 60.0 * np.sin(0.01 * k + np.arange(6))
@@ -96,6 +98,7 @@ def test_with_compilation_off_at_import_the_kernels_call_mujoco_through_ctypes()
     assert not out["numba_imported"]
     assert out["plain_functions"]
     assert out["kernels_while_set"] == [False, False]
+    assert out["stepping_while_set"] == ["python: AUV_MJ_NO_JIT is set"] * 2
     assert out["view"] == [0.0, 1.0, -7.0, 3.0, 4.0]
     # one plant step at a time: the same float operations as the bindings, to the last bit
     assert out["moved"] > 1e-3

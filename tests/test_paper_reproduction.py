@@ -22,7 +22,8 @@ import pytest
 from auv_mj.outputs.report import PAPER_TABLES
 from auv_mj.run.loop import prepare, simulate
 from auv_mj.run.metrics import run_metrics
-from auv_mj.scenario.schema import load_scenario
+from auv_mj.run.task import performance_spec, reference_table
+from auv_mj.scenario.loader import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
@@ -155,7 +156,7 @@ def test_the_e_f_summary_of_section_7_is_the_e_f_of_section_9():
 
 def run_all(name: str, labels: tuple[str, ...]) -> dict[str, dict]:
     sc = load_scenario(SCENARIOS / f"{name}.yaml")
-    tables = sc.reference_table()
+    tables = reference_table(sc)
     out = {}
     for i, entry in enumerate(sc.controllers):
         if entry.label not in labels:
@@ -163,7 +164,7 @@ def run_all(name: str, labels: tuple[str, ...]) -> dict[str, dict]:
         run = prepare(sc, entry, i, tables)
         result = simulate(sc, run)
         assert all(np.isfinite(v).all() for v in result.arrays.trimmed().values())
-        out[entry.label] = run_metrics(result, sc.performance_spec(), run.plant.vehicle.u_min,
+        out[entry.label] = run_metrics(result, performance_spec(sc), run.plant.vehicle.u_min,
                                        run.plant.vehicle.u_max)
     return out
 

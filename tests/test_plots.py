@@ -10,7 +10,7 @@ import matplotlib as mpl
 import numpy as np
 import pytest
 
-from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from auv_mj.outputs.palette import controller_color
 from auv_mj.outputs.plots import (
     RUN_FIGURES,

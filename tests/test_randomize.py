@@ -19,11 +19,12 @@ import numpy as np
 import pytest
 import yaml
 
-from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from auv_mj.scenario import randomize
+from auv_mj.scenario.errors import ScenarioError
+from auv_mj.scenario.loader import load_scenario, scenario_from_dict
 from auv_mj.scenario.randomize import Distribution
-from auv_mj.scenario.schema import ScenarioError, load_scenario, scenario_from_dict
-from auv_mj.studies.league import seed_dependent
+from auv_mj.studies.league.tasks import seed_dependent
 from auv_mj.studies.sweep import VOLATILE_KEYS, check_points, execute_run, expand_points, plan_runs
 
 QUICK = Path(__file__).resolve().parents[1] / "scenarios" / "quick_pid.yaml"
@@ -374,7 +375,7 @@ def test_a_sweep_checks_every_seed_of_a_randomized_scenario():
 
 def test_a_draw_a_controller_refuses_is_named_with_its_value(tmp_path, capsys):
     """Refusals raised while a run is prepared (here pid's kp >= 0) name the draw too."""
-    from auv_mj.cli.commands import EXIT_BAD_INPUT, main
+    from auv_mj.cli import EXIT_BAD_INPUT, main
 
     quick = Path(__file__).resolve().parents[1] / "scenarios" / "quick_pid.yaml"
     rc = main(["validate", str(quick), "--set",

@@ -1,4 +1,8 @@
-"""Specification of the ``.rrd`` recordings (auv_mj.outputs.recording.recorder), read back with RrdReader."""
+"""Specification of the ``.rrd`` recordings (auv_mj.outputs.recording), read back with RrdReader.
+
+Entity paths are named through :mod:`auv_mj.outputs.recording.paths`, as the recorder and
+the layout name them; the tree documented there is checked against what a file holds.
+"""
 
 from __future__ import annotations
 
@@ -16,15 +20,11 @@ import pytest
 from blueprint_reader import first_chunk_store_kind, read_views
 from rerun.chunk import RrdReader
 
+from auv_mj.outputs.recording import paths
+from auv_mj.outputs.recording.file import Recording, make_recording_id, record_stride
 from auv_mj.outputs.recording.layout import RunPlan
-from auv_mj.outputs.recording.recorder import (
-    NU_NAMES,
-    Recording,
-    entity_tree_markdown,
-    euler_zyx_to_quat_xyzw,
-    make_recording_id,
-    record_stride,
-)
+from auv_mj.outputs.recording.paths import NU_NAMES, entity_tree_markdown
+from auv_mj.physics.frames import euler_zyx_to_quat_xyzw
 from auv_mj.run.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays
 
 REPO = Path(__file__).parents[1]
@@ -34,7 +34,7 @@ U_MIN = -U_MAX
 
 @pytest.fixture(scope="module")
 def model() -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_path(str(REPO / "models" / "elhaki2020.xml"))
+    return mujoco.MjModel.from_xml_path(str(REPO / "models" / "elhaki2020" / "elhaki2020.xml"))
 
 
 def _rerun_cli() -> str | None:
@@ -171,15 +171,15 @@ def test_tracking_error_has_one_row_per_step_equal_to_q_minus_q_ref(tmp_path, mo
     c = Contents(path)
     assert [r.recording_id for r in c.recordings] == ["test-ppc_nn-0"]
     for i, dof in enumerate(DOF_NAMES):
-        t, e = c.scalars(f"/ppc_nn/tracking/{dof}/error")
+        t, e = c.scalars(paths.tracking_error("ppc_nn", dof))
         assert e.shape == (2500, 1)
         np.testing.assert_array_equal(t, ns(arrays.t))
         np.testing.assert_array_equal(e[:, 0], arrays.error[:, i])     # exact float64
-        _, up = c.scalars(f"/ppc_nn/tracking/{dof}/upper")
-        _, lo = c.scalars(f"/ppc_nn/tracking/{dof}/lower")
+        _, up = c.scalars(paths.tracking_upper("ppc_nn", dof))
+        _, lo = c.scalars(paths.tracking_lower("ppc_nn", dof))
         np.testing.assert_array_equal(up[:, 0], arrays.upper[:2500, i])
         np.testing.assert_array_equal(lo[:, 0], arrays.lower[:2500, i])
-        assert c.static[f"/ppc_nn/tracking/{dof}/error"], "a static SeriesLines style"
+        assert c.static[paths.tracking_error("ppc_nn", dof)], "a static SeriesLines style"
 
 
 def test_thrust_velocity_and_telemetry_series_equal_the_arrays(tmp_path, model):
@@ -188,20 +188,20 @@ def test_thrust_velocity_and_telemetry_series_equal_the_arrays(tmp_path, model):
     record_run(path, model, arrays)
     c = Contents(path)
     for i, act in enumerate(ACTUATOR_NAMES):
-        _, pair = c.scalars(f"/ppc_nn/thrust/{act}/commanded_applied")
+        _, pair = c.scalars(paths.thrust_commanded_applied("ppc_nn", act))
         assert pair.shape == (1500, 2)
         np.testing.assert_array_equal(pair[:, 0], arrays.tau_cmd[:, i])
         np.testing.assert_array_equal(pair[:, 1], arrays.u_applied[:, i])
-        t_lim, hi = c.scalars(f"/ppc_nn/thrust/{act}/limit_upper")
-        _, lo = c.scalars(f"/ppc_nn/thrust/{act}/limit_lower")
+        t_lim, hi = c.scalars(paths.thrust_limit_upper("ppc_nn", act))
+        _, lo = c.scalars(paths.thrust_limit_lower("ppc_nn", act))
         assert np.all(hi == 80.0) and np.all(lo == -80.0)
         assert t_lim[0] == 0 and t_lim[-1] == ns(arrays.t[-1:])[0], "limits span the run"
     for i, nu in enumerate(NU_NAMES):
-        _, pair = c.scalars(f"/ppc_nn/velocity/{nu}/true_estimated")
+        _, pair = c.scalars(paths.velocity_true_estimated("ppc_nn", nu))
         np.testing.assert_array_equal(pair[:, 0], arrays.nu[:, i])
         np.testing.assert_array_equal(pair[:, 1], arrays.nu_hat[:, i])
-    _, g = c.scalars("/ppc_nn/telemetry/gamma_hat")
-    _, w = c.scalars("/ppc_nn/telemetry/W_hat")
+    _, g = c.scalars(paths.telemetry_series("ppc_nn", "gamma_hat"))
+    _, w = c.scalars(paths.telemetry_series("ppc_nn", "W_hat"))
     np.testing.assert_array_equal(g[:, 0], arrays.telemetry["gamma_hat"])
     assert w.shape == (1500, 6), "a (N, 2, 3) telemetry array is one 6-wide series"
     np.testing.assert_array_equal(w, arrays.telemetry["W_hat"].reshape(1500, 6))
@@ -218,8 +218,8 @@ def test_pose_has_one_row_per_step_with_the_zyx_rotation(tmp_path, model):
     path = tmp_path / "run.rrd"
     record_run(path, model, arrays)
     c = Contents(path)
-    t, trans = c.column("/world/ppc_nn/auv", "Transform3D:translation")
-    _, quat = c.column("/world/ppc_nn/auv", "Transform3D:quaternion")
+    t, trans = c.column(paths.vehicle("ppc_nn"), "Transform3D:translation")
+    _, quat = c.column(paths.vehicle("ppc_nn"), "Transform3D:quaternion")
     assert len(t) == 2200
     np.testing.assert_array_equal(t, ns(arrays.t))
     np.testing.assert_allclose(np.asarray(trans).reshape(-1, 3), arrays.q[:, :3], atol=1e-6)
@@ -234,14 +234,14 @@ def test_pose_has_one_row_per_step_with_the_zyx_rotation(tmp_path, model):
         R = np.empty(9)
         mujoco.mju_quat2Mat(R, xyzw[k, [3, 0, 1, 2]].astype(np.float64))
         np.testing.assert_allclose(R.reshape(3, 3), Rz @ Ry @ Rx, atol=1e-6)
-    t_f, _ = c.column("/world/ppc_nn/auv/thrust/force", "Arrows3D:vectors")
+    t_f, _ = c.column(paths.thrust_force("ppc_nn"), "Arrows3D:vectors")
     assert len(t_f) == 2200
 
 
 def test_euler_to_quaternion_matches_mujoco():
     rng = np.random.default_rng(3)
     angles = rng.uniform(-3, 3, (50, 3))
-    ours = euler_zyx_to_quat_xyzw(angles)
+    ours = euler_zyx_to_quat_xyzw(angles)               # the recorder's, Rerun's (x, y, z, w)
     for a, q in zip(angles, ours, strict=True):
         ref = np.empty(4)
         mujoco.mju_euler2Quat(ref, a, "XYZ")          # intrinsic x-y-z = extrinsic Rz Ry Rx
@@ -269,7 +269,7 @@ def test_hull_is_drawn_from_the_mjcf_visual_geoms(tmp_path, model):
     mujoco.mju_quat2Mat(R, xyzw[[3, 0, 1, 2]])
     end = start + length * R.reshape(3, 3)[:, 2]
     np.testing.assert_allclose(sorted([start[0], end[0]]), [0.85, 1.05], atol=1e-6)
-    assert "/world" in c.static, "NED view coordinates"
+    assert paths.WORLD in c.static, "NED view coordinates"
 
 
 def test_paths_are_logged(tmp_path, model):
@@ -281,9 +281,9 @@ def test_paths_are_logged(tmp_path, model):
                           reference_path=ref)
         run.finish("ok")
     c = Contents(path)
-    strip = c.static["/world/ppc_nn/path/reference"][0].column("LineStrips3D:strips")
+    strip = c.static[paths.reference_path("ppc_nn")][0].column("LineStrips3D:strips")
     np.testing.assert_allclose(np.asarray(strip.to_pylist()[0][0]), ref, atol=1e-6)
-    trav = c.static["/world/ppc_nn/path/travelled"][0].column("LineStrips3D:strips")
+    trav = c.static[paths.travelled_path("ppc_nn")][0].column("LineStrips3D:strips")
     np.testing.assert_allclose(np.asarray(trav.to_pylist()[0][0]), arrays.q[:, :3], atol=1e-5)
 
 
@@ -300,7 +300,7 @@ def test_saturation_and_envelope_events_are_logged_once_per_transition(tmp_path,
     arrays.q[1500:1600, 2] += 1.0                   # z error outside the envelope
     path = tmp_path / "run.rrd"
     record_run(path, model, arrays)
-    t, texts = Contents(path).texts("/ppc_nn/events")
+    t, texts = Contents(path).texts(paths.events("ppc_nn"))
     events = list(zip((t // 1_000_000).tolist(), texts, strict=True))   # ms
     assert [e for e in events if "surge" in e[1]] == [
         (900, "surge saturated: commanded 95 N outside [-80, 80]"),
@@ -328,12 +328,12 @@ def write_diverged_run(tmp_path: Path, model) -> tuple[Path, RunArrays]:
 def test_diverged_run_stopping_early_leaves_a_file_with_the_reason(tmp_path, model):
     path, arrays = write_diverged_run(tmp_path, model)
     c = Contents(path)
-    t, e = c.scalars("/ppc_nn/tracking/x/error")
+    t, e = c.scalars(paths.tracking_error("ppc_nn", "x"))
     assert len(t) == 1234 and np.isnan(e[-1, 0])
     np.testing.assert_array_equal(e[:-1, 0], arrays.error[:-1, 0])
-    t_pose, _ = c.column("/world/ppc_nn/auv", "Transform3D:translation")
+    t_pose, _ = c.column(paths.vehicle("ppc_nn"), "Transform3D:translation")
     assert len(t_pose) == 1233, "the non-finite pose row is skipped"
-    _, texts = c.texts("/ppc_nn/events")
+    _, texts = c.texts(paths.events("ppc_nn"))
     assert "run diverged: non-finite state at t=1.233" in texts
     assert texts[-1].startswith("run finished: status diverged, 1234 steps")
     assert len(c.blueprints) == 1
@@ -353,9 +353,9 @@ def write_crashed_run(tmp_path: Path, model) -> tuple[Path, RunArrays]:
 def test_exception_inside_the_with_block_still_flushes_and_closes_the_file(tmp_path, model):
     path, _ = write_crashed_run(tmp_path, model)
     c = Contents(path)
-    t, _ = c.scalars("/ppc_nn/tracking/psi/error")
+    t, _ = c.scalars(paths.tracking_error("ppc_nn", "psi"))
     assert len(t) == 1500, "close() flushes the rows written before the exception"
-    _, texts = c.texts("/ppc_nn/events")
+    _, texts = c.texts(paths.events("ppc_nn"))
     assert "run aborted: RuntimeError: controller blew up" in texts
     assert len(c.blueprints) == 1
 
@@ -390,8 +390,8 @@ def test_blueprint_is_in_the_file_with_a_panel_per_dof(tmp_path, model):
     assert len(c.blueprints) == 1
     assert c.blueprints[0].application_id == "auv_mj"
     origins = {o for row in c.blueprint_values("ViewBlueprint:space_origin") for o in row}
-    assert {f"/ppc_nn/tracking/{dof}" for dof in DOF_NAMES} <= origins
-    assert "/world" in origins
+    assert {paths.tracking("ppc_nn", dof) for dof in DOF_NAMES} <= origins
+    assert paths.WORLD in origins
     kinds = {k for row in c.blueprint_values("ViewBlueprint:class_identifier") for k in row}
     assert {"3D", "TimeSeries", "TextLog"} <= kinds
 
@@ -416,15 +416,15 @@ def test_comparison_file_holds_every_controllers_series(tmp_path, model):
     assert len(c.recordings) == 1 and len(c.blueprints) == 1
     for root, arr in arrays.items():
         for i, dof in enumerate(DOF_NAMES):
-            _, e = c.scalars(f"/{root}/tracking/{dof}/error")
+            _, e = c.scalars(paths.tracking_error(root, dof))
             np.testing.assert_array_equal(e[:, 0], arr.error[:, i])
-        t, _ = c.column(f"/world/{root}/auv", "Transform3D:translation")
+        t, _ = c.column(paths.vehicle(root), "Transform3D:translation")
         assert len(t) == 2100
-        assert f"/world/{root}/auv/hull/hull" in c.static
+        assert paths.hull_geom(root, "hull") in c.static
     # every DOF panel overlays both controllers
     queries = c.blueprint_values("ViewContents:query")
     for dof in DOF_NAMES:
-        want = {f"/a/tracking/{dof}/error", f"/b/tracking/{dof}/error"}
+        want = {paths.tracking_error("a", dof), paths.tracking_error("b", dof)}
         assert any(want <= set(q) for q in queries), f"no panel overlays a and b for {dof}"
 
 
@@ -448,7 +448,7 @@ def test_entity_tree_documents_every_logged_entity(tmp_path, model):
     arrays.tau_cmd[500:520, 1] = 100.0               # a saturation, so its marks are logged
     record_run(path, model, with_water(arrays), plans=[envelope_plan()])
     documented = documented_paths(entity_tree_markdown())
-    assert "/<root>/tracking/<dof>/upper" in documented
+    assert paths.tracking_upper("<root>", "<dof>") in documented
     patterns = [re.compile("^" + re.sub(r"<[a-z]+>", "[^/]+", d) + "$") for d in documented]
     logged = {e for e in Contents(path).entities if e != "/__properties"}
     # a vehicle with placed thrusters adds /<root>/thrusters/<name>/...
@@ -462,6 +462,54 @@ def test_entity_tree_documents_every_logged_entity(tmp_path, model):
     unused = sorted(d for d, p in zip(documented, patterns, strict=True)
                     if not d.endswith("/") and not any(p.match(e) for e in logged))
     assert not unused, "documented but never logged"
+
+
+_PLACEHOLDERS = {"root": "<root>", "dof": "<dof>", "act": "<act>", "nu": "<nu>",
+                 "name": "<thruster>", "geom": "<geom>", "key": "<key>"}
+
+
+def test_every_path_function_names_a_documented_entity():
+    """paths.py is the one definition: each of its functions, called with the tree's
+    placeholders, gives a path of the documented tree (or of a documented entity's group)."""
+    import inspect
+
+    documented = documented_paths(entity_tree_markdown())
+    functions = [f for name, f in vars(paths).items() if inspect.isfunction(f)
+                 and f.__module__ == paths.__name__ and name != "entity_tree_markdown"]
+    assert len(functions) > 25
+    for f in functions:
+        path = f(*(_PLACEHOLDERS[p] for p in inspect.signature(f).parameters))
+        assert (path in documented or path + "/" in documented
+                or any(d.startswith(path + "/") for d in documented)), (f.__name__, path)
+    for constant in (paths.WORLD, paths.AXES, paths.LEGEND):
+        assert constant in documented
+
+
+def test_a_recording_satisfies_the_loops_recorder_protocols(tmp_path, model):
+    """auv_mj.run never imports outputs: the loop types its recorders with the protocols of
+    auv_mj.run.recorder, which Recording and RunRecorder satisfy, call for call."""
+    import inspect
+
+    from auv_mj.outputs.recording.run_recorder import RunRecorder
+    from auv_mj.run.recorder import RecordingLike, RunRecorderLike
+
+    with Recording(tmp_path / "p.rrd", "test-p-0") as rec:
+        run = rec.add_run("p", synthetic_arrays(10), model=model, u_min=U_MIN, u_max=U_MAX)
+        assert isinstance(rec, RecordingLike) and isinstance(run, RunRecorderLike)
+        assert isinstance(run.block, int)
+        run.finish("ok")
+    for protocol, cls in ((RecordingLike, Recording), (RunRecorderLike, RunRecorder)):
+        for name, member in vars(protocol).items():
+            if name.startswith("_") or not inspect.isfunction(member):
+                continue
+            want = inspect.signature(member).parameters
+            have = inspect.signature(getattr(cls, name)).parameters
+            for p, spec in want.items():   # every parameter the loop may pass, the same way
+                assert p in have and have[p].kind == spec.kind, (cls.__name__, name, p)
+                assert (spec.default is inspect.Parameter.empty
+                        or have[p].default is not inspect.Parameter.empty), (name, p)
+            extra = [q for q in have.values() if q.name not in want]
+            assert all(q.default is not inspect.Parameter.empty for q in extra), (name, extra)
 
 
 def with_water(arrays: RunArrays) -> RunArrays:
@@ -514,23 +562,23 @@ def test_series_are_decimated_to_the_rate_and_equal_the_arrays_at_the_recorded_r
     c = Contents(path)
     rows = np.r_[np.arange(0, 2505, 10), 2504]          # every 10th step and the last
     for i, dof in enumerate(DOF_NAMES):
-        t, e = c.scalars(f"/ppc_nn/tracking/{dof}/error")
+        t, e = c.scalars(paths.tracking_error("ppc_nn", dof))
         np.testing.assert_array_equal(t, ns(arrays.t[rows]))
         np.testing.assert_array_equal(e[:, 0], arrays.error[rows, i])
-        t_up, up = c.scalars(f"/ppc_nn/tracking/{dof}/upper")
+        t_up, up = c.scalars(paths.tracking_upper("ppc_nn", dof))
         np.testing.assert_array_equal(t_up, ns(arrays.t[rows]))
         np.testing.assert_array_equal(up[:, 0], arrays.upper[rows, i])
     for i, act in enumerate(ACTUATOR_NAMES):
-        t, pair = c.scalars(f"/ppc_nn/thrust/{act}/commanded_applied")
+        t, pair = c.scalars(paths.thrust_commanded_applied("ppc_nn", act))
         np.testing.assert_array_equal(t, ns(arrays.t[rows]))
         np.testing.assert_array_equal(pair, np.column_stack([arrays.tau_cmd[rows, i],
                                                              arrays.u_applied[rows, i]]))
     for i, nu in enumerate(NU_NAMES):
-        _, pair = c.scalars(f"/ppc_nn/velocity/{nu}/true_estimated")
+        _, pair = c.scalars(paths.velocity_true_estimated("ppc_nn", nu))
         np.testing.assert_array_equal(pair[:, 1], arrays.nu_hat[rows, i])
-    _, w = c.scalars("/ppc_nn/telemetry/W_hat")
+    _, w = c.scalars(paths.telemetry_series("ppc_nn", "W_hat"))
     np.testing.assert_array_equal(w, arrays.telemetry["W_hat"][rows].reshape(-1, 6))
-    t_pose, _ = c.column("/world/ppc_nn/auv", "Transform3D:translation")
+    t_pose, _ = c.column(paths.vehicle("ppc_nn"), "Transform3D:translation")
     np.testing.assert_array_equal(t_pose, ns(arrays.t[rows]))
 
 
@@ -546,16 +594,16 @@ def test_events_stay_exact_in_time_whatever_the_rate(tmp_path, model):
         path = tmp_path / f"run-{rate}.rrd"
         record_run(path, model, arrays, rrd_rate=rate)
         c = Contents(path)
-        t, tx = c.texts("/ppc_nn/events")
+        t, tx = c.texts(paths.events("ppc_nn"))
         texts[rate] = list(zip((t // 1_000_000).tolist(), tx, strict=True))
     assert texts[100.0] == texts[None]
     assert (903, "surge saturated: commanded 95 N outside [-80, 80]") in texts[100.0]
     assert (906, "surge left saturation") in texts[100.0]
     assert [ms for ms, tx in texts[100.0] if "e_z" in tx] == [1501, 1507]
     # the saturation between recorded rows 900 and 910 is marked at 910, at the limit
-    t, v = c.scalars("/ppc_nn/thrust/surge/saturated")
+    t, v = c.scalars(paths.thrust_saturated("ppc_nn", "surge"))
     assert (t // 1_000_000).tolist() == [910] and v[:, 0].tolist() == [80.0]
-    assert "/ppc_nn/thrust/sway/saturated" not in c.temporal, "marks only where saturated"
+    assert paths.thrust_saturated("ppc_nn", "sway") not in c.temporal, "marks only where saturated"
 
 
 def test_normalised_error_is_e_over_eta_against_constant_bounds(tmp_path, model):
@@ -568,14 +616,14 @@ def test_normalised_error_is_e_over_eta_against_constant_bounds(tmp_path, model)
     c = Contents(path)
     rows = np.r_[np.arange(0, 1500, 10), 1499]
     for i, dof in enumerate(DOF_NAMES):
-        t, r = c.scalars(f"/ppc_nn/normalised/{dof}/ratio")
+        t, r = c.scalars(paths.normalised_ratio("ppc_nn", dof))
         np.testing.assert_array_equal(t, ns(arrays.t[rows]))
         np.testing.assert_allclose(r[:, 0], arrays.error[rows, i] / eta[rows, i], rtol=1e-12)
-        t_b, hi = c.scalars(f"/ppc_nn/normalised/{dof}/upper")
-        _, lo = c.scalars(f"/ppc_nn/normalised/{dof}/lower")
+        t_b, hi = c.scalars(paths.normalised_upper("ppc_nn", dof))
+        _, lo = c.scalars(paths.normalised_lower("ppc_nn", dof))
         assert np.all(hi == BETA[i]) and np.all(lo == -ALPHA[i])
         assert t_b[0] == 0 and t_b[-1] == ns(arrays.t[-1:])[0], "the bounds span the run"
-    _, r = c.scalars("/ppc_nn/normalised/x/ratio")
+    _, r = c.scalars(paths.normalised_ratio("ppc_nn", "x"))
     assert np.all(r[(rows >= 700) & (rows < 800), 0] < -ALPHA[0]), "outside shows as outside"
 
 
@@ -620,10 +668,10 @@ def test_blueprint_panels_have_units_ranges_and_one_envelope(tmp_path, model):
             unit = "m" if i < 3 else "rad"
             v = views[f"e_{dof} [{unit}]"]
             assert v.y_range == pytest.approx((-0.05 * ALPHA[i], 0.05 * BETA[i]))  # the plan's
-            assert set(v.contents) == {f"/ppc_nn/tracking/{dof}/error",
-                                       f"/pid/tracking/{dof}/error",
-                                       f"/ppc_nn/tracking/{dof}/upper",
-                                       f"/ppc_nn/tracking/{dof}/lower"}, "envelope drawn once"
+            assert set(v.contents) == {paths.tracking_error("ppc_nn", dof),
+                                       paths.tracking_error("pid", dof),
+                                       paths.tracking_upper("ppc_nn", dof),
+                                       paths.tracking_lower("ppc_nn", dof)}, "envelope drawn once"
             n = views[f"e_{dof}/eta_{dof} [-] vs -alpha, beta"]
             assert n.y_range == pytest.approx((-1.2 * ALPHA[i], 1.2 * BETA[i]))
             assert not [q for q in n.contents if q.startswith("/pid/")]
@@ -631,7 +679,7 @@ def test_blueprint_panels_have_units_ranges_and_one_envelope(tmp_path, model):
                                   strict=True):
             v = views[f"{act} thrust {sym} [{unit}]"]
             assert v.y_range == (-120.0, 120.0)
-            assert f"/pid/thrust/{act}/saturated" in v.contents
+            assert paths.thrust_saturated("pid", act) in v.contents
         assert views["3-D path (NED, m)"].kind == "3D"
         assert views["legend"].kind == "TextDocument"
     # the final layout ranges the velocity panels to the true velocity of every run
@@ -642,14 +690,14 @@ def test_blueprint_panels_have_units_ranges_and_one_envelope(tmp_path, model):
         both = np.r_[arrays["ppc_nn"].nu[:, i], arrays["pid"].nu[:, i]]
         assert lo < both.min() and hi > both.max()
         assert hi - lo < 1.3 * (both.max() - both.min()) + 2e-3, "not flattened by nu_hat"
-    legend = Contents(path).static["/legend"][-1].column("TextDocument:text").to_pylist()[0][0]
+    legend = Contents(path).static[paths.LEGEND][-1].column("TextDocument:text").to_pylist()[0][0]
     assert "**ppc_nn**: blue" in legend and "**pid**: red" in legend
 
 
 def test_vehicles_are_tinted_and_labelled(tmp_path, model):
     path = tmp_path / "run.rrd"
     record_run(path, model, synthetic_arrays(300), root="b", plans=[envelope_plan("b", 1)])
-    hull = Contents(path).static["/world/b/auv/hull/hull"][0]
+    hull = Contents(path).static[paths.hull_geom("b", "hull")][0]
     assert hull.column("Ellipsoids3D:labels").to_pylist()[0] == ["b"]
     r, g, b = (hull.column("Ellipsoids3D:colors").to_pylist()[0][0] >> np.array([24, 16, 8])) \
         & 0xFF
@@ -671,8 +719,8 @@ def test_layout_has_thruster_and_water_tabs_only_when_planned(tmp_path, model):
         pass
     views = read_views(path, which=0)
     assert views["t1 force [N]"].y_range == (-7.5, 15.0)
-    assert views["t2 force [N]"].contents[0] == "/ppc_nn/thrusters/t2/commanded_applied"
-    assert "/ppc_nn/water/current" in views[
+    assert views["t2 force [N]"].contents[0] == paths.thruster_commanded_applied("ppc_nn", "t2")
+    assert paths.water_current("ppc_nn") in views[
         "water velocity at the vehicle v_N, v_E, v_D [m/s]"].contents
     path = tmp_path / "plain.rrd"
     with Recording(path, "test-x-0", plans=[envelope_plan()]):

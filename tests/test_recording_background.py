@@ -22,9 +22,11 @@ from test_recording import (
 )
 
 from auv_mj.outputs.background import WorkerThread
-from auv_mj.outputs.recording import recorder as recording
+from auv_mj.outputs.recording import paths
+from auv_mj.outputs.recording.file import Recording, make_recording_id
+from auv_mj.outputs.recording.geometry import MAX_PATH_POINTS, path_strip
 from auv_mj.outputs.recording.layout import VELOCITY_RANGE_MARGIN
-from auv_mj.outputs.recording.recorder import Recording, _path_strip, make_recording_id
+from auv_mj.outputs.recording.run_recorder import RunRecorder
 
 
 def _span(values: np.ndarray) -> np.ndarray:
@@ -39,7 +41,7 @@ def _span(values: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="module")
 def model() -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_path(
-        str(Path(__file__).resolve().parents[1] / "models" / "elhaki2020.xml"))
+        str(Path(__file__).resolve().parents[1] / "models" / "elhaki2020" / "elhaki2020.xml"))
 
 
 def _record(path, model, arrays, *, background: bool, rrd_rate=100.0):
@@ -104,7 +106,7 @@ def test_a_failed_background_send_is_raised_once_and_the_file_is_still_closed(
 
     rec = Recording(tmp_path / "bad.rrd", "bad", rrd_rate=100.0, background=True)
     run = rec.add_run("ppc_nn", arrays, model=model, u_min=U_MIN, u_max=U_MAX)
-    monkeypatch.setattr(recording.RunRecorder, "_send", failing_send)
+    monkeypatch.setattr(RunRecorder, "_send", failing_send)
     run.flush(run.block)
     rec._sender.wait()  # the failure has happened on the worker ...
     assert calls and calls[0][2].startswith("auv-mj-rrd")
@@ -121,7 +123,7 @@ def test_close_raises_a_failure_not_raised_yet(tmp_path, model, monkeypatch):
     arrays = synthetic_arrays(3000)
     rec = Recording(tmp_path / "late.rrd", "late", background=True)
     run = rec.add_run("ppc_nn", arrays, model=model, u_min=U_MIN, u_max=U_MAX)
-    monkeypatch.setattr(recording.RunRecorder, "_send",
+    monkeypatch.setattr(RunRecorder, "_send",
                         lambda self, s, e: (_ for _ in ()).throw(RuntimeError("encoder broke")))
     run.finish("ok")
     with pytest.raises(RuntimeError, match="encoder broke"):
@@ -141,19 +143,19 @@ def test_the_span_and_path_gathered_per_block_equal_those_of_the_whole_run(tmp_p
             run.flush(k)
         run.finish("ok")
     np.testing.assert_array_equal(run.velocity_range, _span(arrays.nu[:arrays.n]))
-    (travelled,) = Contents(path).static["/world/ppc_nn/path/travelled"]
+    (travelled,) = Contents(path).static[paths.travelled_path("ppc_nn")]
     strip = np.asarray(travelled.column("LineStrips3D:strips").to_pylist()[0][0])
-    ref = _path_strip(arrays.q[:arrays.n, :3])
+    ref = path_strip(arrays.q[:arrays.n, :3])
     np.testing.assert_allclose(strip, ref.astype(np.float32))
 
 
 def test_path_decimation_keeps_evenly_spaced_distinct_rows():
     xyz = np.arange(3 * 50_001, dtype=np.float64).reshape(-1, 3)
-    out = _path_strip(xyz)
-    assert len(out) == recording.MAX_PATH_POINTS
+    out = path_strip(xyz)
+    assert len(out) == MAX_PATH_POINTS
     rows = out[:, 0] / 3
     assert rows[0] == 0 and rows[-1] == 50_000 and np.all(np.diff(rows) >= 1)
-    np.testing.assert_array_equal(out, _path_strip(xyz, all_finite=True))
+    np.testing.assert_array_equal(out, path_strip(xyz, all_finite=True))
 
 
 def test_worker_thread_runs_in_order_skips_after_a_failure_and_raises_once():
@@ -187,12 +189,11 @@ def test_the_last_block_ends_a_third_and_a_tenth_of_a_block_before_the_end():
 
 def test_a_loop_hands_over_at_every_block_and_twice_before_the_end(tmp_path):
     from auv_mj.run.loop import prepare, simulate
-    from auv_mj.scenario.schema import load_scenario
+    from auv_mj.scenario.loader import load_scenario
 
     root = Path(__file__).resolve().parents[1] / "scenarios"
     # the compiled block loop; the compiled plant stepped after a controller run from Python
-    # (its compiled step switched off); the Python loop (a water term the kernels do not
-    # know keeps the Python plant)
+    # (its compiled step switched off); the Python loop (the plant's numpy reference code)
     for scenario, ctrl, how in (("paper_nominal", "pid", "block"),
                                 ("paper_nominal", "pid", "python controller"),
                                 ("paper_current", "pid", "python loop")):
@@ -202,8 +203,7 @@ def test_a_loop_hands_over_at_every_block_and_twice_before_the_end(tmp_path):
         if how == "python controller":
             run.controller.compiled = False
         if how == "python loop":
-            run.plant.water.unknown_term = 0.0
-            run.plant.reset(sc.initial_pose, sc.initial_velocity)
+            run.plant.use_kernels(None)
         assert (run.plant.kernels is None) == (how == "python loop")
         seen: list[int] = []
         with Recording(tmp_path / f"{scenario}-{how.replace(' ', '_')}.rrd", scenario, rrd_rate=None,
@@ -216,7 +216,8 @@ def test_a_loop_hands_over_at_every_block_and_twice_before_the_end(tmp_path):
 
 def _velocity_ranges(path, which: int = -1) -> np.ndarray:
     from blueprint_reader import read_views
-    from test_recording import NU_NAMES
+
+    from auv_mj.outputs.recording.paths import NU_NAMES
 
     views = read_views(path, which)
     out = []
@@ -293,5 +294,5 @@ def test_runs_added_without_plans_get_the_same_layouts_whatever_the_timing(
     assert len(c.blueprints) == 2
     from blueprint_reader import read_views
 
-    assert {"/a/velocity/u/true_estimated", "/b/velocity/u/true_estimated"} <= set(
+    assert {paths.velocity_true_estimated("a", "u"), paths.velocity_true_estimated("b", "u")} <= set(
         read_views(path)["u vs u_hat [m/s]"].contents)

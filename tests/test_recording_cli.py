@@ -10,7 +10,8 @@ import pytest
 from blueprint_reader import read_views
 from rerun.chunk import RrdReader
 
-from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.outputs.recording import paths
 
 REPO = Path(__file__).resolve().parents[1]
 NOMINAL = REPO / "scenarios" / "paper_nominal.yaml"
@@ -45,10 +46,10 @@ def test_default_rate_records_every_tenth_step_equal_to_the_npz(compare_out):
     assert len(t) == 500, "the npz keeps every step"
     rows = np.r_[np.arange(0, 500, 10), 499]
     path = compare_out / "comparison.rrd"
-    t_rec, e = scalars(path, "/ppc_nn/tracking/x/error")
+    t_rec, e = scalars(path, paths.tracking_error("ppc_nn", "x"))
     np.testing.assert_array_equal(t_rec, np.rint(t[rows] * 1e9).astype(np.int64))
     np.testing.assert_array_equal(e[:, 0], (q - q_ref)[rows, 0])
-    _, pair = scalars(path, "/ppc_nn/thrust/yaw/commanded_applied")
+    _, pair = scalars(path, paths.thrust_commanded_applied("ppc_nn", "yaw"))
     np.testing.assert_array_equal(pair[:, 0], tau[rows, 5])
 
 
@@ -71,11 +72,11 @@ def test_layout_from_a_real_comparison_has_e_over_eta_only_for_the_envelope_cont
         assert views[f"e_{dof} [{unit}]"].y_range == pytest.approx(
             (-1.2 * alpha[i] * eta[i], 1.2 * beta[i] * eta[i]))
         n = views[f"e_{dof}/eta_{dof} [-] vs -alpha, beta"].contents
-        assert f"/ppc_nn/normalised/{dof}/ratio" in n
+        assert paths.normalised_ratio("ppc_nn", dof) in n
         assert not [c for c in n if c.startswith("/pid/")]
     entities = {ch.entity_path for ch in RrdReader(compare_out / "comparison.rrd").stream()
                 .to_chunks()}
-    assert "/ppc_nn/normalised/x/ratio" in entities
+    assert paths.normalised_ratio("ppc_nn", "x") in entities
     assert not [e for e in entities if e.startswith("/pid/normalised")]
 
 
@@ -83,12 +84,12 @@ def test_rrd_rate_full_records_every_step_and_a_scenario_key_sets_it(tmp_path, c
     out = tmp_path / "full"
     assert main(["run", str(NOMINAL), "--out", str(out), "--duration", "0.2", "--quiet",
                  "--controller", "nppofc", "--rrd-rate", "full"]) == EXIT_OK
-    t, _ = scalars(out / "nppofc.rrd", "/nppofc/tracking/z/error")
+    t, _ = scalars(out / "nppofc.rrd", paths.tracking_error("nppofc", "z"))
     assert len(t) == 200
     out = tmp_path / "key"
     assert main(["run", str(NOMINAL), "--out", str(out), "--duration", "0.2", "--quiet",
                  "--controller", "nppofc", "--set", "recording.rrd_rate=20"]) == EXIT_OK
-    t, _ = scalars(out / "nppofc.rrd", "/nppofc/tracking/z/error")
+    t, _ = scalars(out / "nppofc.rrd", paths.tracking_error("nppofc", "z"))
     assert (t // 1_000_000).tolist() == [0, 50, 100, 150, 199]
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main
 from auv_mj.studies.sweep import SweepPoint, plan_runs
 
 TESTS = Path(__file__).resolve().parent
@@ -69,7 +69,7 @@ def _sweep_cmd(out: Path) -> list[str]:
 def test_an_interrupted_sweep_resumes_without_running_a_finished_run_again(tmp_path, capsys):
     out = tmp_path / "resumed"
     # (a shell starting us in the background makes SIGINT ignored: the child restores it)
-    proc = subprocess.Popen([sys.executable, "-m", "auv_mj.cli.commands", *_sweep_cmd(out), "--quiet"],
+    proc = subprocess.Popen([sys.executable, "-m", "auv_mj.cli", *_sweep_cmd(out), "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     runs = out / "runs"

@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 from faulty_controllers import faulty_scenario, write_entry_point
 
-from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main
 
 ray = pytest.importorskip("ray", reason="Ray is not installed (pip install 'auv-mj[ray]')")
 
@@ -140,7 +140,7 @@ def test_sweep_on_ray_starts_and_stops_its_own_local_instance(tmp_path):
         log = tmp_path / "stderr.txt"
         with log.open("w") as stderr:
             proc = subprocess.Popen(
-                [sys.executable, "-m", "auv_mj.cli.commands", "sweep", str(QUICK), "--duration", "0.2",
+                [sys.executable, "-m", "auv_mj.cli", "sweep", str(QUICK), "--duration", "0.2",
                  "--seeds", "0:1", "--jobs", "1", "--quiet", "--backend", "ray", "--out",
                  str(out)], env=env, stdout=subprocess.DEVNULL, stderr=stderr)
             raylets = set()  # the instance's raylet, seen while the command runs

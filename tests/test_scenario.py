@@ -9,21 +9,17 @@ import numpy as np
 import pytest
 import yaml
 
-from auv_mj.scenario.schema import (
-    Scenario,
-    ScenarioError,
-    list_scenarios,
-    load_scenario,
-    parse_angle,
-    parse_number,
-    scenario_from_dict,
-)
+from auv_mj.run.task import performance_spec, reference_table
+from auv_mj.scenario.errors import ScenarioError
+from auv_mj.scenario.loader import list_scenarios, load_scenario, scenario_from_dict
+from auv_mj.scenario.schema import Scenario
+from auv_mj.scenario.values import parse_angle, parse_number
 from controllers.base import PerformanceSpec
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
 SHIPPED = sorted(SCENARIOS.glob("*.yaml"))
-REAL_MODEL = REPO / "models" / "elhaki2020.xml"
+REAL_MODEL = REPO / "models" / "elhaki2020" / "elhaki2020.xml"
 
 MINIMAL = """\
 name: tiny
@@ -73,7 +69,7 @@ def test_every_shipped_scenario_validates(path: Path, model_file: Path) -> None:
     assert sc.name == path.stem
     assert sc.description
     assert sc.controllers
-    q, dq, ddq = sc.reference_table(sc.time_grid()[:200])
+    q, dq, ddq = reference_table(sc, sc.time_grid()[:200])
     assert q.shape == dq.shape == ddq.shape == (200, 6)
 
 
@@ -81,7 +77,8 @@ def test_every_shipped_scenario_validates(path: Path, model_file: Path) -> None:
 def test_every_shipped_scenario_loads_with_its_model(path: Path) -> None:
     sc = load_scenario(path)
     # every shipped scenario names a vehicle in models/ (the paper's, or a BlueROV2)
-    assert sc.model_path == (REPO / "models" / f"{sc.vehicle.model}.xml").resolve()
+    name = sc.vehicle.model
+    assert sc.model_path == (REPO / "models" / name / f"{name}.xml").resolve()
     assert sc.model_path.is_file()
     assert sc.model_path.is_absolute()
 
@@ -94,7 +91,7 @@ def test_paper_nominal_matches_the_paper(model_file: Path) -> None:
     assert sc.simulation.dt == 0.001 and sc.simulation.control_every == 1
     assert sc.simulation.n_steps == 60_000
     assert sc.time_grid().shape == (60_001,)
-    spec, paper = sc.performance_spec(), PerformanceSpec.paper()
+    spec, paper = performance_spec(sc), PerformanceSpec.paper()
     for name in ("eta0", "eta_inf", "rate", "alpha", "beta"):
         np.testing.assert_array_equal(getattr(spec, name), getattr(paper, name))
     lo, hi = sc.actuator_limits()
@@ -108,7 +105,7 @@ def test_paper_nominal_matches_the_paper(model_file: Path) -> None:
     np.testing.assert_array_equal(sc.noise_std(), np.zeros(6))
     assert sc.controller_labels() == ["ppc_nn", "nppofc"]
     assert sc.controllers[0].params == {"k3": 1.1, "tau_b": 0.01}
-    q, _, _ = sc.reference_table(np.array([0.0]))
+    q, _, _ = reference_table(sc, np.array([0.0]))
     np.testing.assert_allclose(q[0], [1, 1, -2, 0, 0, 0], atol=1e-15)
 
 
@@ -206,7 +203,7 @@ def test_omitted_sections_mean_none_or_the_paper(tmp_path: Path, model_file: Pat
     assert sc.sensors.rate is None
     assert sc.vehicle.hydrodynamics is None and sc.vehicle.actuators is None
     assert sc.actuator_limits() is None
-    np.testing.assert_array_equal(sc.performance_spec().alpha, PerformanceSpec.paper().alpha)
+    np.testing.assert_array_equal(performance_spec(sc).alpha, PerformanceSpec.paper().alpha)
     assert sc.simulation.control_period == sc.simulation.dt
     assert sc.controllers[0].label == "pid"
     assert sc.model_path == model_file.resolve()
@@ -360,7 +357,7 @@ def test_missing_model_file_names_the_paths_tried(tmp_path: Path) -> None:
     path = write(tmp_path, scenario_text(vehicle="vehicle: {model: no_such_vehicle}"))
     err = error_of(path)
     assert err.key == "vehicle.model"
-    assert str(REPO / "models" / "no_such_vehicle.xml") in err.expected
+    assert str(REPO / "models" / "no_such_vehicle" / "no_such_vehicle.xml") in err.expected
     assert str(tmp_path / "no_such_vehicle") in err.expected
 
 

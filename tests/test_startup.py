@@ -74,7 +74,9 @@ def _modules_after(code: str) -> set[str]:
 
 
 def test_importing_the_cli_sweep_and_league_loads_no_heavy_library():
-    assert _modules_after("import auv_mj.cli.commands, auv_mj.studies.sweep, auv_mj.studies.league, "
+    assert _modules_after("import auv_mj.cli, auv_mj.cli.parser, auv_mj.cli.run, auv_mj.cli.sweep, "
+                          "auv_mj.cli.tune, auv_mj.cli.league, auv_mj.cli.plot, auv_mj.cli.listing, "
+                          "auv_mj.studies.sweep, auv_mj.studies.league.runner, "
                           "auv_mj.studies.tune, "
                           "auv_mj.studies.backends, auv_mj.outputs.report, auv_mj.run.metrics") == set()
 
@@ -82,13 +84,13 @@ def test_importing_the_cli_sweep_and_league_loads_no_heavy_library():
 def test_validate_imports_no_recording_and_starts_no_compiler():
     # numba is imported (the plant's module holds its kernels) but never initialised:
     # numba.np.arraymath (and with it scipy.linalg) loads at a kernel's first call
-    code = ("from auv_mj.cli.commands import main\n"
+    code = ("from auv_mj.cli import main\n"
             "assert main(['validate', 'scenarios/paper_nominal.yaml', '--quiet']) == 0")
     assert _modules_after(code) == set()
 
 
 def test_a_no_rrd_run_imports_no_recording_blueprint():
-    code = ("import tempfile\nfrom auv_mj.cli.commands import main\n"
+    code = ("import tempfile\nfrom auv_mj.cli import main\n"
             "out = tempfile.mkdtemp()\n"
             "assert main(['run', 'scenarios/quick_pid.yaml', '--duration', '0.01', '--no-rrd',"
             " '--quiet', '--out', out + '/o']) == 0")
@@ -98,10 +100,10 @@ def test_a_no_rrd_run_imports_no_recording_blueprint():
 
 
 def test_the_lazy_names_of_the_cli_and_sweep_are_the_modules_ones():
-    import auv_mj.cli.commands as cli
+    import auv_mj.cli.run as cli
     import auv_mj.studies.sweep as sweep
+    from auv_mj.outputs.recording import file as recording
     from auv_mj.outputs.recording import layout as blueprint
-    from auv_mj.outputs.recording import recorder as recording
     from auv_mj.run import loop as simulation
 
     assert cli.simulate is simulation.simulate and cli.progress_bar is simulation.progress_bar
@@ -118,7 +120,7 @@ def test_the_lazy_names_of_the_cli_and_sweep_are_the_modules_ones():
 
 def test_the_first_command_check_takes_the_numpy_step_and_leaves_the_flag():
     from auv_mj.run.assembly import prepare
-    from auv_mj.scenario.schema import load_scenario
+    from auv_mj.scenario.loader import load_scenario
 
     sc = load_scenario(REPO / "scenarios" / "paper_nominal.yaml", ["simulation.duration=0.01"])
     for i, entry in enumerate(sc.controllers):
@@ -157,7 +159,7 @@ def test_a_workers_cached_vehicle_changes_no_entry():
 
 
 def test_the_worker_cache_keeps_a_bounded_number_of_vehicles():
-    from auv_mj.scenario.schema import load_scenario
+    from auv_mj.scenario.loader import load_scenario
     from auv_mj.studies import sweep
 
     sweep._worker_vehicles.clear()

@@ -1,6 +1,7 @@
 """The league's statistics against scipy.stats (the oracle) and hand-worked examples.
 
-scipy is only the oracle here: :mod:`auv_mj.studies.statistics` itself is pure Python + numpy.
+scipy is only the oracle here: :mod:`auv_mj.studies.distributions`, :mod:`auv_mj.studies.statistics`
+and :mod:`auv_mj.studies.ranking` themselves are pure Python + numpy.
 Near the centre of the t distribution (|t| < 1e-2, |p - 1/2| < 1e-2) scipy's ``stdtr`` and
 ``stdtrit`` lose digits (at df = 4, ``t.ppf(0.5 + 1e-7)`` is off by 4e-4 relative), so there
 the closed forms of df = 1 (Cauchy) and df = 2 are the oracle instead.
@@ -16,21 +17,16 @@ import scipy.stats as st
 from hypothesis import given, settings
 from hypothesis import strategies as hs
 
+from auv_mj.studies.distributions import normal_ppf, student_t_cdf, student_t_ppf
+from auv_mj.studies.ranking import better_from_pairwise, group_sort_key, pareto_front, rank_groups
 from auv_mj.studies.statistics import (
     Interval,
     PairedComparison,
-    better_from_pairwise,
-    group_sort_key,
     holm,
     mean_interval,
-    normal_ppf,
     paired_t_test,
     pairwise,
-    pareto_front,
     proportion_interval,
-    rank_groups,
-    student_t_cdf,
-    student_t_ppf,
 )
 
 DFS = (1.0, 1.5, 2.0, 2.5, 3.0, 7.3, 19.0, 30.0, 300.0, 1000.0)

@@ -1,5 +1,5 @@
-"""The compiled plant and loop (auv_mj.compiled.loop, auv_mj.compiled.stepper) against MuJoCo and the
-Python code they mirror."""
+"""The compiled plant and loop (auv_mj.compiled.plant, .loop, .stepper) against MuJoCo and the
+Python code they mirror, and how a plant is admitted to them (auv_mj.compiled.admission)."""
 
 from __future__ import annotations
 
@@ -10,27 +10,30 @@ import mujoco
 import numpy as np
 import pytest
 
-from auv_mj.compiled import loop as K
-from auv_mj.compiled.stepper import unsupported_reason
+from auv_mj.compiled import accelerate, unsupported_reason
+from auv_mj.compiled import loop as L
+from auv_mj.compiled import plant as P
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
 from auv_mj.physics.vehicle import Vehicle, resolve_model
 from auv_mj.run.loop import prepare, simulate
-from auv_mj.scenario.schema import load_scenario
+from auv_mj.scenario.loader import load_scenario
+from controllers.jit import enabled
 
-pytestmark = pytest.mark.skipif(not K.enabled(), reason="AUV_MJ_NO_JIT is set")
+pytestmark = pytest.mark.skipif(not enabled(), reason="AUV_MJ_NO_JIT is set")
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def test_drift_kernel_equals_plant_drift_to_the_last_bit():
-    """The drift kernel (K.plant_end) = Plant._drift from 300 random poses, velocities and
+    """The drift kernel (P.plant_end) = Plant._drift from 300 random poses, velocities and
     times: qpos and qvel bit for bit (both call MuJoCo's mju_quat2Mat and mj_integratePos,
     the kernel through their C addresses), and the kernel's mju_quat2Mat is MuJoCo's."""
     env = Environment.paper()
     a = Plant(Vehicle(resolve_model("elhaki2020")), env, dt=1e-3)
     b = Plant(Vehicle(resolve_model("elhaki2020")), env, dt=1e-3)
+    assert accelerate(a) == "compiled" and b.stepping.startswith("python: ")
     pk = a.kernels
-    assert pk is not None and pk.pv[K.PV_KIN] == 1.0
+    assert pk is not None and pk.pv[P.PV.KIN] == 1.0
     rng = np.random.default_rng(0)
     for i in range(300):
         q = rng.normal(size=7)
@@ -41,25 +44,25 @@ def test_drift_kernel_equals_plant_drift_to_the_last_bit():
         t = float(rng.uniform(0.0, 60.0))
         for p in (a, b):
             p.data.qpos[:], p.data.qvel[:] = q, v
-        pk.pv[K.PV_T] = t
-        K.plant_end(pk.mj, pk.mix, pk.pv)
+        pk.pv[P.PV.T] = t
+        P.plant_end(pk.mj, pk.mix, pk.pv)
         b._drift(env.kinematic.value(t))
         np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
         np.testing.assert_array_equal(a.data.qvel, b.data.qvel)
-        assert pk.pv[K.PV_T] == t + 1e-3
+        assert pk.pv[P.PV.T] == t + 1e-3
         R_mj, R_k = np.zeros(9), np.full(9, 7.0)
         mujoco.mju_quat2Mat(R_mj, q[3:])
-        K.quat_to_mat(pk.mix, q[3:], R_k)
+        P.quat_to_mat(pk.mix, q[3:], R_k)
         np.testing.assert_array_equal(R_k, R_mj)
     assert not np.array_equal(a.data.qpos, q)  # the drift moved it
 
 
 def _plant(environment, compiled):
     p = Plant(Vehicle(resolve_model("elhaki2020")), environment, dt=1e-3)
+    if compiled:
+        assert accelerate(p) == "compiled"
     p.reset(np.array([1.0, 2.0, 3.0, 0.2, -0.1, 0.7]), np.array([0.5, 0.1, -0.2, 0.05, 0.1, -0.2]))
-    assert (p.kernels is not None) is True
-    if not compiled:
-        p.kernels = None  # the Python begin_step/end_step
+    assert (p.kernels is not None) is compiled  # (not accelerated: the Python begin/end_step)
     return p
 
 
@@ -86,15 +89,16 @@ def _random_state(p, rng):
 
 @pytest.mark.parametrize("seed", range(4))
 def test_one_call_plant_step_equals_the_python_step_on_a_random_state(seed):
-    """K.plant_step (MuJoCo's C functions called from compiled code) = Plant.step in
+    """P.plant_step (MuJoCo's C functions called from compiled code) = Plant.step in
     Python, one step from a random state, drift and waves on: 1e-12 relative."""
     env = Environment.paper(td=3.0)
     rng = np.random.default_rng(seed)
     a = Plant(Vehicle(resolve_model("elhaki2020")), env, dt=1e-3)
     b = Plant(Vehicle(resolve_model("elhaki2020")), env, dt=1e-3)
+    accelerate(a)
     _random_state(a, np.random.default_rng(seed))
     _random_state(b, np.random.default_rng(seed))
-    b.kernels = None
+    assert a.kernels is not None and b.kernels is None
     tau = rng.normal(0.0, 30.0, 6)
     a.step(tau)
     b.step(tau)
@@ -141,10 +145,10 @@ def test_compiled_plants_of_different_models_stay_independent():
     def pair(overrides, env):
         ps = [Plant(Vehicle(resolve_model("elhaki2020"), overrides), env, dt=1e-3)
               for _ in range(2)]
+        accelerate(ps[0])
         for p in ps:
             p.reset(np.array([1.0, 2.0, 3.0, 0.2, -0.1, 0.7]), np.array([0.5, 0.1, -0.2, 0.05, 0.1, -0.2]))
-        assert ps[0].kernels is not None
-        ps[1].kernels = None
+        assert ps[0].kernels is not None and ps[1].kernels is None
         return ps
 
     (a, a_ref), (b, b_ref) = pair(None, Environment.paper()), pair(heavy, Environment())
@@ -166,19 +170,137 @@ def test_compiled_plants_of_different_models_stay_independent():
     assert not np.allclose(a.data.qpos, b.data.qpos)
 
 
-def test_only_plants_whose_every_term_has_a_kernel_are_compiled(monkeypatch):
+def test_admission_is_by_capability_not_by_attribute_names(monkeypatch):
+    """A new attribute changes nothing; a part that holds a term its twin does not cover
+    says so, and the plant steps on its Python code with that reason."""
     p = Plant(Vehicle(resolve_model("elhaki2020")), Environment.paper(), dt=1e-3)
-    assert unsupported_reason(p) is None and p.kernels is not None
-    p.some_new_term = 1.0  # e.g. a thruster model or a water field added to the plant
-    assert "plant" in unsupported_reason(p)
-    p.reset(np.zeros(6), np.zeros(6))
-    assert p.kernels is None
-    del p.some_new_term
+    assert p.kernels is None and p.stepping.startswith("python: no compiled twin")
+    assert accelerate(p) == "compiled" and unsupported_reason(p) is None
+    p.some_new_term = 1.0  # an attribute alone: still compiled, after a reset too
     p.hydro.extra = 2.0
-    assert "hydrodynamics" in unsupported_reason(p)
-    del p.hydro.extra
+    p.reset(np.zeros(6), np.zeros(6))
+    assert p.stepping == "compiled"
+
+    class Stiffer(Plant):  # a subclass may step otherwise: its twin does not cover it
+        pass
+
+    s = Stiffer(Vehicle(resolve_model("elhaki2020")), Environment.paper(), dt=1e-3)
+    assert accelerate(s) == ("python: the plant is a Stiffer, whose terms the compiled twin "
+                             "of Plant does not cover") and s.kernels is None
+    p.environment = type(p.environment)(kinematic=p.environment.kinematic, dynamic=object())
+    assert unsupported_reason(p) == "the wrench disturbance (object) has no compiled twin"
+    p.reset(np.zeros(6), np.zeros(6))
+    assert p.kernels is None and p.stepping == "python: " + unsupported_reason(p)
+    p.environment = Environment.paper()
+    p.hydro._m_slice = None  # (as for a mass matrix MuJoCo does not store dense)
+    assert "mass matrix is not contiguous" in unsupported_reason(p)
     monkeypatch.setenv("AUV_MJ_NO_JIT", "1")
     assert unsupported_reason(p) == "AUV_MJ_NO_JIT is set"
+
+
+def test_a_mujoco_outside_the_tested_versions_steps_on_the_bindings(monkeypatch, capsys):
+    """The kernels call MuJoCo's C functions by address: another minor release is not
+    trusted. The run steps on the bindings' path, says why once on stderr, and reports it."""
+    from auv_mj.compiled import admission
+
+    assert admission.mujoco_version_reason() is None  # the version installed is a tested one
+    assert admission.mujoco_version_reason("4.2.7") is None
+    monkeypatch.setattr(mujoco, "__version__", "4.3.0")
+    monkeypatch.setattr(admission, "_noticed", set())
+    reason = ("MuJoCo 4.3.0 is outside the versions the compiled kernels were tested with "
+              "(4.2.x)")
+    sc = load_scenario(ROOT / "scenarios/paper_nominal.yaml", ["simulation.duration=0.05"])
+    results = [simulate(sc, prepare(sc, sc.controllers[0], 0)) for _ in range(2)]
+    assert [r.stepping for r in results] == [f"python: {reason}"] * 2
+    assert results[0].status == "ok" and results[0].arrays.n == 50
+    err = capsys.readouterr().err
+    assert err.count(reason) == 1 and len(err.strip().splitlines()) == 1
+    assert admission.mujoco_version_reason("5.0.0").startswith("MuJoCo 5.0.0 is outside")
+
+
+def test_every_run_reports_how_it_stepped(monkeypatch):
+    """``stepping``: "compiled" for a shipped scenario, "python: <reason>" on the numpy
+    path, in the run's result and in its summary entry."""
+    from auv_mj.run.metrics import run_metrics
+
+    sc = load_scenario(ROOT / "scenarios/bluerov2_current.yaml", ["simulation.duration=0.05"])
+    for jit_off, expected in ((False, "compiled"), (True, "python: AUV_MJ_NO_JIT is set")):
+        if jit_off:
+            monkeypatch.setenv("AUV_MJ_NO_JIT", "1")
+        run = prepare(sc, sc.controllers[0], 0)
+        result = simulate(sc, run)
+        entry = run_metrics(result, None, run.plant.u_min, run.plant.u_max)
+        assert result.stepping == entry["stepping"] == expected
+
+
+def test_the_cli_reports_a_run_that_fell_back(monkeypatch, capsys, tmp_path):
+    """``summary.json`` ``runs[*].stepping`` and one printed line under a run that stepped
+    on the Python path (none under a compiled one)."""
+    import json
+
+    from auv_mj.cli import main
+
+    args = ["run", str(ROOT / "scenarios/quick_pid.yaml"), "--no-rrd", "--duration", "0.02",
+            "--controller", "pid"]
+    for jit_off in (False, True):
+        if jit_off:
+            monkeypatch.setenv("AUV_MJ_NO_JIT", "1")
+        out = tmp_path / str(jit_off)
+        assert main([*args, "--out", str(out)]) == 0
+        printed = capsys.readouterr().out
+        (entry,) = json.loads((out / "summary.json").read_text())["runs"]
+        expected = "python: AUV_MJ_NO_JIT is set" if jit_off else "compiled"
+        assert entry["stepping"] == expected
+        assert ("  stepping: python: AUV_MJ_NO_JIT is set" in printed) is jit_off
+        assert printed.count("stepping:") == int(jit_off)
+
+
+def test_the_physics_layer_imports_no_compiled_code_and_no_numba():
+    """The reference is plain numpy and MuJoCo: importing it (a fresh interpreter) loads
+    neither numba nor anything of auv_mj.compiled."""
+    import subprocess
+    import sys
+
+    code = ("import sys, auv_mj.physics.plant, auv_mj.physics.thrusters, auv_mj.physics.water, "
+            "auv_mj.physics.frames, auv_mj.physics.twin; "
+            "bad = [m for m in sys.modules if m == 'numba' or m.startswith('auv_mj.compiled')]; "
+            "assert not bad, bad")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_slot_layouts_are_generated_and_do_not_overlap():
+    from auv_mj.compiled import vehicle as V
+    from auv_mj.compiled import water as W
+    from auv_mj.compiled.layout import layout, sizes
+    from auv_mj.compiled.mujoco_c import FUNCTIONS
+
+    demo = layout("Demo", ("MA", 3), ("DAMP", 6), "DT", ("REST", 0))
+    assert tuple(demo) == (0, 3, 9, 10, 10) and demo.SIZE == 10
+    assert sizes(demo) == {"MA": 3, "DAMP": 6, "DT": 1, "REST": 0}
+    with pytest.raises(ValueError):
+        layout("Bad", "A", "A")
+    for table in (P.PV, P.MJ, V.VB, W.WB, L.COL):
+        values = list(table)
+        assert values == sorted(values) and values[0] == 0, table
+    assert P.PV.WAVES == P.PV.SIZE and L.COL.TEL == 30  # (RunArrays.allocate_table's 30)
+    assert P.MJ.FN_INTEGRATE_POS - P.MJ.FN_STEP1 + 1 == len(FUNCTIONS)
+
+
+def test_the_pose_conversions_are_compiled_from_the_reference_source():
+    from auv_mj.compiled import frames as compiled_frames
+    from auv_mj.physics import frames
+
+    assert compiled_frames.quat_to_euler_zyx.py_func is frames.quat_to_euler_zyx
+    assert compiled_frames.unwrap_near.py_func is frames.unwrap_near
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        assert compiled_frames.quat_to_euler_zyx(*q) == frames.quat_to_euler_zyx(*q)
+        a, b = rng.normal(0.0, 20.0, 2)
+        assert compiled_frames.unwrap_near(a, b) == frames.unwrap_near(a, b)
 
 
 class PlainController:
@@ -215,6 +337,7 @@ def _runs(monkeypatch, scenario, overrides, controller=None, index=0):
             run.controller = controller()
         out[compiled] = simulate(sc, run)
         assert (run.plant.kernels is not None) is compiled
+        assert (out[compiled].stepping == "compiled") is compiled
     return out[True], out[False]
 
 
@@ -274,7 +397,7 @@ def test_compiled_loop_stops_on_a_non_finite_command(monkeypatch):
 ])
 def test_blocks_of_compiled_steps_equal_compiled_steps_one_at_a_time(monkeypatch, scenario,
                                                                      overrides):
-    """K.loop_block (a built-in controller stepped inside the kernel, one call per block)
+    """L.loop_block (a built-in controller stepped inside the kernel, one call per block)
     gives the same rows, bit for bit, the same status and the same progress calls as the
     controller's compiled step called from Python every control period."""
     import auv_mj.run.loop as S

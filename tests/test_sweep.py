@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main
 from auv_mj.studies.sweep import aggregate, expand_points, parse_grid, parse_seeds
 
 QUICK = Path(__file__).resolve().parents[1] / "scenarios" / "quick_pid.yaml"

@@ -21,6 +21,7 @@ from auv_mj.physics.thrusters import (
     allocation_matrix,
     wrench_bounds,
 )
+from auv_mj.run.task import performance_spec
 
 C = 1.0 / math.sqrt(2.0)
 #: BlueROV2 Heavy, von Benzon et al. (2022) Table A1 (beta_3 typo fixed), NED/FRD about the CG.
@@ -333,10 +334,13 @@ def test_thrust_commands_beyond_a_limit_give_exactly_the_limit(standard):
 
 
 def _plant(name: str):
+    from auv_mj.compiled import accelerate
     from auv_mj.physics.plant import Plant
     from auv_mj.physics.vehicle import Vehicle, resolve_model
 
-    return Plant(Vehicle(resolve_model(name)), dt=1e-3)
+    plant = Plant(Vehicle(resolve_model(name)), dt=1e-3)
+    accelerate(plant)  # its compiled twins, as a run's plant
+    return plant
 
 
 def test_plant_thruster_step_through_the_allocation_reaches_63_percent():
@@ -381,8 +385,9 @@ def test_heavy_top_speeds_of_von_benzon_table_4_through_the_allocation(axis, for
 
 def test_compiled_allocation_matches_the_numpy_reference():
     from auv_mj.compiled import thrusters as _thruster_kernels
+    from controllers.jit import enabled
 
-    if not _thruster_kernels.enabled():
+    if not enabled():
         pytest.skip("AUV_MJ_NO_JIT is set")
     rng = np.random.default_rng(5)
     for B, lim in ((geometric_B(HEAVY_POS, HEAVY_DIR), HEAVY_LIMIT),
@@ -391,7 +396,9 @@ def test_compiled_allocation_matches_the_numpy_reference():
         lo, hi = np.full(n, lim[0]), np.full(n, lim[1])
         jit, ref = Allocator(B, lo, hi, rng.uniform(0.5, 2, 6)), None
         ref = Allocator(B, lo, hi, jit.w)
-        assert jit.compiled
+        assert not jit.compiled and jit.uncovered_term() is None
+        jit.use_kernel(_thruster_kernels.allocate)  # the solver reaches it through its seam
+        assert jit.compiled and not ref.compiled
         tau = np.zeros(6)
         for _ in range(1000):  # a wandering demand, often saturating: warm starts
             tau = 0.97 * tau + rng.normal(size=6) * 20
@@ -411,9 +418,10 @@ VEHICLE_SCENARIOS = ("bluerov2_station", "bluerov2_helix", "bluerov2_heavy_helix
 
 
 def _scenario(name: str, *sets: str):
-    from auv_mj.scenario.schema import REPO_ROOT, load_scenario
+    from auv_mj import bundled
+    from auv_mj.scenario.loader import load_scenario
 
-    return load_scenario(REPO_ROOT / "scenarios" / f"{name}.yaml", list(sets))
+    return load_scenario(bundled.SCENARIOS_DIR / f"{name}.yaml", list(sets))
 
 
 @pytest.mark.parametrize("name", VEHICLE_SCENARIOS)
@@ -443,7 +451,7 @@ def test_heavy_ppc_nn_stays_inside_its_envelope():
     run = prepare(sc, sc.controllers[0], 0)
     result = simulate(sc, run)
     assert result.status == "ok"
-    entry = run_metrics(result, sc.performance_spec(), run.plant.u_min, run.plant.u_max)
+    entry = run_metrics(result, performance_spec(sc), run.plant.u_min, run.plant.u_max)
     # independent of the metrics code: the true error strictly inside the bounds, every row
     a = result.arrays
     e = a.error
@@ -478,7 +486,7 @@ def test_task_tells_controllers_the_wrench_bounds_and_the_actuated_dofs():
     ("fast", "expected a list of 6"),
 ])
 def test_bad_allocation_weights_name_the_key(value, expected):
-    from auv_mj.scenario.schema import ScenarioError
+    from auv_mj.scenario.errors import ScenarioError
 
     with pytest.raises(ScenarioError) as exc:
         _scenario("bluerov2_station", f"vehicle.allocation.weights={value}")
@@ -488,7 +496,7 @@ def test_bad_allocation_weights_name_the_key(value, expected):
 
 def test_allocation_weights_on_the_paper_vehicle_are_bad_input():
     from auv_mj.run.assembly import build_plant
-    from auv_mj.scenario.schema import ScenarioError
+    from auv_mj.scenario.errors import ScenarioError
 
     sc = _scenario("quick_pid", "vehicle.allocation.weights=[1, 1, 1, 1, 1, 2]")
     with pytest.raises(ScenarioError) as exc:
@@ -504,7 +512,7 @@ def test_allocation_weights_reach_the_allocator():
 
 
 def test_list_shows_vehicles_with_their_thrusters(capsys):
-    from auv_mj.cli.commands import main
+    from auv_mj.cli import main
 
     assert main(["list"]) == 0
     out = capsys.readouterr().out
@@ -533,7 +541,7 @@ def test_standard_bluerov2_saturation_leaves_out_its_unactuated_pitch():
     run = prepare(sc, sc.controllers[0], 0)
     result = simulate(sc, run)
     th = run.plant.thrusters
-    entry = run_metrics(result, sc.performance_spec(), run.plant.u_min, run.plant.u_max,
+    entry = run_metrics(result, performance_spec(sc), run.plant.u_min, run.plant.u_max,
                         thrusters=th)
     sat = entry["saturation_fraction"]
     assert sat["pitch"] is None
@@ -546,6 +554,7 @@ def test_standard_bluerov2_saturation_leaves_out_its_unactuated_pitch():
 
 
 def test_a_zero_time_constant_override_removes_the_thruster_lag():
+    from auv_mj.compiled import accelerate
     from auv_mj.physics.plant import Plant
     from auv_mj.physics.vehicle import Vehicle, VehicleOverrides, resolve_model
 
@@ -553,6 +562,7 @@ def test_a_zero_time_constant_override_removes_the_thruster_lag():
     assert lagged.model.na == lagged.thrusters.n  # one activation per lagged thruster
     plant = Plant(Vehicle(resolve_model("bluerov2"),
                           VehicleOverrides(thruster_time_constant=0.0)), dt=1e-3)
+    accelerate(plant)
     assert plant.model.na == 0
     np.testing.assert_array_equal(plant.thrusters.time_constant, 0.0)
     tau = np.array([0, 0, 20.0, 0, 0, 0])

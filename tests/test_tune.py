@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 import yaml
 
-from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
-from auv_mj.scenario.schema import load_scenario
-from auv_mj.studies.tune import Objective, parse_space, parse_weights
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.scenario.loader import load_scenario
+from auv_mj.scenario.search_space import parse_space
+from auv_mj.studies.tune import Objective, parse_weights
 
 QUICK = Path(__file__).resolve().parents[1] / "scenarios" / "quick_pid.yaml"
 #: A surge set-point task: 0.5 m to go, PD only (ki = 0), coarse steps (dt = 5 ms).

@@ -9,18 +9,21 @@ import mujoco
 import numpy as np
 import pytest
 
+from auv_mj.compiled import accelerate
 from auv_mj.physics.disturbances import Environment, KinematicDisturbance, WrenchDisturbance
 from auv_mj.physics.frames import euler_zyx_to_quat, quat_to_euler_zyx
 from auv_mj.physics.plant import Plant
-from auv_mj.physics.sensors import RandomStreams
 from auv_mj.physics.vehicle import Vehicle, VehicleError, VehicleOverrides, resolve_model
+from auv_mj.streams import RandomStreams
 from controllers.kinematics import jacobian, jacobian_inv
 
 RNG = np.random.default_rng(1234)
 
 
 def make_plant(dt=1e-3, environment=None, overrides=None, **kw) -> Plant:
-    return Plant(Vehicle(resolve_model("elhaki2020"), overrides), environment, dt=dt, **kw)
+    plant = Plant(Vehicle(resolve_model("elhaki2020"), overrides), environment, dt=dt, **kw)
+    accelerate(plant)  # its compiled twins, as a run's plant
+    return plant
 
 
 def random_pose(rng) -> np.ndarray:
@@ -254,6 +257,8 @@ def test_a_copied_vehicle_steps_bit_identically_and_independently(name):
     assert copy.model is not original.model and copy.data is not original.data
     fresh = Vehicle(resolve_model(name))
     plants = [Plant(v, Environment.paper(), dt=1e-3) for v in (copy, fresh)]
+    for p in plants:
+        accelerate(p)
     tau = np.linspace(-20.0, 20.0, 6)
     for _ in range(200):
         for p in plants:

@@ -6,26 +6,30 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from test_stepper import PlainController, _assert_same_rows, _runs
+from test_stepper import ROOT, PlainController, _assert_same_rows, _runs
 
-from auv_mj.compiled import loop as K
+from auv_mj.compiled import accelerate, unsupported_reason
+from auv_mj.compiled import plant as P
 from auv_mj.compiled import vehicle as V
-from auv_mj.compiled.stepper import unsupported_reason
+from auv_mj.compiled.thrusters import allocate
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
 from auv_mj.physics.vehicle import Vehicle, resolve_model
 from auv_mj.run.loop import prepare, simulate
-from auv_mj.scenario.schema import REPO_ROOT, load_scenario
+from auv_mj.scenario.loader import load_scenario
+from controllers.jit import enabled
 
-pytestmark = pytest.mark.skipif(not K.enabled(), reason="AUV_MJ_NO_JIT is set")
+pytestmark = pytest.mark.skipif(not enabled(), reason="AUV_MJ_NO_JIT is set")
 VEHICLES = ("bluerov2", "bluerov2_heavy")
 
 
 def _twins(model: str, environment: Environment | None = None) -> tuple[Plant, Plant]:
-    """Two plants of ``model``: compiled, and the Python reference (kernels off)."""
+    """Two plants of ``model``: compiled, and the Python reference (the plant's Python
+    code, with the compiled allocation solver its own tests compare with numpy)."""
     a, b = (Plant(Vehicle(resolve_model(model)), environment, dt=1e-3) for _ in range(2))
-    assert unsupported_reason(a) is None and a.kernels is not None
-    b.kernels = None
+    assert accelerate(a) == "compiled" and unsupported_reason(a) is None
+    b.allocator.use_kernel(allocate)
+    assert a.allocator.compiled and b.allocator.compiled and b.kernels is None
     return a, b
 
 
@@ -54,7 +58,7 @@ def test_compiled_begin_step_of_fluid_vehicles_equals_the_python_one(model, envi
     a, b = _twins(model, environment)
     assert b.hydro.fluid_vehicle_terms and a.kernels.vehicle_terms
     rng = np.random.default_rng(3)
-    rot = b.hydro._rot_adr
+    rot = list(b.hydro.kernel_constants()["rotational_diagonal"])
     for _ in range(200):
         t = _random_state(rng, (a, b))
         a.kernels.begin_step(t)
@@ -84,17 +88,18 @@ def test_allocation_kernel_equals_plant_command_thrusters(model):
         if i % 3:
             tau = rng.normal(size=6) * rng.choice([2.0, 100.0])  # within or beyond reach
         it = V.command_thrusters(a.kernels.mj, vb, tau)
-        held = b._last_tau == tau.tolist()
+        held = list(b.kernel_state()["last_tau"]) == tau.tolist()
         b._command_thrusters(tau)
         assert (it == -1) is held
         np.testing.assert_array_equal(a.data.ctrl, b.data.ctrl)
-        np.testing.assert_array_equal(V.vehicle_view(vb, V.VB_TCMD), b.thrust_command)
-        np.testing.assert_array_equal(V.vehicle_view(vb, V.VB_STATE), b.allocator._state)
-        assert int(vb[V.VB_ITER]) == b.allocator.iterations
+        np.testing.assert_array_equal(V.vehicle_view(vb, V.VB.TCMD), b.thrust_command)
+        np.testing.assert_array_equal(V.vehicle_view(vb, V.VB.STATE),
+                                      b.allocator.kernel_state()["active_set"])
+        assert int(vb[V.VB.ITER]) == b.allocator.iterations
         saturated += b.allocator.saturated
     assert 50 < saturated < 350  # both branches of the allocation are exercised
     V.sync_plant(a, vb)
-    assert a._last_tau == b._last_tau
+    assert a.kernel_state()["last_tau"] == b.kernel_state()["last_tau"]
     np.testing.assert_array_equal(a.allocator.f, b.allocator.f)
     np.testing.assert_array_equal(a.thrust_command, b.thrust_command)
 
@@ -107,11 +112,11 @@ def test_thrust_rows_are_b_times_the_applied_thrust(model):
     u, tc, ta = np.zeros(6), np.zeros(n), np.zeros(n)
     for _ in range(100):
         a.data.actuator_force[:] = rng.normal(size=n) * 30
-        V.vehicle_view(a.kernels.vb, V.VB_TCMD)[:] = rng.normal(size=n)
-        V.thrust_rows(a.kernels.mj, a.kernels.mix[K.MJ_FORCE], a.kernels.vb, u, tc, ta)
+        V.vehicle_view(a.kernels.vb, V.VB.TCMD)[:] = rng.normal(size=n)
+        V.thrust_rows(a.kernels.mj, a.kernels.mix[P.MJ.FORCE], a.kernels.vb, u, tc, ta)
         _close(u, a.thrusters.B @ a.data.actuator_force)
         np.testing.assert_array_equal(ta, a.data.actuator_force)
-        np.testing.assert_array_equal(tc, V.vehicle_view(a.kernels.vb, V.VB_TCMD))
+        np.testing.assert_array_equal(tc, V.vehicle_view(a.kernels.vb, V.VB.TCMD))
 
 
 @pytest.mark.parametrize("model", VEHICLES)
@@ -133,18 +138,33 @@ def test_compiled_vehicle_plant_steps_equal_the_python_plant(model):
 
 
 def test_what_stays_on_the_python_path():
+    """An allocation larger than the solver tabulates says so itself; a plant in water the
+    twin does not know keeps the Python plant and runs, saying why."""
+    from auv_mj.physics.thrusters import Allocator
+
     p = Plant(Vehicle(resolve_model("bluerov2")), Environment.paper(), dt=1e-3)
-    assert unsupported_reason(p) is None
-    p.allocator.compiled = False  # e.g. more thrusters than the solver tabulates
-    assert "allocation" in unsupported_reason(p)
+    assert accelerate(p) == "compiled"
+    big = Allocator(np.random.default_rng(0).normal(size=(6, 9)), -np.ones(9), np.ones(9))
+    assert big.uncovered_term() == ("the thrust allocation has 9 thrusters, more than the "
+                                    "compiled solver tabulates (8)")
+    with pytest.raises(ValueError):
+        big.use_kernel(lambda *args: 0)
+    p.allocator = big
+    assert unsupported_reason(p) == big.uncovered_term()
     # moving water of a kind the kernels do not know, said as such
-    sc = load_scenario(REPO_ROOT / "scenarios/bluerov2_current.yaml", ["simulation.duration=0.01"])
+    sc = load_scenario(ROOT / "scenarios/bluerov2_current.yaml", ["simulation.duration=0.01"])
     run = prepare(sc, sc.controllers[0], 0)
-    assert unsupported_reason(run.plant) is None
-    run.plant.water.extra = 1.0
-    assert unsupported_reason(run.plant) == "the water has terms the kernels do not cover"
-    run.plant.reset(np.zeros(6), np.zeros(6))
-    assert run.plant.kernels is None and simulate(sc, run).status == "ok"
+    assert unsupported_reason(run.plant) is None and run.plant.stepping == "compiled"
+
+    class Eddy:  # a depth profile with no compiled twin (no kernel_constants/uncovered_term)
+        def factor(self, d):
+            return 1.0, 0.0
+
+    run.plant.water.profile = Eddy()
+    assert unsupported_reason(run.plant) == "the depth profile (Eddy) has no compiled twin"
+    result = simulate(sc, run)
+    assert run.plant.kernels is None and result.status == "ok"
+    assert result.stepping == "python: the depth profile (Eddy) has no compiled twin"
 
 
 @pytest.mark.parametrize("scenario", ["bluerov2_helix.yaml", "bluerov2_heavy_helix.yaml"])

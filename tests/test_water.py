@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 from scipy import integrate
 
+from auv_mj.compiled import accelerate
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
-from auv_mj.physics.sensors import RandomStreams
 from auv_mj.physics.vehicle import Vehicle, VehicleOverrides, resolve_model
 from auv_mj.physics.water import (
     GaussMarkovProcess,
@@ -32,7 +32,8 @@ from auv_mj.physics.water import (
 )
 from auv_mj.run.assembly import prepare, water_of
 from auv_mj.run.loop import simulate
-from auv_mj.scenario.schema import load_scenario, scenario_from_dict
+from auv_mj.scenario.loader import load_scenario, scenario_from_dict
+from auv_mj.streams import RandomStreams
 
 ROOT = Path(__file__).resolve().parents[1]
 G = 9.81
@@ -202,6 +203,7 @@ def test_thrustless_vehicle_converges_to_the_current_velocity():
     speed, heading, vertical = 0.3, math.radians(120), math.radians(15)
     field = WaterField(constant=(speed, heading, vertical))
     plant = Plant(Vehicle(resolve_model("elhaki2020"), PHYSICAL), dt=5e-3, water=field)
+    accelerate(plant)
     plant.reset(np.zeros(6), np.zeros(6))
     for _ in range(round(30.0 / 5e-3)):
         plant.step(np.zeros(6))
@@ -234,6 +236,7 @@ def test_drag_free_body_in_an_accelerating_flow(tmp_path, volume):
     dt = 1e-3
     speed = GaussMarkovProcess(0.3, 0.5, 0.5, None, None, 0.2, RandomStreams(3).stream("v"))
     plant = Plant(neutral_vehicle(tmp_path, volume), dt=dt, water=WaterField(speed=speed))
+    accelerate(plant)
     v0 = speed.value(0.0)[0]
     plant.reset(np.zeros(6), np.array([v0, 0, 0, 0, 0, 0]))
     for _ in range(round(5.0 / dt)):

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from auv_mj.compiled import accelerate
 from auv_mj.physics.plant import Plant
 from auv_mj.physics.vehicle import Vehicle, resolve_model
 from auv_mj.physics.water import WaterField
@@ -19,6 +20,7 @@ def test_thrustless_bluerov2_drifts_with_the_current(name):
     speed, heading, dt = 0.3, math.radians(90), 2e-3
     plant = Plant(Vehicle(resolve_model(name)), dt=dt,
                   water=WaterField(constant=(speed, heading, 0.0)))
+    accelerate(plant)
     plant.reset(np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0]), np.zeros(6))
     for _ in range(round(30.0 / dt)):
         plant.step(np.zeros(plant.model.nu))
@@ -27,6 +29,7 @@ def test_thrustless_bluerov2_drifts_with_the_current(name):
     assert np.linalg.norm(v - vc) < 0.01 * speed, (v, vc)
     # in still water the same vehicle stays put horizontally
     still = Plant(Vehicle(resolve_model(name)), dt=dt)
+    accelerate(still)
     still.reset(np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0]), np.zeros(6))
     for _ in range(round(2.0 / dt)):
         still.step(np.zeros(still.model.nu))

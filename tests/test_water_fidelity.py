@@ -16,11 +16,12 @@ import numpy as np
 import pytest
 from test_fidelity import NU0, Q0, dynamic, kinematic, thrust
 
+from auv_mj.compiled import accelerate
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
-from auv_mj.physics.sensors import RandomStreams
 from auv_mj.physics.vehicle import Vehicle, resolve_model
 from auv_mj.physics.water import GaussMarkovProcess, TableProfile, WaterField, WaveComponents
+from auv_mj.streams import RandomStreams
 
 DURATION = 10.0
 SAMPLE = 0.1
@@ -110,6 +111,7 @@ def reference_trajectory(water_fn, h: float = 5e-3) -> np.ndarray:
 def plant_errors(x_ref: np.ndarray, dt: float, field: WaterField) -> dict[str, float]:
     plant = Plant(Vehicle(resolve_model("elhaki2020")), Environment.paper(td=1.0), dt=dt,
                   water=field)
+    accelerate(plant)
     plant.reset(Q0, NU0)
     q, nu = np.zeros(6), np.zeros(6)
     every = round(SAMPLE / dt)

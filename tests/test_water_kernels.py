@@ -1,18 +1,16 @@
-"""The compiled twin of the moving water (the water block of auv_mj.compiled.vehicle, run by
-auv_mj.compiled.loop.plant_water and plant_begin) against the Python plant it mirrors: every
+"""The compiled twin of the moving water (the water block of auv_mj.compiled.water, run by
+auv_mj.compiled.plant.plant_water and plant_begin) against the Python plant it mirrors: every
 kind of water on the paper's vehicle and both BlueROV2s, per step and in closed loop."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_stepper import _assert_same_rows, _runs
+from test_stepper import ROOT, _assert_same_rows, _runs
 
-from auv_mj.compiled import loop as K
-from auv_mj.compiled.stepper import PlantKernels, unsupported_reason
+from auv_mj.compiled import accelerate, unsupported_reason
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.plant import Plant
-from auv_mj.physics.sensors import RandomStreams
 from auv_mj.physics.vehicle import Vehicle, resolve_model
 from auv_mj.physics.water import (
     GaussMarkovProcess,
@@ -21,9 +19,11 @@ from auv_mj.physics.water import (
     WaterField,
     WaveComponents,
 )
-from auv_mj.scenario.schema import REPO_ROOT, load_scenario
+from auv_mj.scenario.loader import load_scenario
+from auv_mj.streams import RandomStreams
+from controllers.jit import enabled
 
-pytestmark = pytest.mark.skipif(not K.enabled(), reason="AUV_MJ_NO_JIT is set")
+pytestmark = pytest.mark.skipif(not enabled(), reason="AUV_MJ_NO_JIT is set")
 VEHICLES = ("elhaki2020", "bluerov2", "bluerov2_heavy")
 KINDS = ("constant", "table_profile", "power_profile", "gauss_markov", "waves", "everything")
 
@@ -60,9 +60,7 @@ def _twins(model: str, kind: str, environment: Environment | None = None,
     if start is not None:
         for p in (a, b):
             p.reset(*start)
-    # (built directly: unsupported_reason also asks whether the loop logs the water)
-    a.kernels = PlantKernels(a)
-    b.kernels = None
+    assert accelerate(a) == "compiled" and b.kernels is None
     return a, b
 
 
@@ -128,25 +126,38 @@ def test_compiled_plant_in_a_gauss_markov_current_is_the_same_realisation(model)
 
 
 def test_which_water_the_kernels_cover():
-    """Every kind of water is covered; a term the kernels do not know keeps the Python
-    plant."""
+    """Every kind of water is covered; a part the twin does not know says so, and keeps
+    the Python plant."""
     vehicle = Vehicle(resolve_model("bluerov2"))
     for kind in KINDS:
         p = Plant(vehicle, water=_field(kind))
-        assert unsupported_reason(p) is None and p.kernels is not None, kind
+        assert accelerate(p) == "compiled" and unsupported_reason(p) is None, kind
         assert p.kernels.wb is not None
-    p.water.profile.extra = 1.0
-    assert unsupported_reason(p) == "the water has terms the kernels do not cover"
+    p.water.profile.extra = 1.0  # an attribute alone changes nothing
+    assert unsupported_reason(p) is None
     del p.water.profile.extra
 
     class Swirl(WaterField):
         pass
 
     p.water = Swirl(constant=(0.3, 0.0, 0.0))
-    assert unsupported_reason(p) == "the water has terms the kernels do not cover"
+    assert unsupported_reason(p) == ("the water is a Swirl, whose terms the compiled twin of "
+                                     "WaterField does not cover")
     p.water = WaterField(constant=(0.3, 0.0, 0.0))
     p.water.profile = object()
-    assert unsupported_reason(p) == "the water has terms the kernels do not cover"
+    assert unsupported_reason(p) == "the depth profile (object) has no compiled twin"
+
+    class Layered(TableProfile):  # says it is covered, of a kind the twin does not know
+        def uncovered_term(self):
+            return None
+
+        def kernel_constants(self):
+            return {"kind": "layered"}
+
+    p.water.profile = Layered([0, 1], [1, 0.5])
+    assert unsupported_reason(p) == "the depth profile's kind 'layered' has no compiled twin"
+    p.reset(np.zeros(6), np.zeros(6))
+    assert p.kernels is None and p.stepping == "python: " + unsupported_reason(p)
 
 
 WAVES = "disturbances.sea_state={significant_height: 0.5, peak_period: 6.0, components: 50}"
@@ -171,7 +182,7 @@ def test_compiled_loop_in_moving_water_equals_the_numpy_loop(monkeypatch, scenar
                                                              label):
     """Constant, sheared and Gauss-Markov currents and waves, closed loop: every row,
     the logged water velocity included, within 1e-9 of the numpy loop's."""
-    index = [c.label for c in load_scenario(REPO_ROOT / scenario).controllers].index(label)
+    index = [c.label for c in load_scenario(ROOT / scenario).controllers].index(label)
     a, b = _runs(monkeypatch, scenario, overrides, index=index)
     assert a.controller == label and a.status == "ok"
     _assert_same_rows(a, b, 1e-9)

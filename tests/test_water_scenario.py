@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 import yaml
 
-from auv_mj.cli.commands import EXIT_BAD_INPUT, EXIT_OK, main
-from auv_mj.scenario.schema import ScenarioError, load_scenario
+from auv_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from auv_mj.scenario.errors import ScenarioError
+from auv_mj.scenario.loader import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 QUICK = REPO / "scenarios" / "quick_pid.yaml"
@@ -119,7 +120,7 @@ def test_cli_logs_the_water_velocity_at_the_vehicle(tmp_path, capsys):
 def test_recording_has_the_water_panel_and_arrow(tmp_path, capsys):
     from test_recording import Contents, ns
 
-    from auv_mj.outputs.recording.recorder import WATER_ARROW_SCALE
+    from auv_mj.outputs.recording.run_recorder import WATER_ARROW_SCALE
 
     path = write(tmp_path, {"current": {"gauss_markov": {
         "mean": 0.3, "mu": 0.5, "sigma": 0.2, "direction": "90deg", "direction_mu": 0.1,

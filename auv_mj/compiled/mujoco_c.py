@@ -1,7 +1,7 @@
 """MuJoCo's C step functions, callable from compiled (numba) code.
 
 A kernel calls ``mj_step1``, ``mj_step2`` and ``mj_factorM`` itself, so that one compiled
-call does a whole plant step (:func:`auv_mj.compiled.loop.plant_step`) or a whole loop step
+call does a whole plant step (:func:`auv_mj.compiled.plant.plant_step`) or a whole loop step
 (:func:`auv_mj.compiled.loop.loop_step`) instead of six calls through the Python bindings, each
 with its own argument checking and dispatch (0.3-1 µs apiece, as much as MuJoCo's own work).
 
@@ -23,7 +23,7 @@ Why it is safe for the plants compiled here, and what a MuJoCo error would do:
   recording footer. Warnings are unaffected: ``mj_warning`` counts them in
   ``d.warning`` and prints them exactly as through the bindings (the loop reads the
   counters and stops a run on the fatal ones).
-* The compiled plants (:func:`auv_mj.compiled.stepper.unsupported_reason`) are one free body whose
+* The compiled plants (:func:`auv_mj.compiled.admission.unsupported_reason`) are one free body whose
   geoms collide with nothing (no contacts, no joint limits, no equality constraints), so
   ``mj_step1``/``mj_step2``/``mj_factorM`` use a fixed amount of MjData's arena, the same
   at every step: the arena overflow, the one ``mju_error`` these functions can raise at
@@ -31,9 +31,12 @@ Why it is safe for the plants compiled here, and what a MuJoCo error would do:
   (:meth:`auv_mj.physics.plant.Plant.reset` runs ``mj_forward`` through them, which does the work
   of ``mj_step1`` and ``mj_step2`` on the same arena, before any compiled step). This is an
   argument about these models, not a guarantee of MuJoCo's: a plant with contacts or
-  constraints stays on the bindings' path (:func:`auv_mj.compiled.stepper.unsupported_reason`).
+  constraints stays on the bindings' path (:func:`auv_mj.compiled.admission.unsupported_reason`).
 * The callee keeps the GIL (numba's default); MuJoCo's global callbacks (``mjcb_*``), if
   someone installs Python ones, are called as they would be from the bindings.
+* The functions' signatures and MjData's layout are those of the MuJoCo release the kernels
+  were tested with: under any other minor release every plant stays on the bindings' path
+  (:data:`auv_mj.compiled.admission.TESTED_MUJOCO`, which ``pyproject.toml``'s pin matches).
 """
 
 from __future__ import annotations
@@ -45,7 +48,7 @@ import os
 
 import numpy as np
 
-from controllers._kernels import enabled
+from controllers.jit import enabled
 
 #: The C functions a kernel calls, in the order of :func:`function_addresses`: the step
 #: functions, then the pose routines the Python reference calls through the bindings

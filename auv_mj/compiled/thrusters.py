@@ -5,15 +5,18 @@ and its ``_bvls`` (the numpy code stays the readable reference; the tests compar
 The pseudo-inverse of every free set is looked up in a table built once by the allocator
 (``table[mask]``: rows = the free thrusters in increasing order, zero-padded).
 
-``AUV_MJ_NO_JIT=1`` in the environment turns compilation off (the allocator then runs its
-numpy code). Compiled code is cached on disk (``cache=True``).
+An allocator calls it once it is handed it (:meth:`Allocator.use_kernel`, by
+:func:`auv_mj.compiled.accelerate`), passing its own arrays; this module reads none of the
+allocator's attributes. ``AUV_MJ_NO_JIT=1`` in the environment turns compilation off (the
+allocator is then not handed the solver and runs its numpy code). Compiled code is cached
+on disk (``cache=True``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from controllers.jit import enabled, njit  # noqa: F401  (enabled: re-exported)
+from controllers.jit import njit
 
 
 @njit(cache=True)

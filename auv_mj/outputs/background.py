@@ -1,7 +1,7 @@
 """One worker thread that runs calls in the order they were handed over, and keeps the
 first failure for the caller.
 
-Used by the recordings (:class:`auv_mj.outputs.recording.recorder.Recording` with ``background=True``): the
+Used by the recordings (:class:`auv_mj.outputs.recording.file.Recording` with ``background=True``): the
 loop hands a finished block of rows over and steps on while the block is encoded and sent
 (the compiled loop releases the GIL, so on a machine with two cores the two overlap), and
 by the ``.npz`` writer (:class:`auv_mj.outputs.npz.BackgroundWriter`).
@@ -83,3 +83,11 @@ class WorkerThread:
         if self._error is not None and not self._raised:
             self._raised = True
             raise self._error
+
+
+def run_in_order(worker: WorkerThread | None, fn: Callable[..., object], *args: object) -> None:
+    """``fn(*args)`` now, or on ``worker`` after every call handed over to it before."""
+    if worker is None:
+        fn(*args)
+    else:
+        worker.submit(fn, *args)

@@ -15,11 +15,11 @@ import csv
 import io
 import json
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from auv_mj.outputs.atomic import atomic_write
 from auv_mj.run.metrics import to_jsonable
 from auv_mj.run.results import DOF_NAMES
 
@@ -121,29 +121,6 @@ def summary_dict(scenario_name: str, seed: int | None, runs: Sequence[Mapping]) 
     }
 
 
-def new_file_mode() -> int:
-    """``0o666`` less the process umask: the mode ``open()`` would give a new file."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-def _atomic_write_text(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` to a temporary file beside ``path`` and rename it into place."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-        os.chmod(tmp, new_file_mode())  # mkstemp makes 0600 files
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
 def summary_json(summary: Mapping) -> str:
     """The summary as JSON text (indent 2). Raises ``ValueError`` if a NaN slipped through."""
     return json.dumps(to_jsonable(summary), indent=2, allow_nan=False, ensure_ascii=False) + "\n"
@@ -162,7 +139,7 @@ def write_summary(
         summary = scenario_name
     else:
         summary = summary_dict(scenario_name, seed, runs or [])
-    return _atomic_write_text(path, summary_json(summary))
+    return atomic_write(path, summary_json(summary))
 
 
 # ----------------------------------------------------------------------------- tables
@@ -271,7 +248,7 @@ def write_table(path: str | os.PathLike, summary: Mapping) -> Path:
     """Write the tables atomically: CSV if ``path`` ends in ``.csv``, else Markdown."""
     path = Path(path)
     text = csv_table(summary) if path.suffix.lower() == ".csv" else markdown_report(summary)
-    return _atomic_write_text(path, text)
+    return atomic_write(path, text)
 
 
 # ----------------------------------------------------------------------------- vs paper

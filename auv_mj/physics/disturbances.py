@@ -13,7 +13,10 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-_PHASES = tuple(math.pi / k for k in range(1, 7))
+from auv_mj.physics.twin import exact_type
+
+#: The phases pi/k of the drift's six channels (k = 1..6); its compiled twin reads them too.
+PHASES = tuple(math.pi / k for k in range(1, 7))
 
 
 @dataclass(frozen=True)
@@ -32,7 +35,16 @@ class KinematicDisturbance:
     def value(self, t: float) -> list[float]:
         """δ(t) as 6 floats."""
         a, w = self.amplitude, self.frequency
-        return [a * math.sin(w * t + ph) for ph in _PHASES]
+        return [a * math.sin(w * t + ph) for ph in PHASES]
+
+    def kernel_constants(self) -> dict[str, float]:
+        """What its compiled twin needs: ``amplitude`` and ``frequency`` (the phases are
+        :data:`PHASES`)."""
+        return {"amplitude": float(self.amplitude), "frequency": float(self.frequency)}
+
+    def uncovered_term(self) -> str | None:
+        """Why its compiled twin cannot stand in for this drift, or None (it can)."""
+        return exact_type(self, KinematicDisturbance, "the kinematic disturbance")
 
 
 @dataclass(frozen=True)
@@ -63,6 +75,15 @@ class WrenchDisturbance:
         fc = self.coulomb
         return [s + (fc if x > 0 else (-fc if x < 0 else 0.0)) for x in nu]
 
+    def kernel_constants(self) -> dict:
+        """What its compiled twin needs: ``coulomb`` and the ``waves`` (amplitude,
+        frequency, phase) triples."""
+        return {"coulomb": float(self.coulomb), "waves": tuple(self.waves)}
+
+    def uncovered_term(self) -> str | None:
+        """Why its compiled twin cannot stand in for this wrench, or None (it can)."""
+        return exact_type(self, WrenchDisturbance, "the wrench disturbance")
+
 
 @dataclass(frozen=True)
 class Environment:
@@ -70,6 +91,11 @@ class Environment:
 
     kinematic: KinematicDisturbance | None = None
     dynamic: WrenchDisturbance | None = None
+
+    def uncovered_term(self) -> str | None:
+        """Why the compiled twin cannot stand in for these disturbances' container, or None
+        (it asks each disturbance in turn)."""
+        return exact_type(self, Environment, "the environment")
 
     @classmethod
     def paper(cls, td: float = 1.0) -> Environment:

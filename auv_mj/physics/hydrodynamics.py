@@ -47,6 +47,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from auv_mj.physics.twin import exact_type
 from auv_mj.physics.vehicle import Vehicle, VehicleError
 
 
@@ -117,6 +118,34 @@ class Hydrodynamics:
         ``d.M``, custom quadratic damping or buoyancy (compiled steppers that cover only the
         paper vehicle's terms must fall back to this class then)."""
         return self._has_ia or self._has_quadratic or self.buoyancy > 0.0
+
+    # -- the seam with the compiled twin (auv_mj.compiled.plant, auv_mj.compiled.vehicle) --
+    def kernel_constants(self) -> dict:
+        """The constants of every custom term, for the compiled twin (auv_mj.physics.twin).
+
+        ``ma`` (3,) translational added mass (kg), ``damping`` (6,) D, ``h`` (3,) the
+        ``H(nu)`` coefficients a, b, c, ``c1``, ``c2`` restoring; the fluid-model terms
+        ``ia`` (3,) rotational added inertia (kg m^2), ``quadratic`` (6,) ``d_i``,
+        ``buoyancy_force`` (3,) the world force ``-B g_hat`` (N), ``cb`` (3,) where it acts
+        (m, body) and which of them are on (``has_ia``, ``has_quadratic``,
+        ``has_buoyancy``); and where the added mass goes in MuJoCo's ``d.M``:
+        ``mass_block`` the slice of the translational lower triangle (None when not
+        contiguous), ``rotational_diagonal`` the addresses of dofs 3-5's diagonal.
+        """
+        return {"ma": self.ma, "damping": self.damping, "h": (self.h_a, self.h_b, self.h_c),
+                "c1": self.c1, "c2": self.c2, "ia": self.ia, "has_ia": self._has_ia,
+                "quadratic": self.quadratic, "has_quadratic": self._has_quadratic,
+                "buoyancy_force": self._f_buoy_world, "has_buoyancy": self.buoyancy > 0.0,
+                "cb": self.cb, "mass_block": self._m_slice,
+                "rotational_diagonal": tuple(self._rot_adr)}
+
+    def uncovered_term(self) -> str | None:
+        """Why the compiled twin cannot stand in for these terms, or None (it can)."""
+        reason = exact_type(self, Hydrodynamics, "the hydrodynamics")
+        if reason is None and self._m_slice is None:
+            reason = ("the translational block of MuJoCo's mass matrix is not contiguous "
+                      "(the compiled twin adds the added mass to one slice of d.M)")
+        return reason
 
     def inject_added_mass(self, d: mujoco.MjData, R: list[float]) -> None:
         """Add ``R diag(M_A) Rᵀ`` to the translational block of ``d.M`` (after ``mj_step1``),

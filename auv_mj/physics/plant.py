@@ -13,26 +13,56 @@ that the pose sensors are read on the current state and the command can depend o
    (six generalized actuators, B = I) keeps ``d.ctrl = tau`` unchanged.
 
 :meth:`Plant.step` does all three for open-loop use. No control logic lives here.
+
+This is the readable reference, plain numpy and MuJoCo's bindings. A run steps through its
+compiled twin instead when whoever assembles it asks for one
+(:func:`auv_mj.compiled.accelerate`, which hands the plant a builder through
+:meth:`Plant.use_kernels`); the twin reads the plant's constants and state through public
+methods only (:meth:`Plant.kernel_constants`, :meth:`Plant.kernel_state`,
+:meth:`Plant.load_kernel_state`; :mod:`auv_mj.physics.twin`), and :attr:`Plant.stepping`
+says which of the two steps the plant.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Protocol
 
 import mujoco
 import numpy as np
 
-from auv_mj.compiled.stepper import PlantKernels
 from auv_mj.physics.disturbances import Environment
 from auv_mj.physics.frames import euler_zyx_to_quat, quat_to_euler_zyx, unwrap_near
 from auv_mj.physics.hydrodynamics import Hydrodynamics, add_world_force_at
-from auv_mj.physics.sensors import PoseSensor, RandomStreams
+from auv_mj.physics.sensors import PoseSensor
 from auv_mj.physics.thrusters import Allocator, ThrusterLayout
+from auv_mj.physics.twin import exact_type
 from auv_mj.physics.vehicle import Vehicle
 from auv_mj.physics.water import WaterField, displaced_volume
+from auv_mj.streams import RandomStreams
 
-_FATAL_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                   mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)
+#: MuJoCo's warnings that mean the engine refused the state or command (bad qpos, qvel,
+#: qacc, ctrl), in that order: a run stops on them (its compiled twin counts them too).
+FATAL_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                  mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)
+#: :attr:`Plant.stepping` of a plant no one asked to accelerate.
+NOT_ACCELERATED = "no compiled twin was asked for (auv_mj.compiled.accelerate)"
+
+
+class PlantTwin(Protocol):
+    """A compiled twin of the stepping methods (:class:`auv_mj.compiled.stepper.PlantKernels`):
+    the same step at plant time ``t`` (s), the plant advancing ``t`` itself."""
+
+    def begin_step(self, t: float) -> None: ...
+
+    def end_step(self, tau: np.ndarray, t: float) -> None: ...
+
+    def step(self, tau: np.ndarray, t: float) -> None: ...
+
+
+#: Builds a plant's twin after each :meth:`Plant.reset`: the twin, or why there is none.
+KernelBuilder = Callable[["Plant"], "PlantTwin | str"]
 
 
 class Plant:
@@ -65,6 +95,9 @@ class Plant:
         None for B = I (the command goes to ``d.ctrl`` as it is).
     thrust_command : (N,) the per-actuator force demanded in the last step (N; before
         MuJoCo's saturation and lag): ``gain * ctrl``.
+    kernels : PlantTwin or None
+        The compiled twin stepping this plant (:meth:`use_kernels`); None: the Python
+        code here.
     """
 
     def __init__(self, vehicle: Vehicle, environment: Environment | None = None,
@@ -99,6 +132,9 @@ class Plant:
         self.water_velocity = np.zeros(3)
         if water is not None:
             self._init_water()
+        self.kernels: PlantTwin | None = None
+        self._build_kernels: KernelBuilder | None = None
+        self._python_reason = NOT_ACCELERATED
         self.pose_sensor: PoseSensor
         self.reset(np.zeros(6), np.zeros(6))
 
@@ -123,8 +159,67 @@ class Plant:
         self.pose_sensor = PoseSensor(
             d.sensordata, self.vehicle.pos_sensor_adr, self.vehicle.quat_sensor_adr,
             self._noise_std, self._streams.stream("pose_noise"), self._hold, q0)
-        # compiled begin_step/end_step when every term of this plant has a kernel
-        self.kernels = PlantKernels.for_plant(self)
+        self.kernels = None
+        if self._build_kernels is not None:  # the twin reads the state just set
+            self._attach(self._build_kernels(self))
+
+    # -- the seam with the compiled twin (auv_mj.physics.twin) -----------------------------
+    def use_kernels(self, build: KernelBuilder | None) -> str:
+        """Step through the twin ``build(plant)`` returns, built now and after every
+        :meth:`reset` (it copies the constants and the state of the moment), or through
+        the Python code when it returns a reason (a str) instead; None: the Python code
+        from now on. Returns :attr:`stepping`."""
+        self._build_kernels = build
+        self.kernels = None
+        self._python_reason = NOT_ACCELERATED
+        if build is not None:
+            self._attach(build(self))
+        return self.stepping
+
+    def _attach(self, made: PlantTwin | str) -> None:
+        if isinstance(made, str):
+            self.kernels, self._python_reason = None, made
+        else:
+            self.kernels = made
+
+    @property
+    def stepping(self) -> str:
+        """How this plant steps: ``"compiled"`` (its twin, :attr:`kernels`) or
+        ``"python: <why>"`` (the code of this class)."""
+        return "compiled" if self.kernels is not None else f"python: {self._python_reason}"
+
+    def uncovered_term(self) -> str | None:
+        """Why the compiled twin cannot stand in for this plant's own code, or None (the
+        twin then asks its parts: hydrodynamics, environment, allocation, water)."""
+        return exact_type(self, Plant, "the plant")
+
+    def kernel_constants(self) -> dict:
+        """The plant's own constants for its twin: ``dt`` (s), ``inverse_gain`` (N,) of
+        the actuators (``d.ctrl = f / gain``) and, in moving water, the Froude-Krylov
+        ``volume_rho`` (rho V, kg; 0: none) and its point ``cb`` (3,) (m, body)."""
+        out = {"dt": self.dt, "inverse_gain": self._inv_gain}
+        if self.water is not None:
+            out.update(volume_rho=self._volume_rho, cb=tuple(self._cb))
+        return out
+
+    def kernel_state(self) -> dict:
+        """The state a twin takes over: the time ``t`` (s), the unwrapping state of the
+        true angles ``truth_angles`` (3,) and the last allocated command ``last_tau``
+        (6 floats, or empty: the next command is allocated whatever it is). The live
+        buffers ``thrust_command`` and ``water_velocity`` are public attributes."""
+        return {"t": self.t, "truth_angles": tuple(self._truth_prev),
+                "last_tau": tuple(self._last_tau)}
+
+    def load_kernel_state(self, t: float | None = None, truth_angles=None,
+                          last_tau=None) -> None:
+        """Take back what a twin changed while it stepped (see :meth:`kernel_state`; None
+        keeps a value), so that this code can go on stepping from there."""
+        if t is not None:
+            self.t = float(t)
+        if truth_angles is not None:
+            self._truth_prev = [float(a) for a in truth_angles]
+        if last_tau is not None:
+            self._last_tau = [float(a) for a in last_tau]
 
     def truth(self, q_out: np.ndarray, nu_out: np.ndarray) -> float:
         """Write the true pose (angles unwrapped) and body velocity into the given (6,) arrays.
@@ -150,11 +245,11 @@ class Plant:
         """MuJoCo's live warning counters that mean the engine refused the state or command
         (bad qpos, qvel, qacc, ctrl), in that order; MuJoCo resets the state on bad qacc."""
         w = self.data.warning
-        return tuple(w[i] for i in _FATAL_WARNINGS)
+        return tuple(w[i] for i in FATAL_WARNINGS)
 
     def engine_warning_text(self, t: float) -> str:
         """A divergence reason naming the MuJoCo warnings raised so far."""
-        names = [i.name.removeprefix("mjWARN_").lower() for i in _FATAL_WARNINGS
+        names = [i.name.removeprefix("mjWARN_").lower() for i in FATAL_WARNINGS
                  if self.data.warning[i].number > 0]
         return (f"MuJoCo reported a non-finite or huge value ({', '.join(names)}) and would "
                 f"reset the state, at t = {t:.4f} s")
@@ -221,8 +316,8 @@ class Plant:
                              R[6] * f[0] + R[7] * f[1] + R[8] * f[2], f[3], f[4], f[5]]
 
     # -- moving water (auv_mj.physics.water: equations and derivation) -------------------------
-    # (compiled twins: auv_mj.compiled.loop.plant_water and plant_begin with the water block of
-    # auv_mj.compiled.vehicle; keep them in step)
+    # (compiled twins: auv_mj.compiled.plant.plant_water and plant_begin with the water block
+    # of auv_mj.compiled.water; keep them in step)
     def _init_water(self) -> None:
         m = self.model
         self._volume_rho = displaced_volume(m) * m.opt.density
@@ -308,7 +403,7 @@ class Plant:
     def step(self, tau: np.ndarray) -> None:
         """One whole step with the body wrench command ``tau`` (open loop)."""
         kernels = self.kernels
-        if kernels is not None:  # one compiled call (auv_mj.compiled.loop.plant_step)
+        if kernels is not None:  # one compiled call (auv_mj.compiled.plant.plant_step)
             kernels.step(tau, self.t)
             self.t += self.dt
             return

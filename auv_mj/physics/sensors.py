@@ -1,4 +1,4 @@
-"""Pose measurement from MuJoCo's sensors plus seeded noise, and the run's random streams.
+"""Pose measurement from MuJoCo's sensors plus seeded noise.
 
 The controller sees only :meth:`PoseSensor.measure`: the ``framepos`` and ``framequat``
 readings of the navigation site, converted to the ZYX Euler pose ``q`` (angles unwrapped
@@ -8,33 +8,9 @@ MJCF ``noise`` attribute is inert in MuJoCo, so noise is added here.
 
 from __future__ import annotations
 
-import zlib
-
 import numpy as np
 
 from auv_mj.physics.frames import quat_to_euler_zyx, unwrap_near
-
-
-class RandomStreams:
-    """Every random stream of a run, derived from one seed, named and independent.
-
-    ``stream(name)`` returns a generator on the child ``SeedSequence(seed,
-    spawn_key=(crc32(name),))``: the same construction ``SeedSequence.spawn`` uses for its
-    children, keyed by a stable hash of the name instead of the spawn order, so adding a
-    stream never changes another one. Asking twice for a name gives two generators in the
-    same state.
-    """
-
-    def __init__(self, seed: int) -> None:
-        self.seed = int(seed)
-
-    def seed_sequence(self, name: str) -> np.random.SeedSequence:
-        """The child seed sequence of ``name``."""
-        return np.random.SeedSequence(self.seed, spawn_key=(zlib.crc32(name.encode()),))
-
-    def stream(self, name: str) -> np.random.Generator:
-        """A fresh generator for the stream ``name`` (PCG64)."""
-        return np.random.Generator(np.random.PCG64(self.seed_sequence(name)))
 
 
 class PoseSensor:
@@ -99,6 +75,11 @@ class PoseSensor:
             out += self._current
         self._calls += 1
         return out
+
+    def load_kernel_state(self, angles: np.ndarray) -> None:
+        """Take back the unwrapping state (the last noise-free angles, (3,) rad) of a twin
+        that measured meanwhile (:meth:`compiled_inputs` handed it over)."""
+        self._prev = [float(a) for a in angles]
 
     def compiled_inputs(self, n_calls: int) -> tuple[np.ndarray, np.ndarray | None]:
         """What a compiled loop needs to make the next ``n_calls`` measurements itself.

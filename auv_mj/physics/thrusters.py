@@ -37,13 +37,13 @@ programme solved once at preparation. Derivations: ``docs/thrusters.md``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from auv_mj.compiled import thrusters as _thruster_kernels
+from auv_mj.physics.twin import exact_type
 
 #: Names of the six wrench components, in the order of ``tau``.
 WRENCH_NAMES: tuple[str, ...] = ("surge", "sway", "heave", "roll", "pitch", "yaw")
@@ -342,7 +342,53 @@ class Allocator:
         self.iterations = 0
         self.saturated = False
         self.max_iterations = 10 * n + 20
-        self.compiled = self._table is not None and _thruster_kernels.enabled()
+        #: the compiled solver :meth:`allocate` calls (None: :meth:`allocate_numpy`)
+        self._kernel: Callable | None = None
+
+    # -- the seam with the compiled twin (auv_mj.compiled.thrusters, auv_mj.physics.twin) --
+    def use_kernel(self, allocate: Callable | None) -> None:
+        """Let :meth:`allocate` call ``allocate`` (the compiled solver,
+        :func:`auv_mj.compiled.thrusters.allocate`, which mirrors :meth:`allocate_numpy`);
+        None: the numpy code again. Refused (ValueError) when :meth:`uncovered_term` says
+        the solver does not cover this allocation."""
+        if allocate is not None and self.uncovered_term() is not None:
+            raise ValueError(self.uncovered_term())
+        self._kernel = allocate
+
+    @property
+    def compiled(self) -> bool:
+        """True when :meth:`allocate` runs the compiled solver (:meth:`use_kernel`)."""
+        return self._kernel is not None
+
+    def uncovered_term(self) -> str | None:
+        """Why the compiled solver cannot stand in for this allocation, or None (it can)."""
+        reason = exact_type(self, Allocator, "the thrust allocation")
+        if reason is None and self._table is None:
+            reason = (f"the thrust allocation has {self.n} thrusters, more than the compiled "
+                      f"solver tabulates ({PRECOMPUTE_MAX_THRUSTERS})")
+        return reason
+
+    def kernel_constants(self) -> dict:
+        """What the compiled solver takes: ``A`` = W B (6, N), ``pinv`` its pseudo-inverse
+        (N, 6), ``table`` every free set's pseudo-inverse (2^N, N, 6), the limits ``lo``,
+        ``hi`` (N,), the weights ``w`` (6,) and the tolerances ``xtol`` (N), ``rtol``,
+        ``a_scale``, ``max_iterations`` (the arrays are this allocator's own, not copies)."""
+        return {"A": self.A, "pinv": self._pinv, "table": self._table, "lo": self.lo,
+                "hi": self.hi, "w": self.w, "xtol": self._xtol, "rtol": BVLS_RTOL,
+                "a_scale": self._a_scale, "max_iterations": self.max_iterations}
+
+    def kernel_state(self) -> dict:
+        """The warm start a twin takes over: the last thrust ``f`` (N,), the ``active_set``
+        (N,) (-1 at f_min, +1 at f_max, 0 free) and the last call's ``iterations``."""
+        return {"f": self.f, "active_set": self._state, "iterations": self.iterations}
+
+    def load_kernel_state(self, f: np.ndarray, active_set: np.ndarray, iterations: int) -> None:
+        """Take back the warm start of a twin that allocated meanwhile (see :meth:`kernel_state`),
+        as if this allocator had made its last call itself."""
+        self.f[:] = f
+        self._state[:] = active_set
+        self.iterations = int(iterations)
+        self.saturated = self.iterations > 0
 
     def reset(self) -> None:
         """Forget the warm start (the next saturated call starts with every thruster free)."""
@@ -360,12 +406,12 @@ class Allocator:
     def allocate(self, tau: np.ndarray) -> np.ndarray:
         """Thrust vector f (N,) for the body wrench ``tau`` (6,); a buffer reused per call.
 
-        Runs the compiled kernel (:mod:`auv_mj.compiled.thrusters`) when available, else
+        Runs the compiled solver when it was given one (:meth:`use_kernel`), else
         :meth:`allocate_numpy` (the reference it mirrors).
         """
-        if not self.compiled:
+        if self._kernel is None:
             return self.allocate_numpy(tau)
-        it = _thruster_kernels.allocate(
+        it = self._kernel(
             self.A, self._pinv, self._table, self.lo, self.hi, self.w,
             np.asarray(tau, dtype=float), self._b, self.f, self._state, self._z, self._r,
             self._xtol, BVLS_RTOL, self._a_scale, self.max_iterations)

@@ -1,14 +1,14 @@
 """Load an MJCF vehicle, apply a run's overrides to its MJCF tree, own the MjModel/MjData.
 
-A vehicle file (``models/<name>.xml``) holds one free body (``auv`` by default) with a
+A vehicle file (``models/<name>/<name>.xml``) holds one free body (``auv`` by default) with a
 navigation site ``nav`` (pose sensors ``framepos``/``framequat`` on it), its actuators, one
 geom carrying MuJoCo's ellipsoid fluid model, and its coefficients in a ``<custom>`` block.
 Two kinds exist (docs/vehicles.md):
 
-* a *coefficient vehicle* (``models/elhaki2020.xml``) declares the total inertia
+* a *coefficient vehicle* (``models/elhaki2020/elhaki2020.xml``) declares the total inertia
   ``mass_matrix`` of eq. (1); MuJoCo's body takes the smallest translational entry, and the
   rest is added mass whose velocity terms the fluid geom applies;
-* a *fluid-model vehicle* (``models/bluerov2.xml``, ``models/bluerov2_heavy.xml``) has its
+* a *fluid-model vehicle* (``models/bluerov2/``, ``models/bluerov2_heavy/``) has its
   rigid mass and inertia in ``<inertial>`` and takes its added mass from the fluid geom:
   the virtual masses and inertias MuJoCo derives from the geom's size, or the declared
   ``added_mass``. Its body origin is the centre of gravity and its fluid geom sits there.
@@ -32,8 +32,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-#: ``models/`` of the source tree: vehicles are looked up there by name.
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+from auv_mj import bundled
 
 #: Names of the ``<custom><numeric>`` entries a coefficient vehicle must define, with their sizes.
 COEFFICIENT_SIZES = {"mass_matrix": 6, "linear_damping": 6, "unmodeled": 3, "restoring": 2}
@@ -121,11 +120,6 @@ class VehicleOverrides:
     reference_path: np.ndarray | None = None
 
 
-def list_vehicles() -> list[tuple[str, Path]]:
-    """Vehicles shipped in ``models/``: (name, path) pairs."""
-    return [(p.stem, p) for p in sorted(MODELS_DIR.glob("*.xml"))]
-
-
 def resolve_model(name_or_path: str | Path, base_dir: Path | None = None) -> Path:
     """Find a vehicle file: a name in ``models/``, or a path (relative to ``base_dir``).
 
@@ -137,7 +131,7 @@ def resolve_model(name_or_path: str | Path, base_dir: Path | None = None) -> Pat
     raw = Path(name_or_path)
     candidates = []
     if raw.suffix == "" and len(raw.parts) == 1:
-        candidates.append(MODELS_DIR / f"{raw}.xml")
+        candidates.append(bundled.vehicle_file(str(raw)))
     candidates.append(raw if raw.is_absolute() else (base_dir or Path.cwd()) / raw)
     for c in candidates:
         if c.is_file():

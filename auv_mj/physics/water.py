@@ -25,7 +25,7 @@ the depth of a point is ``d = z`` (m, positive down). The field is the sum of
 
   and interpolated linearly in between (so it has a finite, piecewise-constant rate
   ``(X_{j+1} - X_j) / T``). Speed and heading use the named random streams
-  ``current_speed`` and ``current_direction`` of :class:`auv_mj.physics.sensors.RandomStreams`
+  ``current_speed`` and ``current_direction`` of :class:`auv_mj.streams.RandomStreams`
   (independent of ``pose_noise`` and of each other); the vector is ``V(t) e(beta(t), alpha)``.
 
 * scaled by a **depth profile** ``f(d)`` (both current parts, not the waves): a table of
@@ -98,6 +98,8 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+
+from auv_mj.physics.twin import exact_type
 
 #: Gravitational acceleration of the deep-water dispersion relation k = w^2 / g (m/s^2).
 STANDARD_GRAVITY = 9.81
@@ -176,7 +178,7 @@ class GaussMarkovProcess:
 
     def cover(self, t: float) -> None:
         """Draw now every sample :meth:`value` needs up to time ``t`` (s): the compiled plant
-        (:func:`auv_mj.compiled.vehicle.water_series`) reads them from a table. The draws and
+        (:func:`auv_mj.compiled.water.water_series`) reads them from a table. The draws and
         their order are those :meth:`value` would make, so the realisation is unchanged."""
         j = self.segment(t)
         if j + 1 >= len(self.samples):
@@ -196,6 +198,15 @@ class GaussMarkovProcess:
         """The first ``n`` samples ``X(j T)``, j = 0..n-1 (for statistics)."""
         self._extend(n - 1)
         return np.array(self.samples[:n])
+
+    def kernel_constants(self) -> dict[str, float]:
+        """What its compiled twin needs besides the samples (:meth:`cover`, ``samples``):
+        the sample period ``step`` (s)."""
+        return {"step": self.step}
+
+    def uncovered_term(self) -> str | None:
+        """Why its compiled twin cannot stand in for this process, or None (it can)."""
+        return exact_type(self, GaussMarkovProcess, "the Gauss-Markov current")
 
 
 # ---------------------------------------------------------------------------------------
@@ -222,6 +233,14 @@ class TableProfile:
         slope = (fs[i] - fs[i - 1]) / (ds[i] - ds[i - 1])
         return fs[i - 1] + slope * (d - ds[i - 1]), slope
 
+    def kernel_constants(self) -> dict:
+        """What its compiled twin needs: ``kind`` "table", the ``depths`` (m) and ``factors``."""
+        return {"kind": "table", "depths": self.depths, "factors": self.factors}
+
+    def uncovered_term(self) -> str | None:
+        """Why its compiled twin cannot stand in for this profile, or None (it can)."""
+        return exact_type(self, TableProfile, "the depth profile")
+
 
 class PowerLawProfile:
     """``f(d) = ((D - d) / D)^p`` on ``[0, D]``, 1 above the surface, 0 below the seabed."""
@@ -239,6 +258,15 @@ class PowerLawProfile:
         h = (D - d) / D
         f = h ** p
         return f, -p * f / (D - d)
+
+    def kernel_constants(self) -> dict:
+        """What its compiled twin needs: ``kind`` "power_law", ``water_depth`` D (m) and
+        ``exponent`` p."""
+        return {"kind": "power_law", "water_depth": self.water_depth, "exponent": self.exponent}
+
+    def uncovered_term(self) -> str | None:
+        """Why its compiled twin cannot stand in for this profile, or None (it can)."""
+        return exact_type(self, PowerLawProfile, "the depth profile")
 
 
 # ---------------------------------------------------------------------------------------
@@ -327,6 +355,19 @@ class WaveKinematics:
                 [-C1 * cb, -C1 * sb, S1z]]
         return vel, acc, grad
 
+    def kernel_constants(self) -> dict:
+        """What its compiled twin needs: the direction's ``cos_direction``,
+        ``sin_direction`` and, per component (N,), ``kx``, ``ky`` (the wave number's
+        north and east parts, rad/m), ``frequency`` (rad/s), ``phase`` (rad),
+        ``velocity_amplitude`` ``a w`` (m/s) and ``wavenumber`` (rad/m)."""
+        return {"cos_direction": self._cb, "sin_direction": self._sb, "kx": self._kx,
+                "ky": self._ky, "frequency": self._w, "phase": self._ph,
+                "velocity_amplitude": self._a_w, "wavenumber": self._k}
+
+    def uncovered_term(self) -> str | None:
+        """Why its compiled twin cannot stand in for these waves, or None (it can)."""
+        return exact_type(self, WaveKinematics, "the wave kinematics")
+
 
 # ---------------------------------------------------------------------------------------
 # The field
@@ -411,6 +452,18 @@ class WaterField:
         a_path = [a[i] + G[i][0] * sx + G[i][1] * sy + G[i][2] * sz for i in range(3)]
         a_fluid = [a[i] + G[i][0] * vx + G[i][1] * vy + G[i][2] * vz for i in range(3)]
         return v, a, a_path, a_fluid
+
+    def kernel_constants(self) -> dict:
+        """What its compiled twin needs of the field itself: the ``constant`` current
+        vector (3,) (NED, m/s; None when absent), the Gauss-Markov current's fixed
+        ``heading`` and ``vertical_angle`` (rad). Its parts (``speed``, ``direction``,
+        ``profile``, ``waves``) answer for themselves."""
+        return {"constant": self.constant, "heading": self.heading,
+                "vertical_angle": self.vertical_angle}
+
+    def uncovered_term(self) -> str | None:
+        """Why its compiled twin cannot stand in for this field, or None (it can)."""
+        return exact_type(self, WaterField, "the water")
 
 
 def displaced_volume(model: mujoco.MjModel) -> float:

@@ -13,9 +13,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from auv_mj import limits
+from auv_mj.compiled import accelerate
 from auv_mj.physics.disturbances import Environment, KinematicDisturbance, WrenchDisturbance
 from auv_mj.physics.plant import Plant
-from auv_mj.physics.sensors import RandomStreams
 from auv_mj.physics.thrusters import ThrusterError
 from auv_mj.physics.vehicle import Vehicle, VehicleError, VehicleOverrides
 from auv_mj.physics.water import (
@@ -26,8 +26,11 @@ from auv_mj.physics.water import (
     WaveComponents,
 )
 from auv_mj.run.results import DOF_NAMES, RunArrays
+from auv_mj.run.task import performance_spec, reference_table
+from auv_mj.scenario.errors import ScenarioError
 from auv_mj.scenario.randomize import explain_refusal
-from auv_mj.scenario.schema import ControllerEntry, Scenario, ScenarioError
+from auv_mj.scenario.schema import ControllerSpec, Scenario
+from auv_mj.streams import RandomStreams
 from controllers.base import (
     Controller,
     ControllerParameterError,
@@ -42,7 +45,7 @@ from controllers.base import (
 class PreparedRun:
     """Everything a run needs, built and checked before anything is written."""
 
-    entry: ControllerEntry
+    entry: ControllerSpec
     controller: Controller
     plant: Plant
     q_d: np.ndarray
@@ -117,7 +120,9 @@ def water_of(scenario: Scenario, streams: RandomStreams) -> WaterField | None:
 
 def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None,
                 vehicles: dict[bool, Vehicle] | None = None) -> Plant:
-    """Compile the scenario's vehicle and wrap it with its environment and sensors.
+    """Compile the scenario's vehicle and wrap it with its environment and sensors; the
+    plant steps through its compiled twins wherever they cover it
+    (:func:`auv_mj.compiled.accelerate`; :attr:`Plant.stepping` says how it steps).
 
     ``reference_path`` (N, 3), if given, is drawn into the model as visual markers.
     ``vehicles``: a cache for the runs of one scenario (one command), by "with markers":
@@ -150,6 +155,7 @@ def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None,
         raise ScenarioError(scenario.source, "vehicle.model", str(exc)) from None
     except VehicleError as exc:  # raised by the hydrodynamics (density, sparse mass matrix)
         raise ScenarioError(scenario.source, vehicle_error_key(scenario, exc), str(exc)) from None
+    accelerate(plant)  # its compiled twins where they cover it (plant.stepping says)
     if weights is not None and plant.allocator is None:
         raise ScenarioError(scenario.source, "vehicle.allocation.weights",
                             f"vehicle {scenario.vehicle.model!r} has six generalized actuators "
@@ -209,13 +215,13 @@ def check_run_memory(scenario: Scenario, runs: int = 1, processes: int = 1,
         raise ScenarioError(scenario.source, "simulation.duration", str(exc)) from None
 
 
-def check_initial_envelope(scenario: Scenario, entry: ControllerEntry, index: int,
+def check_initial_envelope(scenario: Scenario, entry: ControllerSpec, index: int,
                            q_d0: np.ndarray) -> None:
     """Assumption 4: the initial error ``q(0) - q_d0`` must lie strictly inside the envelope."""
     cls = controller_class(entry.name)
     if not getattr(cls, "requires_envelope", False):
         return
-    spec = scenario.performance_spec()
+    spec = performance_spec(scenario)
     e0 = scenario.initial_pose - q_d0
     lo, hi = -spec.alpha * spec.eta0, spec.beta * spec.eta0
     for i, name in enumerate(DOF_NAMES):
@@ -243,7 +249,7 @@ def check_initial_state(scenario: Scenario) -> None:
                             f"{b.velocity:g}, got {v:.6g}")
 
 
-def check_first_command(scenario: Scenario, controller: Controller, entry: ControllerEntry,
+def check_first_command(scenario: Scenario, controller: Controller, entry: ControllerSpec,
                         index: int, ref0: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
     """The command at t = 0 (noise-free pose) must be finite: a non-finite one follows from
     the input alone (parameters, envelope, initial state), so it is bad input, not a run
@@ -278,12 +284,12 @@ def make_task(scenario: Scenario, plant: Plant, q0_meas: np.ndarray) -> Task:
     for B = I, the thruster layout's wrench bounds otherwise (:mod:`auv_mj.physics.thrusters`).
     """
     return Task(control_period=scenario.simulation.control_period, u_min=plant.u_min.copy(),
-                u_max=plant.u_max.copy(), performance=scenario.performance_spec(),
+                u_max=plant.u_max.copy(), performance=performance_spec(scenario),
                 q0_meas=np.array(q0_meas, dtype=float), gain=plant.gain,
                 actuated=plant.thrusters.actuated.copy())
 
 
-def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
+def prepare(scenario: Scenario, entry: ControllerSpec, index: int,
             tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
             reference_markers: bool = True,
             vehicles: dict[bool, Vehicle] | None = None) -> PreparedRun:
@@ -299,7 +305,7 @@ def prepare(scenario: Scenario, entry: ControllerEntry, index: int,
         raise explain_refusal(exc, scenario.randomized) from None
 
 
-def _prepare(scenario: Scenario, entry: ControllerEntry, index: int,
+def _prepare(scenario: Scenario, entry: ControllerSpec, index: int,
              tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
              reference_markers: bool, vehicles: dict[bool, Vehicle] | None) -> PreparedRun:
     """Build and check one run (:func:`prepare`).
@@ -315,7 +321,7 @@ def _prepare(scenario: Scenario, entry: ControllerEntry, index: int,
     key = f"controllers.{index}"
     if tables is None:
         check_run_memory(scenario)
-        tables = scenario.reference_table()
+        tables = reference_table(scenario)
     q_d, dq_d, ddq_d = tables
     if not (np.isfinite(q_d).all() and np.isfinite(dq_d).all() and np.isfinite(ddq_d).all()):
         raise ScenarioError(scenario.source, "reference", "the reference is not finite")

@@ -15,8 +15,8 @@ Per physics step ``k`` (period ``dt``, ``t = k dt``):
 
 A diverged run stops with ``status="diverged"``, the time and the reason; the rows up to
 that step are kept and recorded. Recording is columnar: the loop hands blocks of rows to
-:class:`~auv_mj.outputs.recording.recorder.RunRecorder` every
-:attr:`~auv_mj.outputs.recording.recorder.RunRecorder.block`
+:class:`~auv_mj.run.recorder.RunRecorderLike` every
+:attr:`~auv_mj.run.recorder.RunRecorderLike.block`
 steps (1000 recorded rows) and a third and a tenth of a block before the end
 (:func:`early_block_ends`), never one log call per step.
 """
@@ -37,11 +37,12 @@ from auv_mj.run import startup
 from auv_mj.run.assembly import PreparedRun, make_task, prepare
 from auv_mj.run.metrics import envelope_bounds
 from auv_mj.run.results import RunArrays, RunResult
+from auv_mj.run.task import performance_spec
 from auv_mj.scenario.schema import Scenario
 from controllers.base import ReferenceSample
 
-if TYPE_CHECKING:  # Rerun is imported only by a run that records
-    from auv_mj.outputs.recording.recorder import Recording
+if TYPE_CHECKING:  # what the loop calls on a recorder (outputs sits above run)
+    from auv_mj.run.recorder import RecordingLike, RunRecorderLike
 
 __all__ = ["PreparedRun", "prepare", "simulate", "progress_bar"]
 
@@ -49,7 +50,7 @@ __all__ = ["PreparedRun", "prepare", "simulate", "progress_bar"]
 ProgressFn = Callable[[int], None]
 
 
-def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recording] = (),
+def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[RecordingLike] = (),
              progress: ProgressFn | None = None) -> RunResult:
     """Run the closed loop of one prepared run; returns its arrays and status.
 
@@ -61,7 +62,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     pos_bound, vel_bound = sim.bounds.position, sim.bounds.velocity
     plant, ctrl = run.plant, run.controller
     vehicle = plant.vehicle
-    spec = scenario.performance_spec()
+    spec = performance_spec(scenario)
     q_d, dq_d, ddq_d = run.q_d, run.dq_d, run.ddq_d
 
     plant.reset(scenario.initial_pose, scenario.initial_velocity)
@@ -71,7 +72,8 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     ctrl.reset(make_task(scenario, plant, q_meas))
     tel = dict(ctrl.telemetry())
     nu_hat_src = tel.pop("nu_hat", None)
-    # the compiled loop (_run_compiled) when every plant term has a kernel, else the one below
+    # the compiled loop (_run_compiled) when the plant steps through its compiled twin
+    # (plant.stepping == "compiled", auv_mj.compiled.accelerate), else the one below
     compiled = plant.kernels is not None
     if compiled:
         arrays, table = RunArrays.allocate_table(
@@ -168,7 +170,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     if progress is not None:
         progress(arrays.n)
     return RunResult(label=run.entry.label, controller=run.entry.name, arrays=arrays,
-                     status=status, reason=reason, wall_time_s=wall)
+                     status=status, reason=reason, wall_time_s=wall, stepping=plant.stepping)
 
 
 def early_block_ends(n_steps: int, block: int) -> tuple[int, ...]:
@@ -178,7 +180,7 @@ def early_block_ends(n_steps: int, block: int) -> tuple[int, ...]:
     Rows are handed to the recordings every ``block`` steps; what is handed over after the
     last step is sent while the user waits. With these two ends, that is a tenth of a block
     instead of up to a whole one; and the recording's final layout, which it sends at the
-    first of them (:meth:`auv_mj.outputs.recording.recorder.Recording._near_end`), is built while the last
+    first of them (:meth:`auv_mj.outputs.recording.file.Recording._near_end`), is built while the last
     third of a block still steps (with background sends).
     """
     last_multiple = (n_steps - 1) // block * block
@@ -186,7 +188,7 @@ def early_block_ends(n_steps: int, block: int) -> tuple[int, ...]:
     return tuple(sorted(e for e in ends if e > last_multiple and e > 0))
 
 
-def _block_done(recs: Sequence[Recording], progress: ProgressFn | None, n: int) -> None:
+def _block_done(recs: Sequence[RunRecorderLike], progress: ProgressFn | None, n: int) -> None:
     """A block of rows is complete (``n`` rows): the recordings take it, progress is told."""
     for r in recs:
         r.flush(n)

@@ -425,9 +425,11 @@ def run_metrics(
         ``{"controller": label, "controller_name", "status", "reason", "steps",
         "wall_time_s", "steps_per_second", "realtime_factor", "time_final",
         "final_window_s", "final_window_complete", "metrics": {dof: {...}},
-        "saturation_fraction", "max_abs_command", "control_energy", "thrust_variation"}``,
-        plain Python values only (no NaN). ``steps_per_second`` = steps / wall time of the loop and
-        ``realtime_factor`` = simulated time / wall time (None when no time was measured).
+        "saturation_fraction", "max_abs_command", "control_energy", "thrust_variation",
+        "measured_envelope", "stepping", "notes"}``, plain Python values only (no NaN).
+        ``steps_per_second`` = steps / wall time of the loop and ``realtime_factor`` =
+        simulated time / wall time (None when no time was measured); ``stepping`` is how
+        the loop stepped (``"compiled"`` or ``"python: <reason>"``, :attr:`RunResult.stepping`).
     """
     a = result.arrays
     n = int(a.n)
@@ -457,6 +459,7 @@ def run_metrics(
         "control_energy": control_energy(t, a.u_applied[:n]),
         "thrust_variation": _thrust_variation(a, n, u_min, u_max, thrusters),
         "measured_envelope": measured_envelope_guard(t, a.telemetry.get("envelope_violated")),
+        "stepping": result.stepping,
     }
     entry["notes"] = run_notes(entry)
     return entry

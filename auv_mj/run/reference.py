@@ -38,14 +38,15 @@ from typing import Any
 
 import numpy as np
 
+from auv_mj.scenario.schema import (
+    PAPER_LINEAR_DAMPING,
+    PAPER_MASS_MATRIX,
+    PAPER_REFERENCE_INITIAL,
+    PAPER_REFERENCE_INPUT,
+    PHYSICAL_RESTORING,
+    parse_reference,
+)
 from controllers.base import ReferenceSample
-
-#: Paper values used by the virtual reference vehicle when a scenario gives none.
-PAPER_REFERENCE_INPUT = (8.0, 0.0, 0.0, 0.0, 2.0, 2.0)  # tau_d, N and N m
-PAPER_REFERENCE_INITIAL = (1.0, 1.0, -2.0, 0.0, 0.0, 0.0)  # q_d(0), m and rad
-PAPER_MASS_MATRIX = (25.0, 17.5, 30.0, 22.5, 22.5, 15.0)  # diag(M), kg and kg m^2
-PAPER_LINEAR_DAMPING = (30.0, 30.0, 30.0, 30.0, 20.0, 20.0)  # diag(D)
-PHYSICAL_RESTORING = (-1.0, -5.0)  # [c1, c2] in the printed convention, physical sign
 
 Tables = tuple[np.ndarray, np.ndarray, np.ndarray]
 
@@ -363,11 +364,10 @@ def build_reference(spec: Any) -> Reference:
     """Build a :class:`Reference` from a scenario's ``reference`` model (or a mapping).
 
     ``spec`` is one of the reference models of :mod:`auv_mj.scenario.schema` (angles already in
-    radians); a plain mapping is validated through that schema first.
+    radians); a plain mapping is validated through that schema first
+    (:func:`~auv_mj.scenario.schema.parse_reference`).
     """
     if isinstance(spec, Mapping):
-        from auv_mj.scenario.schema import parse_reference  # local import: scenario imports us
-
         spec = parse_reference(spec)
     kind = spec.type
     if kind == "constant":

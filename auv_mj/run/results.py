@@ -178,3 +178,6 @@ class RunResult:
     reason: str = ""
     wall_time_s: float = 0.0
     metrics: dict = field(default_factory=dict)
+    #: how the loop stepped the plant: ``"compiled"`` (its compiled twins) or
+    #: ``"python: <reason>"`` (:attr:`auv_mj.physics.plant.Plant.stepping`); "" unknown
+    stepping: str = ""

@@ -11,7 +11,7 @@ A scenario file may map dotted keys (the keys ``--set`` takes: ``initial.pose.0`
       disturbances.dynamic.waves.1.phase: {normal: [0, "10deg"]}  # N(0, (10°)^2), in rad
 
 Distributions (bounds are finite numbers, numeric strings such as ``"1e-3"`` or angles
-such as ``"10deg"``, read with :func:`auv_mj.scenario.schema.parse_angle`):
+such as ``"10deg"``, read with :func:`auv_mj.scenario.values.parse_angle`):
 
 - ``uniform: [lo, hi]``: a uniform draw in ``[lo, hi)``, ``lo <= hi``;
 - ``normal: [mean, std]``: a normal draw, ``std >= 0``;
@@ -24,12 +24,12 @@ lie inside ``controllers.<i>.params``); ``name``, ``description``, ``simulation.
 keys inside ``randomize`` itself cannot be randomized. An empty ``randomize: {}`` draws
 nothing and is the same as no section.
 
-Semantics: :func:`auv_mj.scenario.schema.scenario_from_dict` applies the draws to the raw mapping
+Semantics: :func:`auv_mj.scenario.loader.scenario_from_dict` applies the draws to the raw mapping
 after the ``--set`` overrides and before validation (:func:`apply_randomize`), so the drawn
 values are validated like written ones, and every command that loads a scenario (run,
 compare, sweep, tune, league) draws the same values for the same seed. The seed is the
 scenario's ``simulation.seed``; each key draws from its own named stream
-``RandomStreams(seed).stream("randomize:<key>")`` (:class:`auv_mj.physics.sensors.RandomStreams`),
+``RandomStreams(seed).stream("randomize:<key>")`` (:class:`auv_mj.streams.RandomStreams`),
 so adding a key changes no other key's draw, and the run's other streams (``pose_noise``,
 ``current``, ``sea_state``) are untouched. The written value is a plain float (for
 ``offset``/``scale`` the final value). A drawn value the schema refuses is reported at its
@@ -56,15 +56,16 @@ from typing import Any, Literal, Union
 from pydantic import BaseModel
 
 from auv_mj import limits
-from auv_mj.physics.sensors import RandomStreams
-from auv_mj.scenario.schema import (
-    Scenario,
-    ScenarioError,
+from auv_mj.scenario.errors import ScenarioError
+from auv_mj.scenario.schema import Scenario
+from auv_mj.scenario.values import (
     parse_angle,
     parse_int,
     parse_number,
+    short_repr,
     unwrap_annotations,
 )
+from auv_mj.streams import RandomStreams
 
 Kind = Literal["uniform", "normal", "offset", "scale"]
 #: The distributions, and how their two parameters are written.
@@ -141,7 +142,7 @@ def parse_spec(spec: Any) -> list[Distribution]:
     if not isinstance(spec, dict):
         raise RandomizeError("", "expected a mapping of dotted keys to distributions "
                                  "(e.g. initial.pose.0: {offset: [-0.5, 0.5]}), "
-                                 f"got {_short(spec)}")
+                                 f"got {short_repr(spec)}")
     return [_parse_entry(key, value) for key, value in spec.items()]
 
 
@@ -157,7 +158,7 @@ def normalized_spec(spec: Any) -> dict[str, dict[str, tuple[float, float]]] | No
 
 def _parse_entry(key: Any, value: Any) -> Distribution:
     if not isinstance(key, str):
-        raise RandomizeError(str(key), f"expected a dotted key (a string), got {_short(key)}")
+        raise RandomizeError(str(key), f"expected a dotted key (a string), got {short_repr(key)}")
     try:  # the key is printed in errors and summaries
         limits.check_text(key, "dotted key", limits.MAX_NAME_LENGTH * 4)
     except ValueError as exc:
@@ -176,31 +177,31 @@ def _parse_entry(key: Any, value: Any) -> Distribution:
         raise RandomizeError(key, f"expected a key that may be randomized; {key} may not ({why})")
     forms = ", ".join(f"{{{k}: {f}}}" for k, f in KINDS.items())
     if not isinstance(value, dict):
-        raise RandomizeError(key, f"expected one distribution ({forms}), got {_short(value)}")
+        raise RandomizeError(key, f"expected one distribution ({forms}), got {short_repr(value)}")
     if len(value) != 1:
         names = ", ".join(str(k) for k in value) or "none"
         raise RandomizeError(key, f"expected exactly one distribution ({forms}), got "
                                   f"{len(value)}: {names}")
     ((kind, bounds),) = value.items()
     if kind not in KINDS:
-        raise RandomizeError(key, f"unknown distribution {_short(kind)}; expected one of: "
+        raise RandomizeError(key, f"unknown distribution {short_repr(kind)}; expected one of: "
                                   f"{', '.join(KINDS)}")
     form = f"{kind}: {KINDS[kind]}"
     if not isinstance(bounds, list | tuple) or len(bounds) != 2:
-        raise RandomizeError(key, f"expected {form} (two values), got {_short(bounds)}")
+        raise RandomizeError(key, f"expected {form} (two values), got {short_repr(bounds)}")
     try:
         a, b = (parse_angle(v) for v in bounds)
     except ValueError:
         raise RandomizeError(key, f"expected {form} of two finite numbers (or angles like "
-                                  f"'10deg'), got {_short(list(bounds))}") from None
+                                  f"'10deg'), got {short_repr(list(bounds))}") from None
     if kind == "normal":
         if b < 0:
-            raise RandomizeError(key, f"expected std >= 0 in {form}, got {_short(list(bounds))}")
+            raise RandomizeError(key, f"expected std >= 0 in {form}, got {short_repr(list(bounds))}")
     elif a > b:
-        raise RandomizeError(key, f"expected lo <= hi in {form}, got {_short(list(bounds))}")
+        raise RandomizeError(key, f"expected lo <= hi in {form}, got {short_repr(list(bounds))}")
     elif not math.isfinite(b - a):  # numpy's uniform draws lo + (hi - lo) u
         raise RandomizeError(key, f"expected a finite width hi - lo in {form}, got "
-                                  f"{_short(list(bounds))}")
+                                  f"{short_repr(list(bounds))}")
     angle = _check_schema_key(key, parts)
     return Distribution(key, kind, a, b, angle)
 
@@ -380,7 +381,7 @@ def _locate(data: dict[str, Any], dist: Distribution) -> tuple[Any, Any]:
         else:
             holder = ".".join(parts[:depth])
             raise RandomizeError(key, f"cannot set a key inside {holder}, which holds "
-                                      f"{_short(node)}, not a mapping or a list")
+                                      f"{short_repr(node)}, not a mapping or a list")
         if child is None:
             if not create:
                 raise _missing(dist)
@@ -406,7 +407,7 @@ def _base(node: Any, where: Any, dist: Distribution) -> float:
     except ValueError:
         what = "a number (or an angle like '10deg')" if dist.angle else "a number"
         raise RandomizeError(dist.key, f"expected {what} written at {dist.key} for "
-                                       f"{dist.kind}, got {_short(value)}") from None
+                                       f"{dist.kind}, got {short_repr(value)}") from None
 
 
 # ---------------------------------------------------------------------------------------
@@ -440,8 +441,3 @@ def _explained(key: str, message: str, drawn: Mapping[str, float]) -> str:
         return message + " (randomize drew " + ", ".join(f"{k} = {drawn[k]:.6g}"
                                                          for k in near) + ")"
     return message
-
-
-def _short(value: Any, width: int = 60) -> str:
-    text = repr(value)
-    return text if len(text) <= width else text[: width - 3] + "..."

@@ -24,10 +24,8 @@ import hashlib
 import itertools
 import json
 import math
-import os
 import pickle
 import re
-import tempfile
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -37,20 +35,16 @@ from typing import Any
 import numpy as np
 import yaml
 
-from auv_mj import limits
-from auv_mj.outputs.report import new_file_mode, write_summary
+from auv_mj import bundled, limits
+from auv_mj.outputs.atomic import atomic_path
+from auv_mj.outputs.report import write_summary
 from auv_mj.run.assembly import check_run_memory, prepare, vehicle_overrides
 from auv_mj.run.metrics import dof_metrics, run_metrics, to_jsonable
 from auv_mj.run.results import DOF_NAMES
-from auv_mj.scenario.schema import (
-    MODELS_DIR,
-    Scenario,
-    ScenarioError,
-    apply_overrides,
-    load_scenario,
-    scenario_data,
-    scenario_from_dict,
-)
+from auv_mj.run.task import performance_spec, reference_table
+from auv_mj.scenario.errors import ScenarioError
+from auv_mj.scenario.loader import apply_overrides, load_scenario, scenario_data, scenario_from_dict
+from auv_mj.scenario.schema import Scenario
 
 #: Per-DOF metrics summarised over a sweep.
 SWEPT_METRICS = ("e_f", "rms", "rms_paper", "iae", "overshoot", "settling_time")
@@ -217,7 +211,7 @@ def check_points(path: str | Path, base: Sequence[str], points: Sequence[SweepPo
         if first and sc.randomize is not None:
             randomized.add(point.overrides)
         check_run_memory(sc, processes=max(1, jobs))  # a drawn duration or dt changes it
-        tables = sc.reference_table()
+        tables = reference_table(sc)
         # At a later seed of a randomized scenario every controller is prepared again (the
         # drawn pose, envelope or params can fail one controller's checks and not
         # another's), but the drawn vehicle is compiled once for all of them (compiling is
@@ -238,7 +232,7 @@ def portable_data(path: str | Path, base: Sequence[str]) -> dict[str, Any]:
     data["name"] = sc.name
     vehicle = dict(data.get("vehicle") or {})
     model = sc.model_path
-    vehicle["model"] = model.stem if model.parent == MODELS_DIR.resolve() else str(model)
+    vehicle["model"] = bundled.vehicle_name(model) or str(model)
     data["vehicle"] = vehicle
     return data
 
@@ -285,7 +279,7 @@ def execute_run(job: RunJob) -> dict[str, Any]:
                   vehicles=worker_vehicles(sc))
     result = simulate(sc, run)
     v = run.plant  # per-DOF wrench bounds (the vehicle's limits when B = I)
-    entry = run_metrics(result, sc.performance_spec(), v.u_min, v.u_max, gain=v.gain,
+    entry = run_metrics(result, performance_spec(sc), v.u_min, v.u_max, gain=v.gain,
                         thrusters=v.thrusters)
     entry["point"] = job.point.index
     entry["seed"] = job.point.seed
@@ -419,15 +413,8 @@ def run_sweep(jobs: Sequence[RunJob], backend: Any, *, cache: RunCache | None = 
 
 
 def _save_arrays(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz")
-    os.close(fd)
-    try:
+    with atomic_path(path, suffix=".npz") as tmp:  # np.savez appends .npz to other names
         np.savez(tmp, **arrays)
-        os.chmod(tmp, new_file_mode())  # mkstemp makes 0600 files
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _stats(values: list[float | None]) -> dict[str, float | int | None]:

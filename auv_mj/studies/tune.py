@@ -24,7 +24,7 @@ vehicle's inertia) while its level is tuned; it is named ``NAME_scale`` in the t
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,7 +32,9 @@ from typing import Any
 import yaml
 
 from auv_mj.run.results import DOF_NAMES
-from auv_mj.scenario.schema import ScenarioError, apply_overrides
+from auv_mj.scenario.errors import ScenarioError
+from auv_mj.scenario.loader import apply_overrides
+from auv_mj.scenario.search_space import SearchDim
 from auv_mj.studies.sweep import (
     FAILED,
     SweepPoint,
@@ -54,95 +56,13 @@ DEFAULT_PENALTY = 1e6
 TRIAL_STATUSES = ("ok", "outside_envelope", "diverged", "failed")
 
 
-@dataclass(frozen=True)
-class SearchDim:
-    """One searched parameter: ``key`` inside the controller entry (``params.NAME``)."""
+def distribution(dim: SearchDim) -> Any:
+    """The Optuna distribution ``dim`` samples from."""
+    import optuna
 
-    key: str
-    low: float
-    high: float
-    log: bool = False
-    integer: bool = False
-    #: a factor on the entry's written value (``written``, bound by :func:`bind_scales`)
-    scale: bool = False
-    written: float | tuple[float, ...] | None = None
-
-    @property
-    def name(self) -> str:
-        """The parameter's name (``kp`` for ``params.kp``, ``kp_scale`` for a scale
-        dimension), as trials and ``best`` list it."""
-        name = self.key.removeprefix("params.")
-        return f"{name}_scale" if self.scale else name
-
-    def value(self, sampled: float) -> Any:
-        """The parameter value a trial sets: ``sampled``, or the written value times it."""
-        if not self.scale:
-            return sampled
-        if self.written is None:
-            raise ValueError(f"{self.key}: a scale dimension needs the entry's written value "
-                             "(bind_scales)")
-        if isinstance(self.written, tuple):
-            return [float(sampled) * w for w in self.written]
-        return float(sampled) * self.written
-
-    def distribution(self) -> Any:
-        import optuna
-
-        if self.integer:
-            return optuna.distributions.IntDistribution(int(self.low), int(self.high),
-                                                        log=self.log)
-        return optuna.distributions.FloatDistribution(self.low, self.high, log=self.log)
-
-    def as_dict(self) -> dict[str, Any]:
-        out = {"key": self.key, "low": self.low, "high": self.high, "log": self.log,
-               "int": self.integer}
-        if self.scale:
-            out.update(scale=True, written=self.written)
-        return out
-
-
-def parse_space(items: Iterable[str]) -> list[SearchDim]:
-    """``["params.kp=[1, 50, log]", "params.ki=[0, 5]", "params.n=[2, 8, int]"]`` -> dims
-    (flag ``scale``: a factor on the entry's written value, see :func:`bind_scales`).
-
-    Raises ``ValueError`` naming the item: not ``params.NAME=[LOW, HIGH(, log|int)...]``,
-    non-numeric or non-finite bounds, an empty range (``LOW >= HIGH``), ``log`` with
-    ``LOW <= 0``, or a parameter given twice.
-    """
-    dims: list[SearchDim] = []
-    for item in items:
-        key, sep, raw = item.partition("=")
-        key = key.strip()
-        form = "expected params.NAME=[LOW, HIGH] with optional flags log, int, scale"
-        try:
-            values = yaml.safe_load(raw) if sep else None
-        except yaml.YAMLError:
-            values = None
-        if (not key.startswith("params.") or len(key.split(".")) != 2 or not key[7:]
-                or not isinstance(values, list) or len(values) < 2):
-            raise ValueError(f"{form}, got {item!r}")
-        low, high, *flags = values
-        bad_flags = [f for f in flags if f not in ("log", "int", "scale")]
-        if bad_flags:
-            raise ValueError(f"{item!r}: unknown flag(s) {bad_flags}; expected log, int, scale")
-        if "int" in flags and "scale" in flags:
-            raise ValueError(f"{item!r}: a scale factor cannot be an int range")
-        if not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-                   for v in (low, high)):
-            raise ValueError(f"{item!r}: expected finite numbers LOW and HIGH")
-        if not low < high:
-            raise ValueError(f"{item!r}: empty range, expected LOW < HIGH")
-        if "log" in flags and low <= 0:
-            raise ValueError(f"{item!r}: a log range needs LOW > 0")
-        if "int" in flags and (int(low) != low or int(high) != high):
-            raise ValueError(f"{item!r}: an int range needs integer bounds")
-        if any(d.key == key for d in dims):  # noqa: B023 - evaluated at once
-            raise ValueError(f"{key} is searched twice")
-        dims.append(SearchDim(key, float(low), float(high), "log" in flags, "int" in flags,
-                              "scale" in flags))
-    if not dims:
-        raise ValueError("expected at least one --space params.NAME=[LOW, HIGH]")
-    return dims
+    if dim.integer:
+        return optuna.distributions.IntDistribution(int(dim.low), int(dim.high), log=dim.log)
+    return optuna.distributions.FloatDistribution(dim.low, dim.high, log=dim.log)
 
 
 def bind_scales(path: str | Path, base: Sequence[str], index: int,
@@ -308,7 +228,7 @@ class Tuning:
         self.study = optuna.create_study(direction="minimize", sampler=sampler)
         self.path, self.base, self.index = path, list(base), index
         self.dims, self.objective, self.trials = list(dims), objective, trials
-        self.distributions = {d.name: d.distribution() for d in dims}
+        self.distributions = {d.name: distribution(d) for d in dims}
         self.points = [SweepPoint(k, int(s)) for k, s in enumerate(seeds)]
         self.records: list[dict[str, Any]] = []
         self.history: list[float] = []

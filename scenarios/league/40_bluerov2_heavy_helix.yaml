@@ -1,6 +1,6 @@
 # League task: scenarios/bluerov2_heavy_helix.yaml (same vehicle, reference, disturbances,
 # envelope and duration) with every controller of the league; that file's text follows.
-# BlueROV2 Heavy (models/bluerov2_heavy.xml: von Benzon et al. 2022, eight thrusters of
+# BlueROV2 Heavy (models/bluerov2_heavy/: von Benzon et al. 2022, eight thrusters of
 # +-30.4 N, fully actuated) on a helix scaled to the vehicle, PPC-NN vs NPPOFC vs PID.
 #
 # The reference: radius 1 m at 0.2 rad/s (0.2 m/s horizontally, a quarter of the Heavy's
@@ -89,7 +89,7 @@ randomize:
 # `information` says what each entrant is told beyond the measured pose, the reference
 # and the task: fbl is told the vehicle's nominal model (the file's; randomize moves the
 # plant away from it), fbl_mismatch30 a model 30 % below it.
-# fbl's nominal model is the published model of this vehicle, from models/bluerov2_heavy.xml and docs/vehicles.md:
+# fbl's nominal model is the published model of this vehicle, from models/bluerov2_heavy/ and docs/vehicles.md:
 # mass_matrix = m + added mass (von Benzon et al. 2022, Table A1: 13.5 kg + 6.36 / 7.12 /
 # 18.68 kg; inertia 0.26 / 0.23 / 0.37 + 0.189 / 0.135 / 0.222 kg m^2); linear_damping =
 # Table A1 (13.7, 0, 33, 0, 0.8, 0); quadratic_damping = Table A1 (141, 217, 190 N s^2/m^2,

@@ -1,6 +1,6 @@
 # League task: scenarios/bluerov2_station.yaml (same vehicle, set point, disturbances, envelope
 # and duration) with every controller of the league; that file's text follows.
-# BlueROV2 (standard, models/bluerov2.xml: six T200 thrusters, vectored frame, pitch not
+# BlueROV2 (standard, models/bluerov2/: six T200 thrusters, vectored frame, pitch not
 # actuated) holding a pose 1 m deep against the paper's disturbances, PPC-NN vs NPPOFC vs PID.
 #
 # The vehicle starts 0.3 / 0.2 / 0.2 m and 0.2 rad of yaw off the set point. Disturbances:
@@ -86,7 +86,7 @@ randomize:
 # `information` says what each entrant is told beyond the measured pose, the reference
 # and the task: fbl is told the vehicle's nominal model (the file's; randomize moves the
 # plant away from it), fbl_mismatch30 a model 30 % below it.
-# fbl's nominal model is the published model of this vehicle, from models/bluerov2.xml and docs/vehicles.md:
+# fbl's nominal model is the published model of this vehicle, from models/bluerov2/ and docs/vehicles.md:
 # mass_matrix = m + MuJoCo's virtual masses of the hull box (11.5 kg + 5.886 / 9.926 /
 # 16.912 kg; inertia 0.1713 / 0.2620 / 0.3096 + 0.0117 / 0.0599 / 0.0155 kg m^2);
 # linear_damping = Wu (2018) (4.03, 6.22, 5.18, 0.07, 0.07, 0.07); quadratic_damping =

@@ -2,7 +2,7 @@
 
 The layout is computed from :class:`RunPlan` s, what is known about each run before its
 first step (root, colour, limits, envelope, whether it estimates the velocity, telemetry
-keys), so :class:`auv_mj.outputs.recording.recorder.Recording` can write it *first* in the file: the viewer
+keys), so :class:`auv_mj.outputs.recording.file.Recording` can write it *first* in the file: the viewer
 shows the intended layout while a large file is still loading. Near the end of the file the
 same layout is sent again with what only the data can tell (the true velocity's span).
 
@@ -23,7 +23,8 @@ tabs, each a grid of time-series panels with units in their titles and hidden le
 
 To add a view group (e.g. per-thruster commands, the water current), write a function
 ``(plans) -> list of tabs`` and append it to :data:`TAB_GROUPS`; left-column views go in
-:func:`left_column`.
+:func:`left_column`. Views name their entities through :mod:`auv_mj.outputs.recording.paths`,
+the functions the recorder logs with.
 """
 
 from __future__ import annotations
@@ -36,14 +37,15 @@ import numpy as np
 import rerun.blueprint as rrb
 
 from auv_mj.outputs.palette import BOUND_RGB, REFERENCE_RGB, controller_color_name, controller_rgb
+from auv_mj.outputs.recording import paths
+from auv_mj.outputs.recording.paths import NU_NAMES, TIMELINE
 from auv_mj.run.results import ACTUATOR_NAMES, DOF_NAMES
+from auv_mj.run.task import performance_spec
 
 if TYPE_CHECKING:
     from auv_mj.run.assembly import PreparedRun
     from auv_mj.scenario.schema import Scenario
 
-#: Names of the body-velocity components, in the order of ``nu``.
-NU_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
 DOF_UNITS: tuple[str, ...] = ("m", "m", "m", "rad", "rad", "rad")
 NU_UNITS: tuple[str, ...] = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
 #: Thrust channels: symbol of the generalized force and its unit (Fossen's X Y Z K M N).
@@ -130,11 +132,18 @@ def error_range_of(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     return np.column_stack([ERROR_RANGE_MARGIN * lo, ERROR_RANGE_MARGIN * hi])
 
 
+def velocity_range_of(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(k, 2) y-ranges of the velocity panels from the true velocity's span: ``[lo, hi]``
+    widened by :data:`VELOCITY_RANGE_MARGIN` of the span (at least 1e-3)."""
+    pad = np.maximum(VELOCITY_RANGE_MARGIN * (hi - lo), 1e-3)
+    return np.column_stack([lo - pad, hi + pad])
+
+
 def plan_of(scenario: Scenario, run: PreparedRun, index: int) -> RunPlan:
     """The :class:`RunPlan` of a prepared run (its controller has been reset once)."""
     from auv_mj.run.metrics import envelope_bounds
 
-    spec = scenario.performance_spec()
+    spec = performance_spec(scenario)
     ctrl = run.controller
     tel = dict(ctrl.telemetry())
     has_nu_hat = tel.pop("nu_hat", None) is not None
@@ -224,11 +233,11 @@ def normalised_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
     first = env[0]
     views = []
     for i, dof in enumerate(DOF_NAMES):
-        contents = [f"/{p.root}/normalised/{dof}/ratio" for p in env]
-        contents += [f"/{first.root}/normalised/{dof}/lower", f"/{first.root}/normalised/{dof}/upper"]
+        contents = [paths.normalised_ratio(p.root, dof) for p in env]
+        contents += [paths.normalised_lower(first.root, dof), paths.normalised_upper(first.root, dof)]
         lo = -ERROR_RANGE_MARGIN * float(max(p.normalised[0][i] for p in env))  # type: ignore[index]
         hi = ERROR_RANGE_MARGIN * float(max(p.normalised[1][i] for p in env))  # type: ignore[index]
-        views.append(_series_view(normalised_title(i), f"/{first.root}/normalised/{dof}",
+        views.append(_series_view(normalised_title(i), paths.normalised(first.root, dof),
                                   contents, (lo, hi)))
     return [rrb.Grid(*views, grid_columns=2, name="e/eta (inside = within the envelope)")]
 
@@ -238,9 +247,9 @@ def tracking_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
     first = plans[0]
     views = []
     for i, dof in enumerate(DOF_NAMES):
-        contents = [f"/{p.root}/tracking/{dof}/error" for p in plans]
-        contents += [f"/{first.root}/tracking/{dof}/upper", f"/{first.root}/tracking/{dof}/lower"]
-        views.append(_series_view(error_title(i), f"/{first.root}/tracking/{dof}", contents,
+        contents = [paths.tracking_error(p.root, dof) for p in plans]
+        contents += [paths.tracking_upper(first.root, dof), paths.tracking_lower(first.root, dof)]
+        views.append(_series_view(error_title(i), paths.tracking(first.root, dof), contents,
                                   _union_range([p.error_range for p in plans], i)))
     return [rrb.Grid(*views, grid_columns=2, name="error e = q - q_d")]
 
@@ -252,13 +261,13 @@ def thrust_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
     for i, act in enumerate(ACTUATOR_NAMES):
         contents = []
         for p in plans:
-            contents += [f"/{p.root}/thrust/{act}/commanded_applied",
-                         f"/{p.root}/thrust/{act}/saturated"]
-        contents += [f"/{first.root}/thrust/{act}/limit_upper",
-                     f"/{first.root}/thrust/{act}/limit_lower"]
+            contents += [paths.thrust_commanded_applied(p.root, act),
+                         paths.thrust_saturated(p.root, act)]
+        contents += [paths.thrust_limit_upper(first.root, act),
+                     paths.thrust_limit_lower(first.root, act)]
         lo = THRUST_RANGE_FACTOR * float(min(p.u_min[i] for p in plans))
         hi = THRUST_RANGE_FACTOR * float(max(p.u_max[i] for p in plans))
-        views.append(_series_view(thrust_title(i), f"/{first.root}/thrust/{act}", contents,
+        views.append(_series_view(thrust_title(i), paths.thrust(first.root, act), contents,
                                   (lo, hi)))
     return [rrb.Grid(*views, grid_columns=2, name="thrust (thin: commanded, thick: applied)")]
 
@@ -270,8 +279,8 @@ def velocity_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
         return []
     views = []
     for i, nu in enumerate(NU_NAMES):
-        contents = [f"/{p.root}/velocity/{nu}/true_estimated" for p in est]
-        views.append(_series_view(velocity_title(i), f"/{est[0].root}/velocity/{nu}", contents,
+        contents = [paths.velocity_true_estimated(p.root, nu) for p in est]
+        views.append(_series_view(velocity_title(i), paths.velocity(est[0].root, nu), contents,
                                   _union_range([p.velocity_range for p in est], i)))
     return [rrb.Grid(*views, grid_columns=2, name="velocity (thick: true, thin: estimate)")]
 
@@ -285,16 +294,16 @@ def thrusters_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
     views = []
     for name in names:
         having = [p for p in runs if name in p.thrusters]
-        contents = [f"/{p.root}/thrusters/{name}/commanded_applied" for p in having]
-        contents += [f"/{having[0].root}/thrusters/{name}/limit_upper",
-                     f"/{having[0].root}/thrusters/{name}/limit_lower"]
+        contents = [paths.thruster_commanded_applied(p.root, name) for p in having]
+        contents += [paths.thruster_limit_upper(having[0].root, name),
+                     paths.thruster_limit_lower(having[0].root, name)]
         y_range = None
         lims = [(p.thruster_limits, p.thrusters.index(name)) for p in having
                 if p.thruster_limits is not None]
         if lims:
             y_range = (THRUST_RANGE_FACTOR * min(float(lo[j]) for (lo, _), j in lims),
                        THRUST_RANGE_FACTOR * max(float(hi[j]) for (_, hi), j in lims))
-        views.append(_series_view(f"{name} force [N]", f"/{having[0].root}/thrusters/{name}",
+        views.append(_series_view(f"{name} force [N]", paths.thruster(having[0].root, name),
                                   contents, y_range))
     return [rrb.Grid(*views, grid_columns=2, name="thrusters (thin: demanded, thick: applied)")]
 
@@ -305,8 +314,8 @@ def water_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
     if not wet:
         return []
     return [rrb.Grid(_series_view("water velocity at the vehicle v_N, v_E, v_D [m/s]",
-                                  f"/{wet[0].root}/water",
-                                  [f"/{p.root}/water/current" for p in wet]),
+                                  paths.water(wet[0].root),
+                                  [paths.water_current(p.root) for p in wet]),
                      grid_columns=1, name="water")]
 
 
@@ -325,8 +334,8 @@ def telemetry_tabs(plans: Sequence[RunPlan]) -> list[rrb.Container]:
         if not p.telemetry:
             continue
         views = [
-            _series_view(f"{p.root}: {title}", f"/{p.root}/telemetry",
-                         [f"/{p.root}/telemetry/{k}" for k in keys])
+            _series_view(f"{p.root}: {title}", paths.telemetry(p.root),
+                         [paths.telemetry_series(p.root, k) for k in keys])
             for title, keys in telemetry_groups(p.telemetry).items()
         ]
         tabs.append(rrb.Grid(*views, grid_columns=2, name=f"telemetry {p.root}"))
@@ -358,11 +367,12 @@ def camera_of(plans: Sequence[RunPlan]) -> rrb.EyeControls3D | None:
 
 def spatial_view(plans: Sequence[RunPlan]) -> rrb.Spatial3DView:
     """Every vehicle and travelled path, one reference path (the first run's), NED axes."""
-    contents = ["/world/**"] + [f"- /world/{p.root}/path/reference" for p in plans[1:]]
+    # everything in the world, but the reference path only once (the first run's)
+    contents = [f"{paths.WORLD}/**"] + [f"- {paths.reference_path(p.root)}" for p in plans[1:]]
     kwargs: dict[str, Any] = {}
     if (eye := camera_of(plans)) is not None:
         kwargs["eye_controls"] = eye
-    return rrb.Spatial3DView(name="3-D path (NED, m)", origin="/world", contents=contents,
+    return rrb.Spatial3DView(name="3-D path (NED, m)", origin=paths.WORLD, contents=contents,
                              **kwargs)
 
 
@@ -389,9 +399,9 @@ def left_column(plans: Sequence[RunPlan]) -> rrb.Container:
     """3-D view, the colour legend and the event log."""
     return rrb.Vertical(
         spatial_view(plans),
-        rrb.TextDocumentView(name="legend", origin="/legend"),
-        rrb.TextLogView(name="events", origin="/",
-                        contents=[f"/{p.root}/events" for p in plans]),
+        rrb.TextDocumentView(name="legend", origin=paths.LEGEND),
+        rrb.TextLogView(name="events", origin=paths.TREE_ROOT,
+                        contents=[paths.events(p.root) for p in plans]),
         row_shares=[4, 2, 2],
     )
 
@@ -406,6 +416,6 @@ def build_blueprint(plans: Sequence[RunPlan]) -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(left_column(plans), rrb.Tabs(*tabs, active_tab=0), column_shares=[2, 3]),
         # following: the 3-D view shows the latest state (the vehicles on the reference)
-        rrb.TimePanel(state="collapsed", timeline="sim_time", play_state="following"),
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="following"),
         collapse_panels=True,
     )

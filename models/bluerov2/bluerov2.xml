@@ -16,7 +16,7 @@
     [vB]   von Benzon et al. (2022), J. Mar. Sci. Eng. 10(12) 1898 (thruster lag, eq. 19)
     [MJ]   MuJoCo documentation, "Fluid forces" (ellipsoid model)
 
-  How each hydrodynamic term is carried (auv_mj.hydrodynamics):
+  How each hydrodynamic term is carried (auv_mj.physics.hydrodynamics):
     * quadratic drag (translational and angular), Kutta lift, Magnus force and the velocity
       terms of the added mass: MuJoCo's ellipsoid fluid model on the hull box, with its
       default fluidcoef (0.5 0.25 1.5 1.0 1.0) [MJ]. A box's half-sizes are the semi-axes.

@@ -1,7 +1,11 @@
 """The league's outputs: ``league.md``, ``league.csv``, ``league.json`` and its figures.
 
-They are written from a :class:`auv_mj.studies.league.LeagueResult` (the tasks done so far: the
-CLI rewrites them after every task) and never re-run anything.
+They are written from a :class:`auv_mj.studies.league.protocol.LeagueResult` (the tasks
+done so far: the CLI rewrites them after every task) and never re-run anything. Of the
+league they import only its protocol and result types, and no step of the league imports
+them: the ``league`` command's handler (:mod:`auv_mj.cli.league`) calls
+:func:`write_outputs`. They are the league's own product, so they live with it rather
+than in :mod:`auv_mj.outputs` (which sits below the studies and imports none of them).
 """
 
 from __future__ import annotations
@@ -16,17 +20,10 @@ from typing import Any
 
 import numpy as np
 
+from auv_mj.outputs.atomic import atomic_write
 from auv_mj.run.metrics import to_jsonable
 from auv_mj.studies.criteria import FAILURE_COST
-from auv_mj.studies.league import (
-    COLUMNS,
-    CONFIDENCE,
-    MD_COLUMNS,
-    TUNE_BATCH,
-    LeagueResult,
-    Protocol,
-    _write_text,
-)
+from auv_mj.studies.league.protocol import COLUMNS, CONFIDENCE, MD_COLUMNS, TUNE_BATCH, LeagueResult, Protocol
 
 
 def _fmt(value: float | None, digits: int = 3) -> str:
@@ -353,10 +350,10 @@ def write_tuning_figure(league: LeagueResult, path: Path) -> Path | None:
 def write_outputs(league: LeagueResult, out: Path, figure: bool = True) -> list[Path]:
     """Write league.json, league.md, league.csv (and the figures) into ``out``."""
     paths = [
-        _write_text(out / "league.json", json.dumps(league_dict(league), indent=2,
+        atomic_write(out / "league.json", json.dumps(league_dict(league), indent=2,
                                                     allow_nan=False, ensure_ascii=False) + "\n"),
-        _write_text(out / "league.md", markdown_report(league)),
-        _write_text(out / "league.csv", csv_table(league)),
+        atomic_write(out / "league.md", markdown_report(league)),
+        atomic_write(out / "league.csv", csv_table(league)),
     ]
     if figure and league.tasks:
         paths.append(write_figure(league, out / "league.png"))

@@ -3,7 +3,7 @@
 
   Frames: the MuJoCo world IS the NED frame (x north, y east, z down) and the body frame is
   FRD, so poses need no conversion (docs/physics.md). Gravity is off: the paper's restoring vector
-  g(q) is applied by auv_mj.hydrodynamics from the coefficients below.
+  g(q) is applied by auv_mj.physics.hydrodynamics from the coefficients below.
 
   Inertia (docs/physics.md): the rigid body carries mass 17.5 kg (the sway entry of the total M,
   the smallest translational mass) and the full rotational inertia diag(22.5, 22.5, 15).
@@ -16,7 +16,7 @@
   (a "simple" body is stored diagonally and the added-mass block could not be injected).
 
   The hydrodynamic coefficients of the paper's eq. (1) live in <custom>; overrides from a
-  scenario are applied to this tree by auv_mj.vehicle before compiling.
+  scenario are applied to this tree by auv_mj.physics.vehicle before compiling.
 -->
 <mujoco model="elhaki2020">
   <compiler angle="radian" autolimits="true"/>

@@ -9,7 +9,7 @@
   about the CG, in metres. Damping and added-mass coefficients are magnitudes (Fossen's
   -M_A nu_dot - C_A(nu) nu - D(nu) nu).
 
-  How each term of Table A1 is carried (auv_mj.hydrodynamics) and why:
+  How each term of Table A1 is carried (auv_mj.physics.hydrodynamics) and why:
     * quadratic TRANSLATIONAL drag 141 / 217 / 190 N s^2/m^2: MuJoCo's ellipsoid fluid model
       on the invisible geom `drag_ellipsoid` at the CG. With C_slender = 0 the pure-axis drag of
       an ellipsoid is rho C_blunt pi (product of the other two semi-axes), so three axis

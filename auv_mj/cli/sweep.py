@@ -1,0 +1,146 @@
+"""``auv-mj sweep``: every controller over seeds x a grid of overrides, on a backend."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from auv_mj.cli.common import (
+    EXIT_DIVERGED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    MAX_JOBS,
+    base_overrides,
+    labels_of,
+    load,
+    make_backend,
+    make_out_dir,
+    printer,
+    progress_bar,
+    seeds_of,
+)
+from auv_mj.outputs.report import write_summary, write_table
+from auv_mj.scenario.errors import ScenarioError
+from auv_mj.scenario.schema import Scenario
+from auv_mj.scenario.selection import select_controllers
+
+
+def sweep_command(args: argparse.Namespace) -> int:
+    """Check every point, then run the sweep (exit 1 if a run diverged, 130 if interrupted)."""
+    from auv_mj.studies import sweep
+
+    scenario = load(args)  # the base scenario (file, --set, --duration) must be valid
+    base = base_overrides(args)
+    if args.rrd_rate is not None:
+        base.append(f"recording.rrd_rate={args.rrd_rate}")
+    seeds = seeds_of(args, scenario)
+    try:
+        grid = sweep.parse_grid(args.grid)
+    except ValueError as exc:
+        raise sweep.scenario_error(args.scenario, "--grid", exc) from None
+    if not 1 <= args.jobs <= MAX_JOBS:
+        raise ScenarioError(args.scenario, "--jobs",
+                            f"expected a count in 1..{MAX_JOBS}, got {args.jobs}")
+    indices = select_controllers(scenario, labels_of(args.controllers), "--controllers")
+    try:
+        points = sweep.expand_points(seeds, grid)
+        sweep.check_run_count(len(points) * len(indices), "runs (points x controllers)")
+    except ValueError as exc:
+        raise sweep.scenario_error(args.scenario, "--grid" if grid else "--seeds", exc) from None
+    n_runs = len(points) * len(indices)
+    backend = _early_process_backend(args, n_runs)
+    try:
+        # all bad input before writing
+        sweep.check_points(args.scenario, base, points, indices, jobs=min(args.jobs, n_runs))
+        if args.resume and args.out is None:
+            raise ScenarioError(args.scenario, "--resume",
+                                "expected --out DIR too: the directory of the sweep to resume")
+        jobs = sweep.plan_runs(args.scenario, base, points, indices, keep_arrays=args.npz)
+        if backend is None:
+            backend = make_backend(args)
+        return _run_sweep(args, scenario, points, jobs, backend)
+    finally:
+        if backend is not None:
+            backend.close()
+
+
+def _early_process_backend(args: argparse.Namespace, n_runs: int):
+    """The local process backend with its workers starting now, or None (another backend,
+    or flags :func:`auv_mj.cli.common.make_backend` will refuse, in their usual order).
+
+    A worker's start (a fresh interpreter importing the loop) takes 1-3 s; started before
+    :func:`auv_mj.studies.sweep.check_points`, it overlaps the driver's validation of every point.
+    """
+    if args.backend != "process" or args.address is not None or (
+            args.run_timeout is not None and not args.run_timeout > 0):
+        return None
+    from auv_mj.studies import sweep
+
+    backend = make_backend(args)
+    backend.prestart(sweep.execute_run, n_runs)
+    return backend
+
+
+def _resume_command(args: argparse.Namespace, out: Path) -> str:
+    import shlex
+
+    argv = list(getattr(args, "argv", None) or sys.argv[1:])
+    if args.out is None:
+        argv += ["--out", str(out)]
+    if "--resume" not in argv:
+        argv.append("--resume")
+    return "auv-mj " + " ".join(shlex.quote(a) for a in argv)
+
+
+def _run_sweep(args: argparse.Namespace, scenario: Scenario, points: list, jobs: list,
+               backend) -> int:
+    from auv_mj.studies import sweep
+
+    files = ["sweep.json", "sweep.csv", "sweep.md"]
+    if args.npz:
+        files += [f"{j.label}-p{j.point.index:04d}.npz" for j in jobs]
+    out = make_out_dir(args, scenario, files)
+    cache = sweep.RunCache(out / "runs")
+    npz_dir = out if args.npz else None
+    say = printer(args.quiet)
+    bar = None if args.quiet else progress_bar(len(jobs), "sweep")
+    finished = [0]
+
+    def done(entry: dict, from_cache: bool) -> None:
+        finished[0] += 1
+        if bar is not None:
+            bar.update(1)
+        elif entry["status"] != "ok" and not from_cache:
+            say(f"{entry['controller']} seed {entry['seed']} {entry['overrides']}: "
+                f"{entry['status']} ({entry['reason']})")
+
+    try:
+        result = sweep.run_sweep(jobs, backend, cache=cache, resume=args.resume,
+                                 npz_dir=npz_dir, on_result=done)
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+            bar = None
+        print(f"interrupted: {finished[0]} of {len(jobs)} runs finished, kept in "
+              f"{out / 'runs'}; resume with:\n  {_resume_command(args, out)}",
+              file=sys.stderr, flush=True)
+        return EXIT_INTERRUPTED
+    finally:
+        if bar is not None:
+            bar.close()
+    if args.resume:
+        say(f"resumed: {len(jobs) - result.executed} of {len(jobs)} runs were already "
+            f"finished, {result.executed} run now")
+    stats = sweep.aggregate(result.runs)
+    summary = {"scenario": result.scenario, "seed": None,
+               "points": [{"index": p.index, "seed": p.seed, "overrides": list(p.overrides)}
+                          for p in points],
+               "runs": result.runs, "statistics": stats}
+    write_summary(out / "sweep.json", summary)
+    write_table(out / "sweep.csv", summary)
+    report = sweep.markdown_summary(result.scenario, points, stats, result.runs)
+    (out / "sweep.md").write_text(report, encoding="utf-8")
+    say(report)
+    say(f"outputs in {out}")
+    return EXIT_DIVERGED if result.any_diverged else EXIT_OK

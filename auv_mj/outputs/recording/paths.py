@@ -1,0 +1,252 @@
+"""The names in a recording: its timeline and every entity path, defined once.
+
+The recorder (:mod:`auv_mj.outputs.recording.run_recorder`,
+:mod:`auv_mj.outputs.recording.file`) logs to these paths and the layout
+(:mod:`auv_mj.outputs.recording.layout`) points its views at them, so the two cannot drift
+apart. Each function returns one entity's path (or a group's, the origin of a panel), named
+after the tree below: ``tracking_error(root, dof)`` is ``/<root>/tracking/<dof>/error``.
+A new entity gets its function here, a line in the tree below (the tests check both
+against what a recording logs) and the same line in docs/recordings.md.
+
+Entity tree
+-----------
+
+All time series are on the `sim_time` timeline (a duration, rounded to the nanosecond).
+"Recorded rows" are every `stride`-th physics step `k` (`k % stride == 0`, with
+`stride = round(1 / (rrd_rate dt))`, 10 at the default 100 Hz and dt = 1 ms; 1 for
+`--rrd-rate full`) and the run's last step, at `t[k]`; their values are the `.npz`
+arrays' at those rows, not averages. Events are detected on every step. "Static"
+entities have no time. `<root>` is the run's root (the controller entry's label), `<dof>`
+one of `x y z phi theta psi`, `<act>` one of `surge sway heave roll pitch yaw` and `<nu>`
+one of `u v w p q r`.
+
+- `/world`: ViewCoordinates `RIGHT_HAND_Z_DOWN` (static); the world frame is NED.
+  - `/world/axes`: Arrows3D (static); the N, E, D axes at the origin, labelled.
+  - `/world/<root>/auv`: Transform3D per recorded row; translation `q[:3]` (m), rotation
+    from the ZYX Euler angles `q[3:6]` as a quaternion (x, y, z, w); non-finite rows are
+    skipped.
+    - `/world/<root>/auv/hull/<geom>`: Ellipsoids3D, Boxes3D, Capsules3D, Cylinders3D or
+      Mesh3D (static): the MJCF visual geoms of the vehicle body (pos, quat), their colour
+      tinted towards the controller's; the hull ellipsoid is labelled with `<root>`.
+    - `/world/<root>/auv/thrust/force`: Arrows3D per recorded row; applied force
+      `u_applied[:3]` in the body frame (FRD), from the `thrust` site; 1 m = the largest
+      force limit.
+    - `/world/<root>/auv/thrust/torque`: Arrows3D per recorded row; applied torque
+      `u_applied[3:]` in the body frame; 1 m = the largest torque limit.
+  - `/world/<root>/path/reference`: LineStrips3D (static, grey); the reference path
+    (`reference_path` of `add_run`, else `q_ref[:n, :3]` at finish).
+  - `/world/<root>/path/travelled`: LineStrips3D (static, at finish, the controller's
+    colour); `q[:n, :3]`.
+- `/legend`: TextDocument (static, Markdown); which colour is which controller.
+- `/<root>/tracking/<dof>/`
+  - `error`: Scalars per recorded row; tracking error `q - q_ref` (m, rad).
+  - `upper`, `lower`: Scalars per recorded row; the prescribed envelope's bounds on the
+    error (known in advance: sent once for the whole planned run when the run is added).
+- `/<root>/normalised/<dof>/` (only for a controller that needs the envelope)
+  - `ratio`: Scalars per recorded row; `e / eta(t)` with `eta = upper / beta` (-).
+  - `upper`, `lower`: Scalars at the first and the last planned row; the constant bounds
+    `beta` and `-alpha` of `e / eta`.
+- `/<root>/thrust/<act>/`
+  - `commanded_applied`: Scalars per recorded row, 2 wide: `[tau_cmd, u_applied]`, the
+    commanded thrust (N, N m) before saturation and the thrust the actuators applied.
+  - `saturated`: Scalars (drawn as points) at the recorded rows where the command was
+    outside the limits at any step since the previous recorded row; the value is the
+    limit it went past.
+  - `limit_upper`, `limit_lower`: Scalars at the first and the last recorded row; the
+    saturation limits `u_max`, `u_min` (constant; the two points draw a line).
+- `/<root>/thrusters/<thruster>/` (only for a vehicle with placed thrusters, B != I;
+  `<thruster>` is the actuator's name, e.g. `thruster1`)
+  - `commanded_applied`: Scalars per recorded row, 2 wide: `[thrust_cmd,
+    thrust_applied]`, the force the allocation demanded of that thruster and the force it
+    applied (N, after saturation and lag).
+  - `limit_upper`, `limit_lower`: Scalars at the first and the last recorded row; the
+    thruster's limits (its `ctrlrange`, N).
+- `/<root>/velocity/<nu>/` (only if the controller estimates the velocity, `nu_hat`)
+  - `true_estimated`: Scalars per recorded row, 2 wide: `[nu, nu_hat]`, the true body
+    velocity (m/s, rad/s) and the controller's estimate.
+- `/<root>/water/current`: Scalars per recorded row, 3 wide (only for runs in moving
+  water, see `auv_mj.physics.water`): the water velocity at the vehicle `[v_N, v_E, v_D]` (NED, m/s).
+- `/world/<root>/water/current`: Arrows3D per recorded row (same runs): the water velocity
+  at the vehicle, drawn from the vehicle's position in the world frame; 1 m per
+  1/`WATER_ARROW_SCALE` m/s.
+- `/<root>/telemetry/<key>`: Scalars per recorded row, one per controller telemetry
+  array; an `(N, k, ...)` array is one k-wide entity with series named `<key>[i]`.
+- `/<root>/events`: TextLog at the event's exact step time; saturation entered (WARN) or
+  left (INFO) per actuator, envelope violated (ERROR) or re-entered (INFO) per DOF, run
+  diverged or aborted with its reason (ERROR), run finished (INFO).
+
+Every Scalars entity carries a static SeriesLines (or SeriesPoints) style (name
+`<root>: ...`, the controller's colour; bounds and limits grey). Saturation means
+`tau_cmd` outside `[u_min, u_max]`; an envelope violation means the error is not strictly
+inside `(lower, upper)` (a non-finite error counts as outside, a NaN bound as no bound),
+as in `auv_mj.run.metrics`.
+"""
+
+from __future__ import annotations
+
+#: Name of the time line every series is on (a duration).
+TIMELINE = "sim_time"
+#: Names of the body-velocity components, in the order of ``nu`` (the ``<nu>`` of a path).
+NU_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
+
+#: The root of the entity tree (the event log's origin: every run's events).
+TREE_ROOT = "/"
+#: The world frame (NED) and everything drawn in 3-D.
+WORLD = "/world"
+#: The N, E, D axes at the origin.
+AXES = "/world/axes"
+#: The colour legend (which colour is which controller).
+LEGEND = "/legend"
+#: Names a run's root may not take: the top-level entities that are not runs.
+RESERVED_ROOTS: tuple[str, ...] = (WORLD[1:], LEGEND[1:])
+
+
+def entity_tree_markdown() -> str:
+    """The entity tree of a recording as Markdown (this module docstring's section)."""
+    doc = __doc__ or ""
+    return doc[doc.index("Entity tree\n-----------\n"):].strip() + "\n"
+
+
+# -- in the 3-D world: /world/<root>/... -----------------------------------------------------
+
+
+def vehicle(root: str) -> str:
+    """The vehicle's pose (Transform3D), the parent of its hull and thrust arrows."""
+    return f"{WORLD}/{root}/auv"
+
+
+def hull_geom(root: str, geom: str) -> str:
+    """One visual geom of the vehicle's hull (static, in the body frame)."""
+    return f"{vehicle(root)}/hull/{geom}"
+
+
+def thrust_force(root: str) -> str:
+    """The applied force arrow (body frame)."""
+    return f"{vehicle(root)}/thrust/force"
+
+
+def thrust_torque(root: str) -> str:
+    """The applied torque arrow (body frame)."""
+    return f"{vehicle(root)}/thrust/torque"
+
+
+def reference_path(root: str) -> str:
+    """The reference path (static line strip, NED)."""
+    return f"{WORLD}/{root}/path/reference"
+
+
+def travelled_path(root: str) -> str:
+    """The travelled path (static line strip, NED, at the end of the run)."""
+    return f"{WORLD}/{root}/path/travelled"
+
+
+def water_arrow(root: str) -> str:
+    """The water velocity arrow at the vehicle (world frame)."""
+    return f"{WORLD}/{root}/water/current"
+
+
+# -- time series: /<root>/... ----------------------------------------------------------------
+
+
+def tracking(root: str, dof: str) -> str:
+    """The group of one DOF's tracking error and envelope (a panel's origin)."""
+    return f"/{root}/tracking/{dof}"
+
+
+def tracking_error(root: str, dof: str) -> str:
+    return f"{tracking(root, dof)}/error"
+
+
+def tracking_upper(root: str, dof: str) -> str:
+    return f"{tracking(root, dof)}/upper"
+
+
+def tracking_lower(root: str, dof: str) -> str:
+    return f"{tracking(root, dof)}/lower"
+
+
+def normalised(root: str, dof: str) -> str:
+    """The group of one DOF's ``e/eta`` and its bounds (a panel's origin)."""
+    return f"/{root}/normalised/{dof}"
+
+
+def normalised_ratio(root: str, dof: str) -> str:
+    return f"{normalised(root, dof)}/ratio"
+
+
+def normalised_upper(root: str, dof: str) -> str:
+    return f"{normalised(root, dof)}/upper"
+
+
+def normalised_lower(root: str, dof: str) -> str:
+    return f"{normalised(root, dof)}/lower"
+
+
+def thrust(root: str, act: str) -> str:
+    """The group of one thrust channel (a panel's origin)."""
+    return f"/{root}/thrust/{act}"
+
+
+def thrust_commanded_applied(root: str, act: str) -> str:
+    return f"{thrust(root, act)}/commanded_applied"
+
+
+def thrust_saturated(root: str, act: str) -> str:
+    return f"{thrust(root, act)}/saturated"
+
+
+def thrust_limit_upper(root: str, act: str) -> str:
+    return f"{thrust(root, act)}/limit_upper"
+
+
+def thrust_limit_lower(root: str, act: str) -> str:
+    return f"{thrust(root, act)}/limit_lower"
+
+
+def thruster(root: str, name: str) -> str:
+    """The group of the placed thruster ``name`` (a panel's origin)."""
+    return f"/{root}/thrusters/{name}"
+
+
+def thruster_commanded_applied(root: str, name: str) -> str:
+    return f"{thruster(root, name)}/commanded_applied"
+
+
+def thruster_limit_upper(root: str, name: str) -> str:
+    return f"{thruster(root, name)}/limit_upper"
+
+
+def thruster_limit_lower(root: str, name: str) -> str:
+    return f"{thruster(root, name)}/limit_lower"
+
+
+def velocity(root: str, nu: str) -> str:
+    """The group of one body-velocity component (a panel's origin)."""
+    return f"/{root}/velocity/{nu}"
+
+
+def velocity_true_estimated(root: str, nu: str) -> str:
+    return f"{velocity(root, nu)}/true_estimated"
+
+
+def water(root: str) -> str:
+    """The group of the water velocity series (a panel's origin)."""
+    return f"/{root}/water"
+
+
+def water_current(root: str) -> str:
+    return f"{water(root)}/current"
+
+
+def telemetry(root: str) -> str:
+    """The group of the controller's telemetry (the panels' origin)."""
+    return f"/{root}/telemetry"
+
+
+def telemetry_series(root: str, key: str) -> str:
+    return f"{telemetry(root)}/{key}"
+
+
+def events(root: str) -> str:
+    """The run's event log."""
+    return f"/{root}/events"
