@@ -1,7 +1,7 @@
 """Print the fidelity figures of the MuJoCo plant against the independent RK4 of eq. (1).
 
 Usage: ``python bench/fidelity.py`` (from the repository root). Same set-up as
-``tests/test_fidelity.py``: 20 s, sinusoidal thrust on all six axes, the paper's δ and Δ.
+``tests/physics/test_fidelity.py``: 20 s, sinusoidal thrust on all six axes, the paper's δ and Δ.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """A controller that fails on purpose, for the fault-isolation tests of ``auv-mj sweep``.
 
 Registered for a test only (a temporary ``auv_mj.controllers`` entry point on ``sys.path``,
-see ``tests/test_scale.py``), never installed. Its ``mode`` says how it fails once the
+see ``tests/studies/test_scale.py``), never installed. Its ``mode`` says how it fails once the
 simulation has started (construction and reset, which the CLI does before any output,
 always succeed): ``ok`` commands zero thrust, ``raise`` raises, ``kill`` kills its own
 process with SIGKILL (as the kernel's OOM killer would), ``hang`` sleeps far longer than any

@@ -3,7 +3,7 @@
 Leaf kernels that :mod:`auv_mj.compiled.plant` calls where their Python counterparts run,
 when the plant vector ``pv`` carries a vehicle block ``vb`` (after its waves). Each
 mirrors, statement for statement, the Python code it replaces, which stays the readable
-reference the tests compare against (``tests/test_vehicle_kernels.py``):
+reference the tests compare against (``tests/compiled/test_vehicle_kernels.py``):
 
 * :func:`add_inertia` - the rotational added inertia ``diag(I_A)`` on the rotational
   diagonal of ``d.M`` (:meth:`Hydrodynamics.inject_added_mass`; the translational block

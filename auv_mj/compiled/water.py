@@ -4,7 +4,7 @@ Leaf kernels that :mod:`auv_mj.compiled.plant` calls where their Python counterp
 when the plant vector ``pv`` carries a water block ``wb`` (after the vehicle block, or
 after the waves). Each mirrors, statement for statement, the Python code it replaces,
 which stays the readable reference the tests compare against
-(``tests/test_water_kernels.py``):
+(``tests/compiled/test_water_kernels.py``):
 
 * :func:`sample_water` - :meth:`WaterField.sample`: the water velocity at the vehicle and
   its rates ``a_path``, ``a_fluid`` (constant and Gauss-Markov current, depth profile,

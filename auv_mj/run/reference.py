@@ -26,7 +26,7 @@ saturation::
 
 With ``restoring = [c1, c2] = [1, 5]`` (the sign as printed) the reference vehicle capsizes
 (docs/paper.md, P3: phi_d -> 3.7 rad), so its default here is ``[-1, -5]``, the physical
-restoring sign, which reproduces the table of the first reproduction (tests/test_reference.py).
+restoring sign, which reproduces the table of the first reproduction (tests/run/test_reference.py).
 """
 
 from __future__ import annotations

@@ -13,5 +13,5 @@
 
 It imports :mod:`auv_mj.limits`, :mod:`auv_mj.bundled`, :mod:`auv_mj.streams`,
 ``controllers`` (the registry), pydantic, yaml and numpy; never the physics, a run, the
-compiled code, outputs, studies or the CLI (tests/test_layering.py).
+compiled code, outputs, studies or the CLI (tests/repository/test_layering.py).
 """

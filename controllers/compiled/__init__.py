@@ -1,7 +1,7 @@
 """The controllers' compiled (numba) twins: one call per control step.
 
 Each module mirrors, statement for statement, the numpy code of the module of the same name
-one level up, which stays the readable reference (``tests/test_controllers_kernels.py``
+one level up, which stays the readable reference (``tests/controllers/test_controllers_kernels.py``
 compares the two):
 
 * the building blocks: :mod:`.observers` (high-gain observer), :mod:`.filters` (DSC command

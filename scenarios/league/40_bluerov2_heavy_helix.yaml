@@ -98,7 +98,7 @@ randomize:
 # g4 = -c1 sin(phi) cos(theta), g5 = -c2 sin(theta): the buoyancy righting moment). Not in
 # fbl's model form: the 0.98 N net weight (a translational restoring force), MuJoCo's
 # off-axis drag law (1.53 x Fossen's diagonal form at 45 deg) and the thruster lag.
-# tests/test_league.py rebuilds these numbers from the model file (MuJoCo as drag oracle).
+# tests/studies/test_league.py rebuilds these numbers from the model file (MuJoCo as drag oracle).
 controllers:
   - name: ppc_nn
     params: {k1: [3.47, 3.47, 3.47, 6.94, 6.94, 6.94], k2: [132, 135, 211, 6.58, 4.94, 8.23],

@@ -94,7 +94,7 @@ randomize:
 # 0.918 N m s^2); unmodeled 0; restoring c1 = c2 = -B BG = -114.815 N x 0.02 m =
 # -2.2963 N m. Not in fbl's model form: the 2 N net buoyancy, MuJoCo's off-axis drag,
 # Kutta lift and Magnus force, the unactuated pitch (the allocation drops fbl's pitch
-# torque) and the thruster lag. tests/test_league.py rebuilds these numbers from the model
+# torque) and the thruster lag. tests/studies/test_league.py rebuilds these numbers from the model
 # file (MuJoCo as drag oracle).
 controllers:
   - name: ppc_nn
