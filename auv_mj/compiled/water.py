@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from auv_mj.compiled.layout import layout
-from auv_mj.physics.water import KNOT_TOLERANCE
+from auv_mj.physics.water import KNOT_TOLERANCE, power_law_factor
 from controllers.jit import njit
 
 #: The header of the water block ``wb`` (after the vehicle block in ``pv``, or the waves).
@@ -140,6 +140,10 @@ def _gauss_markov(series, o, n, step, t):
     return x0 + rate * (t - j * step), rate
 
 
+#: the reference's own scalar function, compiled (``.py_func`` is the reference)
+_power_law_factor = njit(cache=True)(power_law_factor)
+
+
 @njit(cache=True)
 def _profile(wb, d):
     """TableProfile.factor / PowerLawProfile.factor at depth ``d`` (m): (f, df/dd)."""
@@ -157,14 +161,7 @@ def _profile(wb, d):
         slope = (fs[i] - fs[i - 1]) / (ds[i] - ds[i - 1])
         return fs[i - 1] + slope * (d - ds[i - 1]), slope
     if kind == PROFILE_POWER_LAW:
-        D, p = wb[WB.POW_D], wb[WB.POW_P]
-        if d <= 0.0:
-            return 1.0, 0.0
-        if d >= D:
-            return 0.0, 0.0
-        h = (D - d) / D
-        f = h ** p
-        return f, -p * f / (D - d)
+        return _power_law_factor(d, wb[WB.POW_D], wb[WB.POW_P])
     return 1.0, 0.0
 
 

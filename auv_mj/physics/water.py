@@ -242,6 +242,22 @@ class TableProfile:
         return exact_type(self, TableProfile, "the depth profile")
 
 
+def power_law_factor(d: float, water_depth: float, exponent: float) -> tuple[float, float]:
+    """``(f(d), df/dd)`` of the power-law profile ``f(d) = ((D - d) / D)^p`` (1, 1/m).
+
+    ``d`` is the depth (m, positive down), ``D`` the water depth (m), ``p`` the exponent; 1
+    above the surface, 0 below the seabed. Plain scalar Python: the compiled water kernel
+    compiles this very function (``auv_mj.compiled.water``), so the two cannot drift apart.
+    """
+    if d <= 0.0:
+        return 1.0, 0.0
+    if d >= water_depth:
+        return 0.0, 0.0
+    h = (water_depth - d) / water_depth
+    f = h ** exponent
+    return f, -exponent * f / (water_depth - d)
+
+
 class PowerLawProfile:
     """``f(d) = ((D - d) / D)^p`` on ``[0, D]``, 1 above the surface, 0 below the seabed."""
 
@@ -250,14 +266,7 @@ class PowerLawProfile:
 
     def factor(self, d: float) -> tuple[float, float]:
         """``(f(d), df/dd)``, 1 and 1/m."""
-        D, p = self.water_depth, self.exponent
-        if d <= 0.0:
-            return 1.0, 0.0
-        if d >= D:
-            return 0.0, 0.0
-        h = (D - d) / D
-        f = h ** p
-        return f, -p * f / (D - d)
+        return power_law_factor(d, self.water_depth, self.exponent)
 
     def kernel_constants(self) -> dict:
         """What its compiled twin needs: ``kind`` "power_law", ``water_depth`` D (m) and
