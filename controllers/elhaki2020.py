@@ -263,6 +263,11 @@ class PPCNNController(CompiledRowStep):
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
         return self._tel
 
+    def set_wrench_bounds(self, u_min: np.ndarray, u_max: np.ndarray) -> None:
+        """The task's wrench bounds changed mid-run (a thruster fault the allocation was
+        told of): the saturated command the network sees uses the new ones."""
+        self.tau_in.set_bounds(u_min, u_max)
+
     def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
         """One control period: return the commanded ``tau`` (6,), N and N m, body frame.
 

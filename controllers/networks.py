@@ -371,6 +371,11 @@ class TauInput:
         self._c[self.CONSTANTS.gain] = float(gain)
         self.value.fill(0.0)
 
+    def set_bounds(self, u_min: np.ndarray, u_max: np.ndarray) -> None:
+        """New actuator limits of ``sat(l tau)`` from now on (the stored input is kept)."""
+        self._u_min[:] = np.asarray(u_min, dtype=float)
+        self._u_max[:] = np.asarray(u_max, dtype=float)
+
     def store(self, tau: np.ndarray) -> None:
         """Remember this step's command for the next step's input."""
         if self.mode == "command":

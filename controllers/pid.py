@@ -142,6 +142,12 @@ class PIDController(CompiledRowStep):
         """Internal signals (fixed keys, buffers updated in place by :meth:`step`)."""
         return self._tel
 
+    def set_wrench_bounds(self, u_min: np.ndarray, u_max: np.ndarray) -> None:
+        """The task's wrench bounds changed mid-run (a thruster fault the allocation was
+        told of): the command and its anti-windup are clipped to the new ones."""
+        self._u_min[:] = np.asarray(u_min, dtype=float)
+        self._u_max[:] = np.asarray(u_max, dtype=float)
+
     def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
         """One control period: the commanded ``tau`` (6,), N and N m, body frame."""
         if self.compiled:

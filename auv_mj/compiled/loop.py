@@ -100,12 +100,15 @@ def _measure(mj, mix, pv, noise):
     psi = unwrap_near(psi, pv[PV.SENS_PREV + 2])
     pv[PV.SENS_PREV], pv[PV.SENS_PREV + 1], pv[PV.SENS_PREV + 2] = phi, theta, psi
     out = pv[PV.QMEAS:PV.QMEAS + 6]
-    out[0], out[1], out[2] = mj[o], mj[o + 1], mj[o + 2]
-    out[3], out[4], out[5] = phi, theta, psi
-    if pv[PV.NOISY] != 0.0:
-        row = noise[int(pv[PV.CALL])]
-        for i in range(6):
-            out[i] += row[i]
+    if pv[PV.HOLD] == 0.0:
+        out[0], out[1], out[2] = mj[o], mj[o + 1], mj[o + 2]
+        out[3], out[4], out[5] = phi, theta, psi
+        if pv[PV.NOISY] != 0.0:
+            row = noise[int(pv[PV.CALL])]
+            for i in range(6):
+                out[i] += row[i]
+    # (in a dropout, PoseSensor.suspend: the last sample stays; the unwrapping and the
+    # noise rows go on as if sampled)
     pv[PV.CALL] += 1.0
     acc = 0.0
     for i in range(6):

@@ -76,6 +76,7 @@ PV = layout(
     ("WARN", 4),  # indices of MuJoCo's fatal warnings (bad qpos, qvel, qacc, ctrl)
     "WARN_BASE",  # their count when the loop started
     "EVERY",  # control period in steps (the loop writes d.ctrl at k % every == 0)
+    "HOLD",  # 1: a pose-sensor dropout, the measurement keeps its last sample
     ("GAIN", 6),  # actuator gains (thrust command = gain * ctrl)
     "VBLOCK",  # offset of the vehicle block (auv_mj.compiled.vehicle, VB), 0: none
     "WATER",  # offset of the water block (auv_mj.compiled.water, WB), 0: no water

@@ -363,8 +363,28 @@ def run_figures(run_dir: Path) -> dict[str, Figure]:
         figs["normalised_error"] = _normalised(runs, summary["performance"])
     figs["thrust"] = _thrust(runs)
     figs["velocity"] = _velocity(runs)
+    times = event_times(runs)
+    if times:  # the scenario's timed events, on every time-series panel
+        for fig in figs.values():
+            mark_events(fig, times)
     figs["path_3d"] = _path_3d(runs)
     return figs
+
+
+def event_times(runs: Sequence[RunData]) -> list[float]:
+    """The times (s) the runs' timed events were applied at (``runs[*].events``), sorted."""
+    return sorted({float(e["applied_at"]) for r in runs for e in r.entry.get("events", ())})
+
+
+def mark_events(fig: Figure, times: Sequence[float]) -> None:
+    """A dotted vertical line at each of ``times`` (s) on every panel of ``fig`` (those whose
+    time axis shows it), the view left as it was."""
+    for ax in fig.axes:
+        lo, hi = ax.get_xlim()
+        for t in times:
+            if lo <= t <= hi:
+                ax.axvline(t, color=BOUND, ls=":", lw=0.9, zorder=0.5)
+        ax.set_xlim(lo, hi)
 
 
 # -- sweep figures ---------------------------------------------------------------------------

@@ -159,6 +159,7 @@ class Plant:
         self.pose_sensor = PoseSensor(
             d.sensordata, self.vehicle.pos_sensor_adr, self.vehicle.quat_sensor_adr,
             self._noise_std, self._streams.stream("pose_noise"), self._hold, q0)
+        self.pose_sensor.dt = self.dt
         self.kernels = None
         if self._build_kernels is not None:  # the twin reads the state just set
             self._attach(self._build_kernels(self))
@@ -399,6 +400,17 @@ class Plant:
         f = self.allocator.allocate(tau)
         self.thrust_command[:] = f
         np.multiply(f, self._inv_gain, out=self.data.ctrl)
+
+    def refresh_allocation(self) -> None:
+        """Allocate the held command again now (the allocator was reconfigured, a thruster
+        fault it was told of): ``d.ctrl`` and :attr:`thrust_command` from the new
+        allocation, before the next step. Nothing to do without placed thrusters or before
+        the first command. (Its compiled twin: :func:`auv_mj.compiled.vehicle.refresh_command`.)"""
+        if self.allocator is None or not self._last_tau:
+            return
+        tau = np.array(self._last_tau)
+        self._last_tau = []
+        self._command_thrusters(tau)
 
     def step(self, tau: np.ndarray) -> None:
         """One whole step with the body wrench command ``tau`` (open loop)."""

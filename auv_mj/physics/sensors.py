@@ -13,6 +13,18 @@ import numpy as np
 from auv_mj.physics.frames import quat_to_euler_zyx, unwrap_near
 
 
+def window_steps(t_from: float, t_until: float, dt: float) -> tuple[int, int]:
+    """The physics steps ``[k0, k1)`` of the window ``t_from <= t < t_until`` (s): the first
+    step at or after each time (``k dt >= t`` up to a relative 1e-9 of round-off)."""
+    return first_step_at(t_from, dt), first_step_at(t_until, dt)
+
+
+def first_step_at(t: float, dt: float) -> int:
+    """The first physics step ``k`` with ``k dt >= t`` (s; ``t`` a hair over ``k dt`` from
+    round-off, within 1e-9 of a step, still counts as step ``k``)."""
+    return max(0, int(np.ceil(t / dt - 1e-9)))
+
+
 class PoseSensor:
     """Measured pose ``q_meas = q + n``, ``n ~ N(0, diag(std²))``, resampled at ``rate``.
 
@@ -45,6 +57,11 @@ class PoseSensor:
         self._row = self._BLOCK
         self._current = np.zeros(6)
         self.out = np.zeros(6)
+        #: the physics step (s): call c measures the state at t = c dt (set by the plant)
+        self.dt = 0.0
+        #: dropout windows as [first, end) call indices (:meth:`suspend`)
+        self._windows: list[tuple[int, int]] = []
+        self._held = np.zeros(6)
 
     def true_reading(self) -> np.ndarray:
         """The noise-free sensor pose (6,), angles unwrapped; updates the unwrap state."""
@@ -73,7 +90,32 @@ class PoseSensor:
                 np.multiply(self._noise[self._row], self.noise_std, out=self._current)
                 self._row += 1
             out += self._current
+        if self._windows and self._suspended(self._calls):
+            out[:] = self._held  # no new sample: the last one stays what is seen
+        else:
+            self._held[:] = out
         self._calls += 1
+        return out
+
+    def suspend(self, t_from: float, t_until: float) -> None:
+        """No new samples for ``t_from <= t < t_until`` (s): the measurements of the states
+        in that window repeat the last sample before it (what a controller sees when the
+        link drops). The sensor keeps reading (its angle unwrapping and its noise stream go
+        on), so the samples after the window are those it would have given anyway. A window
+        starts at the first state at or after ``t_from``; ``dt`` must be set."""
+        if self.dt <= 0.0:
+            raise ValueError("the sensor's dt is not set")
+        self._windows.append(window_steps(t_from, t_until, self.dt))
+
+    def _suspended(self, call: int) -> bool:
+        return any(a <= call < b for a, b in self._windows)
+
+    def suspended_calls(self, first: int, n: int) -> np.ndarray:
+        """(n,) bool: which of the calls ``first .. first + n - 1`` fall in a dropout."""
+        calls = first + np.arange(n)
+        out = np.zeros(n, dtype=bool)
+        for a, b in self._windows:
+            out |= (calls >= a) & (calls < b)
         return out
 
     def load_kernel_state(self, angles: np.ndarray) -> None:

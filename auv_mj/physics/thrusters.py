@@ -395,6 +395,34 @@ class Allocator:
         self._state.fill(0)
         self.f.fill(0.0)
 
+    def reconfigure(self, B: np.ndarray, f_min: Sequence[float], f_max: Sequence[float]) -> None:
+        """Allocate over a changed layout from now on (a thruster fault the allocation is
+        told of, :func:`auv_mj.physics.faults.faulted_allocation`): ``B`` (6, N) and the
+        limits ``f_min <= f_max`` (N,) replace the ones given so far, the weights stay, the
+        warm start is forgotten. Every array is rewritten in place (a twin that was handed
+        them, :meth:`kernel_constants`, reads the new values once it copies them again)."""
+        B = np.asarray(B, dtype=float)
+        lo, hi = np.asarray(f_min, dtype=float), np.asarray(f_max, dtype=float)
+        if B.shape != (6, self.n) or lo.shape != (self.n,) or hi.shape != (self.n,) or np.any(lo > hi):
+            raise ValueError("reconfigure takes B (6, N) and (N,) limits with f_min <= f_max")
+        self.lo[:], self.hi[:] = lo, hi
+        self.A[:] = self.w[:, None] * B
+        self._AT[:] = self.A.T
+        # a dead thruster (zero column) gets exactly 0 from every pseudo-inverse, not round-off
+        dead = ~np.any(self.A != 0.0, axis=0)
+        self._pinv[:] = np.linalg.pinv(self.A, rcond=RANK_RTOL)
+        self._pinv[dead] = 0.0
+        scale = max(float(np.max(np.abs(np.concatenate([self.lo, self.hi])))), 1e-300)
+        self._xtol = BVLS_RTOL * scale
+        self._a_scale = max(float(np.max(np.abs(self.A))), 1e-300)
+        self._sub.clear()
+        for mask in range(1 << self.n) if self._table is not None else ():
+            p = self._sub_pinv(mask)
+            p[dead[[k for k in range(self.n) if mask >> k & 1]]] = 0.0
+            self._table[mask].fill(0.0)
+            self._table[mask, :len(p)] = p
+        self.reset()
+
     def _sub_pinv(self, mask: int) -> np.ndarray:
         p = self._sub.get(mask)
         if p is None:

@@ -25,6 +25,7 @@ from auv_mj.physics.water import (
     WaterField,
     WaveComponents,
 )
+from auv_mj.run.events import EventSchedule, needs_water, schedule_of
 from auv_mj.run.results import DOF_NAMES, RunArrays
 from auv_mj.run.task import performance_spec, reference_table
 from auv_mj.scenario.errors import ScenarioError
@@ -51,6 +52,8 @@ class PreparedRun:
     q_d: np.ndarray
     dq_d: np.ndarray
     ddq_d: np.ndarray
+    #: the scenario's timed events (:mod:`auv_mj.run.events`); None without ``events:``
+    events: EventSchedule | None = None
 
 
 def vehicle_overrides(scenario: Scenario) -> VehicleOverrides:
@@ -89,7 +92,8 @@ def water_of(scenario: Scenario, streams: RandomStreams) -> WaterField | None:
     d = scenario.disturbances
     cur, sea = d.current, d.sea_state
     if cur is None and sea is None:
-        return None
+        # still water, unless an event steps the current (it starts from none)
+        return WaterField(constant=(0.0, 0.0, 0.0)) if needs_water(scenario) else None
     constant = speed = direction = profile = waves = None
     heading = vertical = 0.0
     if cur is not None:
@@ -342,4 +346,5 @@ def _prepare(scenario: Scenario, entry: ControllerSpec, index: int,
         raise ScenarioError(scenario.source, f"{key}.name", str(exc)) from None
     with_nu_hat = telemetry.pop("nu_hat", None) is not None
     check_run_memory(scenario, telemetry_shapes=telemetry, with_nu_hat=with_nu_hat)
-    return PreparedRun(entry, controller, plant, q_d, dq_d, ddq_d)
+    events = schedule_of(scenario, plant)
+    return PreparedRun(entry, controller, plant, q_d, dq_d, ddq_d, events)

@@ -66,6 +66,10 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     q_d, dq_d, ddq_d = run.q_d, run.dq_d, run.ddq_d
 
     plant.reset(scenario.initial_pose, scenario.initial_velocity)
+    events = run.events  # timed events (auv_mj.run.events): applied at the loop's seams
+    seams = frozenset(events.seams) if events is not None else frozenset()
+    if events is not None:
+        events.start(plant)
     plant.begin_step()
     sensor = plant.pose_sensor
     q_meas = sensor.measure()
@@ -116,7 +120,8 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
         if compiled:
             tel_list = ([nu_hat_src] if nu_hat_src is not None else []) + list(tel.values())
             status, reason = _run_compiled(sim, plant, ctrl, arrays, table, tel_list, q_meas,
-                                           (q_d, dq_d, ddq_d), recs, (block, early), progress)
+                                           (q_d, dq_d, ddq_d), recs, (block, early), progress,
+                                           events)
         # the Python loop: the reference of _run_compiled (keep the two in step)
         for k in range(0 if compiled else n_steps):
             t = k * dt
@@ -129,6 +134,8 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
                     and nu_max <= vel_bound):
                 status, reason = "diverged", _state_reason(t, q_row, nu_row, sim)
                 break
+            if k in seams:
+                events.apply(k, plant, ctrl)
             if k % every == 0:
                 out = ctrl.step(t, q_meas, ReferenceSample(q_d[k], dq_d[k], ddq_d[k]))
                 if not all(map(math.isfinite, out.tolist())):
@@ -163,14 +170,19 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
                 status, reason = "diverged", f"non-finite measured pose at t = {t + dt:.4f} s"
                 break
     wall = time.perf_counter() - t0
+    if events is not None:
+        events.finish(plant)
     if interrupted:
         status, reason = "interrupted", f"interrupted at t = {arrays.n * dt:.4f} s"
     for r in recs:
+        if events is not None and events.applied and hasattr(r, "add_events"):
+            r.add_events(events.applied)
         r.finish(status, reason)
     if progress is not None:
         progress(arrays.n)
     return RunResult(label=run.entry.label, controller=run.entry.name, arrays=arrays,
-                     status=status, reason=reason, wall_time_s=wall, stepping=plant.stepping)
+                     status=status, reason=reason, wall_time_s=wall, stepping=plant.stepping,
+                     events=list(events.applied) if events is not None else [])
 
 
 def early_block_ends(n_steps: int, block: int) -> tuple[int, ...]:
@@ -217,7 +229,7 @@ class _interruption:
 def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                   telemetry: list[np.ndarray], q_meas: np.ndarray, reference, recs,
                   blocks: tuple[int, tuple[int, ...]],
-                  progress: ProgressFn | None) -> tuple[str, str]:
+                  progress: ProgressFn | None, events=None) -> tuple[str, str]:
     """The loop of :func:`simulate` with its per-step parts compiled
     (:mod:`auv_mj.compiled.loop`): same order, same rows, same divergence reasons.
 
@@ -227,8 +239,8 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     warnings, measurement, truth of state k + 1 and its divergence test, ``mj_factorM``).
     A built-in controller is stepped inside the kernel too: one call per block of rows
     (:func:`auv_mj.compiled.loop.loop_block`, blocks end where the recorders flush:
-    ``blocks`` is (the block length, :func:`early_block_ends`)). Returns
-    ``(status, reason)``.
+    ``blocks`` is (the block length, :func:`early_block_ends`); they also end at the
+    seams of the timed ``events``, applied between two blocks). Returns ``(status, reason)``.
     """
     block, early = blocks
     dt, n_steps, every = sim.dt, sim.n_steps, sim.control_every
@@ -254,8 +266,12 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
             cid, cx, cix = builtin
             k = 0
             while k < n_steps and not flags:
+                if events is not None and k in events.actions:
+                    events.apply(k, plant, ctrl)
                 k1 = min(n_steps, (k // block + 1) * block)
                 k1 = next((e for e in early if k < e < k1), k1)
+                if events is not None:
+                    k1 = events.next_seam(k, k1)
                 k, flags, bad = _kernels.loop_block(cid, cx, cix, q_d, dq_d, ddq_d, mj, mix, pv,
                                                     table, k, k1, noise, warnings, tel_src,
                                                     tel_idx, flags)
@@ -267,7 +283,7 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                     _block_done(recs, progress, k)
         else:
             _python_steps(ctrl, fast_step, reference, lk, table, arrays, n_steps, every, dt,
-                          flags, recs, blocks, progress)
+                          flags, recs, blocks, progress, (events, plant))
             flags, bad_command = lk.flags, lk.bad_command
     finally:  # also when interrupted: the rows done are complete
         lk.finish(plant)
@@ -290,7 +306,8 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
 
 def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray,
                   arrays: RunArrays, n_steps: int, every: int, dt: float, flags: int, recs,
-                  blocks: tuple[int, tuple[int, ...]], progress: ProgressFn | None) -> None:
+                  blocks: tuple[int, tuple[int, ...]], progress: ProgressFn | None,
+                  timed=(None, None)) -> None:
     """The steps of :func:`_run_compiled` with the controller called from Python (a
     third-party controller, or telemetry the kernels cannot gather); leaves the flags of
     the last state and the reason of a non-finite command in ``lk.flags``,
@@ -300,11 +317,15 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
     warnings, loop_step = lk.warnings, _kernels.loop_step
     tau, qm, copies = lk.tau, lk.q_meas, lk.copies
     block, early = blocks
+    events, plant = timed
+    seams = frozenset(events.seams) if events is not None else frozenset()
     lk.flags, lk.bad_command = flags, ""
     with np.errstate(all="ignore"):
         for k in range(n_steps):
             if flags:
                 break
+            if k in seams:
+                events.apply(k, plant, ctrl)
             if k % every == 0:
                 if fast_step is not None:
                     finite = fast_step(k * dt, qm, q_d, dq_d, ddq_d, k, tau)

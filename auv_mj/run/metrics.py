@@ -461,6 +461,8 @@ def run_metrics(
         "measured_envelope": measured_envelope_guard(t, a.telemetry.get("envelope_violated")),
         "stepping": result.stepping,
     }
+    if result.events:  # (only runs with `events:`: the other entries are unchanged)
+        entry["events"] = result.events
     entry["notes"] = run_notes(entry)
     return entry
 

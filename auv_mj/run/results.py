@@ -181,3 +181,5 @@ class RunResult:
     #: how the loop stepped the plant: ``"compiled"`` (its compiled twins) or
     #: ``"python: <reason>"`` (:attr:`auv_mj.physics.plant.Plant.stepping`); "" unknown
     stepping: str = ""
+    #: the timed events applied (:attr:`auv_mj.run.events.EventSchedule.applied`); [] none
+    events: list = field(default_factory=list)

@@ -40,6 +40,7 @@ from pydantic import (
 
 from auv_mj import limits
 from auv_mj.scenario.errors import KeyedValueError, to_scenario_error
+from auv_mj.scenario.events import EventSpec, check_events
 from auv_mj.scenario.search_space import parse_space
 from auv_mj.scenario.values import (
     Angles3,
@@ -392,6 +393,9 @@ class Scenario(SpecModel):
     controllers: list[ControllerSpec] = Field(min_length=1)
     """The controllers to run, one run each."""
     recording: RecordingSpec = Field(default_factory=RecordingSpec)
+    events: list[EventSpec] = Field(default_factory=list)
+    """Timed events (thruster faults, current steps, sensor dropouts; docs/events.md);
+    empty: a stationary run."""
     randomize: dict[str, dict[str, tuple[float, float]]] | None = None
     """Values drawn per seed before validation: ``dotted.key: {uniform: [lo, hi]}``, or
     ``{normal: [mean, std]}``, ``{offset: [lo, hi]}`` (added to the file's value),
@@ -436,6 +440,7 @@ class Scenario(SpecModel):
                 limits.check_frequency(omega, self.simulation.dt)
             except ValueError as exc:
                 raise KeyedValueError(key, str(exc)) from None
+        check_events(self)
         return self
 
     def set_origin(self, source: Path, model_path: Path, randomized: dict[str, float]) -> None:

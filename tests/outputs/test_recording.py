@@ -140,7 +140,7 @@ def ns(t: np.ndarray) -> np.ndarray:
 
 
 def record_run(path: Path, model, arrays: RunArrays, root: str = "ppc_nn", thrusters=None, *,
-               rrd_rate: float | None = None, plans=(), **finish) -> None:
+               rrd_rate: float | None = None, plans=(), events=(), **finish) -> None:
     """Drive a Recording the way the simulation loop does: a flush per block, then finish.
 
     ``rrd_rate=None`` records every step (the tests of the contents compare every row).
@@ -153,6 +153,8 @@ def record_run(path: Path, model, arrays: RunArrays, root: str = "ppc_nn", thrus
         n = arrays.n
         for k in range(run.block, n, run.block):
             run.flush(k)
+        if events:
+            run.add_events(list(events))
         run.finish(**(finish or {"status": "ok"}))
 
 
@@ -446,7 +448,8 @@ def test_entity_tree_documents_every_logged_entity(tmp_path, model):
     path = tmp_path / "run.rrd"
     arrays = synthetic_arrays(1100)
     arrays.tau_cmd[500:520, 1] = 100.0               # a saturation, so its marks are logged
-    record_run(path, model, with_water(arrays), plans=[envelope_plan()])
+    event = [{"applied_at": 0.5, "step": 500, "kind": "current", "what": "current step"}]
+    record_run(path, model, with_water(arrays), plans=[envelope_plan()], events=event)
     documented = documented_paths(entity_tree_markdown())
     assert paths.tracking_upper("<root>", "<dof>") in documented
     patterns = [re.compile("^" + re.sub(r"<[a-z]+>", "[^/]+", d) + "$") for d in documented]
@@ -455,7 +458,7 @@ def test_entity_tree_documents_every_logged_entity(tmp_path, model):
     from test_thrusters import two_thruster_layout
 
     record_run(tmp_path / "thrusters.rrd", model, synthetic_arrays(1100),
-               thrusters=two_thruster_layout())
+               thrusters=two_thruster_layout(), events=event)
     logged |= {e for e in Contents(tmp_path / "thrusters.rrd").entities if e != "/__properties"}
     undocumented = sorted(e for e in logged if not any(p.match(e) for p in patterns))
     assert not undocumented

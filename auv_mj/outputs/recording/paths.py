@@ -42,10 +42,14 @@ one of `u v w p q r`.
   - `error`: Scalars per recorded row; tracking error `q - q_ref` (m, rad).
   - `upper`, `lower`: Scalars per recorded row; the prescribed envelope's bounds on the
     error (known in advance: sent once for the whole planned run when the run is added).
+  - `event` (only for runs with `events:`, on this and every time-series panel below):
+    Scalars drawn as points at each timed event's time, on the panel's first series (here
+    the error).
 - `/<root>/normalised/<dof>/` (only for a controller that needs the envelope)
   - `ratio`: Scalars per recorded row; `e / eta(t)` with `eta = upper / beta` (-).
   - `upper`, `lower`: Scalars at the first and the last planned row; the constant bounds
     `beta` and `-alpha` of `e / eta`.
+  - `event`: the timed events' markers, on `ratio`.
 - `/<root>/thrust/<act>/`
   - `commanded_applied`: Scalars per recorded row, 2 wide: `[tau_cmd, u_applied]`, the
     commanded thrust (N, N m) before saturation and the thrust the actuators applied.
@@ -54,6 +58,7 @@ one of `u v w p q r`.
     limit it went past.
   - `limit_upper`, `limit_lower`: Scalars at the first and the last recorded row; the
     saturation limits `u_max`, `u_min` (constant; the two points draw a line).
+  - `event`: the timed events' markers, on the commanded thrust.
 - `/<root>/thrusters/<thruster>/` (only for a vehicle with placed thrusters, B != I;
   `<thruster>` is the actuator's name, e.g. `thruster1`)
   - `commanded_applied`: Scalars per recorded row, 2 wide: `[thrust_cmd,
@@ -61,11 +66,15 @@ one of `u v w p q r`.
     applied (N, after saturation and lag).
   - `limit_upper`, `limit_lower`: Scalars at the first and the last recorded row; the
     thruster's limits (its `ctrlrange`, N).
+  - `event`: the timed events' markers, on the demanded force.
 - `/<root>/velocity/<nu>/` (only if the controller estimates the velocity, `nu_hat`)
   - `true_estimated`: Scalars per recorded row, 2 wide: `[nu, nu_hat]`, the true body
     velocity (m/s, rad/s) and the controller's estimate.
+  - `event`: the timed events' markers, on the true velocity.
 - `/<root>/water/current`: Scalars per recorded row, 3 wide (only for runs in moving
   water, see `auv_mj.physics.water`): the water velocity at the vehicle `[v_N, v_E, v_D]` (NED, m/s).
+- `/<root>/water/event`: the timed events' markers (runs with `events:` in moving water),
+  on `v_N`.
 - `/world/<root>/water/current`: Arrows3D per recorded row (same runs): the water velocity
   at the vehicle, drawn from the vehicle's position in the world frame; 1 m per
   1/`WATER_ARROW_SCALE` m/s.
@@ -73,7 +82,8 @@ one of `u v w p q r`.
   array; an `(N, k, ...)` array is one k-wide entity with series named `<key>[i]`.
 - `/<root>/events`: TextLog at the event's exact step time; saturation entered (WARN) or
   left (INFO) per actuator, envelope violated (ERROR) or re-entered (INFO) per DOF, run
-  diverged or aborted with its reason (ERROR), run finished (INFO).
+  diverged or aborted with its reason (ERROR), run finished (INFO); a timed event of the
+  scenario (`events:`) applied (WARN).
 
 Every Scalars entity carries a static SeriesLines (or SeriesPoints) style (name
 `<root>: ...`, the controller's colour; bounds and limits grey). Saturation means
@@ -250,3 +260,33 @@ def telemetry_series(root: str, key: str) -> str:
 def events(root: str) -> str:
     """The run's event log."""
     return f"/{root}/events"
+
+
+def tracking_event(root: str, dof: str) -> str:
+    """The timed events' markers on the tracking panel of ``dof``."""
+    return f"{tracking(root, dof)}/event"
+
+
+def normalised_event(root: str, dof: str) -> str:
+    """The timed events' markers on the normalised-error panel of ``dof``."""
+    return f"{normalised(root, dof)}/event"
+
+
+def thrust_event(root: str, act: str) -> str:
+    """The timed events' markers on the thrust panel of ``act``."""
+    return f"{thrust(root, act)}/event"
+
+
+def thruster_event(root: str, name: str) -> str:
+    """The timed events' markers on the panel of thruster ``name``."""
+    return f"{thruster(root, name)}/event"
+
+
+def velocity_event(root: str, nu: str) -> str:
+    """The timed events' markers on the velocity panel of ``nu``."""
+    return f"{velocity(root, nu)}/event"
+
+
+def water_event(root: str) -> str:
+    """The timed events' markers on the water panel."""
+    return f"{water(root)}/event"

@@ -19,7 +19,7 @@ import rerun as rr
 
 from auv_mj.outputs.background import WorkerThread, run_in_order
 from auv_mj.outputs.palette import BOUND_RGB, REFERENCE_RGB, faint_rgb
-from auv_mj.outputs.recording import events, paths
+from auv_mj.outputs.recording import events, paths, run_events
 from auv_mj.outputs.recording.columns import (
     ARROWS,
     QUATERNION,
@@ -354,6 +354,12 @@ class RunRecorder:
             self.plan.thrusters = self.thruster_names
             self.plan.thruster_limits = (self._thrust_lo.copy(), self._thrust_hi.copy())
         self._call(self._log_thruster_styles)
+
+    def add_events(self, applied: list[dict]) -> None:
+        """Log the run's timed events (``runs[*].events``, :mod:`auv_mj.run.events`): lines
+        of the event log and a marker on every time-series panel
+        (:mod:`auv_mj.outputs.recording.run_events`); call before :meth:`finish`."""
+        self._call(run_events.send_run_events, self, list(applied))
 
     def _log_thruster_styles(self) -> None:
         c = self.color
