@@ -273,6 +273,15 @@ def safe_file_stem(name: str, default: str = "scenario", max_length: int = MAX_N
     return stem or default
 
 
+def check_output_folders(out: Path, names: Iterable[str]) -> None:
+    """Every folder about to be made in ``out`` must be absent or a directory (not a file,
+    nor a link: what is written there must stay inside ``out``)."""
+    for name in names:
+        p = out / name
+        if p.is_symlink() or (p.exists() and not p.is_dir()):
+            raise ValueError(f"cannot write into {p}: it exists and is not a directory")
+
+
 def check_output_dir(out: Path) -> None:
     """``--out`` must be a non-empty path without NUL, not an existing non-directory."""
     text = str(out)
@@ -282,6 +291,11 @@ def check_output_dir(out: Path) -> None:
         raise ValueError(f"expected a directory path without NUL bytes, got {text!r}")
     if out.exists() and not out.is_dir():
         raise ValueError(f"expected a directory, but {out} is an existing file")
+    for parent in out.parents:  # the first existing ancestor must be a directory
+        if parent.exists() or parent.is_symlink():
+            if not parent.is_dir():
+                raise ValueError(f"expected a directory path, but {parent} is a file")
+            break
 
 
 def check_output_files(out: Path, names: Iterable[str]) -> None:
@@ -348,17 +362,48 @@ def parse_size(text: str) -> int:
     return int(m.group(1)) * 1024**power
 
 
+class MemoryCapError(ValueError):
+    """``$AUV_MJ_MAX_MEMORY`` is set but is not a size: an error, never a cap turned off."""
+
+
+def memory_cap() -> int | None:
+    """``$AUV_MJ_MAX_MEMORY`` in bytes; None when unset or empty.
+
+    Raises :class:`MemoryCapError` when it is set to anything but a whole number of bytes
+    with an optional binary suffix (``0.06G``, ``1e9``, ``-1``, ``garbage``): a typo must
+    not silently lift the cap.
+    """
+    cap = os.environ.get(MEMORY_ENV)
+    if cap is None or cap.strip() == "":
+        return None
+    try:
+        return parse_size(cap)
+    except ValueError:
+        raise MemoryCapError(
+            f"expected a whole number of bytes with an optional suffix K, M, G or T (like "
+            f"2G or 512M), got {cap!r}") from None
+
+
+def mapped_memory() -> int:
+    """Bytes of address space this process has mapped (``VmSize``); 0 if unknown."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmSize:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0
+
+
 def available_memory() -> int | None:
     """Bytes this process may still allocate: the least of MemAvailable, the cgroup's
     headroom, the address-space limit and ``$AUV_MJ_MAX_MEMORY``; ``None`` if none is known.
     """
     found: list[int] = []
-    cap = os.environ.get(MEMORY_ENV)
-    if cap:
-        try:
-            found.append(parse_size(cap))
-        except ValueError:
-            pass  # an unreadable cap is ignored rather than failing every run
+    cap = memory_cap()
+    if cap is not None:
+        found.append(cap)
     try:
         with open("/proc/meminfo", encoding="ascii") as f:
             for line in f:
@@ -384,7 +429,9 @@ def available_memory() -> int | None:
 
         soft, _ = resource.getrlimit(resource.RLIMIT_AS)
         if soft != resource.RLIM_INFINITY:
-            found.append(int(soft))
+            # the limit bounds the address space, of which the process has mapped some
+            # already (the interpreter, numpy, MuJoCo, numba: about 2 GiB)
+            found.append(max(0, int(soft) - mapped_memory()))
     except (ImportError, OSError, ValueError):
         pass
     return min(found) if found else None

@@ -23,6 +23,8 @@ EXIT_OK, EXIT_DIVERGED, EXIT_BAD_INPUT = 0, 1, 2
 EXIT_INTERNAL_ERROR, EXIT_INTERRUPTED = 3, 130
 #: Most worker processes of a sweep.
 MAX_JOBS = 256
+#: Longest --run-timeout (s): one year; beyond it the deadline arithmetic overflows (inf).
+MAX_RUN_TIMEOUT = 365 * 86400.0
 
 
 def printer(quiet: bool) -> Callable[..., None]:
@@ -65,12 +67,14 @@ def out_dir(args: argparse.Namespace, scenario: Scenario) -> Path:
 
 
 def make_out_dir(args: argparse.Namespace, scenario: Scenario,
-                 files: Sequence[str] = ()) -> Path:
-    """Check ``--out`` and the ``files`` to be written in it, then create it (only then)."""
+                 files: Sequence[str] = (), folders: Sequence[str] = ()) -> Path:
+    """Check ``--out``, the ``files`` and ``folders`` to be written in it, then create it
+    (only then)."""
     out = out_dir(args, scenario)
     try:
         limits.check_output_dir(out)
         limits.check_output_files(out, files)
+        limits.check_output_folders(out, folders)
     except ValueError as exc:
         raise ScenarioError(scenario.source, "--out", str(exc)) from None
     try:
@@ -104,9 +108,10 @@ def make_backend(args: argparse.Namespace):
     """The backend of ``--backend``, ``--jobs``, ``--run-timeout`` and ``--address``."""
     from auv_mj.studies.backends import BackendError, make_backend
 
-    if args.run_timeout is not None and not args.run_timeout > 0:
+    if args.run_timeout is not None and not 0 < args.run_timeout <= MAX_RUN_TIMEOUT:
         raise ScenarioError(args.scenario, "--run-timeout",
-                            f"expected a positive number of seconds, got {args.run_timeout}")
+                            f"expected a positive number of seconds of at most "
+                            f"{MAX_RUN_TIMEOUT:g} (omit it for no limit), got {args.run_timeout}")
     try:
         return make_backend(args.backend, args.jobs, args.run_timeout, args.address)
     except BackendError as exc:

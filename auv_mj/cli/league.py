@@ -6,18 +6,34 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import json
 import math
 import os
+import sys
 import time
 from pathlib import Path
 
-from auv_mj.cli.common import EXIT_DIVERGED, EXIT_OK, base_overrides, labels_of, printer
+from auv_mj import limits
+from auv_mj.cli.common import (
+    EXIT_DIVERGED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    MAX_JOBS,
+    base_overrides,
+    labels_of,
+    printer,
+)
+from auv_mj.outputs.atomic import atomic_write
 from auv_mj.scenario.errors import ScenarioError
 from auv_mj.studies import sweep
 from auv_mj.studies.league.outputs import markdown_report, write_outputs
 from auv_mj.studies.league.protocol import LeagueResult, Protocol
 from auv_mj.studies.league.runner import run_league
 from auv_mj.studies.league.tasks import plan_tasks
+
+#: The files ``league`` writes in ``--out`` (auv_mj.studies.league.outputs).
+LEAGUE_FILES = ("league.json", "league.md", "league.csv", "league.png", "league_pareto.png",
+                "league_tuning.png")
 
 
 def _protocol(args: argparse.Namespace, directory: Path, seeds: list[int]) -> Protocol:
@@ -49,8 +65,8 @@ def league_command(args: argparse.Namespace) -> int:
         raise sweep.scenario_error(directory, "--seeds", exc) from None
     protocol = _protocol(args, directory, seeds)
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
-    if jobs < 1:
-        raise ScenarioError(directory, "--jobs", f"expected a positive count, got {jobs}")
+    if not 1 <= jobs <= MAX_JOBS:
+        raise ScenarioError(directory, "--jobs", f"expected a count in 1..{MAX_JOBS}, got {jobs}")
     base = base_overrides(args)
     wanted = labels_of(args.controllers)
     planned = plan_tasks(directory, seeds, base, wanted, args.all_seeds,
@@ -58,6 +74,12 @@ def league_command(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / f"league-{_dt.datetime.now():%Y%m%d-%H%M%S}"
     if out.exists() and not out.is_dir():
         raise ScenarioError(directory, "--out", f"expected a directory, but {out} is a file")
+    try:  # the whole layout before the first run: no exit 3 after hours of runs
+        limits.check_output_dir(out)
+        limits.check_output_files(out, LEAGUE_FILES)
+        limits.check_output_folders(out, ["runs", "tuning"])
+    except ValueError as exc:
+        raise ScenarioError(directory, "--out", str(exc)) from None
     say = printer(args.quiet)
 
     def done(entry: dict) -> None:
@@ -71,8 +93,10 @@ def league_command(args: argparse.Namespace) -> int:
 
     total = len(planned)
     started = time.perf_counter()
+    finished: list[LeagueResult] = []
 
     def task_done(partial: LeagueResult) -> None:
+        finished[:] = [partial]
         out.mkdir(parents=True, exist_ok=True)
         final = len(partial.tasks) == total
         write_outputs(partial, out, figure=final and not args.no_figure)
@@ -80,10 +104,25 @@ def league_command(args: argparse.Namespace) -> int:
             f"({time.perf_counter() - started:.0f} s so far)")
 
     out.mkdir(parents=True, exist_ok=True)
-    league = run_league(directory, seeds, base_overrides=base, controllers=wanted, jobs=jobs,
-                        all_seeds=args.all_seeds, on_result=done, planned=planned,
-                        on_task=task_done, protocol=protocol, out=out, resume=args.resume,
-                        on_tuned=tuned)
+    try:
+        league = run_league(directory, seeds, base_overrides=base, controllers=wanted,
+                            jobs=jobs, all_seeds=args.all_seeds, on_result=done,
+                            planned=planned, on_task=task_done, protocol=protocol, out=out,
+                            resume=args.resume, on_tuned=tuned)
+    except KeyboardInterrupt:  # the tasks finished are kept, the league marked interrupted
+        partial = finished[0] if finished else LeagueResult(directory, list(seeds), [],
+                                                            protocol=protocol)
+        write_outputs(partial, out, figure=False)
+        done_names = {t.name for t in partial.tasks}
+        record = json.loads((out / "league.json").read_text(encoding="utf-8"))
+        record["status"] = "interrupted"
+        record["tasks_not_done"] = [t.name for t, _ in planned if t.name not in done_names]
+        atomic_write(out / "league.json", json.dumps(record, indent=2, allow_nan=False,
+                                                    ensure_ascii=False) + "\n")
+        print(f"interrupted: {len(partial.tasks)} of {total} tasks finished, kept in {out} "
+              f"(league.json marked \"status\": \"interrupted\"; the runs in {out / 'runs'}); "
+              "--resume with the same --out reuses them", file=sys.stderr, flush=True)
+        return EXIT_INTERRUPTED
     if not league.tasks:
         write_outputs(league, out, figure=False)
     say(markdown_report(league))

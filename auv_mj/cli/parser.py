@@ -153,6 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="parallel runs (default: the number of CPUs)")
     _scale_flags(p)
+    p.add_argument("--resume", action="store_true",
+                   help="reuse the runs already finished in --out (runs/ there): an "
+                        "interrupted tuning goes on where it stopped, trial for trial")
     p = sub.add_parser("plot", help="paper-style figures of a run, compare or sweep output")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR",
                    help="an output directory of run/compare (summary.json) or sweep (sweep.json)")

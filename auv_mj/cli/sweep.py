@@ -20,6 +20,7 @@ from auv_mj.cli.common import (
     progress_bar,
     seeds_of,
 )
+from auv_mj.outputs.atomic import atomic_write
 from auv_mj.outputs.report import write_summary, write_table
 from auv_mj.scenario.errors import ScenarioError
 from auv_mj.scenario.schema import Scenario
@@ -100,7 +101,7 @@ def _run_sweep(args: argparse.Namespace, scenario: Scenario, points: list, jobs:
     files = ["sweep.json", "sweep.csv", "sweep.md"]
     if args.npz:
         files += [f"{j.label}-p{j.point.index:04d}.npz" for j in jobs]
-    out = make_out_dir(args, scenario, files)
+    out = make_out_dir(args, scenario, files, folders=["runs"])
     cache = sweep.RunCache(out / "runs")
     npz_dir = out if args.npz else None
     say = printer(args.quiet)
@@ -118,13 +119,17 @@ def _run_sweep(args: argparse.Namespace, scenario: Scenario, points: list, jobs:
     try:
         result = sweep.run_sweep(jobs, backend, cache=cache, resume=args.resume,
                                  npz_dir=npz_dir, on_result=done)
-    except KeyboardInterrupt:
+    except sweep.SweepInterrupted as stop:
         if bar is not None:
             bar.close()
             bar = None
+        # the runs finished are kept and marked: sweep.json lists them, status interrupted
+        _write_sweep(out, points, stop.result, interrupted=True,
+                     not_done=[{"controller": j.label, "point": j.point.index,
+                                "seed": j.point.seed} for j in stop.not_done])
         print(f"interrupted: {finished[0]} of {len(jobs)} runs finished, kept in "
-              f"{out / 'runs'}; resume with:\n  {_resume_command(args, out)}",
-              file=sys.stderr, flush=True)
+              f"{out / 'sweep.json'} and {out / 'runs'}; resume with:\n  "
+              f"{_resume_command(args, out)}", file=sys.stderr, flush=True)
         return EXIT_INTERRUPTED
     finally:
         if bar is not None:
@@ -132,15 +137,32 @@ def _run_sweep(args: argparse.Namespace, scenario: Scenario, points: list, jobs:
     if args.resume:
         say(f"resumed: {len(jobs) - result.executed} of {len(jobs)} runs were already "
             f"finished, {result.executed} run now")
+    report = _write_sweep(out, points, result)
+    say(report)
+    say(f"outputs in {out}")
+    return EXIT_DIVERGED if result.any_diverged else EXIT_OK
+
+
+def _write_sweep(out: Path, points: list, result, interrupted: bool = False,
+                 not_done: list | None = None) -> str:
+    """``sweep.json``, ``sweep.csv`` and ``sweep.md`` of the runs in ``result``; an
+    interrupted sweep's files say ``"status": "interrupted"`` and list the runs not done.
+    Returns the markdown report."""
+    from auv_mj.studies import sweep
+
     stats = sweep.aggregate(result.runs)
     summary = {"scenario": result.scenario, "seed": None,
                "points": [{"index": p.index, "seed": p.seed, "overrides": list(p.overrides)}
                           for p in points],
                "runs": result.runs, "statistics": stats}
+    if interrupted:
+        summary["status"] = "interrupted"
+        summary["runs_not_done"] = not_done or []
     write_summary(out / "sweep.json", summary)
     write_table(out / "sweep.csv", summary)
     report = sweep.markdown_summary(result.scenario, points, stats, result.runs)
-    (out / "sweep.md").write_text(report, encoding="utf-8")
-    say(report)
-    say(f"outputs in {out}")
-    return EXIT_DIVERGED if result.any_diverged else EXIT_OK
+    if interrupted:
+        report += (f"\n\n**Interrupted**: {len(not_done or [])} runs not done "
+                   "(`--resume` runs them).\n")
+    atomic_write(out / "sweep.md", report)  # replaces a link planted there, never follows it
+    return report

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
+from auv_mj import limits
 from auv_mj.cli.common import (
+    EXIT_INTERRUPTED,
     EXIT_OK,
+    MAX_JOBS,
     base_overrides,
     load,
     make_backend,
@@ -15,10 +19,22 @@ from auv_mj.cli.common import (
     progress_bar,
     seeds_of,
 )
+from auv_mj.outputs.atomic import atomic_write
 from auv_mj.outputs.report import write_summary
 from auv_mj.scenario.errors import ScenarioError
 from auv_mj.scenario.search_space import parse_space
 from auv_mj.scenario.selection import select_controllers
+
+
+def _resume_command(args: argparse.Namespace, out: Path) -> str:
+    import shlex
+
+    argv = list(getattr(args, "argv", None) or sys.argv[1:])
+    if args.out is None:
+        argv += ["--out", str(out)]
+    if "--resume" not in argv:
+        argv.append("--resume")
+    return "auv-mj " + " ".join(shlex.quote(a) for a in argv)
 
 
 def tune_command(args: argparse.Namespace) -> int:
@@ -47,10 +63,23 @@ def tune_command(args: argparse.Namespace) -> int:
     for flag, value in (("--trials", args.trials), ("--jobs", args.jobs)):
         if value < 1:
             raise ScenarioError(args.scenario, flag, f"expected a positive count, got {value}")
+    if args.jobs > MAX_JOBS:
+        raise ScenarioError(args.scenario, "--jobs", f"expected a count in 1..{MAX_JOBS}, got "
+                            f"{args.jobs}")
+    if args.trials > limits.MAX_SWEEP_RUNS:
+        raise ScenarioError(args.scenario, "--trials", f"expected at most "
+                            f"{limits.MAX_SWEEP_RUNS:,} trials, got {args.trials:,}")
+    if not 0 <= args.sampler_seed < 2**32:
+        raise ScenarioError(args.scenario, "--sampler-seed", f"expected a seed in 0..2**32 - 1, "
+                            f"got {args.sampler_seed}")
     tune.check_space(args.scenario, base, index, dims, seeds[0])
+    tuned_name = f"{Path(args.scenario).stem.removesuffix('-tuned')}-tuned.yaml"  # chainable
     backend = make_backend(args)
     try:
-        out = make_out_dir(args, scenario)
+        if args.resume and args.out is None:
+            raise ScenarioError(args.scenario, "--resume",
+                                "expected --out DIR too: the directory of the tuning to resume")
+        out = make_out_dir(args, scenario, files=["tune.json", tuned_name], folders=["runs"])
         say = printer(args.quiet)
         bar = None if args.quiet else progress_bar(args.trials, f"tune {label}")
         if bar is not None:
@@ -67,13 +96,28 @@ def tune_command(args: argparse.Namespace) -> int:
         try:
             result = tune.tune(args.scenario, base, index, dims, objective, seeds, args.trials,
                                backend, sampler_seed=args.sampler_seed,
-                               batch=max(1, args.jobs // len(seeds)), on_trial=done)
+                               batch=max(1, args.jobs // len(seeds)), on_trial=done,
+                               cache=sweep.RunCache(out / "runs"), resume=args.resume)
         finally:
             if bar is not None:
                 bar.close()
+    except tune.TuneInterrupted as stop:  # the trials finished are kept, marked interrupted
+        partial = stop.result()
+        summary = {"scenario": scenario.name, "controller": label, "seeds": seeds,
+                   "objective": objective.describe(), "space": [d.as_dict() for d in dims],
+                   "sampler": {"name": "TPESampler", "seed": args.sampler_seed},
+                   "status": "interrupted", "trials_planned": args.trials,
+                   "trials": stop.records,
+                   "best": partial.best if partial else None,
+                   "best_value": partial.best_value if partial else None,
+                   "history": stop.history, "tuned_scenario": None}
+        write_summary(out / "tune.json", summary)
+        print(f"interrupted: {len(stop.records)} of {args.trials} trials finished, kept in "
+              f"{out / 'tune.json'} and {out / 'runs'}; resume with:\n  "
+              f"{_resume_command(args, out)}", file=sys.stderr, flush=True)
+        return EXIT_INTERRUPTED
     finally:
         backend.close()
-    tuned_name = f"{Path(args.scenario).stem.removesuffix('-tuned')}-tuned.yaml"  # chainable
     summary = {"scenario": scenario.name, "controller": label, "seeds": seeds,
                "objective": objective.describe(), "space": [d.as_dict() for d in dims],
                "sampler": {"name": "TPESampler", "seed": args.sampler_seed},
@@ -82,7 +126,7 @@ def tune_command(args: argparse.Namespace) -> int:
     write_summary(out / "tune.json", summary)
     text = tune.tuned_scenario_text(args.scenario, base, index, dims, result, label, objective,
                                     seeds)
-    (out / tuned_name).write_text(text, encoding="utf-8")
+    atomic_write(out / tuned_name, text)  # replaces a link planted there, never follows it
     best = ", ".join(f"{k} = {v:.6g}" for k, v in result.best.items())
     say(f"best of {len(result.trials)} trials: {best}, {objective.metric} = "
         f"{result.best_value:.6g}")

@@ -18,7 +18,6 @@ bucket's minimum and maximum, so peaks survive.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -29,7 +28,10 @@ import matplotlib as mpl
 import numpy as np
 from matplotlib.figure import Figure
 
+from auv_mj.outputs import plot_inputs
+from auv_mj.outputs.atomic import atomic_path
 from auv_mj.outputs.palette import BOUND_RGB, REFERENCE_RGB, controller_color
+from auv_mj.outputs.plot_inputs import PlotError
 from auv_mj.outputs.recording.layout import (
     DOF_UNITS,
     ERROR_RANGE_MARGIN,
@@ -65,10 +67,6 @@ _STYLE = {
 }
 
 
-class PlotError(Exception):
-    """The directory is not an output ``auv-mj plot`` can read (message says what is wrong)."""
-
-
 def _rgb01(rgb: tuple[int, int, int]) -> tuple[float, float, float]:
     return (rgb[0] / 255.0, rgb[1] / 255.0, rgb[2] / 255.0)
 
@@ -102,37 +100,20 @@ class RunData:
         return self.arrays["q"] - self.arrays["q_ref"]
 
 
-def _read_json(path: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise PlotError(f"{path}: cannot read it as JSON ({exc})") from None
-    if not isinstance(data, dict) or not isinstance(data.get("runs"), list):
-        raise PlotError(f"{path}: expected an auv-mj summary with a 'runs' list")
-    return data
-
-
 def load_runs(run_dir: Path) -> tuple[dict[str, Any], list[RunData]]:
-    """``summary.json`` and every run's npz arrays, in the summary's (colour) order."""
-    summary = _read_json(run_dir / "summary.json")
+    """``summary.json`` and every run's npz arrays, in the summary's (colour) order; every
+    file inside ``run_dir`` and checked before it is read (:mod:`auv_mj.outputs.plot_inputs`)."""
+    summary = plot_inputs.read_json(run_dir, "summary.json")
     runs = []
     for i, entry in enumerate(summary["runs"]):
-        label = entry.get("controller")
-        path = run_dir / f"{label}.npz"
-        if not path.is_file():
-            raise PlotError(f"{run_dir}: summary.json lists run {label!r} but {path.name} is "
-                            f"missing")
-        try:
-            with np.load(path) as z:
-                arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as exc:
-            raise PlotError(f"{path}: cannot read it as an npz file ({exc})") from None
-        missing = {"t", "q", "q_ref", "tau_cmd", "u_applied", "nu"} - set(arrays)
-        if missing:
-            raise PlotError(f"{path}: missing arrays {', '.join(sorted(missing))}")
+        label = entry["controller"]
+        plot_inputs.check_limits(run_dir / "summary.json", i, entry)
+        arrays = plot_inputs.load_npz(plot_inputs.run_file(run_dir, label, i))
         runs.append(RunData(str(label), i, entry, arrays))
     if not runs:
         raise PlotError(f"{run_dir / 'summary.json'}: no runs to plot")
+    if "performance" in summary:
+        plot_inputs.check_performance(run_dir / "summary.json", summary["performance"])
     return summary, runs
 
 
@@ -375,7 +356,7 @@ _SWEEP_METRICS = {"sweep_e_f": ("e_f", "e_{{f,{dof}}}", "{unit}"),
 
 def sweep_figures(run_dir: Path) -> dict[str, Figure]:
     """Box plots of ``e_f`` and IAE per controller and DOF across the sweep's runs."""
-    data = _read_json(run_dir / "sweep.json")
+    data = plot_inputs.read_json(run_dir, "sweep.json")
     labels: list[str] = []
     for r in data["runs"]:
         if r.get("controller") not in labels:
@@ -390,10 +371,9 @@ def sweep_figures(run_dir: Path) -> dict[str, Figure]:
             dof = DOF_NAMES[i]
             values = []
             for label in labels:
-                v = [r["metrics"][dof].get(key) for r in data["runs"]
-                     if r.get("controller") == label and r.get("metrics")]
-                values.append(np.array([x for x in v if x is not None and np.isfinite(x)],
-                                       dtype=float))
+                v = [plot_inputs.metric_value(r, dof, key) for r in data["runs"]
+                     if r.get("controller") == label]
+                values.append(np.array([x for x in v if x is not None], dtype=float))
             box = ax.boxplot([v if v.size else [np.nan] for v in values], patch_artist=True,
                              widths=0.6, flierprops={"markersize": 2},
                              medianprops={"color": "black", "linewidth": 0.8, "gid": "median"})
@@ -444,6 +424,8 @@ def plot_output(run_dir: str | Path, out_dir: str | Path | None = None,
             raise PlotError(f"{run_dir}: expected summary.json (an auv-mj run or compare "
                             f"output) or sweep.json (a sweep output)")
         out = Path(out_dir) if out_dir is not None else run_dir / "figures"
+        if out_dir is None and out.is_symlink():  # the default folder stays inside RUN_DIR
+            plot_inputs.inside(run_dir, out)
         try:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -453,8 +435,9 @@ def plot_output(run_dir: str | Path, out_dir: str | Path | None = None,
         for stem, fig in figs.items():
             for fmt in formats:
                 path = out / f"{stem}.{fmt}"
-                fig.savefig(path, format=fmt, dpi=PNG_DPI if fmt == "png" else None,
-                            metadata=_metadata(fmt))
+                with atomic_path(path, suffix=f".{fmt}") as tmp:  # replaces a link, never follows it
+                    fig.savefig(tmp, format=fmt, dpi=PNG_DPI if fmt == "png" else None,
+                                metadata=_metadata(fmt))
                 written.append(path)
                 # the layout is solved once: later formats reuse it (half the drawing time)
                 fig.set_layout_engine("none")

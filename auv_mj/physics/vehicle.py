@@ -33,6 +33,7 @@ import numpy as np
 from dm_control import mjcf
 
 from auv_mj import bundled
+from auv_mj.physics.model_files import ModelFileError, check_model_files
 
 #: Names of the ``<custom><numeric>`` entries a coefficient vehicle must define, with their sizes.
 COEFFICIENT_SIZES = {"mass_matrix": 6, "linear_damping": 6, "unmodeled": 3, "restoring": 2}
@@ -46,6 +47,11 @@ BUOYANCY_SITE = "cb"
 #: How far (m) the COM of a fluid-model vehicle may sit from its body origin (the CG): the
 #: 1e-6 m offset that keeps MuJoCo's mass matrix dense is allowed.
 CG_TOLERANCE = 1e-5
+
+
+#: What MuJoCo raises when it stops a step (``mju_error``: an arena too small for the
+#: contacts of a state, ...): the run it stops is diverged, not a bug of the testbed.
+ENGINE_ERRORS: tuple[type[BaseException], ...] = (mujoco.FatalError,)
 
 
 class VehicleError(ValueError):
@@ -166,6 +172,10 @@ class Vehicle:
                  body: str = "auv") -> None:
         self.path = Path(path)
         overrides = overrides or VehicleOverrides()
+        try:  # before the parser opens them: no FIFO, device or oversized file
+            check_model_files(self.path)
+        except ModelFileError as exc:
+            raise VehicleError(f"{self.path}: {exc}") from None
         try:
             root = mjcf.from_path(str(self.path))
         except Exception as exc:  # dm_control raises several types for malformed files
@@ -216,6 +226,11 @@ class Vehicle:
         self.nav_site_id = nav
         self.pos_sensor_adr = self._sensor_adr("nav_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS)
         self.quat_sensor_adr = self._sensor_adr("nav_quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT)
+        if not np.isfinite(m.actuator_gear).all():
+            bad = int(np.flatnonzero(~np.isfinite(m.actuator_gear).all(axis=1))[0])
+            raise VehicleError(f"{self.path}: actuator "
+                               f"{mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, bad)!r} has "
+                               f"gear {m.actuator_gear[bad].tolist()}; expected finite values")
         gain = float(m.actuator_gainprm[0, 0])
         self.gain = gain
         self.u_min = m.actuator_ctrlrange[:, 0] * gain
@@ -313,7 +328,12 @@ class Vehicle:
                                "from <inertial> and its added mass from its fluid geom "
                                "(override 'added_mass' instead)")
         out = c.replaced(**changes)
-        self._check_values(out, "override {!r}")
+        try:
+            self._check_values(out, "override {!r}")
+        except VehicleError as exc:  # blame the override the message names, not the file
+            named = [n for n in changes if f"override {n!r}" in str(exc)]
+            raise VehicleError(str(exc), field=f"hydrodynamics.{named[0]}" if named else None
+                               ) from None
         return out
 
     def _check_fluid_inertia(self, root: mjcf.RootElement, body: str,

@@ -17,7 +17,7 @@ from auv_mj.compiled import accelerate
 from auv_mj.physics.disturbances import Environment, KinematicDisturbance, WrenchDisturbance
 from auv_mj.physics.plant import Plant
 from auv_mj.physics.thrusters import ThrusterError
-from auv_mj.physics.vehicle import Vehicle, VehicleError, VehicleOverrides
+from auv_mj.physics.vehicle import ENGINE_ERRORS, Vehicle, VehicleError, VehicleOverrides
 from auv_mj.physics.water import (
     GaussMarkovProcess,
     PowerLawProfile,
@@ -151,10 +151,19 @@ def build_plant(scenario: Scenario, reference_path: np.ndarray | None = None,
                       noise_std=scenario.noise_std(), streams=streams,
                       noise_hold_steps=hold, allocation_weights=weights,
                       water=water_of(scenario, streams))
-    except ThrusterError as exc:
+    except ThrusterError as exc:  # the scenario's actuator limits, when it sets them
+        act = scenario.vehicle.actuators
+        if act is not None and act.limits is not None:
+            raise ScenarioError(scenario.source, "vehicle.actuators.limits",
+                                f"{exc}; expected limits the vehicle's thrusters can meet in "
+                                "every direction (lower < 0 < upper)") from None
         raise ScenarioError(scenario.source, "vehicle.model", str(exc)) from None
     except VehicleError as exc:  # raised by the hydrodynamics (density, sparse mass matrix)
         raise ScenarioError(scenario.source, vehicle_error_key(scenario, exc), str(exc)) from None
+    except ENGINE_ERRORS as exc:  # MuJoCo cannot evaluate the model at its initial state
+        raise ScenarioError(scenario.source, "vehicle.model",
+                            f"MuJoCo cannot evaluate the model: {' '.join(str(exc).split())}; "
+                            "expected a model MuJoCo can step (enough <size memory>)") from None
     accelerate(plant)  # its compiled twins where they cover it (plant.stepping says)
     if weights is not None and plant.allocator is None:
         raise ScenarioError(scenario.source, "vehicle.allocation.weights",
@@ -205,14 +214,45 @@ def check_run_memory(scenario: Scenario, runs: int = 1, processes: int = 1,
                      with_nu_hat: bool = True) -> None:
     """Refuse (key ``simulation.duration``) a run whose preallocated arrays cannot fit in
     the available memory (:func:`auv_mj.limits.available_memory`), before any is made."""
+    try:
+        available = limits.available_memory()
+    except limits.MemoryCapError as exc:
+        raise ScenarioError(scenario.source, limits.MEMORY_ENV, str(exc)) from None
+    check_water_memory(scenario, runs * max(1, processes), available)
     needed = processes * run_memory_bytes(scenario, runs, telemetry_shapes, with_nu_hat)
     n = scenario.simulation.n_steps
     what = f"{n:,} steps" + (f" x {runs} runs" if runs > 1 else "") + (
         f" x {processes} processes" if processes > 1 else "")
     try:
-        limits.check_memory(needed, what)
+        limits.check_memory(needed, what, available)
     except ValueError as exc:
         raise ScenarioError(scenario.source, "simulation.duration", str(exc)) from None
+
+
+#: Bytes one Gauss-Markov sample takes: a Python float in the process's list (8 + 24)
+#: and its copy in the compiled plant's table (8).
+GAUSS_MARKOV_SAMPLE_BYTES = 40
+
+
+def check_water_memory(scenario: Scenario, runs: int, available: int | None) -> None:
+    """Refuse (key ``disturbances.current.gauss_markov.step``) a Gauss-Markov current whose
+    samples over the run (``duration / step`` per process) exceed the step limit or the
+    available memory, before one is drawn."""
+    cur = scenario.disturbances.current if scenario.disturbances is not None else None
+    g = cur.gauss_markov if cur is not None else None
+    if g is None:
+        return
+    key = "disturbances.current.gauss_markov.step"
+    try:
+        samples = limits.check_steps(scenario.simulation.duration, g.step,
+                                     "simulation.duration / step") + 3
+        per_run = (2 if g.direction_sigma > 0 else 1) * samples * GAUSS_MARKOV_SAMPLE_BYTES
+        limits.check_memory(runs * per_run, f"{samples:,} Gauss-Markov samples"
+                            + (f" x {runs} runs" if runs > 1 else ""), available,
+                            hint="lengthen disturbances.current.gauss_markov.step")
+    except ValueError as exc:
+        raise ScenarioError(scenario.source, key,
+                            str(exc).replace("physics steps", "samples")) from None
 
 
 def check_initial_envelope(scenario: Scenario, entry: ControllerSpec, index: int,
@@ -269,7 +309,9 @@ def check_first_command(scenario: Scenario, controller: Controller, entry: Contr
     finally:
         if compiled:
             controller.compiled = True  # type: ignore[attr-defined]
-    if tau.shape != (6,) or not np.isfinite(tau).all():
+    if tau.shape != (6,):
+        return  # not a command at all: the run fails, saying what step() returned
+    if not np.isfinite(tau).all():
         raise ScenarioError(
             scenario.source, f"controllers.{index}",
             f"controller {entry.label!r} gives a non-finite first command {tau.tolist()} at "
@@ -332,9 +374,14 @@ def _prepare(scenario: Scenario, entry: ControllerSpec, index: int,
                         vehicles=vehicles)
     try:
         controller = make_controller(entry.name, entry.params)
-        controller.reset(make_task(scenario, plant, scenario.initial_pose))
-        telemetry = {k: np.shape(v) for k, v in controller.telemetry().items()}
-        check_first_command(scenario, controller, entry, index, (q_d[0], dq_d[0], ddq_d[0]))
+        try:
+            controller.reset(make_task(scenario, plant, scenario.initial_pose))
+            telemetry = {k: np.shape(v) for k, v in controller.telemetry().items()}
+            check_first_command(scenario, controller, entry, index, (q_d[0], dq_d[0], ddq_d[0]))
+        except (ControllerParameterError, ScenarioError):
+            raise
+        except Exception:  # noqa: BLE001 -- the controller's own failure fails its run
+            telemetry = {}  # (status "failed", auv_mj.run.controller_guard), not the command
     except ControllerParameterError as exc:
         sub = f".params.{exc.parameter}" if exc.parameter else ".params"
         raise ScenarioError(scenario.source, key + sub, str(exc)) from None

@@ -33,8 +33,10 @@ import numpy as np
 
 from auv_mj.compiled import loop as _kernels
 from auv_mj.compiled.stepper import LoopKernels, builtin_controller
+from auv_mj.physics.vehicle import ENGINE_ERRORS
 from auv_mj.run import startup
 from auv_mj.run.assembly import PreparedRun, make_task, prepare
+from auv_mj.run.controller_guard import FAILED, ControllerFailed, check_command, guarded, telemetry_of
 from auv_mj.run.metrics import envelope_bounds
 from auv_mj.run.results import RunArrays, RunResult
 from auv_mj.run.task import performance_spec
@@ -58,23 +60,33 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     per-run file); ``progress(k)`` is called every block with the number of steps done.
     """
     sim = scenario.simulation
-    dt, n_steps, every = sim.dt, sim.n_steps, sim.control_every
-    pos_bound, vel_bound = sim.bounds.position, sim.bounds.velocity
+    dt, n_steps = sim.dt, sim.n_steps
     plant, ctrl = run.plant, run.controller
     vehicle = plant.vehicle
     spec = performance_spec(scenario)
     q_d, dq_d, ddq_d = run.q_d, run.dq_d, run.ddq_d
 
-    plant.reset(scenario.initial_pose, scenario.initial_velocity)
-    plant.begin_step()
-    sensor = plant.pose_sensor
-    q_meas = sensor.measure()
-    ctrl.reset(make_task(scenario, plant, q_meas))
-    tel = dict(ctrl.telemetry())
+    label = run.entry.label
+    stopped: tuple[str, str] | None = None  # a run stopped before its first step
+    try:
+        plant.reset(scenario.initial_pose, scenario.initial_velocity)
+        plant.begin_step()
+        q_meas = plant.pose_sensor.measure()
+    except ENGINE_ERRORS as exc:  # MuJoCo cannot even begin: diverged at t = 0
+        stopped = ("diverged", _engine_reason(0.0, exc))
+        q_meas = np.array(scenario.initial_pose, dtype=float)
+    tel: dict = {}
+    try:  # a controller that raises fails its run (status "failed"), not the command
+        if stopped is None:
+            guarded(ctrl, label, "reset", ctrl.reset, make_task(scenario, plant, q_meas), t=0.0)
+            tel = telemetry_of(ctrl, label)
+    except ControllerFailed as exc:
+        stopped = (FAILED, str(exc))
+    failed_early = stopped is not None
     nu_hat_src = tel.pop("nu_hat", None)
     # the compiled loop (_run_compiled) when the plant steps through its compiled twin
     # (plant.stepping == "compiled", auv_mj.compiled.accelerate), else the one below
-    compiled = plant.kernels is not None
+    compiled = plant.kernels is not None and not failed_early
     if compiled:
         arrays, table = RunArrays.allocate_table(
             n_steps, {k: np.shape(v) for k, v in tel.items()},
@@ -101,6 +113,45 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     block = min((r.block for r in recs), default=1000)
     early = early_block_ends(n_steps, block)
 
+    startup.first_step()  # AUV_MJ_STARTUP_LOG: the time from process start to here
+    t0 = time.perf_counter()
+    interrupted = _interruption()
+    try:
+        status, reason = _loop(sim, plant, ctrl, label, arrays, table if compiled else None,
+                               tel, nu_hat_src, copies, q_meas, (q_d, dq_d, ddq_d), recs,
+                               (block, early), progress, interrupted,
+                               0 if (compiled or failed_early) else n_steps)
+    except ControllerFailed as exc:  # the rows done are kept, the other runs go on
+        status, reason = FAILED, str(exc)
+    except ENGINE_ERRORS as exc:  # MuJoCo stopped the step: a divergence like any other
+        status, reason = "diverged", _engine_reason(arrays.n * dt, exc)
+    if stopped is not None:
+        status, reason = stopped
+    wall = time.perf_counter() - t0
+    if interrupted:
+        status, reason = "interrupted", f"interrupted at t = {arrays.n * dt:.4f} s"
+    for r in recs:
+        r.finish(status, reason)
+    if progress is not None:
+        progress(arrays.n)
+    return RunResult(label=run.entry.label, controller=run.entry.name, arrays=arrays,
+                     status=status, reason=reason, wall_time_s=wall, stepping=plant.stepping)
+
+
+def _engine_reason(t: float, exc: BaseException) -> str:
+    return f"MuJoCo stopped the run at t = {t:.4f} s: {' '.join(str(exc).split())[:300]}"
+
+
+def _loop(sim, plant, ctrl, label: str, arrays: RunArrays, table: np.ndarray | None, tel: dict,
+          nu_hat_src, copies, q_meas: np.ndarray, reference, recs,
+          blocks: tuple[int, tuple[int, ...]], progress: ProgressFn | None,
+          interrupted: _interruption, python_steps: int) -> tuple[str, str]:
+    """The steps of :func:`simulate`: the compiled loop (``table`` given) or the Python one
+    (``python_steps`` steps); returns ``(status, reason)``."""
+    dt, every = sim.dt, sim.control_every
+    pos_bound, vel_bound = sim.bounds.position, sim.bounds.velocity
+    q_d, dq_d, ddq_d = reference
+    block, early = blocks
     Q, NU, QM, TAU, UA = arrays.q, arrays.nu, arrays.q_meas, arrays.tau_cmd, arrays.u_applied
     CUR, water_velocity = arrays.current, plant.water_velocity
     tau = np.zeros(6)
@@ -110,15 +161,14 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     placed = plant.allocator is not None
     warnings = plant.engine_warnings
     n_warn = sum(w.number for w in warnings)
-    startup.first_step()  # AUV_MJ_STARTUP_LOG: the time from process start to here
-    t0 = time.perf_counter()
-    with np.errstate(all="ignore"), _interruption() as interrupted:
-        if compiled:
+    sensor = plant.pose_sensor
+    with np.errstate(all="ignore"), interrupted:
+        if table is not None:
             tel_list = ([nu_hat_src] if nu_hat_src is not None else []) + list(tel.values())
             status, reason = _run_compiled(sim, plant, ctrl, arrays, table, tel_list, q_meas,
-                                           (q_d, dq_d, ddq_d), recs, (block, early), progress)
+                                           reference, recs, blocks, progress, label)
         # the Python loop: the reference of _run_compiled (keep the two in step)
-        for k in range(0 if compiled else n_steps):
+        for k in range(python_steps):
             t = k * dt
             # Rows [0, n) are committed; a bad state or command stops before its row.
             q_row, nu_row = Q[k], NU[k]
@@ -130,7 +180,10 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
                 status, reason = "diverged", _state_reason(t, q_row, nu_row, sim)
                 break
             if k % every == 0:
-                out = ctrl.step(t, q_meas, ReferenceSample(q_d[k], dq_d[k], ddq_d[k]))
+                out = guarded(ctrl, label, "step", ctrl.step, t, q_meas,
+                              ReferenceSample(q_d[k], dq_d[k], ddq_d[k]), t=t)
+                if type(out) is not np.ndarray or out.shape != (6,):
+                    out = check_command(ctrl, label, out, t)
                 if not all(map(math.isfinite, out.tolist())):
                     status, reason = "diverged", f"non-finite command at t = {t:.4f} s"
                     break
@@ -162,15 +215,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
             if not math.isfinite(float(q_meas @ q_meas)):
                 status, reason = "diverged", f"non-finite measured pose at t = {t + dt:.4f} s"
                 break
-    wall = time.perf_counter() - t0
-    if interrupted:
-        status, reason = "interrupted", f"interrupted at t = {arrays.n * dt:.4f} s"
-    for r in recs:
-        r.finish(status, reason)
-    if progress is not None:
-        progress(arrays.n)
-    return RunResult(label=run.entry.label, controller=run.entry.name, arrays=arrays,
-                     status=status, reason=reason, wall_time_s=wall, stepping=plant.stepping)
+    return status, reason
 
 
 def early_block_ends(n_steps: int, block: int) -> tuple[int, ...]:
@@ -217,7 +262,7 @@ class _interruption:
 def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                   telemetry: list[np.ndarray], q_meas: np.ndarray, reference, recs,
                   blocks: tuple[int, tuple[int, ...]],
-                  progress: ProgressFn | None) -> tuple[str, str]:
+                  progress: ProgressFn | None, label: str = "") -> tuple[str, str]:
     """The loop of :func:`simulate` with its per-step parts compiled
     (:mod:`auv_mj.compiled.loop`): same order, same rows, same divergence reasons.
 
@@ -267,7 +312,7 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                     _block_done(recs, progress, k)
         else:
             _python_steps(ctrl, fast_step, reference, lk, table, arrays, n_steps, every, dt,
-                          flags, recs, blocks, progress)
+                          flags, recs, blocks, progress, label)
             flags, bad_command = lk.flags, lk.bad_command
     finally:  # also when interrupted: the rows done are complete
         lk.finish(plant)
@@ -290,7 +335,8 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
 
 def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray,
                   arrays: RunArrays, n_steps: int, every: int, dt: float, flags: int, recs,
-                  blocks: tuple[int, tuple[int, ...]], progress: ProgressFn | None) -> None:
+                  blocks: tuple[int, tuple[int, ...]], progress: ProgressFn | None,
+                  label: str = "") -> None:
     """The steps of :func:`_run_compiled` with the controller called from Python (a
     third-party controller, or telemetry the kernels cannot gather); leaves the flags of
     the last state and the reason of a non-finite command in ``lk.flags``,
@@ -309,7 +355,10 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
                 if fast_step is not None:
                     finite = fast_step(k * dt, qm, q_d, dq_d, ddq_d, k, tau)
                 else:
-                    out = ctrl.step(k * dt, qm, ReferenceSample(q_d[k], dq_d[k], ddq_d[k]))
+                    out = guarded(ctrl, label, "step", ctrl.step, k * dt, qm,
+                                  ReferenceSample(q_d[k], dq_d[k], ddq_d[k]), t=k * dt)
+                    if type(out) is not np.ndarray or out.shape != (6,):
+                        out = check_command(ctrl, label, out, k * dt)
                     finite = all(map(math.isfinite, out.tolist()))
                     if finite:
                         tau[:] = out

@@ -15,6 +15,9 @@ from typing import Any
 
 import yaml
 
+from auv_mj import limits
+from auv_mj.scenario.values import parse_number
+
 
 @dataclass(frozen=True)
 class SearchDim:
@@ -70,15 +73,19 @@ def parse_space(items: Iterable[str]) -> list[SearchDim]:
         key, sep, raw = item.partition("=")
         key = key.strip()
         form = "expected params.NAME=[LOW, HIGH] with optional flags log, int, scale"
-        try:
-            values = yaml.safe_load(raw) if sep else None
+        try:  # the scenario files' limits: no nesting or alias bomb
+            values = limits.load_yaml(raw) if sep else None
+        except limits.YAMLLimitError as exc:
+            raise ValueError(f"{form}, got a value that is not valid YAML: {exc.problem}") from None
         except yaml.YAMLError:
             values = None
         if (not key.startswith("params.") or len(key.split(".")) != 2 or not key[7:]
                 or not isinstance(values, list) or len(values) < 2):
             raise ValueError(f"{form}, got {item!r}")
         low, high, *flags = values
-        bad_flags = [f for f in flags if f not in ("log", "int", "scale")]
+        # YAML 1.1 reads 1e-3 as a string: accepted as a number, as in scenario files
+        low, high = (_number(v) for v in (low, high))
+        bad_flags = [f for f in flags if not isinstance(f, str) or f not in ("log", "int", "scale")]
         if bad_flags:
             raise ValueError(f"{item!r}: unknown flag(s) {bad_flags}; expected log, int, scale")
         if "int" in flags and "scale" in flags:
@@ -99,3 +106,14 @@ def parse_space(items: Iterable[str]) -> list[SearchDim]:
     if not dims:
         raise ValueError("expected at least one --space params.NAME=[LOW, HIGH]")
     return dims
+
+
+def _number(value: Any) -> Any:
+    """``value`` as a float if it is a number or a numeric string, else as it is (refused
+    below with the expected form)."""
+    if isinstance(value, str):
+        try:
+            return parse_number(value)
+        except ValueError:
+            return value
+    return value

@@ -221,7 +221,10 @@ class DepthProfileSpec(SpecModel, title="DepthProfile"):
             if self.depths is None or self.factors is None:
                 missing = "factors" if self.factors is None else "depths"
                 raise KeyedValueError((missing,), "required with the table profile")
-            if len(self.depths) != len(self.factors) or not self.depths:
+            if not self.depths:
+                raise KeyedValueError(("depths",), "expected at least one depth (and its factor), "
+                                       "got an empty table")
+            if len(self.depths) != len(self.factors):
                 raise KeyedValueError(("factors",), f"expected {len(self.depths)} factors (one "
                                        f"per depth), got {len(self.factors)}")
             if any(b <= a for a, b in zip(self.depths, self.depths[1:], strict=False)):

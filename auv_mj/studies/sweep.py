@@ -332,6 +332,13 @@ def failed_entry(job: RunJob, reason: str) -> dict[str, Any]:
             "seed": job.point.seed, "overrides": list(job.point.overrides)}
 
 
+def _code_version() -> str:
+    """What wrote a cached record: the package version and :data:`RUN_FORMAT`."""
+    from auv_mj import __version__
+
+    return f"{__version__}/{RUN_FORMAT}"
+
+
 class RunCache:
     """One small JSON file per finished run, ``<directory>/<key>.json``, written on arrival.
 
@@ -346,22 +353,43 @@ class RunCache:
     def path(self, key: str) -> Path:
         return self.directory / f"{key}.json"
 
-    def load(self, key: str) -> dict[str, Any] | None:
-        """The stored entry of a finished (not failed) run, or ``None``."""
+    def load(self, key: str, job: RunJob | None = None) -> dict[str, Any] | None:
+        """The stored entry of a finished (not failed) run, or ``None``.
+
+        A record counts as missing (the run is redone) unless it is a regular file within
+        the scenario-file bound (a FIFO or a link to ``/dev/zero`` is never read), parses,
+        and matches ``job``: the key, scenario name, controller label, seed, overrides and
+        the code version that wrote it, with an entry of the same controller and seed (a
+        record copied over another run's name is not that run's result).
+        """
+        path = self.path(key)
         try:
-            record = json.loads(self.path(key).read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+            if path.is_symlink():
+                return None  # this cache writes no links: one planted here is not a record
+            record = json.loads(limits.read_limited_text(path))
+        except (OSError, ValueError, RecursionError):
             return None
         entry = record.get("entry") if isinstance(record, dict) else None
         if not isinstance(entry, dict) or entry.get("status") == FAILED:
             return None
+        if not isinstance(entry.get("metrics"), dict) or not isinstance(entry.get("status"), str):
+            return None
+        if job is not None:
+            expected = {"key": key, "scenario": job.scenario.get("name"),
+                        "controller": job.label, "seed": job.point.seed,
+                        "overrides": list(job.point.overrides), "code": _code_version()}
+            if any(record.get(k) != v for k, v in expected.items()):
+                return None
+            if entry.get("controller") != job.label or entry.get("seed") != job.point.seed:
+                return None
         return entry
 
     def store(self, job: RunJob, entry: Mapping[str, Any], backend: str) -> Path:
         """Write the record of ``job`` atomically."""
         record = {"key": job.key, "scenario": job.scenario.get("name"),
                   "controller": job.label, "seed": job.point.seed,
-                  "overrides": list(job.point.overrides), "backend": backend,
+                  "overrides": list(job.point.overrides), "code": _code_version(),
+                  "backend": backend,
                   "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="milliseconds"),
                   "entry": entry}
         return write_summary(self.path(job.key), record)
@@ -387,29 +415,49 @@ def run_sweep(jobs: Sequence[RunJob], backend: Any, *, cache: RunCache | None = 
     entries: list[dict[str, Any] | None] = [None] * len(jobs)
     todo = []
     for n, job in enumerate(jobs):
-        cached = cache.load(job.key) if (cache is not None and resume) else None
+        cached = cache.load(job.key, job) if (cache is not None and resume) else None
         if cached is not None:
             entries[n] = cached
             if on_result:
                 on_result(cached, True)
         else:
             todo.append(n)
-    for k, result, failure in backend.run(execute_run, [jobs[n] for n in todo]):
-        job = jobs[todo[k]]
-        if failure is None:
-            entry = result["entry"]
-            if npz_dir is not None and result["arrays"] is not None:
-                _save_arrays(npz_dir / f"{job.label}-p{job.point.index:04d}.npz", result["arrays"])
-        else:
-            entry = failed_entry(job, failure)
-        if cache is not None:
-            cache.store(job, entry, backend.name)
-        entries[todo[k]] = entry
-        if on_result:
-            on_result(entry, False)
     name = str(jobs[0].scenario.get("name")) if jobs else ""
+    executed = 0
+    try:
+        for k, result, failure in backend.run(execute_run, [jobs[n] for n in todo]):
+            job = jobs[todo[k]]
+            if failure is None:
+                entry = result["entry"]
+                if npz_dir is not None and result["arrays"] is not None:
+                    _save_arrays(npz_dir / f"{job.label}-p{job.point.index:04d}.npz",
+                                 result["arrays"])
+            else:
+                entry = failed_entry(job, failure)
+            if cache is not None:
+                cache.store(job, entry, backend.name)
+            entries[todo[k]] = entry
+            executed += 1
+            if on_result:
+                on_result(entry, False)
+    except KeyboardInterrupt:
+        # what finished is kept: the caller writes it, marked "interrupted"
+        raise SweepInterrupted(SweepResult(
+            scenario=name, runs=[sweep_entry(e) for e in entries if e is not None],
+            executed=executed), [jobs[n] for n in range(len(jobs)) if entries[n] is None]
+        ) from None
     return SweepResult(scenario=name, runs=[sweep_entry(e) for e in entries if e is not None],
                        executed=len(todo))
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM during :func:`run_sweep`: ``result`` holds the runs finished (in
+    job order), ``not_done`` the jobs that were not."""
+
+    def __init__(self, result: SweepResult, not_done: Sequence[RunJob]) -> None:
+        super().__init__()
+        self.result = result
+        self.not_done = list(not_done)
 
 
 def _save_arrays(path: Path, arrays: Mapping[str, np.ndarray]) -> None:

@@ -37,12 +37,14 @@ from auv_mj.scenario.loader import apply_overrides
 from auv_mj.scenario.search_space import SearchDim
 from auv_mj.studies.sweep import (
     FAILED,
+    RunCache,
     SweepPoint,
     _yaml_value,
     check_points,
     execute_run,
     plan_runs,
     portable_data,
+    run_sweep,
 )
 
 #: Per-DOF metrics an objective may use (smaller is better for every one).
@@ -283,8 +285,14 @@ class Tuning:
         return TuneResult(self.records, dict(best.params), float(best.value), self.history)
 
 
-def run_entries(backend: Any, jobs: Sequence[Any]) -> list[dict[str, Any]]:
-    """Every job's summary entry, in job order (a run that failed: status ``failed``)."""
+def run_entries(backend: Any, jobs: Sequence[Any], cache: RunCache | None = None,
+                resume: bool = False) -> list[dict[str, Any]]:
+    """Every job's summary entry, in job order (a run that failed: status ``failed``).
+
+    With ``cache`` every finished run is stored as it arrives (as a sweep stores them) and,
+    with ``resume``, a run already stored is not run again."""
+    if cache is not None:
+        return run_sweep(jobs, backend, cache=cache, resume=resume).runs
     entries: list[dict[str, Any] | None] = [None] * len(jobs)
     for k, result, failure in backend.run(execute_run, list(jobs)):
         entries[k] = result["entry"] if failure is None else {"status": FAILED,
@@ -295,18 +303,39 @@ def run_entries(backend: Any, jobs: Sequence[Any]) -> list[dict[str, Any]]:
 def tune(path: str | Path, base: Sequence[str], index: int, dims: Sequence[SearchDim],
          objective: Objective, seeds: Sequence[int], trials: int, backend: Any, *,
          sampler_seed: int = 0, batch: int = 1,
-         on_trial: Callable[[dict[str, Any], float], None] | None = None) -> TuneResult:
+         on_trial: Callable[[dict[str, Any], float], None] | None = None,
+         cache: RunCache | None = None, resume: bool = False) -> TuneResult:
     """Minimise ``objective`` over ``dims`` for controller entry ``index`` in ``trials`` trials.
 
     Each trial runs the entry at every seed (``batch`` trials at a time, all their runs in
     parallel on ``backend``) and is told the mean score. ``on_trial(record, best)`` is
-    called after each trial, in trial order.
+    called after each trial, in trial order. With ``cache`` (and ``resume``), runs are
+    stored (and reused) as :func:`run_entries` says: the sampler is deterministic for its
+    seed and history, so a resumed tuning asks the same trials and reuses their runs.
+    Ctrl-C or SIGTERM raises :class:`TuneInterrupted` holding the trials finished.
     """
     tuning = Tuning(path, base, index, dims, objective, seeds, trials, sampler_seed=sampler_seed)
-    while not tuning.done:
-        jobs = tuning.ask(batch)
-        tuning.tell(run_entries(backend, jobs), on_trial)
+    try:
+        while not tuning.done:
+            jobs = tuning.ask(batch)
+            tuning.tell(run_entries(backend, jobs, cache, resume), on_trial)
+    except KeyboardInterrupt:
+        raise TuneInterrupted(tuning) from None
     return tuning.result()
+
+
+class TuneInterrupted(KeyboardInterrupt):
+    """An interrupted :func:`tune`: ``records`` and ``history`` of the trials finished;
+    :meth:`result` the best of them (None before the first)."""
+
+    def __init__(self, tuning: Tuning) -> None:
+        super().__init__()
+        self.tuning = tuning
+        self.records = list(tuning.records)
+        self.history = list(tuning.history)
+
+    def result(self) -> TuneResult | None:
+        return self.tuning.result() if self.records else None
 
 
 def tuned_scenario_text(path: str | Path, base: Sequence[str], index: int,

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 import resource
 import subprocess
 import sys
@@ -38,7 +39,7 @@ class Sources:
     def __init__(self, monkeypatch: pytest.MonkeyPatch, *, cap: str | None = None,
                  mem_available_kib: int | None = None, sysconf_pages: int | None = None,
                  page_size: int = 4096, cgroup: tuple[str, str] | None = None,
-                 rlimit_as: int | None = None) -> None:
+                 rlimit_as: int | None = None, mapped_kib: int = 0) -> None:
         if cap is None:
             monkeypatch.delenv(limits.MEMORY_ENV, raising=False)
         else:
@@ -47,6 +48,9 @@ class Sources:
         calls = self.calls
 
         def fake_open(path, *args, **kwargs):
+            if path == "/proc/self/status":  # what the process has mapped (VmSize)
+                calls.append("status")
+                return io.StringIO(f"Name:\tpython\nVmPeak:\t99999999 kB\nVmSize:\t{mapped_kib} kB\n")
             assert path == "/proc/meminfo", path
             calls.append("meminfo")
             if mem_available_kib is None:
@@ -135,6 +139,14 @@ def test_address_space_limit(monkeypatch, soft, expected):
     assert "rlimit" in src.calls
 
 
+def test_address_space_limit_counts_less_what_is_mapped(monkeypatch):
+    """``ulimit -v 3500000`` with 2 GiB mapped leaves 1.34 GiB, not 3.34 GiB."""
+    src = Sources(monkeypatch, mem_available_kib=8 * GiB // 1024, rlimit_as=3_500_000 * 1024,
+                  mapped_kib=2 * GiB // 1024)
+    assert limits.available_memory() == 3_500_000 * 1024 - 2 * GiB
+    assert "status" in src.calls
+
+
 def test_no_readable_source_means_unknown_and_any_size_is_accepted(monkeypatch):
     Sources(monkeypatch, mem_available_kib=None, sysconf_pages=None)
     assert limits.available_memory() is None
@@ -197,9 +209,9 @@ def _least_of_memavailable_and_cgroup() -> int | None:
 
 
 def test_a_real_address_space_limit_is_the_figure_the_command_line_refuses_with(tmp_path):
-    """``auv-mj run`` in a child process whose RLIMIT_AS is 1 GiB (set before it starts, the
-    figure it must report): 3000 s of quick_pid need more, so it is refused as bad input
-    naming 1 GiB, before any array is made."""
+    """``auv-mj run`` in a child process whose RLIMIT_AS is 1 GiB (set before it starts):
+    3000 s of quick_pid need more, so it is refused as bad input naming what is left of the
+    1 GiB once the process's own mappings are counted, before any array is made."""
     available = _least_of_memavailable_and_cgroup()
     if available is None or available < 2 * GiB:
         pytest.skip("needs more memory available than the 1 GiB limit under test")
@@ -218,6 +230,8 @@ def test_a_real_address_space_limit_is_the_figure_the_command_line_refuses_with(
                           env=env, capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == EXIT_BAD_INPUT, proc.stderr
     assert "simulation.duration: 3,000,000 steps x 2 runs would need" in proc.stderr
-    assert "but only 1 GiB is available" in proc.stderr
+    # the limit less what the child has mapped already (the interpreter, numpy, MuJoCo)
+    m = re.search(r"but only ([\d.]+) MiB is available", proc.stderr)
+    assert m is not None and 0 < float(m.group(1)) < 1024, proc.stderr
     assert "Traceback" not in proc.stderr
     assert not out.exists()

@@ -52,7 +52,7 @@ def test_failing_workers_are_recorded_and_the_others_finish(faulty, tmp_path, ca
     assert runs["faulty", "ok"]["status"] == "ok"
     raised, killed, hung = (runs["faulty", m] for m in ("raise", "kill", "hang"))
     assert raised["status"] == killed["status"] == hung["status"] == "failed"
-    assert raised["reason"].startswith("RuntimeError: faulty controller raised")
+    assert "RuntimeError: faulty controller raised" in raised["reason"]
     assert "killed by SIGKILL" in killed["reason"]
     assert "--run-timeout 4 s" in hung["reason"]
     assert summary["statistics"]["faulty"]["failed_runs"] == 3
@@ -81,7 +81,9 @@ def test_an_interrupted_sweep_resumes_without_running_a_finished_run_again(tmp_p
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "--resume" in err and "Traceback" not in err
-    assert not (out / "sweep.json").exists()
+    # the runs finished are kept in sweep.json, marked interrupted (resume rewrites it)
+    partial = json.loads((out / "sweep.json").read_text())
+    assert partial["status"] == "interrupted" and partial["runs_not_done"]
     kept = {p.name: p.read_bytes() for p in runs.glob("*.json")}
     assert 2 <= len(kept) < 6
     rc, stdout, err = cli(capsys, *_sweep_cmd(out), "--resume")

@@ -93,7 +93,7 @@ def test_failing_ray_tasks_are_recorded_and_the_others_finish(local_ray, site, t
             for r in json.loads((out / "sweep.json").read_text())["runs"]}
     assert [runs["pid", m]["status"] for m in ("ok", "raise", "kill", "hang")] == ["ok"] * 4
     assert runs["faulty", "ok"]["status"] == "ok"
-    assert runs["faulty", "raise"]["reason"].startswith("RuntimeError: faulty controller raised")
+    assert "RuntimeError: faulty controller raised" in runs["faulty", "raise"]["reason"]
     assert "worker process died" in runs["faulty", "kill"]["reason"]
     assert "--run-timeout 20 s" in runs["faulty", "hang"]["reason"]
 

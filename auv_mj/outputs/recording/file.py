@@ -43,6 +43,7 @@ Runs in moving water get a ``water`` tab.
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Sequence
 from dataclasses import replace
@@ -54,6 +55,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from auv_mj import limits
 from auv_mj.outputs.background import WorkerThread, run_in_order
 from auv_mj.outputs.recording import paths
 from auv_mj.outputs.recording.layout import (
@@ -91,7 +93,11 @@ def record_stride(rate_hz: float | None, dt: float) -> int:
     """
     if rate_hz is None or not np.isfinite(dt) or dt <= 0:
         return 1
-    return max(1, int(round(1.0 / (float(rate_hz) * float(dt)))))
+    product = float(rate_hz) * float(dt)
+    steps = 1.0 / product if product > 0 else math.inf  # 1e-310 Hz: 1 / product overflows
+    if not steps <= limits.MAX_STEPS + 1:
+        return limits.MAX_STEPS + 1  # fewer than one row per run: the first row only
+    return max(1, int(round(steps)))
 
 
 class Recording:
@@ -155,6 +161,8 @@ class Recording:
     def _open(self, layout: rrb.Blueprint | None, legend: str | None) -> None:
         """Open the file: the first layout, the world frame, the axes and the legend."""
         # The layout goes first, so the viewer shows it while the rest of the file loads.
+        if Path(self.path).is_symlink():  # a link planted in --out is replaced, never followed
+            Path(self.path).unlink()
         self._rec.save(self.path, default_blueprint=layout)
         self._rec.log(paths.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
         self._log_axes()

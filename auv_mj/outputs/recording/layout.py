@@ -145,7 +145,10 @@ def plan_of(scenario: Scenario, run: PreparedRun, index: int) -> RunPlan:
 
     spec = performance_spec(scenario)
     ctrl = run.controller
-    tel = dict(ctrl.telemetry())
+    try:
+        tel = dict(ctrl.telemetry())
+    except Exception:  # noqa: BLE001 -- a controller that raises fails its run in the loop
+        tel = {}
     has_nu_hat = tel.pop("nu_hat", None) is not None
     t_view = steady_view_time(scenario.simulation.duration)
     lo, hi = envelope_bounds(spec, np.array([t_view]))

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_mj.outputs.atomic import atomic_write
+from auv_mj.outputs.atomic import atomic_path, atomic_write
 from auv_mj.run.metrics import to_jsonable
 from auv_mj.studies.criteria import FAILURE_COST
 from auv_mj.studies.league.protocol import COLUMNS, CONFIDENCE, MD_COLUMNS, TUNE_BATCH, LeagueResult, Protocol
@@ -279,7 +279,8 @@ def write_figure(league: LeagueResult, path: Path) -> Path:
     ax.legend(fontsize=8, ncols=2)
     fig.suptitle("League: the criterion per task (lower is better; a failed run costs "
                  f"{FAILURE_COST:g})")
-    fig.savefig(path, dpi=110)
+    with atomic_path(path, suffix=path.suffix) as tmp:  # never through a link
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return path
 
@@ -314,7 +315,8 @@ def write_pareto_figure(league: LeagueResult, path: Path) -> Path:
     for ax in list(axes.flat)[len(league.tasks):]:
         ax.set_visible(False)
     fig.suptitle("Accuracy against effort (lower-left is better; o: Pareto front)")
-    fig.savefig(path, dpi=110)
+    with atomic_path(path, suffix=path.suffix) as tmp:  # never through a link
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return path
 
@@ -342,7 +344,8 @@ def write_tuning_figure(league: LeagueResult, path: Path) -> Path | None:
     for ax in list(axes.flat)[len(tuned):]:
         ax.set_visible(False)
     fig.suptitle("Tuning budget: best criterion on the tuning seeds against trials")
-    fig.savefig(path, dpi=110)
+    with atomic_path(path, suffix=path.suffix) as tmp:  # never through a link
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return path
 

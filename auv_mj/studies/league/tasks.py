@@ -130,6 +130,8 @@ def plan_tasks(directory: str | Path, seeds: Sequence[int], base_overrides: Sequ
     if missing:
         raise ScenarioError(directory, "--controllers",
                             f"no task has a controller entry {', '.join(map(repr, missing))}")
+    check_league_labels(loaded)
+    check_league_size(directory, loaded, seeds, all_seeds)
     planned = []
     for path, sc, indices in loaded:  # then build every run once (plant, task checks)
         dependent = seed_dependent(sc)
@@ -149,3 +151,34 @@ def plan_tasks(directory: str | Path, seeds: Sequence[int], base_overrides: Sequ
             randomize=to_jsonable(randomize) if randomize else None,
             criterion=protocol.criterion(sc)), indices))
     return planned
+
+
+def check_league_labels(loaded: Sequence[tuple[Path, Scenario, list[int]]]) -> None:
+    """One label, one controller: the league ranks entrants by label across tasks, so a
+    label that is ``pid`` in one task and ``openloop`` in another would merge two
+    controllers into one row. Refused naming both files."""
+    first: dict[str, tuple[str, Path, int]] = {}
+    for path, sc, indices in loaded:
+        for i in indices:
+            entry = sc.controllers[i]
+            label = str(entry.label)
+            if label in first and first[label][0] != entry.name:
+                name, other, j = first[label]
+                raise ScenarioError(
+                    path, f"controllers.{i}.label",
+                    f"label {label!r} is controller {entry.name!r} here but {name!r} in {other} "
+                    f"(controllers.{j}); expected one controller per label across the league's "
+                    "tasks (it is ranked by label)")
+            first.setdefault(label, (entry.name, path, i))
+
+
+def check_league_size(directory: str | Path, loaded: Sequence[tuple[Path, Scenario, list[int]]],
+                      seeds: Sequence[int], all_seeds: bool) -> None:
+    """The sweep's bound (:data:`auv_mj.limits.MAX_SWEEP_RUNS`) on the league's evaluation
+    runs (tasks x entrants x seeds), before any run is built."""
+    total = sum(len(indices) * (len(seeds) if (all_seeds or seed_dependent(sc)) else 1)
+                for _, sc, indices in loaded)
+    try:
+        sweep.check_run_count(total, "runs (tasks x entrants x seeds)")
+    except ValueError as exc:
+        raise ScenarioError(directory, "--seeds", str(exc).replace("in a sweep", "in a league")) from None

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from auv_mj import limits
 from auv_mj.outputs.atomic import atomic_write
 from auv_mj.run.metrics import to_jsonable
 from auv_mj.scenario.search_space import parse_space
@@ -34,8 +35,10 @@ def _tuning_path(out: Path, task: TaskResult, entrant: Entrant) -> Path:
 
 def _load_tuning(path: Path, key: str) -> dict[str, Any] | None:
     try:
-        record = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
-    except (OSError, ValueError):
+        # a regular file within the scenario bound: never a FIFO, a device or a huge file
+        record = (json.loads(limits.read_limited_text(path))
+                  if path.is_file() and not path.is_symlink() else None)
+    except (OSError, ValueError, RecursionError):
         return None
     if not isinstance(record, dict) or record.get("key") != key:
         return None
