@@ -36,7 +36,9 @@ from auv_mj.compiled.frames import quat_to_euler_zyx, unwrap_near
 from auv_mj.compiled.layout import layout
 from auv_mj.compiled.plant import (
     MJ,
+    MOVING_WATER,
     PV,
+    VEHICLE_TERMS,
     allocation,
     apply_command,
     mj_call,
@@ -149,14 +151,14 @@ def loop_end_record(mj, mix, pv, table, k, tel_src, tel_idx):
         row[COL.TAU + i] = pv[PV.TAU + i]
         row[COL.UA + i] = mj[f + i]
     o = allocation(pv)
-    if o >= 0:  # placed thrusters: u_applied = B f_applied, the per-thruster rows
+    if VEHICLE_TERMS and o >= 0:  # placed thrusters: u_applied = B f_applied, the per-thruster rows
         vb = pv[o:]
         n, ct, ca = int(vb[V.VB.N]), int(vb[V.VB.COL_TC]), int(vb[V.VB.COL_TA])
         V.thrust_rows(mj, f, vb, row[COL.UA:COL.UA + 6], row[ct:ct + n], row[ca:ca + n])
     for j in range(tel_idx.shape[0]):
         row[COL.TEL + j] = tel_src[tel_idx[j]]
     ow = int(pv[PV.WATER])
-    if ow > 0 and pv[ow + W.WB.COL] >= 0.0:  # the water velocity sampled on row k's state
+    if MOVING_WATER and ow > 0 and pv[ow + W.WB.COL] >= 0.0:  # the water velocity sampled on row k's state
         c = int(pv[ow + W.WB.COL])
         for i in range(3):
             row[c + i] = pv[ow + W.WB.V + i]

@@ -83,50 +83,72 @@ def function_addresses() -> np.ndarray | None:
 
 
 if enabled():
-    from llvmlite import ir
-    from numba import carray, njit, types
-    from numba.extending import intrinsic
+    from controllers.jit import Deferred, njit, when_numba_loads
 
-    @intrinsic
-    def call_mj(typingctx, fn, model, data):
-        """``((void (*)(const mjModel*, mjData*)) fn)(model, data)``; all three int64.
+    #: the objects :func:`_intrinsics` made
+    _MADE: dict = {}
 
-        Any ``void f(T*, U*)`` has this signature: ``mju_quat2Mat(res, quat)`` is called
-        the same way, with the two arrays' addresses."""
-        sig = types.void(types.int64, types.int64, types.int64)
+    def _intrinsics() -> None:
+        """MuJoCo's calls as numba intrinsics, defined into this module once numba is
+        imported (:func:`controllers.jit.when_numba_loads`): importing the kernels' modules
+        does not import numba."""
+        from llvmlite import ir
+        from numba import carray, types
+        from numba.extending import intrinsic
 
-        def codegen(context, builder, signature, args):
-            ptr = ir.IntType(8).as_pointer()
-            fnty = ir.FunctionType(ir.VoidType(), [ptr, ptr])
-            f = builder.inttoptr(args[0], fnty.as_pointer())
-            builder.call(f, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
-            return context.get_dummy_value()
+        @intrinsic
+        def call_mj(typingctx, fn, model, data):
+            """``((void (*)(const mjModel*, mjData*)) fn)(model, data)``; all three int64.
 
-        return sig, codegen
+            Any ``void f(T*, U*)`` has this signature: ``mju_quat2Mat(res, quat)`` is called
+            the same way, with the two arrays' addresses."""
+            sig = types.void(types.int64, types.int64, types.int64)
 
-    @intrinsic
-    def call_mj_integrate_pos(typingctx, fn, model, qpos, qvel, dt):
-        """``mj_integratePos(model, qpos, qvel, dt)`` at address ``fn``: the addresses
-        int64, ``dt`` float64."""
-        sig = types.void(types.int64, types.int64, types.int64, types.int64, types.float64)
+            def codegen(context, builder, signature, args):
+                ptr = ir.IntType(8).as_pointer()
+                fnty = ir.FunctionType(ir.VoidType(), [ptr, ptr])
+                f = builder.inttoptr(args[0], fnty.as_pointer())
+                builder.call(f, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
+                return context.get_dummy_value()
 
-        def codegen(context, builder, signature, args):
-            ptr = ir.IntType(8).as_pointer()
-            fnty = ir.FunctionType(ir.VoidType(), [ptr, ptr, ptr, ir.DoubleType()])
-            f = builder.inttoptr(args[0], fnty.as_pointer())
-            builder.call(f, [builder.inttoptr(a, ptr) for a in args[1:4]] + [args[4]])
-            return context.get_dummy_value()
+            return sig, codegen
 
-        return sig, codegen
+        @intrinsic
+        def call_mj_integrate_pos(typingctx, fn, model, qpos, qvel, dt):
+            """``mj_integratePos(model, qpos, qvel, dt)`` at address ``fn``: the addresses
+            int64, ``dt`` float64."""
+            sig = types.void(types.int64, types.int64, types.int64, types.int64, types.float64)
 
-    @intrinsic
-    def _f64_pointer(typingctx, address):
-        sig = types.CPointer(types.float64)(types.int64)
+            def codegen(context, builder, signature, args):
+                ptr = ir.IntType(8).as_pointer()
+                fnty = ir.FunctionType(ir.VoidType(), [ptr, ptr, ptr, ir.DoubleType()])
+                f = builder.inttoptr(args[0], fnty.as_pointer())
+                builder.call(f, [builder.inttoptr(a, ptr) for a in args[1:4]] + [args[4]])
+                return context.get_dummy_value()
 
-        def codegen(context, builder, signature, args):
-            return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+            return sig, codegen
 
-        return sig, codegen
+        @intrinsic
+        def _f64_pointer(typingctx, address):
+            sig = types.CPointer(types.float64)(types.int64)
+
+            def codegen(context, builder, signature, args):
+                return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+            return sig, codegen
+
+        made = {"call_mj": call_mj, "call_mj_integrate_pos": call_mj_integrate_pos,
+                "_f64_pointer": _f64_pointer, "carray": carray}
+        _MADE.update(made)
+        globals().update(made)  # f64_view below compiles with the objects themselves
+
+    when_numba_loads(_intrinsics)
+    # the names other modules import before numba is loaded (numba types each as the object
+    # it stands for)
+    call_mj = Deferred(lambda: _MADE["call_mj"])
+    call_mj_integrate_pos = Deferred(lambda: _MADE["call_mj_integrate_pos"])
+    _f64_pointer = Deferred(lambda: _MADE["_f64_pointer"])
+    carray = Deferred(lambda: _MADE["carray"])
 
     @njit(cache=True)
     def f64_view(address, n):

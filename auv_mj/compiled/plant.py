@@ -82,6 +82,13 @@ PV = layout(
     ("WAVES", 0),  # 3 per wave: amplitude, frequency, phase; then the vehicle and water blocks
 )
 
+#: Whether the kernels here (and in :mod:`auv_mj.compiled.loop`) keep the terms of a vehicle
+#: block and of moving water. True in these modules (every plant); :mod:`auv_mj.compiled.variants`
+#: compiles copies with False for the plants without them: numba drops a branch on a False
+#: global before typing it, so a run compiles only the terms its plant has.
+VEHICLE_TERMS = True
+MOVING_WATER = True
+
 
 @njit(cache=True)
 def quat_to_mat(mix, quat, R):
@@ -154,7 +161,7 @@ def plant_begin(mj, mix, pv):
     M[4] = M[4] + (a0 * r20 * r10 + a1 * r21 * r11 + a2 * r22 * r12)
     M[5] = M[5] + (a0 * r20 * r20 + a1 * r21 * r21 + a2 * r22 * r22)
     o = vehicle_block(pv)
-    if o >= 0:
+    if VEHICLE_TERMS and o >= 0:
         V.add_inertia(mj, pv[o:])
     vx, vy, vz = qvel[0], qvel[1], qvel[2]
     u = r00 * vx + r10 * vy + r20 * vz
@@ -165,7 +172,7 @@ def plant_begin(mj, mix, pv):
     # nu_r = nu - [R^T v_c; 0]), Delta the body velocity itself
     ur, vr, wr = u, v, w
     ow = int(pv[PV.WATER])
-    if ow > 0:
+    if MOVING_WATER and ow > 0:
         cx, cy, cz = pv[ow + W.WB.V], pv[ow + W.WB.V + 1], pv[ow + W.WB.V + 2]
         ur = u - (r00 * cx + r10 * cy + r20 * cz)
         vr = v - (r01 * cx + r11 * cy + r21 * cz)
@@ -183,11 +190,11 @@ def plant_begin(mj, mix, pv):
     f0 += a0 * (q * wr - r * vr)
     f1 += a1 * (r * ur - p * wr)
     f2 += a2 * (p * vr - q * ur)
-    if o >= 0:  # quadratic damping, buoyancy at cb (fluid-model vehicles)
+    if VEHICLE_TERMS and o >= 0:  # quadratic damping, buoyancy at cb (fluid-model vehicles)
         f0, f1, f2, f3, f4, f5 = V.add_fluid_wrench(
             pv[o:], ur, vr, wr, p, q, r, r00, r01, r02, r10, r11, r12, r20, r21, r22,
             f0, f1, f2, f3, f4, f5)
-    if ow > 0:  # M_A R^T a_path and Froude-Krylov
+    if MOVING_WATER and ow > 0:  # M_A R^T a_path and Froude-Krylov
         f0, f1, f2, f3, f4, f5 = W.add_water_wrench(
             pv[ow:], a0, a1, a2, r00, r01, r02, r10, r11, r12, r20, r21, r22,
             f0, f1, f2, f3, f4, f5)
@@ -258,7 +265,7 @@ def apply_command(mj, mix, pv, tau):
     """Plant.end_step's command: d.ctrl = tau for B = I (MuJoCo saturates it in mj_step2);
     its allocation with placed thrusters (when it changed, as Plant._command_thrusters)."""
     o = allocation(pv)
-    if o >= 0:
+    if VEHICLE_TERMS and o >= 0:
         V.command_thrusters(mj, pv[o:], tau)
         return
     c = mix[MJ.CTRL]
@@ -269,7 +276,7 @@ def apply_command(mj, mix, pv, tau):
 @njit(cache=True)
 def step1(mj, mix, pv):
     """mj_step1, after the water at the vehicle (opt.wind) when the plant has moving water."""
-    if pv[PV.WATER] > 0.0:
+    if MOVING_WATER and pv[PV.WATER] > 0.0:
         plant_water(mj, mix, pv)
     mj_call(mix, MJ.FN_STEP1)
 

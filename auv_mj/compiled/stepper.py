@@ -36,8 +36,10 @@ from auv_mj.compiled import plant as P
 from auv_mj.compiled import vehicle as V
 from auv_mj.compiled import water as W
 from auv_mj.compiled.mujoco_c import function_addresses
+from auv_mj.compiled.variants import block_entry, plant_entries
 from auv_mj.physics.plant import FATAL_WARNINGS
 from controllers import compiled as C
+from controllers.jit import dispatcher
 
 #: The span of MjData may not exceed this many bytes (a sanity bound, not a limit in use).
 _MAX_SPAN = 1 << 26
@@ -150,6 +152,19 @@ class PlantKernels:
                 self._series.size],
                 dtype=np.int64)])
         assert self.mix.shape == (P.MJ.SIZE,)
+        #: the entries compiled for this plant's terms only (auv_mj.compiled.variants)
+        self.entries = plant_entries(self.vehicle_terms, wb is not None)
+
+    def __getattr__(self, name: str):
+        """``_begin_step``, ``_end_step``, ``_step``: the dispatchers of :attr:`entries`,
+        looked up at their first call (numba is imported then, not when the plant is
+        built: ``auv-mj validate`` builds plants and compiles nothing)."""
+        entry = _ENTRIES.get(name)
+        if entry is None:
+            raise AttributeError(name)
+        f = dispatcher(getattr(self.entries, entry))
+        setattr(self, name, f)
+        return f
 
     def cover_water(self, t: float) -> None:
         """Make the Gauss-Markov table reach every step that starts before ``t`` (s)."""
@@ -162,15 +177,16 @@ class PlantKernels:
         time ``t``, ``mj_factorM``."""
         if t >= self._water_until:
             self.cover_water(t)
-        P.plant_begin_step(self.mix, t)
+        self._begin_step(self.mix, t)
 
     def end_step(self, tau: np.ndarray, t: float) -> None:
         """``d.ctrl = tau`` (placed thrusters: its allocation), ``mj_step2``, the drift at
         time ``t``."""
         if self.allocation:
             tau = np.asarray(tau, dtype=float)[:6]  # (the Python allocator reads 6 too)
-        if type(tau) is not np.ndarray or tau.ndim != 1 or not P.plant_end_step(self.mix, tau, t):
-            P.plant_end_step(self.mix, _as_command(tau), t)
+        end_step = self._end_step
+        if type(tau) is not np.ndarray or tau.ndim != 1 or not end_step(self.mix, tau, t):
+            end_step(self.mix, _as_command(tau), t)
         if self.allocation:
             self._sync()
 
@@ -180,8 +196,9 @@ class PlantKernels:
             self.cover_water(t)
         if self.allocation:
             tau = np.asarray(tau, dtype=float)[:6]
-        if type(tau) is not np.ndarray or tau.ndim != 1 or not P.plant_step(self.mix, tau, t):
-            P.plant_step(self.mix, _as_command(tau), t)
+        step = self._step
+        if type(tau) is not np.ndarray or tau.ndim != 1 or not step(self.mix, tau, t):
+            step(self.mix, _as_command(tau), t)
         if self.allocation:
             self._sync()
 
@@ -192,6 +209,10 @@ class PlantKernels:
         if n != self._allocations:
             self._allocations = n
             V.sync_plant(self.plant, self.vb)
+
+
+#: PlantKernels' attributes made on first use -> the entry of PlantEntries they are.
+_ENTRIES = {"_begin_step": "plant_begin_step", "_end_step": "plant_end_step", "_step": "plant_step"}
 
 
 def _as_command(tau) -> np.ndarray:
@@ -251,6 +272,9 @@ class LoopKernels:
         self.table = table
         pv = self.pv
         self.allocation, self.vb = pk.allocation, pk.vb
+        #: :func:`auv_mj.compiled.loop.loop_step` compiled for this plant's terms
+        self.loop_step = dispatcher(pk.entries.loop_step)
+        self.entries = pk.entries
         n_th = 0
         if pk.allocation:  # thrust_cmd and thrust_applied: the table's last 2 N columns
             n = n_th = int(pk.vb[V.VB.N])
@@ -293,6 +317,12 @@ class LoopKernels:
                 col += a.size
         else:
             self.tel_src, self.tel_idx = gathered
+
+    def block(self, controller: int):
+        """:func:`auv_mj.compiled.loop.loop_block` for the built-in law ``controller``
+        (``L.CTRL_*``) and this plant's terms, without its first argument
+        (:func:`auv_mj.compiled.variants.block_entry`)."""
+        return dispatcher(block_entry(controller, *self.entries.key))
 
     @property
     def t(self) -> float:

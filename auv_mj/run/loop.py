@@ -252,13 +252,13 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     try:
         if builtin is not None:
             cid, cx, cix = builtin
+            loop_block = lk.block(cid)  # compiled for this law and plant only
             k = 0
             while k < n_steps and not flags:
                 k1 = min(n_steps, (k // block + 1) * block)
                 k1 = next((e for e in early if k < e < k1), k1)
-                k, flags, bad = _kernels.loop_block(cid, cx, cix, q_d, dq_d, ddq_d, mj, mix, pv,
-                                                    table, k, k1, noise, warnings, tel_src,
-                                                    tel_idx, flags)
+                k, flags, bad = loop_block(cx, cix, q_d, dq_d, ddq_d, mj, mix, pv, table, k, k1,
+                                           noise, warnings, tel_src, tel_idx, flags)
                 arrays.n = k
                 if bad:
                     bad_command = f"non-finite command at t = {k * dt:.4f} s"
@@ -297,7 +297,7 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
     ``lk.bad_command``."""
     q_d, dq_d, ddq_d = reference
     mj, mix, pv, noise, tel_src, tel_idx = lk.mj, lk.mix, lk.pv, lk.noise, lk.tel_src, lk.tel_idx
-    warnings, loop_step = lk.warnings, _kernels.loop_step
+    warnings, loop_step = lk.warnings, lk.loop_step
     tau, qm, copies = lk.tau, lk.q_meas, lk.copies
     block, early = blocks
     lk.flags, lk.bad_command = flags, ""

@@ -82,11 +82,45 @@ def test_importing_the_cli_sweep_and_league_loads_no_heavy_library():
 
 
 def test_validate_imports_no_recording_and_starts_no_compiler():
-    # numba is imported (the plant's module holds its kernels) but never initialised:
-    # numba.np.arraymath (and with it scipy.linalg) loads at a kernel's first call
+    # (numba is not even imported: test_validate_does_not_import_numba)
     code = ("from auv_mj.cli import main\n"
             "assert main(['validate', 'scenarios/paper_nominal.yaml', '--quiet']) == 0")
     assert _modules_after(code) == set()
+
+
+def _loaded(code: str, names: tuple[str, ...]) -> set[str]:
+    """Which of ``names`` are in ``sys.modules`` after ``code`` ran in a fresh interpreter."""
+    probe = f"import sys\n{code}\nprint(' '.join(m for m in {names!r} if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True,
+                         text=True, check=True, env={**os.environ, "AUV_MJ_NO_JIT": ""})
+    return set(out.stdout.split())
+
+
+def test_validate_does_not_import_numba():
+    # the kernels' modules are imported (the plant's twin is built), numba is not: each
+    # kernel is made at its first use (controllers.jit.Deferred)
+    code = ("from auv_mj.cli import main\n"
+            "assert main(['validate', 'scenarios/paper_nominal.yaml', '--quiet']) == 0\n"
+            "import auv_mj.compiled.loop, auv_mj.compiled.variants")
+    assert _loaded(code, ("numba", "llvmlite", "scipy", "auv_mj.compiled.loop")) \
+        == {"auv_mj.compiled.loop"}
+
+
+def test_importing_every_kernel_module_does_not_import_numba():
+    code = ("import auv_mj.compiled, auv_mj.compiled.stepper, auv_mj.compiled.variants, "
+            "auv_mj.compiled.thrusters, auv_mj.compiled.water, controllers.compiled, "
+            "controllers.elhaki2020, controllers.pid, controllers.fbl, controllers.kinematics")
+    assert _loaded(code, ("numba", "llvmlite")) == set()
+
+
+def test_a_kernel_is_made_on_first_use_and_types_its_deferred_callees():
+    code = ("import numpy as np\nfrom controllers.compiled import views\n"
+            "assert 'numba' not in sys.modules\n"
+            "A = np.arange(36.0).reshape(6, 6); b = np.arange(6.0); out = np.zeros(6)\n"
+            "views.matvec(A, b, out)\nassert (out == A @ b).all()\n"
+            "from controllers.jit import dispatcher\n"
+            "assert type(dispatcher(views.matvec)).__name__ == 'CPUDispatcher'\n")
+    assert _loaded(code, ("numba",)) == {"numba"}
 
 
 def test_a_no_rrd_run_imports_no_recording_blueprint():

@@ -54,3 +54,13 @@ def test_scenario_row_of_a_tiny_storm(bench):
         assert math.isfinite(row["ratio_to_bare"]) and row["ratio_to_bare"] > 0
         assert row["compiled"] == (row["not_compiled_reason"] is None)
         assert isinstance(row["controller_in_block"], bool) and row["path"]
+
+
+def test_bench_variants_compares_the_two_kernels_on_a_tiny_case(capsys):
+    path = BENCH.with_name("bench_variants.py")
+    spec = importlib.util.spec_from_file_location("bench_variants", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main(["--steps", "300", "--repeats", "1", "--cases", "quick_pid:pid"])
+    (line,) = capsys.readouterr().out.splitlines()
+    assert line.startswith("quick_pid:pid: per combination ") and "rows bit-identical" in line
