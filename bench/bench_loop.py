@@ -309,7 +309,7 @@ def measure_parts(steps: int, repeats: int) -> dict:
                 r[label], r[f"{label}:wall"] = closed_loop(label, steps)
             r["ppc_nn+recording"], r["ppc_nn+recording:wall"] = closed_loop(
                 "ppc_nn", steps, Path(tmp))
-            # the paper's run length: the recording's fixed costs (two layouts, the file)
+            # the paper's run length: the recording's fixed costs (the layout, the file)
             # weigh on a 20 s run about three times as much as on the paper's 60 s
             r["paper"], r["paper:wall"] = closed_loop("ppc_nn", PAPER_STEPS)
             r["paper+recording"], r["paper+recording:wall"] = closed_loop(

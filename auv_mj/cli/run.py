@@ -148,16 +148,18 @@ def _execute(args: argparse.Namespace, compare: bool) -> int:
                         last[0] = n
 
                 result = simulate(scenario, run, recs, progress=tick)
+                writer.submit(_save_npz, out / f"{label}.npz", result)
+                entry = run_metrics(result, performance_spec(scenario), run.plant.u_min,
+                                    run.plant.u_max, gain=run.plant.gain,
+                                    thrusters=run.plant.thrusters)
+                for rec in recs:  # the run card: this run's line, from this entry
+                    rec.run_card(entry)
             finally:
                 if bar is not None:
                     bar.close()
                 if own is not None:
                     own.close()
                     interrupted |= own.interrupted
-            writer.submit(_save_npz, out / f"{label}.npz", result)
-            entry = run_metrics(result, performance_spec(scenario), run.plant.u_min,
-                                run.plant.u_max, gain=run.plant.gain,
-                                thrusters=run.plant.thrusters)
             entry["limits"] = {"u_min": [float(v) for v in run.plant.u_min],
                                "u_max": [float(v) for v in run.plant.u_max]}
             if scenario.randomize is not None:  # without the section the entry is unchanged

@@ -7,6 +7,7 @@
   of the paper's Figs. 3-8, one panel per DOF), the same zoomed on the steady state, the
   normalised error ``e/eta`` against ``-alpha`` and ``beta``, commanded vs applied thrust
   with the limits, true vs estimated velocity, and the 3-D path against the reference;
+  and the run card (``run_card.md``: a line per run with its verdict, as in the recording);
 - a ``sweep`` output (``sweep.json``) gives :data:`SWEEP_FIGURES`: box plots of ``e_f``
   and IAE per controller and DOF across the runs (seeds x grid points).
 
@@ -29,6 +30,7 @@ import matplotlib as mpl
 import numpy as np
 from matplotlib.figure import Figure
 
+from auv_mj.outputs.atomic import atomic_write
 from auv_mj.outputs.palette import BOUND_RGB, REFERENCE_RGB, controller_color
 from auv_mj.outputs.recording.layout import (
     DOF_UNITS,
@@ -40,6 +42,7 @@ from auv_mj.outputs.recording.layout import (
     VELOCITY_RANGE_MARGIN,
     steady_view_time,
 )
+from auv_mj.outputs.run_card import run_card_markdown
 from auv_mj.run.results import ACTUATOR_NAMES, DOF_NAMES
 
 #: Figures of a run or compare output, by file stem.
@@ -47,6 +50,8 @@ RUN_FIGURES: tuple[str, ...] = (
     "tracking_error", "tracking_error_steady", "normalised_error", "thrust", "velocity",
     "path_3d",
 )
+#: The run card of a run or compare output (:mod:`auv_mj.outputs.run_card`), beside the figures.
+RUN_CARD_FILE = "run_card.md"
 #: Figures of a sweep output, by file stem.
 SWEEP_FIGURES: tuple[str, ...] = ("sweep_e_f", "sweep_iae")
 FORMATS: tuple[str, ...] = ("png", "svg", "pdf")
@@ -450,6 +455,11 @@ def plot_output(run_dir: str | Path, out_dir: str | Path | None = None,
             raise PlotError(f"{out}: cannot create the output directory ({exc.strerror})"
                             ) from None
         written = []
+        if (run_dir / "summary.json").is_file():  # the run card, as in the recording
+            card = out / RUN_CARD_FILE
+            atomic_write(card, run_card_markdown(
+                _read_json(run_dir / "summary.json").get("runs") or []))
+            written.append(card)
         for stem, fig in figs.items():
             for fmt in formats:
                 path = out / f"{stem}.{fmt}"

@@ -179,9 +179,7 @@ def early_block_ends(n_steps: int, block: int) -> tuple[int, ...]:
 
     Rows are handed to the recordings every ``block`` steps; what is handed over after the
     last step is sent while the user waits. With these two ends, that is a tenth of a block
-    instead of up to a whole one; and the recording's final layout, which it sends at the
-    first of them (:meth:`auv_mj.outputs.recording.file.Recording._near_end`), is built while the last
-    third of a block still steps (with background sends).
+    instead of up to a whole one.
     """
     last_multiple = (n_steps - 1) // block * block
     ends = {n_steps - max(1, block // d) for d in (3, 10)}

@@ -50,7 +50,8 @@ def test_default_rate_records_every_tenth_step_equal_to_the_npz(compare_out):
     np.testing.assert_array_equal(t_rec, np.rint(t[rows] * 1e9).astype(np.int64))
     np.testing.assert_array_equal(e[:, 0], (q - q_ref)[rows, 0])
     _, pair = scalars(path, paths.thrust_commanded_applied("ppc_nn", "yaw"))
-    np.testing.assert_array_equal(pair[:, 0], tau[rows, 5])
+    # the command is drawn clipped to 1.5 x the paper's +-80 N m (the npz keeps it)
+    np.testing.assert_array_equal(pair[:, 0], np.clip(tau[rows, 5], -120.0, 120.0))
 
 
 def test_npz_files_are_compressed(compare_out):
@@ -59,25 +60,24 @@ def test_npz_files_are_compressed(compare_out):
             assert {i.compress_type for i in zf.infolist()} == {zipfile.ZIP_DEFLATED}
 
 
-def test_layout_from_a_real_comparison_has_e_over_eta_only_for_the_envelope_controller(
-    compare_out,
-):
+def test_layout_from_a_real_comparison_has_e_over_eta_for_every_run(compare_out):
     views = read_views(compare_out / "comparison.rrd", which=0)
-    # envelope of the paper at half the 0.5 s run, widened by 1.2
+    # envelope of the paper at half the 0.5 s run, widened by 1.2, rounded out
     eta = (np.array([1.0, 1, 1, 1, 1, 2]) - np.array([0.002] * 3 + [0.02] * 3)) \
         * np.exp(-0.2 * 0.25) + np.array([0.002] * 3 + [0.02] * 3)
     alpha, beta = np.array([10.0, 10, 10, 0.3, 0.3, 0.5]), np.array([15.0, 15, 15, 0.3, 0.3, 0.5])
     for i, (dof, unit) in enumerate(zip(["x", "y", "z", "phi", "theta", "psi"],
                                         ["m"] * 3 + ["rad"] * 3, strict=True)):
-        assert views[f"e_{dof} [{unit}]"].y_range == pytest.approx(
-            (-1.2 * alpha[i] * eta[i], 1.2 * beta[i] * eta[i]))
+        lo, hi = views[f"e_{dof} [{unit}]"].y_range
+        assert lo <= -1.2 * alpha[i] * eta[i] and hi >= 1.2 * beta[i] * eta[i]
+        assert hi - lo <= 8 * 1.2 * (alpha[i] + beta[i]) * eta[i]
         n = views[f"e_{dof}/eta_{dof} [-] vs -alpha, beta"].contents
         assert paths.normalised_ratio("ppc_nn", dof) in n
-        assert not [c for c in n if c.startswith("/pid/")]
+        assert paths.normalised_ratio("pid", dof) in n, "pid is judged against it too"
     entities = {ch.entity_path for ch in RrdReader(compare_out / "comparison.rrd").stream()
                 .to_chunks()}
     assert paths.normalised_ratio("ppc_nn", "x") in entities
-    assert not [e for e in entities if e.startswith("/pid/normalised")]
+    assert paths.normalised_ratio("pid", "x") in entities
 
 
 def test_rrd_rate_full_records_every_step_and_a_scenario_key_sets_it(tmp_path, capsys):

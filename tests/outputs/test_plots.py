@@ -46,7 +46,7 @@ def test_plot_command_writes_every_figure_in_the_vector_formats(compare_out, tmp
     assert main(["plot", str(compare_out), "--out", str(out), "--format", "svg, pdf"]) \
         == EXIT_OK
     printed = capsys.readouterr().out.split()
-    want = {f"{stem}.{fmt}" for stem in RUN_FIGURES for fmt in ("svg", "pdf")}
+    want = {f"{stem}.{fmt}" for stem in RUN_FIGURES for fmt in ("svg", "pdf")} | {"run_card.md"}
     assert {p.name for p in out.iterdir()} == want
     assert {Path(p).name for p in printed} == want
     assert all((out / name).stat().st_size > 0 for name in want)

@@ -192,10 +192,18 @@ def test_thrust_velocity_and_telemetry_series_equal_the_arrays(tmp_path, model):
         assert pair.shape == (1500, 2)
         np.testing.assert_array_equal(pair[:, 0], arrays.tau_cmd[:, i])
         np.testing.assert_array_equal(pair[:, 1], arrays.u_applied[:, i])
-        t_lim, hi = c.scalars(paths.thrust_limit_upper("ppc_nn", act))
-        _, lo = c.scalars(paths.thrust_limit_lower("ppc_nn", act))
-        assert np.all(hi == 80.0) and np.all(lo == -80.0)
-        assert t_lim[0] == 0 and t_lim[-1] == ns(arrays.t[-1:])[0], "limits span the run"
+        # a limit line is drawn when the drawn thrust reaches half of it (else it would
+        # flatten the signal); then it spans the run
+        drawn = np.concatenate([arrays.tau_cmd[:, i], arrays.u_applied[:, i]])
+        for entity, limit, near in (
+                (paths.thrust_limit_upper("ppc_nn", act), 80.0, drawn.max() >= 40.0),
+                (paths.thrust_limit_lower("ppc_nn", act), -80.0, drawn.min() <= -40.0)):
+            if not near:
+                assert entity not in c.temporal
+                continue
+            t_lim, v = c.scalars(entity)
+            assert np.all(v == limit)
+            assert t_lim[0] == 0 and t_lim[-1] == ns(arrays.t[-1:])[0], "limits span the run"
     for i, nu in enumerate(NU_NAMES):
         _, pair = c.scalars(paths.velocity_true_estimated("ppc_nn", nu))
         np.testing.assert_array_equal(pair[:, 0], arrays.nu[:, i])
@@ -205,6 +213,24 @@ def test_thrust_velocity_and_telemetry_series_equal_the_arrays(tmp_path, model):
     np.testing.assert_array_equal(g[:, 0], arrays.telemetry["gamma_hat"])
     assert w.shape == (1500, 6), "a (N, 2, 3) telemetry array is one 6-wide series"
     np.testing.assert_array_equal(w, arrays.telemetry["W_hat"].reshape(1500, 6))
+
+
+def test_a_command_far_past_the_limits_is_drawn_at_one_and_a_half_times_them(tmp_path, model):
+    arrays = synthetic_arrays(1500)
+    arrays.tau_cmd[3, 0] = 3.6e5            # a start-up spike (the paper's ppc_nn: 3.7e5 N)
+    arrays.tau_cmd[4, 1] = -1e4
+    arrays.tau_cmd[5, 2] = np.nan
+    path = tmp_path / "run.rrd"
+    record_run(path, model, arrays, rrd_rate=None)
+    c = Contents(path)
+    for i, act in enumerate(ACTUATOR_NAMES[:3]):
+        _, pair = c.scalars(paths.thrust_commanded_applied("ppc_nn", act))
+        want = arrays.tau_cmd[:, i].copy()
+        want[want > 120.0], want[want < -120.0] = 120.0, -120.0   # 1.5 x +-80 N
+        np.testing.assert_array_equal(pair[:, 0], want)
+        np.testing.assert_array_equal(pair[:, 1], arrays.u_applied[:, i])
+    _, hi = c.scalars(paths.thrust_limit_upper("ppc_nn", "surge"))
+    assert np.all(hi == 80.0), "went past the limit: the limit is drawn"
 
 
 def test_run_without_velocity_estimate_has_no_velocity_entities(tmp_path, model):
@@ -452,7 +478,11 @@ def test_entity_tree_documents_every_logged_entity(tmp_path, model):
     patterns = [re.compile("^" + re.sub(r"<[a-z]+>", "[^/]+", d) + "$") for d in documented]
     logged = {e for e in Contents(path).entities if e != "/__properties"}
     # a vehicle with placed thrusters adds /<root>/thrusters/<name>/...
-    from test_thrusters import two_thruster_layout
+    sys.path.insert(0, str(REPO / "tests" / "physics"))  # tests/physics/test_thrusters.py
+    try:
+        from test_thrusters import two_thruster_layout
+    finally:
+        sys.path.remove(str(REPO / "tests" / "physics"))
 
     record_run(tmp_path / "thrusters.rrd", model, synthetic_arrays(1100),
                thrusters=two_thruster_layout())
@@ -481,7 +511,7 @@ def test_every_path_function_names_a_documented_entity():
         path = f(*(_PLACEHOLDERS[p] for p in inspect.signature(f).parameters))
         assert (path in documented or path + "/" in documented
                 or any(d.startswith(path + "/") for d in documented)), (f.__name__, path)
-    for constant in (paths.WORLD, paths.AXES, paths.LEGEND):
+    for constant in (paths.WORLD, paths.AXES, paths.LEGEND, paths.RUN_CARD):
         assert constant in documented
 
 
@@ -642,11 +672,22 @@ def write_decimated_run(tmp_path: Path, model) -> tuple[Path, None]:
     return path, None
 
 
-def test_blueprint_is_sent_first_and_again_at_the_end_with_the_data_ranges(tmp_path, model):
+def test_a_planned_recording_has_one_layout_the_first(tmp_path, model):
     path, _ = write_decimated_run(tmp_path, model)
     c = Contents(path)
-    assert len(c.blueprints) == 2, "sent first, and again at the end with the data's ranges"
+    assert len(c.blueprints) == 1, "nothing waits for the data: no second layout"
     assert "e_x [m]" in read_views(path, which=0)
+
+
+def on_125_grid(lo: float, hi: float) -> bool:
+    """``lo`` and ``hi`` are multiples of one step 1, 2 or 5 x 10^k, three or more apart."""
+    for k in range(-9, 10):
+        for m in (1, 2, 5):
+            step = m * 10.0**k
+            a, b = lo / step, hi / step
+            if abs(a - round(a)) < 1e-9 and abs(b - round(b)) < 1e-9 and round(b - a) >= 2:
+                return True
+    return False
 
 
 def test_blueprint_is_the_first_chunk_of_the_file(tmp_path, model, rerun_cli):
@@ -662,34 +703,35 @@ def test_blueprint_panels_have_units_ranges_and_one_envelope(tmp_path, model):
     with Recording(path, "test-compare-0", plans=plans) as rec:
         for root, arr in arrays.items():
             rec.add_run(root, arr, model=model, u_min=U_MIN, u_max=U_MAX).finish("ok")
-    for which in (0, -1):                                   # the first and the final layout
-        views = read_views(path, which)
-        for i, dof in enumerate(DOF_NAMES):
-            unit = "m" if i < 3 else "rad"
-            v = views[f"e_{dof} [{unit}]"]
-            assert v.y_range == pytest.approx((-0.05 * ALPHA[i], 0.05 * BETA[i]))  # the plan's
-            assert set(v.contents) == {paths.tracking_error("ppc_nn", dof),
-                                       paths.tracking_error("pid", dof),
-                                       paths.tracking_upper("ppc_nn", dof),
-                                       paths.tracking_lower("ppc_nn", dof)}, "envelope drawn once"
-            n = views[f"e_{dof}/eta_{dof} [-] vs -alpha, beta"]
-            assert n.y_range == pytest.approx((-1.2 * ALPHA[i], 1.2 * BETA[i]))
-            assert not [q for q in n.contents if q.startswith("/pid/")]
-        for act, sym, unit in zip(ACTUATOR_NAMES, "XYZKMN", ["N"] * 3 + ["N m"] * 3,
-                                  strict=True):
-            v = views[f"{act} thrust {sym} [{unit}]"]
-            assert v.y_range == (-120.0, 120.0)
-            assert paths.thrust_saturated("pid", act) in v.contents
-        assert views["3-D path (NED, m)"].kind == "3D"
-        assert views["legend"].kind == "TextDocument"
-    # the final layout ranges the velocity panels to the true velocity of every run
-    final = read_views(path)
-    for i, nu in enumerate(NU_NAMES):
+    views = read_views(path)
+    for i, dof in enumerate(DOF_NAMES):
+        unit = "m" if i < 3 else "rad"
+        v = views[f"e_{dof} [{unit}]"]
+        lo, hi = -0.05 * ALPHA[i], 0.05 * BETA[i]                       # the plan's
+        assert v.y_range[0] <= lo and v.y_range[1] >= hi and on_125_grid(*v.y_range)
+        assert v.y_range[1] - v.y_range[0] <= 2.5 * (hi - lo), "rounded, not widened"
+        assert set(v.contents) == {paths.tracking_error("ppc_nn", dof),
+                                   paths.tracking_error("pid", dof),
+                                   paths.tracking_upper("ppc_nn", dof),
+                                   paths.tracking_lower("ppc_nn", dof)}, "envelope drawn once"
+        n = views[f"e_{dof}/eta_{dof} [-] vs -alpha, beta"]
+        assert n.y_range[0] <= -1.2 * ALPHA[i] and n.y_range[1] >= 1.2 * BETA[i]
+        assert on_125_grid(*n.y_range)
+        assert not [q for q in n.contents if q.startswith("/pid/")], "pid's plan has none"
+    for act, sym, unit in zip(ACTUATOR_NAMES, "XYZKMN", ["N"] * 3 + ["N m"] * 3, strict=True):
+        for root in ("ppc_nn", "pid"):  # a panel per run: a chattering run hides no other
+            v = views[f"{root}: {act} thrust {sym} [{unit}]"]
+            assert v.y_range is None, "ranged on what it draws"
+            assert set(v.contents) == {paths.thrust_commanded_applied(root, act),
+                                       paths.thrust_saturated(root, act),
+                                       paths.thrust_limit_upper(root, act),
+                                       paths.thrust_limit_lower(root, act)}
+    assert views["3-D path (NED, m)"].kind == "3D"
+    assert views["legend"].kind == "TextDocument"
+    assert views["run card: the verdict of each run"].origin == paths.RUN_CARD
+    for i, nu in enumerate(NU_NAMES):  # ranged on the true and the estimated velocity
         unit = "m/s" if i < 3 else "rad/s"
-        lo, hi = final[f"{nu} vs {nu}_hat [{unit}]"].y_range
-        both = np.r_[arrays["ppc_nn"].nu[:, i], arrays["pid"].nu[:, i]]
-        assert lo < both.min() and hi > both.max()
-        assert hi - lo < 1.3 * (both.max() - both.min()) + 2e-3, "not flattened by nu_hat"
+        assert views[f"{nu} vs {nu}_hat [{unit}]"].y_range is None
     legend = Contents(path).static[paths.LEGEND][-1].column("TextDocument:text").to_pylist()[0][0]
     assert "**ppc_nn**: blue" in legend and "**pid**: red" in legend
 
@@ -718,8 +760,9 @@ def test_layout_has_thruster_and_water_tabs_only_when_planned(tmp_path, model):
     with Recording(path, "test-x-0", plans=[plan]):
         pass
     views = read_views(path, which=0)
-    assert views["t1 force [N]"].y_range == (-7.5, 15.0)
-    assert views["t2 force [N]"].contents[0] == paths.thruster_commanded_applied("ppc_nn", "t2")
+    assert views["ppc_nn: t1 force [N]"].y_range is None  # ranged on what it draws
+    assert views["ppc_nn: t2 force [N]"].contents[0] == paths.thruster_commanded_applied(
+        "ppc_nn", "t2")
     assert paths.water_current("ppc_nn") in views[
         "water velocity at the vehicle v_N, v_E, v_D [m/s]"].contents
     path = tmp_path / "plain.rrd"

@@ -25,17 +25,25 @@ from auv_mj.outputs.background import WorkerThread
 from auv_mj.outputs.recording import paths
 from auv_mj.outputs.recording.file import Recording, make_recording_id
 from auv_mj.outputs.recording.geometry import MAX_PATH_POINTS, path_strip
-from auv_mj.outputs.recording.layout import VELOCITY_RANGE_MARGIN
 from auv_mj.outputs.recording.run_recorder import RunRecorder
 
 
-def _span(values: np.ndarray) -> np.ndarray:
-    """Reference: each column's finite min and max over the whole run, widened by the
-    margin (10 % of the span, at least 1e-3), as the velocity panels are ranged."""
+def _span(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Reference: each column's finite min and max over the whole run."""
     v = np.where(np.isfinite(values), values, np.nan)
-    lo, hi = np.nanmin(v, axis=0), np.nanmax(v, axis=0)
-    pad = np.maximum(VELOCITY_RANGE_MARGIN * (hi - lo), 1e-3)
-    return np.column_stack([lo - pad, hi + pad])
+    return np.nanmin(v, axis=0), np.nanmax(v, axis=0)
+
+
+def activations(path: Path) -> list[str]:
+    """The file's blueprint activation commands, as ``rerun rrd print`` shows them."""
+    import subprocess
+
+    cli = _rerun_cli()
+    if cli is None:
+        pytest.skip("the `rerun` CLI (rerun-sdk's rerun_cli) is not installed")
+    out = subprocess.run([cli, "rrd", "print", str(path)], capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    return [line for line in out.splitlines() if line.startswith("BlueprintActivationCommand")]
 
 
 @pytest.fixture(scope="module")
@@ -86,12 +94,11 @@ def test_background_sends_make_the_same_recording_as_synchronous_ones(tmp_path, 
     assert a.keys() == b.keys() and len(a) > 100
     for key in a:
         assert a[key] == b[key], key
-    assert len(bg.blueprints) == len(sync.blueprints) == 2  # the first and the final layout
+    assert len(bg.blueprints) == len(sync.blueprints) == 1  # the first layout, the only one
     cli = _rerun_cli()
     if cli is not None:
         assert first_chunk_store_kind(cli, tmp_path / "bg.rrd") == "Blueprint"
     assert bg_run.sent == sync_run.sent == arrays.n and bg_run.finished
-    np.testing.assert_array_equal(bg_run.velocity_range, sync_run.velocity_range)
 
 
 def test_a_failed_background_send_is_raised_once_and_the_file_is_still_closed(
@@ -133,8 +140,9 @@ def test_close_raises_a_failure_not_raised_yet(tmp_path, model, monkeypatch):
 
 def test_the_span_and_path_gathered_per_block_equal_those_of_the_whole_run(tmp_path, model):
     arrays = synthetic_arrays(34_567)
-    arrays.nu[12_000:12_010, 2] = np.nan       # a gap in one block
-    arrays.nu[20_500, 4] = np.inf              # a non-finite value in another
+    arrays.tau_cmd[12_000:12_010, 2] = np.nan  # a gap in one block
+    arrays.tau_cmd[20_500, 4] = np.inf         # a non-finite value in another
+    arrays.u_applied[30_000, 1] = 79.0         # the applied thrust counts too
     arrays.q[31_000, 0] = np.nan               # a non-finite position: the path skips it
     path = tmp_path / "gaps.rrd"
     with Recording(path, "gaps", rrd_rate=100.0) as rec:
@@ -142,7 +150,9 @@ def test_the_span_and_path_gathered_per_block_equal_those_of_the_whole_run(tmp_p
         for k in range(run.block, arrays.n, run.block):
             run.flush(k)
         run.finish("ok")
-    np.testing.assert_array_equal(run.velocity_range, _span(arrays.nu[:arrays.n]))
+    lo, hi = _span(np.vstack([arrays.tau_cmd[:arrays.n], arrays.u_applied[:arrays.n]]))
+    np.testing.assert_array_equal(run._thrust_span[0], lo)   # what the limit lines follow
+    np.testing.assert_array_equal(run._thrust_span[1], hi)
     (travelled,) = Contents(path).static[paths.travelled_path("ppc_nn")]
     strip = np.asarray(travelled.column("LineStrips3D:strips").to_pylist()[0][0])
     ref = path_strip(arrays.q[:arrays.n, :3])
@@ -214,72 +224,31 @@ def test_a_loop_hands_over_at_every_block_and_twice_before_the_end(tmp_path):
         assert rec.runs[0].sent == 2500
 
 
-def _velocity_ranges(path, which: int = -1) -> np.ndarray:
-    from blueprint_reader import read_views
-
-    from auv_mj.outputs.recording.paths import NU_NAMES
-
-    views = read_views(path, which)
-    out = []
-    for i, nu in enumerate(NU_NAMES):
-        unit = "m/s" if i < 3 else "rad/s"
-        out.append(views[f"{nu} vs {nu}_hat [{unit}]"].y_range)
-    return np.asarray(out, dtype=np.float64)
-
-
 @pytest.mark.parametrize("background", [False, True])
-def test_the_final_layout_goes_out_before_the_end_and_stays_when_the_last_rows_fit(
+def test_the_first_layout_is_the_only_one_and_never_takes_the_users_tab(
     tmp_path, model, background,
 ):
-    arrays = synthetic_arrays(23_456)
-    arrays.nu[:] = 0.5 * np.tanh(np.arange(23_456)[:, None] * 1e-3)  # settled before 20 s
-    path = tmp_path / "early.rrd"
-    _record(path, model, arrays, background=background)
-    c = Contents(path)
-    assert len(c.blueprints) == 2, "the first layout and the one sent a little early"
-    # ranged to the rows sent before the last, short, block (20 000 of them), padded
-    np.testing.assert_allclose(_velocity_ranges(path), _span(arrays.nu[:20_000]), rtol=1e-6)
-    lo, hi = _velocity_ranges(path).T
-    assert np.all(lo < arrays.nu.min(axis=0)) and np.all(hi > arrays.nu.max(axis=0))
-
-
-@pytest.mark.parametrize("background", [False, True])
-def test_the_final_layout_is_sent_again_when_the_last_rows_leave_its_ranges(
-    tmp_path, model, background,
-):
-    arrays = synthetic_arrays(23_456)
-    arrays.nu[:] = 0.5 * np.tanh(np.arange(23_456)[:, None] * 1e-3)
-    arrays.nu[22_000, 3] = 3.0  # a spike in the last rows
-    path = tmp_path / "again.rrd"
-    _record(path, model, arrays, background=background)
-    assert len(Contents(path).blueprints) == 3
-    np.testing.assert_allclose(_velocity_ranges(path), _span(arrays.nu), rtol=1e-6)
-    np.testing.assert_allclose(_velocity_ranges(path, 1), _span(arrays.nu[:20_000]), rtol=1e-6)
-
-
-def test_a_comparison_sends_the_early_layout_only_during_its_last_run(tmp_path, model):
     plans = [envelope_plan("a", 0), envelope_plan("b", 1)]
     path = tmp_path / "compare.rrd"
-    runs = {}
-    with Recording(path, "cmp", rrd_rate=100.0, plans=plans, background=True) as rec:
+    with Recording(path, "cmp", rrd_rate=100.0, plans=plans, background=background) as rec:
         for root, seed in (("a", 1), ("b", 2)):
             arrays = synthetic_arrays(23_456, seed=seed)
-            arrays.nu[:] = (seed * 0.3) * np.tanh(np.arange(23_456)[:, None] * 1e-3)
             run = rec.add_run(root, arrays, model=model, u_min=U_MIN, u_max=U_MAX)
             for k in range(run.block, arrays.n, run.block):
                 run.flush(k)
             run.finish("ok")
-            runs[root] = arrays
-    assert len(Contents(path).blueprints) == 2
-    both = np.concatenate([runs["a"].nu, runs["b"].nu[:20_000]])
-    lo, hi = _velocity_ranges(path).T
-    assert np.all(lo < both.min(axis=0)) and np.all(hi > both.max(axis=0))
+    c = Contents(path)
+    assert len(c.blueprints) == 1
+    # no container of the layout says which tab is active (the viewer opens the first), so
+    # no layout can send the user back to it
+    names = {n for rb in c.blueprint_batches for n in rb.schema.names}
+    assert not [n for n in names if "active_tab" in n.lower()]
+    acts = activations(path)
+    assert acts and all("make_active: false" in a for a in acts), acts
 
 
 @pytest.mark.parametrize("background", [False, True])
-def test_runs_added_without_plans_get_the_same_layouts_whatever_the_timing(
-    tmp_path, model, background,
-):
+def test_runs_added_without_plans_get_one_default_layout_at_close(tmp_path, model, background):
     path = tmp_path / "unplanned.rrd"
     with Recording(path, "unplanned", rrd_rate=100.0, background=background) as rec:
         for root, seed in (("a", 1), ("b", 2)):
@@ -288,11 +257,13 @@ def test_runs_added_without_plans_get_the_same_layouts_whatever_the_timing(
             for k in range(run.block, arrays.n, run.block):
                 run.flush(k)
             run.finish("ok")
-    # no first layout (no plans); one sent near the end of each run as the calls made them
-    # (a's alone, then a's and b's), the last holding: the same with and without a thread
+    # no first layout (no plans): one at close, holding both runs, the same with and
+    # without a thread
     c = Contents(path)
-    assert len(c.blueprints) == 2
+    assert len(c.blueprints) == 1
     from blueprint_reader import read_views
 
     assert {paths.velocity_true_estimated("a", "u"), paths.velocity_true_estimated("b", "u")} <= set(
         read_views(path)["u vs u_hat [m/s]"].contents)
+    acts = activations(path)
+    assert acts and all("make_active: false" in a for a in acts), acts

@@ -3,8 +3,7 @@
 What each entity holds is the entity tree of :mod:`auv_mj.outputs.recording.paths`. One
 :class:`Recording` is one ``.rrd`` file: one ``rr.RecordingStream`` with an explicit
 recording id (see :func:`make_recording_id`), saved to the file, with a blueprint (the
-viewer layout) written first (from the runs' plans) and again near the end of the last run
-(or at :meth:`Recording.close`).
+viewer layout) written first (from the runs' plans; see Blueprint below).
 The series are recorded at ``rrd_rate`` (default 100 Hz: every 10th step of a 1 ms run;
 ``None`` = every step); the ``.npz`` files keep every step. A single run adds one
 :class:`RunRecorder` under the root ``<root>`` (e.g. the controller's name); ``compare``
@@ -31,21 +30,26 @@ Usage (the simulation loop)::
 Blueprint
 ---------
 
-The layout (:mod:`auv_mj.outputs.recording.layout`) is written first in the file when the runs are
-planned (``plans``), and again with the velocity panels ranged to the data: when less than
-a block of the last run is left (its velocity span so far, padded as at the end), and once
-more at :meth:`Recording.close` only if the last rows leave those ranges or the runs
-changed (a run added without a plan). It holds a 3-D view, the colour legend and the
-event log beside tabs of time-series panels (``e/eta``, error, thrust, velocity, telemetry
-per run).
-Runs in moving water get a ``water`` tab.
+The layout (:mod:`auv_mj.outputs.recording.layout`) is written first in the file when the
+runs are planned (``plans``), and it is the layout: nothing in it waits for the data, so a
+tab the user picks while the file loads stays picked. Only when the runs changed (a run
+added without a plan) is a layout sent again, at :meth:`Recording.close`, as the default
+and not as the active one (the viewer's "reset to default" shows it; a file without a
+first layout opens on it). It holds a 3-D view, the colour legend and the event log beside
+the run card and tabs of time-series panels (``e/eta``, error, thrust, velocity,
+telemetry per run). Runs in moving water get a ``water`` tab.
+
+Run card
+--------
+
+``/card`` lists the planned runs as running; :meth:`Recording.run_card` fills a run's line
+with its summary entry (:mod:`auv_mj.outputs.run_card`) once its metrics are known.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
-from dataclasses import replace
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING
@@ -62,9 +66,9 @@ from auv_mj.outputs.recording.layout import (
     error_range_of,
     legend_markdown,
     steady_view_time,
-    velocity_range_of,
 )
 from auv_mj.outputs.recording.run_recorder import RunRecorder
+from auv_mj.outputs.run_card import run_card_markdown
 from auv_mj.run.results import RunArrays
 
 if TYPE_CHECKING:
@@ -139,11 +143,11 @@ class Recording:
         # the runs whose static content is logged, in order: on the worker, what the calls
         # handed over so far have added (runs added meanwhile are not in it yet)
         self._logged_runs: list[RunRecorder] = []
-        # the final layout sent before the end (_near_end): the runs' roots and thrusters it
-        # was made for, and each run's velocity ranges in it
-        self._early_layout: tuple[list[tuple[str, tuple[str, ...]]],
-                                  dict[str, np.ndarray | None]] | None = None
+        # the run card's entries (summary entries, by root), in the order they came
+        self._card: dict[str, Mapping] = {}
         self._rec = rr.RecordingStream(application_id, recording_id=recording_id)
+        # what the first layout is made of (a plan's thrusters may be added later)
+        self._first_layout_runs = self._layout_runs() if self.plans else []
         # taken now: on the worker, runs added meanwhile must not change the first layout
         layout = build_blueprint(self.plans) if self.plans else None
         legend = legend_markdown(self.plans) if self.plans else None
@@ -160,6 +164,8 @@ class Recording:
         self._log_axes()
         if legend is not None:
             self._log_legend(legend)
+        if self.plans:
+            self._log_card()
         # rr.log goes through a batcher, send_columns does not: flush the static content
         # so it precedes the data in the file (styles and legend show while it loads)
         self._rec.flush()
@@ -230,58 +236,38 @@ class Recording:
         origin = model.site_pos[site].copy() if site >= 0 else np.zeros(3)
         run = RunRecorder(self._rec, root, arrays, color=plan.rgb, u_min=u_min, u_max=u_max,
                           thrust_origin=origin, stride=record_stride(self.rrd_rate, dt),
-                          normalised=plan.normalised, sender=self._sender, plan=plan,
-                          on_near_end=self._near_end)
+                          normalised=plan.normalised, sender=self._sender, plan=plan)
         run_in_order(self._sender, self._log_run_statics, run, model, body, reference_path)
         self.runs.append(run)
         return run
 
-    def _near_end(self, run: RunRecorder) -> None:
-        """Send the final layout a little before the end, while the last steps still run.
-
-        Called (on the worker, with background sends) when the rows left of ``run`` are
-        fewer than a block: if every planned run is added and every other run finished, the
-        layout is sent now, its velocity panels ranged to the data so far (padded as at the
-        end). :meth:`close` sends it again only if the last rows leave those ranges or the
-        runs changed; so after the last step there is no layout to build, in the usual case.
-        """
-        # the runs as the calls so far made them, not as the caller's thread has them by now:
-        # the file does not depend on how far ahead that thread is
-        runs = list(self._logged_runs)
-        if len(runs) < len(self.plans) or any(not r.finished for r in runs if r is not run):
-            return
-        ranges = {r.root: r.velocity_range for r in runs if r is not run}
-        span = run.velocity_span()
-        ranges[run.root] = None if span is None else velocity_range_of(*span)
-        self._rec.send_blueprint(self._layout(ranges, runs), make_active=True,
-                                 make_default=True)
-        self._early_layout = (self._layout_runs(runs), ranges)
-
     def _layout_runs(self, runs: Sequence[RunRecorder] | None = None,
                      ) -> list[tuple[str, tuple[str, ...]]]:
-        """What the layout is made of besides the velocity ranges: roots and thrusters."""
+        """What the layout is made of: the runs' roots and thrusters."""
         return [(p.root, tuple(p.thrusters)) for p in self._all_plans(runs)]
 
-    def _early_layout_holds(self) -> bool:
-        """The layout sent by :meth:`_near_end` is still right: the same runs, and every
-        run's final velocity span inside its ranges there."""
-        if self._early_layout is None:
-            return False
-        runs, ranges = self._early_layout
-        if runs != self._layout_runs():
-            return False
-        for r in self.runs:
-            span, sent = r.velocity_span(), ranges.get(r.root)
-            if span is None or sent is None:
-                if (span is None) != (sent is None):
-                    return False
-                continue
-            lo, hi = span
-            with np.errstate(invalid="ignore"):
-                inside = (np.isnan(lo) | (sent[:, 0] <= lo)) & (np.isnan(hi) | (hi <= sent[:, 1]))
-            if not inside.all():
-                return False
-        return True
+    def run_card(self, entry: Mapping) -> None:
+        """Fill the run card's line of the run ``entry["controller"]`` with its summary
+        entry (:func:`auv_mj.run.metrics.run_metrics`; see :mod:`auv_mj.outputs.run_card`)."""
+        if self._closed:
+            raise RuntimeError(f"recording {self.path} is closed")
+        run_in_order(self._sender, self._set_card, dict(entry))
+
+    def _set_card(self, entry: Mapping) -> None:
+        self._card[str(entry.get("controller", ""))] = entry
+        self._log_card()
+
+    def card_markdown(self) -> str:
+        """The run card as it is now: the entries given, then the planned runs without one."""
+        roots = [p.root for p in self._all_plans()]
+        entries = [self._card[r] for r in roots if r in self._card]
+        entries += [e for r, e in self._card.items() if r not in roots]
+        return run_card_markdown(entries, [r for r in roots if r not in self._card])
+
+    def _log_card(self) -> None:
+        self._rec.log(paths.RUN_CARD, rr.TextDocument(self.card_markdown(),
+                                                      media_type=rr.MediaType.MARKDOWN),
+                      static=True)
 
     def _log_run_statics(self, run: RunRecorder, model: mujoco.MjModel, body: str,
                          reference_path: np.ndarray | None) -> None:
@@ -313,19 +299,9 @@ class Recording:
                        error_range=error_range, reference_box=box)
 
     def blueprint(self) -> rrb.Blueprint:
-        """The viewer layout covering every run planned or added so far.
-
-        See :mod:`auv_mj.outputs.recording.layout`; the velocity panels are ranged to the true velocity
-        of the runs finished so far.
-        """
-        return self._layout({r.root: r.velocity_range for r in self.runs})
-
-    def _layout(self, ranges: dict[str, np.ndarray | None],
-                runs: Sequence[RunRecorder] | None = None) -> rrb.Blueprint:
-        """The layout of the runs (default every run added), with these velocity ranges (by
-        root; None: auto)."""
-        plans = [p if ranges.get(p.root) is None else replace(p, velocity_range=ranges[p.root])
-                 for p in self._all_plans(runs)]
+        """The viewer layout covering every run planned or added so far
+        (:mod:`auv_mj.outputs.recording.layout`)."""
+        plans = self._all_plans()
         if not plans:
             plans = [RunPlan(root="run", index=0, u_min=-np.ones(6), u_max=np.ones(6))]
         return build_blueprint(plans)
@@ -334,9 +310,8 @@ class Recording:
         """Finish unfinished runs, send the final blueprint and disconnect (writes the footer).
 
         Idempotent. Runs not finished are finished with status ``"aborted"`` and
-        ``reason``. The layout sent at the start is sent again, now with the velocity
-        panels ranged to the data and any run added without a plan, unless the layout sent
-        a little before the end (:meth:`_near_end`) still holds. The stream is
+        ``reason``. A layout is sent again only if runs were added without a plan, as the
+        default, not the active one (the user's tab stays). The stream is
         disconnected even if any of this raises. With ``background``, this waits for every
         call handed over (through Ctrl-C too: then :attr:`interrupted` is set, and the file
         is complete) and raises the first failure among them.
@@ -360,7 +335,8 @@ class Recording:
         sender.raise_error()
 
     def _finish_contents(self, reason: str) -> None:
-        """Finish the unfinished runs, then the legend and the final layout."""
+        """Finish the unfinished runs, then the legend and (runs added without a plan) a
+        default layout."""
         for run in self.runs:
             if not run.finished:
                 try:
@@ -369,5 +345,7 @@ class Recording:
                 except Exception:  # noqa: BLE001 -- keep closing the file
                     pass
         self._log_legend(legend_markdown(self._all_plans()))
-        if not self._early_layout_holds():
-            self._rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
+        if self._layout_runs() != self._first_layout_runs:
+            self._log_card()
+            # never make_active: the viewer would reset the user's tab to the first
+            self._rec.send_blueprint(self.blueprint(), make_active=False, make_default=True)

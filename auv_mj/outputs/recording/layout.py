@@ -7,19 +7,27 @@ shows the intended layout while a large file is still loading. Near the end of t
 same layout is sent again with what only the data can tell (the true velocity's span).
 
 Layout: on the left, the 3-D view (vehicles tinted in their controller's colour and
-labelled, the reference path in grey, NED axes, the camera framing the reference path),
-a text panel saying which colour is which controller, and the event log; on the right,
+labelled, the reference path in grey, NED axes, the camera framing the reference path and
+the start), a text panel saying which colour is which controller, and the event log; on
+the right, the run card (one line per run: the verdict, filled as each run finishes) above
 tabs, each a grid of time-series panels with units in their titles and hidden legends:
 
-- ``e/eta`` (only when a run's controller needs the envelope): ``e/eta(t)`` per DOF
-  against the constant bounds ``-alpha`` and ``beta``: inside over the whole run means
-  inside the prescribed envelope;
+- ``e/eta``: ``e/eta(t)`` per DOF for every run against the constant bounds ``-alpha``
+  and ``beta``: inside over the whole run means inside the prescribed envelope (every run
+  is judged against the scenario's envelope);
 - ``error``: ``e = q - q_d`` per DOF with the envelope (drawn once), the y-range set to
   the envelope at ``t = 20 s`` (the steady state; the initial errors are one zoom away);
-- ``thrust``: commanded (thin, light) and applied (thick) per channel, the limits (drawn
-  once), crosses where the command saturated; y-range +-1.5x the limits;
-- ``velocity``: true (thick) and estimated (thin) nu, y-range the true velocity's span;
-- ``telemetry <root>``: one tab per run, one panel per kind of signal.
+- ``thrust``: one column of panels per run (a chattering run would hide the others):
+  commanded (thin, light) and applied (thick) per channel, crosses where the command
+  saturated, the limits drawn when the run comes near them (see
+  :data:`LIMIT_DRAW_SHARE`); ranged on what is drawn;
+- ``velocity``: true (thick) and estimated (thin) nu, ranged on both;
+- ``telemetry <root>``: one tab per run, one panel per kind of signal, showing
+  ``t >= startup`` (:func:`startup_time`: the start-up spike would flatten the rest; the
+  event log gives its peak), each title saying what its colours mean.
+
+Fixed y-ranges are rounded outwards to a 1-2-5 grid (:func:`nice_range`), so each such
+panel has at least three ticks on round values.
 
 To add a view group (e.g. per-thruster commands, the water current), write a function
 ``(plans) -> list of tabs`` and append it to :data:`TAB_GROUPS`; left-column views go in
@@ -29,7 +37,7 @@ the functions the recorder logs with.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -61,10 +69,73 @@ def steady_view_time(duration: float) -> float:
     """The time (s) whose envelope sets the raw error panels' initial y-range."""
     return min(STEADY_VIEW_TIME, 0.5 * float(duration))
 #: Margins of the initial y-ranges: error and e/eta panels, thrust panels (x the limits),
-#: velocity panels (x the true velocity's span).
+#: velocity panels (x the true velocity's span) of ``auv-mj plot``.
 ERROR_RANGE_MARGIN = 1.2
 THRUST_RANGE_FACTOR = 1.5
 VELOCITY_RANGE_MARGIN = 0.1
+#: A thrust panel draws a limit line when the run's command or applied thrust reaches at
+#: least this share of that limit (the line would otherwise flatten a small signal).
+LIMIT_DRAW_SHARE = 0.5
+#: The telemetry panels show ``t >= startup_time(duration)``: this (s), or a tenth of the
+#: run if that is shorter (the observers' and adaptive laws' start-up transient).
+TELEMETRY_STARTUP = 2.0
+#: Colours of the components of a 6-wide telemetry series (one per DOF x y z phi theta
+#: psi), and what a person calls them (the panel titles say it).
+DOF_RGB: tuple[tuple[int, int, int], ...] = (
+    (214, 39, 40), (44, 160, 44), (31, 119, 180), (255, 127, 14), (148, 103, 189),
+    (23, 190, 207),
+)
+DOF_COLOR_NAMES: tuple[str, ...] = ("red", "green", "blue", "orange", "purple", "cyan")
+#: Colours of the one-wide telemetry series sharing a panel, in turn.
+KEY_RGB: tuple[tuple[int, int, int], ...] = ((214, 39, 40), (31, 119, 180), (44, 160, 44))
+KEY_COLOR_NAMES: tuple[str, ...] = ("red", "blue", "green")
+
+
+def startup_time(duration: float) -> float:
+    """Start (s) of the telemetry panels' visible time range."""
+    return min(TELEMETRY_STARTUP, 0.1 * float(duration))
+
+
+def nice_range(lo: float, hi: float, min_ticks: int = 3) -> tuple[float, float]:
+    """``[lo, hi]`` widened outwards so that the viewer labels ``min_ticks`` round ticks.
+
+    Rerun's plots label multiples of a power of ten ``P``, only where they are some 40 px
+    apart (a few per panel), and not on the panel's edges. So ``P`` is the smallest power of
+    ten with at most five ``P`` in ``hi - lo``; the ends go outwards to the next half
+    multiple of ``P`` (``(m + 1/2) P``, on the 1-2-5 grid of step ``P/2``), and out by
+    ``P`` more, side by side, until ``min_ticks`` multiples of ``P`` lie inside. E.g.
+    ``+-0.081 -> +-0.15`` (ticks -0.1, 0, 0.1), ``+-1.2 -> +-1.5``. A range that is not
+    finite or empty is returned unchanged.
+    """
+    lo, hi = float(lo), float(hi)
+    if not (np.isfinite(lo) and np.isfinite(hi)) or hi <= lo:
+        return lo, hi
+    p = 10.0 ** int(np.ceil(np.log10((hi - lo) / 5.0) - 1e-12))
+    a = np.floor(lo / p - 0.5 + 1e-9) + 0.5  # in units of p, at half multiples
+    b = np.ceil(hi / p + 0.5 - 1e-9) - 0.5
+    low_side = True
+    while np.floor(b) - np.ceil(a) + 1 < min_ticks:
+        if low_side:
+            a -= 1.0
+        else:
+            b += 1.0
+        low_side = not low_side
+    return float(a * p), float(b * p)
+
+
+def on_125_grid(lo: float, hi: float, min_ticks: int = 3) -> bool:
+    """``[lo, hi]`` ends on multiples of a 1-2-5 step with ``min_ticks`` multiples inside."""
+    span = hi - lo
+    if not span > 0:
+        return False
+    for k in range(-12, 13):
+        for m in (1, 2, 5):
+            step = m * 10.0**k
+            n_lo, n_hi = lo / step, hi / step
+            if (abs(n_lo - round(n_lo)) < 1e-6 and abs(n_hi - round(n_hi)) < 1e-6
+                    and round(n_hi) - round(n_lo) + 1 >= min_ticks):
+                return True
+    return False
 
 #: Telemetry keys of the bundled controllers, grouped into panels of one kind and scale:
 #: key -> panel title. Keys not listed get a panel of their own, titled by the key.
@@ -93,17 +164,17 @@ class RunPlan:
     index : the run's position among the runs of the output; fixes its colour
         (:func:`auv_mj.outputs.palette.controller_rgb`).
     u_min, u_max : (6,) saturation limits of the thrust channels (N, N m).
-    normalised : ``(alpha, beta)``, each (6,), for a controller that needs the prescribed
-        envelope (it gets the ``e/eta`` series and panels); None otherwise.
+    normalised : ``(alpha, beta)``, each (6,), of the scenario's prescribed envelope (the
+        run's ``e/eta`` series and panels); None when unknown (a run added without a plan).
     has_nu_hat : the controller estimates the body velocity.
     telemetry : the controller's telemetry keys (without ``nu_hat``).
     error_range : (6, 2) initial y-range of each raw error panel (m, rad), or None (auto).
-    reference_box : (2, 3) NED min and max of the reference path (m), or None.
-    velocity_range : (6, 2) y-range of each velocity panel, known only after the run
-        (set by the recording at its end), or None (auto).
+    reference_box : (2, 3) NED min and max of the reference path and the start (m), or None.
     thrusters : names of the vehicle's placed thrusters (``/<root>/thrusters/<name>``), if
         its allocation is not the identity; ``thruster_limits`` their (f_min, f_max) (N).
     has_current : the run is in moving water (``/<root>/water/current``).
+    telemetry_widths : number of components of each telemetry key (by key; 1 if absent).
+    duration : the planned run's length (s), for the telemetry panels' time range; 0: all.
     """
 
     root: str
@@ -115,10 +186,11 @@ class RunPlan:
     telemetry: tuple[str, ...] = ()
     error_range: np.ndarray | None = None
     reference_box: np.ndarray | None = None
-    velocity_range: np.ndarray | None = field(default=None)
     thrusters: tuple[str, ...] = ()
     thruster_limits: tuple[np.ndarray, np.ndarray] | None = None
     has_current: bool = False
+    telemetry_widths: dict[str, int] = field(default_factory=dict)
+    duration: float = 0.0
 
     @property
     def rgb(self) -> tuple[int, int, int]:
@@ -126,17 +198,12 @@ class RunPlan:
 
 
 def error_range_of(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """(6, 2) y-ranges of the raw error panels from the envelope at the steady-view time."""
+    """(6, 2) y-ranges of the raw error panels from the envelope at the steady-view time:
+    the envelope widened by :data:`ERROR_RANGE_MARGIN`, rounded out to the 1-2-5 grid."""
     lo = np.asarray(lower, dtype=np.float64).reshape(6)
     hi = np.asarray(upper, dtype=np.float64).reshape(6)
-    return np.column_stack([ERROR_RANGE_MARGIN * lo, ERROR_RANGE_MARGIN * hi])
-
-
-def velocity_range_of(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """(k, 2) y-ranges of the velocity panels from the true velocity's span: ``[lo, hi]``
-    widened by :data:`VELOCITY_RANGE_MARGIN` of the span (at least 1e-3)."""
-    pad = np.maximum(VELOCITY_RANGE_MARGIN * (hi - lo), 1e-3)
-    return np.column_stack([lo - pad, hi + pad])
+    return np.array([nice_range(ERROR_RANGE_MARGIN * a, ERROR_RANGE_MARGIN * b)
+                     for a, b in zip(lo, hi, strict=True)])
 
 
 def plan_of(scenario: Scenario, run: PreparedRun, index: int) -> RunPlan:
@@ -151,12 +218,14 @@ def plan_of(scenario: Scenario, run: PreparedRun, index: int) -> RunPlan:
     lo, hi = envelope_bounds(spec, np.array([t_view]))
     n = scenario.simulation.n_steps
     ref = np.asarray(run.q_d[:n, :3], dtype=np.float64)
+    # the start too: the camera frames the whole path, from where the vehicle starts
+    start = np.asarray(scenario.initial_pose, dtype=np.float64).reshape(-1)[:3]
+    ref = np.vstack([ref, start[None, :]])
     ref = ref[np.all(np.isfinite(ref), axis=1)]
     box = np.vstack([ref.min(axis=0), ref.max(axis=0)]) if len(ref) else None
-    normalised = None
-    if getattr(type(ctrl), "requires_envelope", False):
-        normalised = (np.asarray(spec.alpha, dtype=np.float64).copy(),
-                      np.asarray(spec.beta, dtype=np.float64).copy())
+    # every run is judged against the scenario's envelope, whatever its controller
+    normalised = (np.asarray(spec.alpha, dtype=np.float64).copy(),
+                  np.asarray(spec.beta, dtype=np.float64).copy())
     plant = run.plant
     thrusters, thruster_limits = (), None
     layout = getattr(plant, "thrusters", None)
@@ -172,6 +241,8 @@ def plan_of(scenario: Scenario, run: PreparedRun, index: int) -> RunPlan:
         error_range=error_range_of(lo[0], hi[0]), reference_box=box,
         thrusters=thrusters, thruster_limits=thruster_limits,
         has_current=getattr(plant, "water", None) is not None,
+        telemetry_widths={k: int(np.prod(np.shape(v), dtype=np.int64)) for k, v in tel.items()},
+        duration=float(scenario.simulation.duration),
     )
 
 
@@ -186,12 +257,11 @@ def _hidden_legend() -> rrb.PlotLegend:
 def _axis(lo: float, hi: float) -> rrb.ScalarAxis | None:
     if not (np.isfinite(lo) and np.isfinite(hi)) or hi <= lo:
         return None
-    return rrb.ScalarAxis(range=(float(lo), float(hi)), zoom_lock=False)
+    return rrb.ScalarAxis(range=nice_range(lo, hi), zoom_lock=False)
 
 
 def _series_view(name: str, origin: str, contents: list[str],
-                 y_range: tuple[float, float] | None = None) -> rrb.TimeSeriesView:
-    kwargs: dict[str, Any] = {}
+                 y_range: tuple[float, float] | None = None, **kwargs: Any) -> rrb.TimeSeriesView:
     if y_range is not None and (axis := _axis(*y_range)) is not None:
         kwargs["axis_y"] = axis
     return rrb.TimeSeriesView(name=name, origin=origin, contents=contents,
@@ -226,7 +296,8 @@ def velocity_title(i: int) -> str:
 
 
 def normalised_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
-    """``e/eta`` per DOF for the envelope controllers, bounds ``-alpha``, ``beta`` drawn once."""
+    """``e/eta`` per DOF for every run with the envelope's ``alpha``, ``beta``; the bounds
+    ``-alpha``, ``beta`` drawn once."""
     env = [p for p in plans if p.normalised is not None]
     if not env:
         return []
@@ -239,7 +310,9 @@ def normalised_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
         hi = ERROR_RANGE_MARGIN * float(max(p.normalised[1][i] for p in env))  # type: ignore[index]
         views.append(_series_view(normalised_title(i), paths.normalised(first.root, dof),
                                   contents, (lo, hi)))
-    return [rrb.Grid(*views, grid_columns=2, name="e/eta (inside = within the envelope)")]
+    runs = "every run" if len(env) == len(plans) else ", ".join(p.root for p in env)
+    return [rrb.Grid(*views, grid_columns=2,
+                     name=f"e/eta, {runs} (inside = within the envelope)")]
 
 
 def tracking_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
@@ -255,57 +328,53 @@ def tracking_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
 
 
 def thrust_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
-    """Commanded vs applied thrust per channel, saturation marks, limits drawn once."""
-    first = plans[0]
+    """Commanded vs applied thrust per channel, one column per run (its chatter hides no
+    other run), saturation marks; ranged on what is drawn, the limits drawn when near."""
     views = []
-    for i, act in enumerate(ACTUATOR_NAMES):
-        contents = []
+    for i, act in enumerate(ACTUATOR_NAMES):  # row-major: a row per channel
         for p in plans:
-            contents += [paths.thrust_commanded_applied(p.root, act),
-                         paths.thrust_saturated(p.root, act)]
-        contents += [paths.thrust_limit_upper(first.root, act),
-                     paths.thrust_limit_lower(first.root, act)]
-        lo = THRUST_RANGE_FACTOR * float(min(p.u_min[i] for p in plans))
-        hi = THRUST_RANGE_FACTOR * float(max(p.u_max[i] for p in plans))
-        views.append(_series_view(thrust_title(i), paths.thrust(first.root, act), contents,
-                                  (lo, hi)))
-    return [rrb.Grid(*views, grid_columns=2, name="thrust (thin: commanded, thick: applied)")]
+            contents = [paths.thrust_commanded_applied(p.root, act),
+                        paths.thrust_saturated(p.root, act),
+                        paths.thrust_limit_upper(p.root, act),
+                        paths.thrust_limit_lower(p.root, act)]
+            views.append(_series_view(f"{p.root}: {thrust_title(i)}", paths.thrust(p.root, act),
+                                      contents))
+    return [rrb.Grid(*views, grid_columns=len(plans),
+                     name="thrust (thin: commanded, thick: applied)")]
 
 
 def velocity_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
-    """True vs estimated body velocity, for the runs that estimate it."""
+    """True vs estimated body velocity, for the runs that estimate it; ranged on both."""
     est = [p for p in plans if p.has_nu_hat]
     if not est:
         return []
     views = []
     for i, nu in enumerate(NU_NAMES):
         contents = [paths.velocity_true_estimated(p.root, nu) for p in est]
-        views.append(_series_view(velocity_title(i), paths.velocity(est[0].root, nu), contents,
-                                  _union_range([p.velocity_range for p in est], i)))
+        views.append(_series_view(velocity_title(i), paths.velocity(est[0].root, nu), contents))
     return [rrb.Grid(*views, grid_columns=2, name="velocity (thick: true, thin: estimate)")]
 
 
 def thrusters_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
-    """Demanded vs applied force per placed thruster, limits drawn once, +-1.5x the limits."""
+    """Demanded vs applied force per placed thruster, one column per run; ranged on what is
+    drawn, the limits drawn when near."""
     runs = [p for p in plans if p.thrusters]
     if not runs:
         return []
     names = list(dict.fromkeys(n for p in runs for n in p.thrusters))
     views = []
-    for name in names:
-        having = [p for p in runs if name in p.thrusters]
-        contents = [paths.thruster_commanded_applied(p.root, name) for p in having]
-        contents += [paths.thruster_limit_upper(having[0].root, name),
-                     paths.thruster_limit_lower(having[0].root, name)]
-        y_range = None
-        lims = [(p.thruster_limits, p.thrusters.index(name)) for p in having
-                if p.thruster_limits is not None]
-        if lims:
-            y_range = (THRUST_RANGE_FACTOR * min(float(lo[j]) for (lo, _), j in lims),
-                       THRUST_RANGE_FACTOR * max(float(hi[j]) for (_, hi), j in lims))
-        views.append(_series_view(f"{name} force [N]", paths.thruster(having[0].root, name),
-                                  contents, y_range))
-    return [rrb.Grid(*views, grid_columns=2, name="thrusters (thin: demanded, thick: applied)")]
+    for name in names:  # row-major: a row per thruster (an empty cell where a run has none)
+        for p in runs:
+            if name not in p.thrusters:
+                views.append(_series_view(f"{p.root}: no {name}", paths.thrusters(p.root), []))
+                continue
+            contents = [paths.thruster_commanded_applied(p.root, name),
+                        paths.thruster_limit_upper(p.root, name),
+                        paths.thruster_limit_lower(p.root, name)]
+            views.append(_series_view(f"{p.root}: {name} force [N]",
+                                      paths.thruster(p.root, name), contents))
+    return [rrb.Grid(*views, grid_columns=len(runs),
+                     name="thrusters (thin: demanded, thick: applied)")]
 
 
 def water_tab(plans: Sequence[RunPlan]) -> list[rrb.Container]:
@@ -327,17 +396,55 @@ def telemetry_groups(keys: Sequence[str]) -> dict[str, list[str]]:
     return groups
 
 
+def telemetry_colors(keys: Sequence[str], widths: Mapping[str, int]
+                     ) -> tuple[dict[str, list[tuple[int, int, int]] | None], str]:
+    """The colours of one telemetry panel's series and what they mean.
+
+    ``keys`` are the panel's keys (:func:`telemetry_groups`), ``widths`` their number of
+    components. A 6-wide key is coloured per DOF (:data:`DOF_RGB`), the one-wide keys of a
+    panel one colour each (:data:`KEY_RGB`); other keys keep the viewer's colours (None).
+    Returns ``({key: colours or None}, "colours: ...")`` (the text empty if nothing is said).
+    """
+    colors: dict[str, list[tuple[int, int, int]] | None] = {}
+    said: list[str] = []
+    scalars = [k for k in keys if widths.get(k, 1) == 1]
+    for key in keys:
+        w = widths.get(key, 1)
+        if w == 6:
+            colors[key] = list(DOF_RGB)
+        elif w == 1 and len(scalars) > 1 and scalars.index(key) < len(KEY_RGB):
+            j = scalars.index(key)
+            colors[key] = [KEY_RGB[j]]
+            said.append(f"{key} {KEY_COLOR_NAMES[j]}")
+        else:
+            colors[key] = None
+    if any(widths.get(k, 1) == 6 for k in keys):
+        said.insert(0, ", ".join(f"{d} {c}" for d, c in zip(DOF_NAMES, DOF_COLOR_NAMES,
+                                                            strict=True)))
+    return colors, ("colours: " + "; ".join(said)) if said else ""
+
+
 def telemetry_tabs(plans: Sequence[RunPlan]) -> list[rrb.Container]:
-    """One tab per run with telemetry, one panel per kind of signal."""
+    """One tab per run with telemetry, one panel per kind of signal, from the start-up on."""
     tabs: list[rrb.Container] = []
     for p in plans:
         if not p.telemetry:
             continue
-        views = [
-            _series_view(f"{p.root}: {title}", paths.telemetry(p.root),
-                         [paths.telemetry_series(p.root, k) for k in keys])
-            for title, keys in telemetry_groups(p.telemetry).items()
-        ]
+        kwargs: dict[str, Any] = {}
+        t_s = startup_time(p.duration)
+        shown = ""
+        if t_s > 0:
+            kwargs["time_ranges"] = rrb.VisibleTimeRange(
+                TIMELINE, start=rrb.TimeRangeBoundary.absolute(seconds=t_s),
+                end=rrb.TimeRangeBoundary.infinite())
+            shown = f" | t >= {t_s:g} s (start-up: see events)"
+        views = []
+        for title, keys in telemetry_groups(p.telemetry).items():
+            note = telemetry_colors(keys, p.telemetry_widths)[1]
+            views.append(_series_view(
+                f"{p.root}: {title}{shown}" + (f" | {note}" if note else ""),
+                paths.telemetry(p.root), [paths.telemetry_series(p.root, k) for k in keys],
+                **kwargs))
         tabs.append(rrb.Grid(*views, grid_columns=2, name=f"telemetry {p.root}"))
     return tabs
 
@@ -350,19 +457,25 @@ TAB_GROUPS: list[Callable[[Sequence[RunPlan]], list[rrb.Container]]] = [
 
 
 def camera_of(plans: Sequence[RunPlan]) -> rrb.EyeControls3D | None:
-    """An orbital camera looking at the reference path's box from above south-west."""
+    """An orbital camera looking at the box of the reference path and the start from above
+    south-west, close enough that the box fills the view."""
     boxes = [p.reference_box for p in plans if p.reference_box is not None]
     if not boxes:
         return None
     lo = np.min([b[0] for b in boxes], axis=0)
     hi = np.max([b[1] for b in boxes], axis=0)
     centre = 0.5 * (lo + hi)
-    size = max(float(np.max(hi - lo)), 1.0)
+    size = max(float(np.linalg.norm(hi - lo)), 0.5)
     # NED: "up" is -z; look from the south-west (-x, -y), above (-z)
     direction = np.array([-0.55, -0.65, -0.52])
-    position = centre + 2.2 * size * direction / np.linalg.norm(direction)
+    position = centre + CAMERA_DISTANCE * size * direction / np.linalg.norm(direction)
     return rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=position.tolist(),
                              look_target=centre.tolist(), eye_up=[0.0, 0.0, -1.0])
+
+
+#: Camera distance from the centre of the box, in box diagonals (the viewer's default field
+#: of view then shows the whole box with a margin).
+CAMERA_DISTANCE = 1.3
 
 
 def spatial_view(plans: Sequence[RunPlan]) -> rrb.Spatial3DView:
@@ -406,15 +519,22 @@ def left_column(plans: Sequence[RunPlan]) -> rrb.Container:
     )
 
 
+def right_column(plans: Sequence[RunPlan]) -> rrb.Container:
+    """The run card above the tabs."""
+    tabs: list[rrb.Container] = []
+    for group in TAB_GROUPS:
+        tabs += group(plans)
+    card = rrb.TextDocumentView(name="run card: the verdict of each run", origin=paths.RUN_CARD)
+    # no active_tab: the viewer opens the first, and a later layout has nothing to reset
+    return rrb.Vertical(card, rrb.Tabs(*tabs), row_shares=[1 + len(plans), 16])
+
+
 def build_blueprint(plans: Sequence[RunPlan]) -> rrb.Blueprint:
     """The layout of a recording holding the runs of ``plans`` (at least one)."""
     if not plans:
         raise ValueError("a blueprint needs at least one run plan")
-    tabs: list[rrb.Container] = []
-    for group in TAB_GROUPS:
-        tabs += group(plans)
     return rrb.Blueprint(
-        rrb.Horizontal(left_column(plans), rrb.Tabs(*tabs, active_tab=0), column_shares=[2, 3]),
+        rrb.Horizontal(left_column(plans), right_column(plans), column_shares=[2, 3]),
         # following: the 3-D view shows the latest state (the vehicles on the reference)
         rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="following"),
         collapse_panels=True,

@@ -28,39 +28,50 @@ one of `u v w p q r`.
     - `/world/<root>/auv/hull/<geom>`: Ellipsoids3D, Boxes3D, Capsules3D, Cylinders3D or
       Mesh3D (static): the MJCF visual geoms of the vehicle body (pos, quat), their colour
       tinted towards the controller's; the hull ellipsoid is labelled with `<root>`.
+    - `/world/<root>/auv/tag`: Points3D (static); the run's root as a label, in the
+      controller's colour, above the vehicle (body frame, `-z`) at a height that differs
+      from run to run, so that vehicles in the same place stay told apart.
     - `/world/<root>/auv/thrust/force`: Arrows3D per recorded row; applied force
       `u_applied[:3]` in the body frame (FRD), from the `thrust` site; 1 m = the largest
       force limit.
     - `/world/<root>/auv/thrust/torque`: Arrows3D per recorded row; applied torque
       `u_applied[3:]` in the body frame; 1 m = the largest torque limit.
   - `/world/<root>/path/reference`: LineStrips3D (static, grey); the reference path
-    (`reference_path` of `add_run`, else `q_ref[:n, :3]` at finish).
+    (`reference_path` of `add_run`, else `q_ref[:n, :3]` at finish), 1.5 ui points wide.
   - `/world/<root>/path/travelled`: LineStrips3D (static, at finish, the controller's
-    colour); `q[:n, :3]`.
+    colour); `q[:n, :3]`, 2.5 ui points wide (wider than the reference: it stays visible
+    on it).
 - `/legend`: TextDocument (static, Markdown); which colour is which controller.
+- `/card`: TextDocument (static, Markdown, logged again as each run's metrics are known);
+  the run card, a table with a line per run: status, inside every envelope (yes / first
+  exit at t in DOF), saturation share, max |tau_cmd|, e_f of the positions and the angles,
+  the stepping path (`auv_mj.outputs.run_card`, from the run's summary entry).
 - `/<root>/tracking/<dof>/`
   - `error`: Scalars per recorded row; tracking error `q - q_ref` (m, rad).
   - `upper`, `lower`: Scalars per recorded row; the prescribed envelope's bounds on the
     error (known in advance: sent once for the whole planned run when the run is added).
-- `/<root>/normalised/<dof>/` (only for a controller that needs the envelope)
+- `/<root>/normalised/<dof>/` (every planned run: each is judged against the envelope)
   - `ratio`: Scalars per recorded row; `e / eta(t)` with `eta = upper / beta` (-).
   - `upper`, `lower`: Scalars at the first and the last planned row; the constant bounds
     `beta` and `-alpha` of `e / eta`.
 - `/<root>/thrust/<act>/`
   - `commanded_applied`: Scalars per recorded row, 2 wide: `[tau_cmd, u_applied]`, the
-    commanded thrust (N, N m) before saturation and the thrust the actuators applied.
+    commanded thrust (N, N m) before saturation, drawn clipped to 1.5 x the limits
+    (`COMMAND_CLIP`; the `.npz` keeps the value), and the thrust the actuators applied.
   - `saturated`: Scalars (drawn as points) at the recorded rows where the command was
     outside the limits at any step since the previous recorded row; the value is the
     limit it went past.
-  - `limit_upper`, `limit_lower`: Scalars at the first and the last recorded row; the
-    saturation limits `u_max`, `u_min` (constant; the two points draw a line).
+  - `limit_upper`, `limit_lower`: Scalars at the first and the last recorded row, sent
+    at finish, each only if the run's commanded or applied thrust on that channel reached
+    `LIMIT_DRAW_SHARE` (half) of it; the saturation limits `u_max`, `u_min` (constant;
+    the two points draw a line).
 - `/<root>/thrusters/<thruster>/` (only for a vehicle with placed thrusters, B != I;
   `<thruster>` is the actuator's name, e.g. `thruster1`)
   - `commanded_applied`: Scalars per recorded row, 2 wide: `[thrust_cmd,
-    thrust_applied]`, the force the allocation demanded of that thruster and the force it
-    applied (N, after saturation and lag).
-  - `limit_upper`, `limit_lower`: Scalars at the first and the last recorded row; the
-    thruster's limits (its `ctrlrange`, N).
+    thrust_applied]`, the force the allocation demanded of that thruster (clipped to 1.5 x
+    its limits, as `tau_cmd`) and the force it applied (N, after saturation and lag).
+  - `limit_upper`, `limit_lower`: Scalars at the first and the last recorded row, sent
+    at finish as for the thrust channels; the thruster's limits (its `ctrlrange`, N).
 - `/<root>/velocity/<nu>/` (only if the controller estimates the velocity, `nu_hat`)
   - `true_estimated`: Scalars per recorded row, 2 wide: `[nu, nu_hat]`, the true body
     velocity (m/s, rad/s) and the controller's estimate.
@@ -73,7 +84,9 @@ one of `u v w p q r`.
   array; an `(N, k, ...)` array is one k-wide entity with series named `<key>[i]`.
 - `/<root>/events`: TextLog at the event's exact step time; saturation entered (WARN) or
   left (INFO) per actuator, envelope violated (ERROR) or re-entered (INFO) per DOF, run
-  diverged or aborted with its reason (ERROR), run finished (INFO).
+  diverged or aborted with its reason (ERROR), run finished (INFO), and at finish the
+  start-up peak of each telemetry key the telemetry panels leave out (INFO, at the peak's
+  time).
 
 Every Scalars entity carries a static SeriesLines (or SeriesPoints) style (name
 `<root>: ...`, the controller's colour; bounds and limits grey). Saturation means
@@ -97,8 +110,10 @@ WORLD = "/world"
 AXES = "/world/axes"
 #: The colour legend (which colour is which controller).
 LEGEND = "/legend"
+#: The run card (a line per run: the verdict).
+RUN_CARD = "/card"
 #: Names a run's root may not take: the top-level entities that are not runs.
-RESERVED_ROOTS: tuple[str, ...] = (WORLD[1:], LEGEND[1:])
+RESERVED_ROOTS: tuple[str, ...] = (WORLD[1:], LEGEND[1:], RUN_CARD[1:])
 
 
 def entity_tree_markdown() -> str:
@@ -113,6 +128,11 @@ def entity_tree_markdown() -> str:
 def vehicle(root: str) -> str:
     """The vehicle's pose (Transform3D), the parent of its hull and thrust arrows."""
     return f"{WORLD}/{root}/auv"
+
+
+def vehicle_tag(root: str) -> str:
+    """The run's label above its vehicle (static, in the body frame)."""
+    return f"{vehicle(root)}/tag"
 
 
 def hull_geom(root: str, geom: str) -> str:
@@ -201,6 +221,11 @@ def thrust_limit_upper(root: str, act: str) -> str:
 
 def thrust_limit_lower(root: str, act: str) -> str:
     return f"{thrust(root, act)}/limit_lower"
+
+
+def thrusters(root: str) -> str:
+    """The group of every placed thruster of the run."""
+    return f"/{root}/thrusters"
 
 
 def thruster(root: str, name: str) -> str:

@@ -10,7 +10,7 @@ is :mod:`auv_mj.outputs.recording.paths`.
 
 from __future__ import annotations
 
-import warnings
+import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -30,8 +30,19 @@ from auv_mj.outputs.recording.columns import (
     vectors,
 )
 from auv_mj.outputs.recording.geometry import hull_archetypes, path_strip
-from auv_mj.outputs.recording.layout import RunPlan, velocity_range_of
+from auv_mj.outputs.recording.layout import (
+    RunPlan,
+    startup_time,
+    telemetry_colors,
+    telemetry_groups,
+)
 from auv_mj.outputs.recording.paths import NU_NAMES
+from auv_mj.outputs.recording.spans import (
+    _clip_command,
+    _finite_min_max,
+    _widen,
+    limits_drawn,
+)
 from auv_mj.physics.frames import euler_zyx_to_quat_xyzw
 from auv_mj.run.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays
 
@@ -44,24 +55,13 @@ if TYPE_CHECKING:
 DEFAULT_BLOCK = 1000
 #: Length of the water-velocity arrow per unit speed (m per m/s).
 WATER_ARROW_SCALE = 5.0
-
-
-def _finite_min_max(values: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """(min, max) of each column's finite values of ``(N, k)`` values (NaN for a column
-    with none); None when no value is finite."""
-    v = np.asarray(values, dtype=np.float64)
-    if v.ndim != 2 or v.size == 0:
-        return None
-    lo, hi = v.min(axis=0), v.max(axis=0)
-    if np.isfinite(lo).all() and np.isfinite(hi).all():
-        return lo, hi  # the usual case: a NaN or an infinity would be a column's min or max
-    finite = np.isfinite(v)
-    if not finite.any():
-        return None
-    with np.errstate(invalid="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return (np.nanmin(np.where(finite, v, np.nan), axis=0),
-                np.nanmax(np.where(finite, v, np.nan), axis=0))
+#: Widths of the travelled and the reference path (ui points: the same on screen whatever
+#: the path's size; the travelled path is wider, so it shows on the reference).
+TRAVELLED_WIDTH = 2.5
+REFERENCE_WIDTH = 1.5
+#: Height of the first run's label above its vehicle, and the step between runs' labels,
+#: as shares of the reference box's diagonal (labels of vehicles in one place stay apart).
+TAG_HEIGHT = 0.06
 
 
 class RunRecorder:
@@ -73,8 +73,7 @@ class RunRecorder:
     The loop calls :meth:`flush`, :meth:`finish`, :meth:`add_thrusters` and reads
     :attr:`block` (:class:`auv_mj.run.recorder.RunRecorderLike`); with a ``sender`` (the
     recording's worker thread) each call hands its work over and returns.
-    ``plan`` is the run's plan in the recording's layout; ``on_near_end(run)`` is called
-    (on the worker) once, after the first flush that leaves less than a block of the run.
+    ``plan`` is the run's plan in the recording's layout.
     """
 
     #: Physics steps per block (the loop flushes every ``block`` steps).
@@ -85,7 +84,6 @@ class RunRecorder:
         u_min: np.ndarray, u_max: np.ndarray, thrust_origin: np.ndarray, stride: int = 1,
         normalised: tuple[np.ndarray, np.ndarray] | None = None,
         sender: WorkerThread | None = None, plan: RunPlan | None = None,
-        on_near_end: Callable[[RunRecorder], None] | None = None,
     ) -> None:
         self._rec = rec
         self._sender = sender
@@ -117,15 +115,18 @@ class RunRecorder:
         self._thrust_lo = self._thrust_hi = np.zeros(0)
         self._envelope_sent = 0  # rows of the envelope bounds already sent
         self._last_recorded = -1  # last row sent as a series row
-        self.velocity_range: np.ndarray | None = None  # (6, 2) true nu span, at finish
         # gathered block by block (on the worker thread, while the loop steps), so that
-        # finish() need not scan the whole run: the true nu's finite min and max, and
-        # whether every position sent so far is finite
-        self._nu_min_max: tuple[np.ndarray, np.ndarray] | None = None
+        # finish() need not scan the whole run: the finite min and max of the thrust
+        # channels' and the thrusters' command and applied thrust (whether the limit lines
+        # are drawn), each telemetry key's largest |value| after the start-up, and whether
+        # every position sent so far is finite
+        self._thrust_span: tuple[np.ndarray, np.ndarray] | None = None
+        self._thruster_span: tuple[np.ndarray, np.ndarray] | None = None
+        self._tel_steady_peak: dict[str, float] = {}
         self._path_finite = True
-        # the recording may send its final layout then (Recording._near_end)
-        self._on_near_end = on_near_end
         self.plan = plan
+        # the telemetry panels show t >= this (layout.startup_time); 0: no start-up left out
+        self._startup = startup_time(plan.duration) if plan is not None else 0.0
 
     @property
     def has_nu_hat(self) -> bool:
@@ -181,14 +182,21 @@ class RunRecorder:
             lines.add(paths.water_current(r), names=[f"{r}: v_N", f"{r}: v_E", f"{r}: v_D"])
             self._rec.log(paths.water_arrow(r), rr.Arrows3D.from_fields(
                 colors=[(0, 170, 200)], radii=0.02), static=True)
+        widths = {k: int(np.prod(self.arrays.telemetry[k].shape[1:], dtype=np.int64))
+                  for k in self._tel_keys}
+        tel_colors: dict[str, Any] = {}
+        for keys in telemetry_groups(self._tel_keys).values():  # what the titles say
+            tel_colors.update(telemetry_colors(keys, widths)[0])
         for key in self._tel_keys:
-            width = int(np.prod(self.arrays.telemetry[key].shape[1:], dtype=np.int64))
-            if width <= 1:
+            if widths[key] <= 1:
                 names: str | list[str] = f"{r}: {key}"
             else:
                 idx = np.ndindex(*self.arrays.telemetry[key].shape[1:])
                 names = [f"{r}: {key}[{','.join(map(str, i))}]" for i in idx]
-            lines.add(paths.telemetry_series(r, key), names=names)
+            style: dict[str, Any] = {}
+            if tel_colors.get(key) is not None:
+                style["colors"] = [np.asarray(c, dtype=np.uint8) for c in tel_colors[key]]
+            lines.add(paths.telemetry_series(r, key), names=names, **style)
         lines.send(self._rec)
         points.send(self._rec)
 
@@ -197,6 +205,13 @@ class RunRecorder:
         hull = hull_archetypes(model, body, tint=tuple(int(v) for v in self.color), label=r)
         for name, arch in hull.items():
             self._rec.log(paths.hull_geom(r, name), arch, static=True)
+        if self.plan is not None:  # the label, at a height of its own above the vehicle
+            box = self.plan.reference_box
+            size = float(np.linalg.norm(box[1] - box[0])) if box is not None else 1.0
+            height = TAG_HEIGHT * max(size, 1.0) * (1 + self.plan.index)
+            self._rec.log(paths.vehicle_tag(r), rr.Points3D(
+                [[0.0, 0.0, -height]], colors=[self.color], labels=[r], show_labels=True,
+                radii=rr.Radius.ui_points(4.0)), static=True)
         self._rec.log(paths.thrust_force(r), rr.Arrows3D.from_fields(
             origins=[self._thrust_origin], colors=[(0, 90, 255)], radii=0.015), static=True)
         self._rec.log(paths.thrust_torque(r), rr.Arrows3D.from_fields(
@@ -208,7 +223,8 @@ class RunRecorder:
 
     def _log_reference_path(self, xyz: np.ndarray) -> None:
         self._rec.log(paths.reference_path(self.root), rr.LineStrips3D(
-            [path_strip(xyz)], colors=[REFERENCE_RGB], radii=0.012), static=True)
+            [path_strip(xyz)], colors=[REFERENCE_RGB], radii=rr.Radius.ui_points(REFERENCE_WIDTH)),
+            static=True)
         self.has_reference_path = True
 
     # -- per-block content -------------------------------------------------------------------
@@ -231,15 +247,6 @@ class RunRecorder:
             end = min(self.sent + self.block, n)
             self._send(self.sent, end)
             self.sent = end
-        near_end, left = self._on_near_end, len(self.arrays.t) - self.sent
-        if near_end is not None and 0 < left < self.block:
-            self._on_near_end = None
-            near_end(self)
-
-    def velocity_span(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """(min, max) of each true velocity component over the rows sent so far (finite
-        values; NaN for a component with none), or None."""
-        return self._nu_min_max
 
     def _recorded_rows(self, s: int, e: int) -> np.ndarray:
         """Rows of ``[s, e)`` that the series hold: the multiples of the stride."""
@@ -261,11 +268,27 @@ class RunRecorder:
         if len(rows):
             self._send_rows(rows, s, err, tau)
         self._send_events(s, e, err, lower, upper, tau)
-        mm = _finite_min_max(a.nu[s:e])
-        if mm is not None:
-            old = self._nu_min_max
-            self._nu_min_max = mm if old is None else (np.fmin(old[0], mm[0]),
-                                                       np.fmax(old[1], mm[1]))
+        self._thrust_span = _widen(self._thrust_span, _finite_min_max(
+            np.vstack([a.tau_cmd[s:e], a.u_applied[s:e]])))
+        if self.thruster_names:
+            self._thruster_span = _widen(self._thruster_span, _finite_min_max(
+                np.vstack([a.thrust_cmd[s:e], a.thrust_applied[s:e]])))
+        if self._tel_keys and self._startup > 0:
+            k0 = max(s, int(np.searchsorted(a.t[s:e], self._startup)) + s)
+            if k0 < e:
+                for key in self._tel_keys:
+                    v = a.telemetry[key][k0:e]
+                    if not v.size:
+                        continue
+                    # max and -min: no |v| copy; a NaN or inf makes them non-finite
+                    peak = max(float(v.max()), -float(v.min()))
+                    if not math.isfinite(peak):
+                        with np.errstate(invalid="ignore"):
+                            f = np.abs(np.asarray(v, dtype=np.float64))
+                            f = f[np.isfinite(f)]
+                        peak = float(f.max()) if f.size else float("nan")
+                    old = self._tel_steady_peak.get(key, float("nan"))
+                    self._tel_steady_peak[key] = float(np.fmax(old, peak))
         if self._path_finite:  # a finite sum has finite terms; else (or overflow) look at each
             xyz = a.q[s:e, :3]
             self._path_finite = bool(np.isfinite(xyz.sum()) or np.isfinite(xyz).all())
@@ -300,12 +323,11 @@ class RunRecorder:
                 send(paths.normalised_ratio(r, dof), indexes=T, columns=[scalars(ratio_c[i])])
         # Pairs that share a panel go out as one 2-wide series: every send_columns call
         # costs ~80 us whatever its width, and these pairs were a third of them.
-        pair = np.stack([a.tau_cmd[rows], a.u_applied[rows]], axis=0).transpose(2, 1, 0).copy()
+        pair = np.stack([_clip_command(a.tau_cmd[rows], self.u_min, self.u_max), a.u_applied[rows]],
+                        axis=0).transpose(2, 1, 0).copy()
         for i, act in enumerate(ACTUATOR_NAMES):
             send(paths.thrust_commanded_applied(r, act), indexes=T, columns=[scalars(pair[i])])
         self._send_saturation(rows, loc, tau)
-        if self._last_recorded < 0:
-            self._send_limits(int(rows[0]))
         if a.nu_hat is not None:
             pair = np.stack([a.nu[rows], a.nu_hat[rows]], axis=0).transpose(2, 1, 0).copy()
             for i, name in enumerate(NU_NAMES):
@@ -350,7 +372,7 @@ class RunRecorder:
         self.thruster_names = tuple(layout.names)
         self._thrust_lo = np.asarray(layout.f_min, dtype=np.float64).copy()
         self._thrust_hi = np.asarray(layout.f_max, dtype=np.float64).copy()
-        if self.plan is not None:  # the final layout gets a thrusters tab
+        if self.plan is not None:  # a layout made after this gets a thrusters tab
             self.plan.thrusters = self.thruster_names
             self.plan.thruster_limits = (self._thrust_lo.copy(), self._thrust_hi.copy())
         self._call(self._log_thruster_styles)
@@ -370,21 +392,12 @@ class RunRecorder:
 
     def _send_thrusters(self, rows: np.ndarray, T: list[rr.TimeColumn]) -> None:
         a = self.arrays
-        pair = np.stack([a.thrust_cmd[rows], a.thrust_applied[rows]], axis=0).transpose(2, 1, 0)
+        pair = np.stack([_clip_command(a.thrust_cmd[rows], self._thrust_lo, self._thrust_hi),
+                         a.thrust_applied[rows]], axis=0).transpose(2, 1, 0)
         pair = pair.copy()  # (N, rows, 2)
         for i, name in enumerate(self.thruster_names):
             self._rec.send_columns(paths.thruster_commanded_applied(self.root, name), indexes=T,
                                    columns=[scalars(pair[i])])
-        if self._last_recorded < 0:
-            self._send_thruster_limits(int(rows[0]))
-
-    def _send_thruster_limits(self, k: int) -> None:
-        T = sim_time(self.arrays.t[k : k + 1])
-        for i, name in enumerate(self.thruster_names):
-            self._rec.send_columns(paths.thruster_limit_upper(self.root, name), indexes=T,
-                                   columns=[scalars(self._thrust_hi[i : i + 1])])
-            self._rec.send_columns(paths.thruster_limit_lower(self.root, name), indexes=T,
-                                   columns=[scalars(self._thrust_lo[i : i + 1])])
 
     def _send_water(self, rows: np.ndarray, T: list[rr.TimeColumn]) -> None:
         """The water velocity at the vehicle: a 3-wide series and an arrow at the vehicle."""
@@ -436,14 +449,46 @@ class RunRecorder:
             self._rec.send_columns(paths.normalised_lower(self.root, dof), indexes=T,
                                    columns=[scalars(np.full(len(t), -alpha[i]))])
 
-    def _send_limits(self, k: int) -> None:
-        """The constant saturation limits at row ``k`` (sent at the start and at the end)."""
-        T = sim_time(self.arrays.t[k : k + 1])
-        for i, act in enumerate(ACTUATOR_NAMES):
-            self._rec.send_columns(paths.thrust_limit_upper(self.root, act), indexes=T,
-                                   columns=[scalars(self.u_max[i : i + 1])])
-            self._rec.send_columns(paths.thrust_limit_lower(self.root, act), indexes=T,
-                                   columns=[scalars(self.u_min[i : i + 1])])
+    def _send_limit_lines(self, rows: np.ndarray) -> None:
+        """The limit lines (at the times of ``rows``, the first and the last) of the thrust
+        channels and the thrusters that came near them (:func:`limits_drawn`)."""
+        T = sim_time(self.arrays.t[rows])
+        send, k = self._rec.send_columns, len(rows)
+        groups = [(self.u_min, self.u_max, self._thrust_span,
+                   [(paths.thrust_limit_lower(self.root, a), paths.thrust_limit_upper(self.root, a))
+                    for a in ACTUATOR_NAMES])]
+        if self.thruster_names:
+            groups.append((self._thrust_lo, self._thrust_hi, self._thruster_span,
+                           [(paths.thruster_limit_lower(self.root, n),
+                             paths.thruster_limit_upper(self.root, n))
+                            for n in self.thruster_names]))
+        for lo, hi, span, names in groups:
+            draw_lo, draw_hi = limits_drawn(lo, hi, span)
+            for i, (lower, upper) in enumerate(names):
+                if draw_hi[i]:
+                    send(upper, indexes=T, columns=[scalars(np.full(k, hi[i]))])
+                if draw_lo[i]:
+                    send(lower, indexes=T, columns=[scalars(np.full(k, lo[i]))])
+
+    def _startup_peaks(self, n: int) -> tuple[list[float], list[str]]:
+        """Events for the telemetry keys whose start-up peak (``t < startup``) the panels
+        leave out: more than twice their largest ``|value|`` after it."""
+        a = self.arrays
+        k_s = min(int(np.searchsorted(a.t[:n], self._startup)), n)
+        times, texts = [], []
+        if k_s == 0 or k_s >= n:
+            return times, texts
+        for key in self._tel_keys:
+            v = np.abs(np.asarray(a.telemetry[key][:k_s], dtype=np.float64)).reshape(k_s, -1)
+            v = np.where(np.isfinite(v), v, -1.0).max(axis=1)
+            j = int(np.argmax(v))
+            peak, steady = float(v[j]), self._tel_steady_peak.get(key, float("nan"))
+            if peak > 0 and np.isfinite(steady) and peak > 2.0 * steady:
+                times.append(float(a.t[j]))
+                texts.append(f"telemetry {key}: start-up peak |{key}| = {peak:.3g} at "
+                             f"t = {a.t[j]:.3f} s, {peak / max(steady, 1e-300):.3g}x its largest "
+                             f"after t = {self._startup:g} s (where the telemetry panels start)")
+        return times, texts
 
     def _send_pose(self, rows: np.ndarray, T: list[rr.TimeColumn]) -> None:
         a = self.arrays
@@ -502,17 +547,17 @@ class RunRecorder:
             self.finished = True
             self.status = status
             a, n = self.arrays, min(self.sent, len(self.arrays.t))
-            # rows [0, n) are the blocks sent (n = sent): their span, gathered block by block
-            mm = self._nu_min_max
-            self.velocity_range = None if mm is None else velocity_range_of(*mm)
             t_end = float(a.t[n - 1]) if n > 0 and np.isfinite(a.t[n - 1]) else 0.0
             if n > 1:
-                self._send_limits(n - 1)
-                if self.thruster_names:
-                    self._send_thruster_limits(n - 1)
+                # rows [0, n) are the blocks sent (n = sent): their spans, gathered per block
+                self._send_limit_lines(np.array([0, n - 1]))
                 self._rec.log(paths.travelled_path(self.root), rr.LineStrips3D(
                     [path_strip(a.q[:n, :3], all_finite=self._path_finite)],
-                    colors=[self.color], radii=0.015), static=True)
+                    colors=[self.color], radii=rr.Radius.ui_points(TRAVELLED_WIDTH)),
+                    static=True)
+                times, texts = self._startup_peaks(n)
+                if texts:
+                    self._send_text(np.asarray(times), texts, ["INFO"] * len(texts))
                 if not self.has_reference_path:
                     self._log_reference_path(a.q_ref[:n, :3])
             texts, levels = events.end_of_run(status, reason, n, t_end)
