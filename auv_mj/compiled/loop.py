@@ -93,7 +93,19 @@ def _truth(mj, mix, pv, q_out, nu_out):
 
 @njit(cache=True)
 def _measure(mj, mix, pv, noise):
-    """PoseSensor.measure into pv[PV.QMEAS]; returns True when it is not finite."""
+    """PoseSensor.measure into pv[PV.QMEAS]; returns True when it is not finite.
+
+    With navigation (pv[PV.NAV]): Navigation.extrapolate, the estimate of the state
+    measured (k = CALL + 1) from its last update instead."""
+    if pv[PV.NAV] != 0.0:
+        out = pv[PV.QMEAS:PV.QMEAS + 6]
+        s = (pv[PV.CALL] + 1.0 - pv[PV.NAV_K]) * pv[PV.DT]
+        acc = 0.0
+        for i in range(6):
+            out[i] = pv[PV.NAV_Q + i] + s * pv[PV.NAV_QD + i]
+            acc += out[i] * out[i]
+        pv[PV.CALL] += 1.0
+        return not math.isfinite(acc)
     o, a = mix[MJ.SPOS], mix[MJ.SQUAT]
     phi, theta, psi = quat_to_euler_zyx(mj[a], mj[a + 1], mj[a + 2], mj[a + 3])
     phi = unwrap_near(phi, pv[PV.SENS_PREV])

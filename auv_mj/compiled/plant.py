@@ -79,6 +79,9 @@ PV = layout(
     ("GAIN", 6),  # actuator gains (thrust command = gain * ctrl)
     "VBLOCK",  # offset of the vehicle block (auv_mj.compiled.vehicle, VB), 0: none
     "WATER",  # offset of the water block (auv_mj.compiled.water, WB), 0: no water
+    "NAV",  # 1: the measurement is the navigation estimate (auv_mj.run.navigation)
+    ("NAV_Q", 6), ("NAV_QD", 6),  # the estimate at its last update and its rates
+    "NAV_K",  # the step of that update
     ("WAVES", 0),  # 3 per wave: amplitude, frequency, phase; then the vehicle and water blocks
 )
 

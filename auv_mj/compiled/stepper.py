@@ -282,6 +282,8 @@ class LoopKernels:
         self.tau = pv[PV.TAU:PV.TAU + 6]
         self.tau[:] = 0.0
         self.ctrl = pk.ctrl
+        #: the run's navigation (auv_mj.run.navigation), set by the loop; None: the pose sensor
+        self.nav = None
         gathered = _gather_index(telemetry)
         #: Telemetry the kernel cannot gather (not views of one array): copied in Python.
         self.copies: list[tuple[np.ndarray, np.ndarray]] = []

@@ -29,6 +29,7 @@ import matplotlib as mpl
 import numpy as np
 from matplotlib.figure import Figure
 
+from auv_mj.outputs.navigation_plots import Helpers, navigation_figures
 from auv_mj.outputs.palette import BOUND_RGB, REFERENCE_RGB, controller_color
 from auv_mj.outputs.recording.layout import (
     DOF_UNITS,
@@ -364,6 +365,8 @@ def run_figures(run_dir: Path) -> dict[str, Figure]:
     figs["thrust"] = _thrust(runs)
     figs["velocity"] = _velocity(runs)
     figs["path_3d"] = _path_3d(runs)
+    # runs with sensors.navigation (docs/navigation.md), drawn with this module's helpers
+    figs.update(navigation_figures(runs, Helpers(_grid, _legend, thin, thin_path, COLUMN_WIDTH_IN)))
     return figs
 
 

@@ -32,10 +32,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from auv_mj.compiled import loop as _kernels
+from auv_mj.compiled.plant import PV
 from auv_mj.compiled.stepper import LoopKernels, builtin_controller
 from auv_mj.run import startup
 from auv_mj.run.assembly import PreparedRun, make_task, prepare
 from auv_mj.run.metrics import envelope_bounds
+from auv_mj.run.navigation import Navigation, navigation_of
 from auv_mj.run.results import RunArrays, RunResult
 from auv_mj.run.task import performance_spec
 from auv_mj.scenario.schema import Scenario
@@ -67,7 +69,8 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
 
     plant.reset(scenario.initial_pose, scenario.initial_velocity)
     plant.begin_step()
-    sensor = plant.pose_sensor
+    nav = navigation_of(scenario, plant)  # sensors.navigation: the estimate stands in
+    sensor = plant.pose_sensor if nav is None else nav
     q_meas = sensor.measure()
     ctrl.reset(make_task(scenario, plant, q_meas))
     tel = dict(ctrl.telemetry())
@@ -116,7 +119,8 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
         if compiled:
             tel_list = ([nu_hat_src] if nu_hat_src is not None else []) + list(tel.values())
             status, reason = _run_compiled(sim, plant, ctrl, arrays, table, tel_list, q_meas,
-                                           (q_d, dq_d, ddq_d), recs, (block, early), progress)
+                                           (q_d, dq_d, ddq_d), recs, (block, early), progress,
+                                           nav)
         # the Python loop: the reference of _run_compiled (keep the two in step)
         for k in range(0 if compiled else n_steps):
             t = k * dt
@@ -163,6 +167,10 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
                 status, reason = "diverged", f"non-finite measured pose at t = {t + dt:.4f} s"
                 break
     wall = time.perf_counter() - t0
+    if nav is not None:
+        nav.finish(arrays.n)
+        arrays.navigation = {"pose_estimate": arrays.q_meas, **nav.rows}
+        arrays.samples = nav.samples()
     if interrupted:
         status, reason = "interrupted", f"interrupted at t = {arrays.n * dt:.4f} s"
     for r in recs:
@@ -217,7 +225,7 @@ class _interruption:
 def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                   telemetry: list[np.ndarray], q_meas: np.ndarray, reference, recs,
                   blocks: tuple[int, tuple[int, ...]],
-                  progress: ProgressFn | None) -> tuple[str, str]:
+                  progress: ProgressFn | None, nav: Navigation | None = None) -> tuple[str, str]:
     """The loop of :func:`simulate` with its per-step parts compiled
     (:mod:`auv_mj.compiled.loop`): same order, same rows, same divergence reasons.
 
@@ -239,9 +247,13 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     pb, vb = sim.bounds.position, sim.bounds.velocity
     x, y, z = Q[0, 0], Q[0, 1], Q[0, 2]
     ok0 = abs(x) <= pb and abs(y) <= pb and abs(z) <= pb and nu_max <= vb
-    sensor_angles, noise = plant.pose_sensor.compiled_inputs(n_steps)
+    # with navigation the kernels extrapolate the estimate between its updates (no noise)
+    sensor_angles, noise = plant.pose_sensor.compiled_inputs(n_steps if nav is None else 0)
     lk = LoopKernels(plant.kernels, table, telemetry, noise, sensor_angles, Q[0, 3:6].copy(),
                      plant.t, q_meas, pb, vb, every)
+    if nav is not None:
+        nav.load_kernel(lk.pv, PV)
+    lk.nav = nav
     flags = 0 if ok0 else _kernels.BAD_STATE
     mj, mix, pv, noise, tel_src, tel_idx = lk.mj, lk.mix, lk.pv, lk.noise, lk.tel_src, lk.tel_idx
     warnings, copies = lk.warnings, lk.copies
@@ -256,6 +268,8 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
             while k < n_steps and not flags:
                 k1 = min(n_steps, (k // block + 1) * block)
                 k1 = next((e for e in early if k < e < k1), k1)
+                if nav is not None:  # a block ends where the navigation samples or fuses
+                    k1 = max(k + 1, min(k1, nav.next_step()))
                 k, flags, bad = _kernels.loop_block(cid, cx, cix, q_d, dq_d, ddq_d, mj, mix, pv,
                                                     table, k, k1, noise, warnings, tel_src,
                                                     tel_idx, flags)
@@ -263,6 +277,9 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                 if bad:
                     bad_command = f"non-finite command at t = {k * dt:.4f} s"
                     break
+                if nav is not None and not flags and k < n_steps and k >= nav.next_step():
+                    if not nav.update_kernel(k, lk.pv, PV):
+                        flags |= _kernels.BAD_MEASUREMENT
                 if k % block == 0 or k in early:
                     _block_done(recs, progress, k)
         else:
@@ -298,7 +315,7 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
     q_d, dq_d, ddq_d = reference
     mj, mix, pv, noise, tel_src, tel_idx = lk.mj, lk.mix, lk.pv, lk.noise, lk.tel_src, lk.tel_idx
     warnings, loop_step = lk.warnings, _kernels.loop_step
-    tau, qm, copies = lk.tau, lk.q_meas, lk.copies
+    tau, qm, copies, nav = lk.tau, lk.q_meas, lk.copies, lk.nav
     block, early = blocks
     lk.flags, lk.bad_command = flags, ""
     with np.errstate(all="ignore"):
@@ -318,6 +335,9 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
                     break
             # d.ctrl (control steps), mj_step2, drift, row k, mj_step1, state k + 1
             flags = loop_step(mj, mix, pv, table, k, noise, warnings, tel_src, tel_idx)
+            if nav is not None and not flags and k + 1 >= nav.next_step():
+                if not nav.update_kernel(k + 1, pv, PV):
+                    flags |= _kernels.BAD_MEASUREMENT
             lk.flags = flags
             if copies:
                 for dst, src in copies:

@@ -461,6 +461,10 @@ def run_metrics(
         "measured_envelope": measured_envelope_guard(t, a.telemetry.get("envelope_violated")),
         "stepping": result.stepping,
     }
+    if a.navigation:  # sensors.navigation: the estimation error (docs/navigation.md)
+        from auv_mj.run.navigation import navigation_metrics
+
+        entry["navigation"] = navigation_metrics(t, a.q[:n], {k: v[:n] for k, v in a.navigation.items()})
     entry["notes"] = run_notes(entry)
     return entry
 

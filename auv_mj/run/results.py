@@ -61,6 +61,11 @@ class RunArrays:
     thrust_cmd: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
     thrust_applied: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
     current: np.ndarray | None = None
+    #: with sensors.navigation: ``pose_estimate``, ``pose_estimate_std``,
+    #: ``velocity_estimate`` (N, 6) each (:mod:`auv_mj.run.navigation`)
+    navigation: dict[str, np.ndarray] = field(default_factory=dict)
+    #: with sensors.navigation: each sensor's samples and times (``sensor_<name>[_t]``)
+    samples: dict[str, np.ndarray] = field(default_factory=dict)
 
     @classmethod
     def allocate(
@@ -161,6 +166,9 @@ class RunArrays:
             out["current"] = self.current[:n]
         for k, v in self.telemetry.items():
             out[f"telemetry_{k}"] = v[:n]
+        for k, v in self.navigation.items():
+            out[k] = v[:n]
+        out.update(self.samples)
         return out
 
 

@@ -40,6 +40,7 @@ from pydantic import (
 
 from auv_mj import limits
 from auv_mj.scenario.errors import KeyedValueError, to_scenario_error
+from auv_mj.scenario.navigation import check_navigation
 from auv_mj.scenario.search_space import parse_space
 from auv_mj.scenario.values import (
     Angles3,
@@ -436,6 +437,8 @@ class Scenario(SpecModel):
                 limits.check_frequency(omega, self.simulation.dt)
             except ValueError as exc:
                 raise KeyedValueError(key, str(exc)) from None
+        for key, message in check_navigation(self.sensors, self.simulation.dt):
+            raise KeyedValueError(("sensors", *key), message)
         return self
 
     def set_origin(self, source: Path, model_path: Path, randomized: dict[str, float]) -> None:

@@ -14,6 +14,7 @@ from typing import Annotated
 from pydantic import BeforeValidator, Field, model_validator
 
 from auv_mj.scenario.errors import KeyedValueError
+from auv_mj.scenario.navigation import Estimator, NavigationSpec
 from auv_mj.scenario.values import (
     MAX_CURRENT_SPEED,
     Angle,
@@ -286,4 +287,9 @@ class SensorsSpec(SpecModel, title="Sensors"):
     rate: PosFloat | None = None
     """Rate (Hz) of the noise samples, each held until the next (the pose itself is read every
     step); ``None`` = a new sample every control step."""
+    navigation: NavigationSpec | None = None
+    """The navigation sensors (docs/navigation.md); ``None``: the pose sensor above feeds the
+    controller. Present: the controller sees the estimator's pose instead."""
+    estimator: Estimator | None = None
+    """The estimator fusing ``navigation`` (``ekf``, the default when ``navigation`` is given)."""
 

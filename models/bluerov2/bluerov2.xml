@@ -81,6 +81,17 @@
       <!-- centre of buoyancy 0.02 m above the CG [Wu] (other sources 0.01-0.05 m) -->
       <site name="cb" pos="0 0 -0.02" size="0.015" rgba="0.2 0.8 0.2 1"/>
       <site name="nav" pos="0 0 0" size="0.02"/>
+      <!-- navigation sensors (docs/navigation.md), FRD from the CG, approximate positions on
+           the BlueROV2 frame: imu = the flight controller (Navigator / Pixhawk) in the 4-inch
+           electronics enclosure on the centreline, above the CG (gyro, accelerometer and the
+           attitude it computes, the AHRS); dvl = Water Linked DVL A50 on the rear skid,
+           facing down; depth = Blue Robotics Bar30 on the enclosure's rear end cap; usbl =
+           the Water Linked Underwater GPS locator on the top rear of the frame.
+           Site frames = body frame (unrotated). -->
+      <site name="imu" pos="0.02 0 -0.04" size="0.01" rgba="0.9 0.6 0.1 1"/>
+      <site name="dvl" pos="-0.15 0 0.11" size="0.01" rgba="0.9 0.6 0.1 1"/>
+      <site name="depth" pos="-0.16 0.03 -0.04" size="0.01" rgba="0.9 0.6 0.1 1"/>
+      <site name="usbl" pos="-0.17 0 -0.13" size="0.01" rgba="0.9 0.6 0.1 1"/>
       <!-- thrusters [GZ], converted to FRD about the CG: the Gazebo CoM is 0.011 m above the
            model origin, so z_CG = z_origin + 0.011 m. Sites are unrotated (site frame = body
            frame); each actuator's gear is the unit direction of positive thrust. -->
@@ -117,5 +128,13 @@
   <sensor>
     <framepos name="nav_pos" objtype="site" objname="nav"/>
     <framequat name="nav_quat" objtype="site" objname="nav"/>
+    <!-- navigation sensors: MuJoCo's true signals; rate, noise, bias, latency and dropouts
+         are added by the testbed (auv_mj/physics/navigation.py) -->
+    <gyro name="imu_gyro" site="imu"/>
+    <accelerometer name="imu_accel" site="imu"/>
+    <framequat name="ahrs_quat" objtype="site" objname="imu"/>
+    <velocimeter name="dvl_vel" site="dvl"/>
+    <framepos name="depth_pos" objtype="site" objname="depth"/>
+    <framepos name="usbl_pos" objtype="site" objname="usbl"/>
   </sensor>
 </mujoco>

@@ -84,6 +84,17 @@
       <!-- centre of buoyancy (0, 0, -0.01) m: 1 cm above the CG [vB-A1] -->
       <site name="cb" pos="0 0 -0.01" size="0.015" rgba="0.2 0.8 0.2 1"/>
       <site name="nav" pos="0 0 0" size="0.02"/>
+      <!-- navigation sensors (docs/navigation.md), FRD from the CG, approximate positions on
+           the BlueROV2 frame: imu = the flight controller (Navigator / Pixhawk) in the 4-inch
+           electronics enclosure on the centreline, above the CG (gyro, accelerometer and the
+           attitude it computes, the AHRS); dvl = Water Linked DVL A50 on the rear skid,
+           facing down; depth = Blue Robotics Bar30 on the enclosure's rear end cap; usbl =
+           the Water Linked Underwater GPS locator on the top rear of the frame.
+           Site frames = body frame (unrotated). -->
+      <site name="imu" pos="0.02 0 -0.04" size="0.01" rgba="0.9 0.6 0.1 1"/>
+      <site name="dvl" pos="-0.15 0 0.11" size="0.01" rgba="0.9 0.6 0.1 1"/>
+      <site name="depth" pos="-0.16 0.03 -0.04" size="0.01" rgba="0.9 0.6 0.1 1"/>
+      <site name="usbl" pos="-0.17 0 -0.13" size="0.01" rgba="0.9 0.6 0.1 1"/>
       <!-- thrusters [vB-A1] recipe with its typo fixed (beta_3 printed 3 pi/4, the symmetric
            layout and the table's own wrench figures need 3 pi/2): horizontal 1-4 at
            R_z(alpha) (0.156, 0.111, 0.085), alpha = (0, 5.05, 1.91, pi) rad; vertical 5-8 at
@@ -128,5 +139,13 @@
   <sensor>
     <framepos name="nav_pos" objtype="site" objname="nav"/>
     <framequat name="nav_quat" objtype="site" objname="nav"/>
+    <!-- navigation sensors: MuJoCo's true signals; rate, noise, bias, latency and dropouts
+         are added by the testbed (auv_mj/physics/navigation.py) -->
+    <gyro name="imu_gyro" site="imu"/>
+    <accelerometer name="imu_accel" site="imu"/>
+    <framequat name="ahrs_quat" objtype="site" objname="imu"/>
+    <velocimeter name="dvl_vel" site="dvl"/>
+    <framepos name="depth_pos" objtype="site" objname="depth"/>
+    <framepos name="usbl_pos" objtype="site" objname="usbl"/>
   </sensor>
 </mujoco>

@@ -60,6 +60,12 @@
       <geom name="nose" type="capsule" fromto="0.85 0 0 1.05 0 0" size="0.05" mass="0"
             rgba="0.8 0.1 0.1 1" contype="0" conaffinity="0"/>
       <site name="nav" pos="0 0 0" size="0.02"/>
+      <!-- navigation sensors (docs/navigation.md): the paper's vehicle carries none, so all
+           four sites sit at the CG (no lever arms). Site frames = body frame. -->
+      <site name="imu" pos="0 0 0" size="0.01"/>
+      <site name="dvl" pos="0 0 0" size="0.01"/>
+      <site name="depth" pos="0 0 0" size="0.01"/>
+      <site name="usbl" pos="0 0 0" size="0.01"/>
       <site name="thrust" pos="0 0 0" size="0.02"/>
     </body>
   </worldbody>
@@ -78,5 +84,13 @@
   <sensor>
     <framepos name="nav_pos" objtype="site" objname="nav"/>
     <framequat name="nav_quat" objtype="site" objname="nav"/>
+    <!-- navigation sensors: MuJoCo's true signals; rate, noise, bias, latency and dropouts
+         are added by the testbed (auv_mj/physics/navigation.py) -->
+    <gyro name="imu_gyro" site="imu"/>
+    <accelerometer name="imu_accel" site="imu"/>
+    <framequat name="ahrs_quat" objtype="site" objname="imu"/>
+    <velocimeter name="dvl_vel" site="dvl"/>
+    <framepos name="depth_pos" objtype="site" objname="depth"/>
+    <framepos name="usbl_pos" objtype="site" objname="usbl"/>
   </sensor>
 </mujoco>
