@@ -31,6 +31,7 @@ from matplotlib.figure import Figure
 
 from auv_mj.outputs import plot_inputs
 from auv_mj.outputs.atomic import atomic_path, atomic_write
+from auv_mj.outputs.navigation_plots import Helpers, navigation_figures
 from auv_mj.outputs.palette import BOUND_RGB, REFERENCE_RGB, controller_color
 from auv_mj.outputs.plot_inputs import PlotError
 from auv_mj.outputs.recording.layout import (
@@ -353,6 +354,8 @@ def run_figures(run_dir: Path) -> dict[str, Figure]:
         for fig in figs.values():
             mark_events(fig, times)
     figs["path_3d"] = _path_3d(runs)
+    # runs with sensors.navigation (docs/navigation.md), drawn with this module's helpers
+    figs.update(navigation_figures(runs, Helpers(_grid, _legend, thin, thin_path, COLUMN_WIDTH_IN)))
     return figs
 
 

@@ -32,12 +32,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from auv_mj.compiled import loop as _kernels
+from auv_mj.compiled.plant import PV
 from auv_mj.compiled.stepper import LoopKernels, builtin_controller
 from auv_mj.physics.vehicle import ENGINE_ERRORS
 from auv_mj.run import startup
 from auv_mj.run.assembly import PreparedRun, make_task, prepare
 from auv_mj.run.controller_guard import FAILED, ControllerFailed, check_command, guarded, telemetry_of
 from auv_mj.run.metrics import envelope_bounds
+from auv_mj.run.navigation import Navigation, navigation_of
 from auv_mj.run.results import RunArrays, RunResult
 from auv_mj.run.task import performance_spec
 from auv_mj.scenario.schema import Scenario
@@ -69,12 +71,14 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     events = run.events  # timed events (auv_mj.run.events): applied at the loop's seams
     label = run.entry.label
     stopped: tuple[str, str] | None = None  # a run stopped before its first step
+    nav = None
     try:
         plant.reset(scenario.initial_pose, scenario.initial_velocity)
         if events is not None:
             events.start(plant)
         plant.begin_step()
-        q_meas = plant.pose_sensor.measure()
+        nav = navigation_of(scenario, plant)  # sensors.navigation: the estimate stands in
+        q_meas = (plant.pose_sensor if nav is None else nav).measure()
     except ENGINE_ERRORS as exc:  # MuJoCo cannot even begin: diverged at t = 0
         stopped = ("diverged", _engine_reason(0.0, exc))
         q_meas = np.array(scenario.initial_pose, dtype=float)
@@ -123,7 +127,7 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
         status, reason = _loop(sim, plant, ctrl, label, arrays, table if compiled else None,
                                tel, nu_hat_src, copies, q_meas, (q_d, dq_d, ddq_d), recs,
                                (block, early), progress, interrupted,
-                               0 if (compiled or failed_early) else n_steps, events)
+                               0 if (compiled or failed_early) else n_steps, events, nav)
     except ControllerFailed as exc:  # the rows done are kept, the other runs go on
         status, reason = FAILED, str(exc)
     except ENGINE_ERRORS as exc:  # MuJoCo stopped the step: a divergence like any other
@@ -133,6 +137,10 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
     wall = time.perf_counter() - t0
     if events is not None:
         events.finish(plant)
+    if nav is not None:
+        nav.finish(arrays.n)
+        arrays.navigation = {"pose_estimate": arrays.q_meas, **nav.rows}
+        arrays.samples = nav.samples()
     if interrupted:
         status, reason = "interrupted", f"interrupted at t = {arrays.n * dt:.4f} s"
     for r in recs:
@@ -153,7 +161,8 @@ def _engine_reason(t: float, exc: BaseException) -> str:
 def _loop(sim, plant, ctrl, label: str, arrays: RunArrays, table: np.ndarray | None, tel: dict,
           nu_hat_src, copies, q_meas: np.ndarray, reference, recs,
           blocks: tuple[int, tuple[int, ...]], progress: ProgressFn | None,
-          interrupted: _interruption, python_steps: int, events=None) -> tuple[str, str]:
+          interrupted: _interruption, python_steps: int, events=None,
+          nav: Navigation | None = None) -> tuple[str, str]:
     """The steps of :func:`simulate`: the compiled loop (``table`` given) or the Python one
     (``python_steps`` steps), with the timed ``events`` applied at their seams; returns
     ``(status, reason)``."""
@@ -171,13 +180,13 @@ def _loop(sim, plant, ctrl, label: str, arrays: RunArrays, table: np.ndarray | N
     placed = plant.allocator is not None
     warnings = plant.engine_warnings
     n_warn = sum(w.number for w in warnings)
-    sensor = plant.pose_sensor
+    sensor = plant.pose_sensor if nav is None else nav  # sensors.navigation: the estimate
     with np.errstate(all="ignore"), interrupted:
         if table is not None:
             tel_list = ([nu_hat_src] if nu_hat_src is not None else []) + list(tel.values())
             status, reason = _run_compiled(sim, plant, ctrl, arrays, table, tel_list, q_meas,
                                            reference, recs, blocks, progress, label,
-                                           events)
+                                           events, nav)
         # the Python loop: the reference of _run_compiled (keep the two in step)
         for k in range(python_steps):
             t = k * dt
@@ -274,7 +283,7 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                   telemetry: list[np.ndarray], q_meas: np.ndarray, reference, recs,
                   blocks: tuple[int, tuple[int, ...]],
                   progress: ProgressFn | None, label: str = "",
-                  events=None) -> tuple[str, str]:
+                  events=None, nav: Navigation | None = None) -> tuple[str, str]:
     """The loop of :func:`simulate` with its per-step parts compiled
     (:mod:`auv_mj.compiled.loop`): same order, same rows, same divergence reasons.
 
@@ -296,9 +305,13 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     pb, vb = sim.bounds.position, sim.bounds.velocity
     x, y, z = Q[0, 0], Q[0, 1], Q[0, 2]
     ok0 = abs(x) <= pb and abs(y) <= pb and abs(z) <= pb and nu_max <= vb
-    sensor_angles, noise = plant.pose_sensor.compiled_inputs(n_steps)
+    # with navigation the kernels extrapolate the estimate between its updates (no noise)
+    sensor_angles, noise = plant.pose_sensor.compiled_inputs(n_steps if nav is None else 0)
     lk = LoopKernels(plant.kernels, table, telemetry, noise, sensor_angles, Q[0, 3:6].copy(),
                      plant.t, q_meas, pb, vb, every)
+    if nav is not None:
+        nav.load_kernel(lk.pv, PV)
+    lk.nav = nav
     flags = 0 if ok0 else _kernels.BAD_STATE
     mj, mix, pv, noise, tel_src, tel_idx = lk.mj, lk.mix, lk.pv, lk.noise, lk.tel_src, lk.tel_idx
     warnings, copies = lk.warnings, lk.copies
@@ -318,12 +331,17 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                 k1 = next((e for e in early if k < e < k1), k1)
                 if events is not None:
                     k1 = events.next_seam(k, k1)
+                if nav is not None:  # a block ends where the navigation samples or fuses
+                    k1 = max(k + 1, min(k1, nav.next_step()))
                 k, flags, bad = loop_block(cx, cix, q_d, dq_d, ddq_d, mj, mix, pv, table, k, k1,
                                            noise, warnings, tel_src, tel_idx, flags)
                 arrays.n = k
                 if bad:
                     bad_command = f"non-finite command at t = {k * dt:.4f} s"
                     break
+                if nav is not None and not flags and k < n_steps and k >= nav.next_step():
+                    if not nav.update_kernel(k, lk.pv, PV):
+                        flags |= _kernels.BAD_MEASUREMENT
                 if k % block == 0 or k in early:
                     _block_done(recs, progress, k)
         else:
@@ -360,7 +378,7 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
     q_d, dq_d, ddq_d = reference
     mj, mix, pv, noise, tel_src, tel_idx = lk.mj, lk.mix, lk.pv, lk.noise, lk.tel_src, lk.tel_idx
     warnings, loop_step = lk.warnings, lk.loop_step
-    tau, qm, copies = lk.tau, lk.q_meas, lk.copies
+    tau, qm, copies, nav = lk.tau, lk.q_meas, lk.copies, lk.nav
     block, early = blocks
     events, plant = timed
     seams = frozenset(events.seams) if events is not None else frozenset()
@@ -387,6 +405,9 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
                     break
             # d.ctrl (control steps), mj_step2, drift, row k, mj_step1, state k + 1
             flags = loop_step(mj, mix, pv, table, k, noise, warnings, tel_src, tel_idx)
+            if nav is not None and not flags and k + 1 >= nav.next_step():
+                if not nav.update_kernel(k + 1, pv, PV):
+                    flags |= _kernels.BAD_MEASUREMENT
             lk.flags = flags
             if copies:
                 for dst, src in copies:

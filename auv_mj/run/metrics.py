@@ -463,6 +463,10 @@ def run_metrics(
     }
     if result.events:  # (only runs with `events:`: the other entries are unchanged)
         entry["events"] = result.events
+    if a.navigation:  # sensors.navigation: the estimation error (docs/navigation.md)
+        from auv_mj.run.navigation import navigation_metrics
+
+        entry["navigation"] = navigation_metrics(t, a.q[:n], {k: v[:n] for k, v in a.navigation.items()})
     entry["notes"] = run_notes(entry)
     return entry
 
