@@ -27,6 +27,7 @@ import math
 import os
 import re
 import stat
+import sys
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -384,6 +385,11 @@ def memory_cap() -> int | None:
             f"2G or 512M), got {cap!r}") from None
 
 
+#: Address space (bytes) the compiled stack maps when it loads after the memory preflight:
+#: numba and llvmlite (about 350 MiB measured for the import alone) and their code arenas.
+COMPILED_STACK_RESERVE = 768 * 2**20
+
+
 def mapped_memory() -> int:
     """Bytes of address space this process has mapped (``VmSize``); 0 if unknown."""
     try:
@@ -430,8 +436,12 @@ def available_memory() -> int | None:
         soft, _ = resource.getrlimit(resource.RLIMIT_AS)
         if soft != resource.RLIM_INFINITY:
             # the limit bounds the address space, of which the process has mapped some
-            # already (the interpreter, numpy, MuJoCo, numba: about 2 GiB)
-            found.append(max(0, int(soft) - mapped_memory()))
+            # already (the interpreter, numpy, MuJoCo: about 1-2 GiB); numba is imported on a
+            # kernel's first use, after this check, and maps its own share then
+            mapped = mapped_memory()
+            if "numba" not in sys.modules and os.environ.get("AUV_MJ_NO_JIT", "").strip() in ("", "0"):
+                mapped += COMPILED_STACK_RESERVE
+            found.append(max(0, int(soft) - mapped))
     except (ImportError, OSError, ValueError):
         pass
     return min(found) if found else None

@@ -27,6 +27,26 @@ from auv_mj.run.assembly import check_run_memory, run_memory_bytes
 from auv_mj.scenario.errors import ScenarioError
 from auv_mj.scenario.loader import load_scenario
 
+
+@pytest.fixture(autouse=True)
+def _no_compiled_stack_reserve(monkeypatch):
+    """The figures below are exact: without the reserve for a numba not yet imported (its
+    own test is test_address_space_reserves_the_compiled_stack_not_yet_loaded)."""
+    monkeypatch.setattr(limits, "COMPILED_STACK_RESERVE", 0)
+
+
+def test_address_space_reserves_the_compiled_stack_not_yet_loaded(monkeypatch):
+    """numba maps ~350 MiB when a kernel is first used, after the preflight: reserved then."""
+    monkeypatch.setattr(limits, "COMPILED_STACK_RESERVE", 768 * 2**20)
+    monkeypatch.setattr(limits, "mapped_memory", lambda: 2**30)
+    monkeypatch.setattr(resource, "getrlimit", lambda which: (4 * 2**30, 4 * 2**30)
+                        if which == resource.RLIMIT_AS else (resource.RLIM_INFINITY,) * 2)
+    monkeypatch.delenv("AUV_MJ_NO_JIT", raising=False)
+    monkeypatch.delitem(sys.modules, "numba", raising=False)
+    assert limits.available_memory() <= 3 * 2**30 - 768 * 2**20
+    monkeypatch.setitem(sys.modules, "numba", object())  # loaded: nothing more to reserve
+    assert limits.available_memory() <= 3 * 2**30
+
 GiB = 2**30
 REPO = Path(__file__).resolve().parents[2]
 QUICK = REPO / "scenarios" / "quick_pid.yaml"
