@@ -82,6 +82,13 @@ class Task:
         The DOFs the vehicle's actuators can produce a pure wrench along (all six for the
         paper's vehicle; the standard BlueROV2 cannot pitch). An un-actuated DOF has
         ``u_min = u_max = 0``; whatever a controller commands there is not applied.
+    thrust_matrix : ndarray (6, N) or None
+        The actuator layout ``B`` (the applied wrench is ``B f`` for the actuator forces
+        ``f``): the vehicle's geometry, not its dynamics; the identity for the paper's
+        vehicle. None when the caller does not say.
+    thrust_min, thrust_max : ndarray (N,) or None
+        Each actuator's limits of the applied force ``f`` (N; N m for a generalized
+        actuator), as the thrust allocation knows them.
 
     Notes
     -----
@@ -100,6 +107,9 @@ class Task:
     q0_meas: np.ndarray
     gain: float = 1.0
     actuated: np.ndarray = field(default_factory=lambda: np.ones(6, dtype=bool))
+    thrust_matrix: np.ndarray | None = None
+    thrust_min: np.ndarray | None = None
+    thrust_max: np.ndarray | None = None
 
 
 @dataclass
@@ -156,6 +166,7 @@ def _builtin_controllers() -> dict[str, str]:
         "lcppc": "controllers.lcppc:LowComplexityPPCController",
         "stsmc": "controllers.stsmc:SuperTwistingController",
         "fbl": "controllers.fbl:FeedbackLinearizationController",
+        "policy": "controllers.policy:PolicyController",
     }
 
 

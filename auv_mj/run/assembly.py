@@ -332,7 +332,9 @@ def make_task(scenario: Scenario, plant: Plant, q0_meas: np.ndarray) -> Task:
     return Task(control_period=scenario.simulation.control_period, u_min=plant.u_min.copy(),
                 u_max=plant.u_max.copy(), performance=performance_spec(scenario),
                 q0_meas=np.array(q0_meas, dtype=float), gain=plant.gain,
-                actuated=plant.thrusters.actuated.copy())
+                actuated=plant.thrusters.actuated.copy(),
+                thrust_matrix=plant.thrusters.B.copy(), thrust_min=plant.thrusters.f_min.copy(),
+                thrust_max=plant.thrusters.f_max.copy())
 
 
 def prepare(scenario: Scenario, entry: ControllerSpec, index: int,

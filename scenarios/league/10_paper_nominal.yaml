@@ -120,3 +120,11 @@ controllers:
              lambda1: 4.0, observer_init: measurement}
     information: "model: nominal -30 %"
     tune: {space: ["params.kp=[0.25, 4, log, scale]", "params.kd=[0.25, 4, log, scale]", "params.o=[0.001, 0.02, log]"]}
+# policy_cem: a 24-12-6 tanh MLP trained on this task by examples/train_policy.py (the
+# cross-entropy method on the league's criterion, 30 s episodes of seeds 5000 on, the
+# randomised plant included), evaluated as written (docs/learning.md). It has seen this
+# task's simulator, which no other entrant has: its information label says so.
+  - name: policy
+    label: policy_cem
+    params: {path: policies/paper_nominal_cem.npz}
+    information: "learned: CEM on this task's simulator, seeds 5000+"

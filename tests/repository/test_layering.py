@@ -150,6 +150,17 @@ def test_outputs_and_studies_sit_below_the_cli():
     assert _violations("auv_mj.studies", lambda t: not _inside(t, "auv_mj.cli")) == []
 
 
+def test_envs_is_a_top_layer_beside_the_cli():
+    """Nothing else in auv_mj imports the environments; they import no command line."""
+    outside = []
+    for name, imports in IMPORTS.items():
+        if name.startswith("auv_mj") and _layer(name) != "auv_mj.envs":
+            outside += [f"{MODULES[name].relative_to(ROOT)}:{line} imports {t}"
+                        for t, line, _ in imports if _inside(t, "auv_mj.envs")]
+    assert outside == []
+    assert _violations("auv_mj.envs", lambda t: not _inside(t, "auv_mj.cli")) == []
+
+
 def test_controllers_see_nothing_of_the_simulator():
     """controllers/ imports no auv_mj, mujoco or dm_control (they see only measurements)."""
     assert _violations("controllers", lambda t: _top(t) not in ("auv_mj", "mujoco", "dm_control")) == []

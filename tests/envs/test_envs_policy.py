@@ -1,0 +1,87 @@
+"""The policy controller equals the environment: the same policy, seed and scenario give the
+same trajectory through ``auv-mj run`` as through the environment (asserted bit for bit,
+which is stronger than the 1e-12 asked), on every vehicle and both action modes, through
+a divergence too; and the committed policy fits its league task."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from envs_helpers import REPO, random_policy, rollout
+
+import auv_mj.envs
+from auv_mj.cli import EXIT_DIVERGED, EXIT_OK, main
+from auv_mj.envs._testbed import resolve_scenario
+from auv_mj.scenario.loader import load_scenario
+from controllers.base import make_controller
+from controllers.policy import MLP, load_policy
+
+COLUMNS = ("q", "nu", "q_meas", "tau_cmd", "u_applied", "thrust_applied")
+
+
+def run_cli(scenario, policy_path, seed, overrides, out):
+    entry = f"controllers=[{{name: policy, params: {{path: '{policy_path}'}}}}]"
+    args = ["run", str(resolve_scenario(scenario)), "--set", entry, "--seed", str(seed),
+            "--no-rrd", "--quiet", "--out", str(out)]
+    for o in overrides:
+        args += ["--set", o]
+    code = main(args)
+    summary = json.loads((out / "summary.json").read_text())
+    return code, np.load(out / "policy.npz"), summary["runs"][0]
+
+
+@pytest.mark.parametrize("scenario, action, seed", [
+    ("paper_nominal", "actuators", 3),                  # B = I
+    ("league/40_bluerov2_heavy_helix", "actuators", 5),  # 8 thrusters, randomised plant
+    ("league/50_bluerov2_station", "wrench", 7),        # 6 thrusters, no pitch, wrench mode
+    ("paper_noise", "actuators", 1),                     # sensor noise
+    ("bluerov2_current", "actuators", 4),                # a Gauss-Markov current
+    ("quick_pid", "actuators", 2),                       # control period 10 ms, last one cut
+])
+def test_policy_through_the_cli_equals_the_environment(tmp_path, save_policy, scenario,
+                                                       action, seed):
+    overrides = ["simulation.duration=0.305"]
+    env = gym.make(auv_mj.envs.ENV_ID, scenario=scenario, overrides=overrides, action=action)
+    pol = random_policy(env.observation_space.shape[0], env.action_space.shape[0], action)
+    path = save_policy(pol)
+    observations, _, term, trunc, info = rollout(env, load_policy(path), seed)
+    arrays = env.unwrapped.episode_arrays()
+    code, npz, entry = run_cli(scenario, path, seed, overrides, tmp_path / "out")
+    assert code == EXIT_OK and (term, trunc) == (False, True)
+    n = npz["q"].shape[0]
+    assert n == arrays.n == entry["steps"]
+    for key in COLUMNS:
+        a, b = getattr(arrays, key)[:n], npz[key]
+        assert np.max(np.abs(a - b)) <= 1e-12
+        np.testing.assert_array_equal(a, b, err_msg=key)
+    every = env.unwrapped.core.every  # the controller's telemetry: its action, held
+    np.testing.assert_array_equal(npz["telemetry_action"][::every], observations[1:, 18:])
+    assert info["summary"]["criterion"] is not None
+
+
+def test_a_diverging_policy_diverges_at_the_same_step_for_the_same_reason(tmp_path, save_policy):
+    overrides = ["simulation.duration=5", "simulation.bounds.position=10.05"]
+    env = gym.make(auv_mj.envs.ENV_ID, scenario="paper_nominal", overrides=overrides)
+    full = MLP([np.zeros((6, 24))], [np.full(6, 5.0)])  # full thrust everywhere
+    path = save_policy(full)
+    _, rewards, term, trunc, info = rollout(env, full, 0)
+    code, npz, entry = run_cli("paper_nominal", path, 0, overrides, tmp_path / "out")
+    assert code == EXIT_DIVERGED and term and not trunc
+    assert entry["status"] == info["status"] == "diverged"
+    assert entry["reason"] == info["reason"]
+    assert entry["steps"] == npz["q"].shape[0] == len(rewards)
+    np.testing.assert_array_equal(env.unwrapped.episode_arrays().q[:len(rewards)], npz["q"])
+
+
+def test_the_committed_policy_fits_its_league_task_and_its_entry():
+    task = REPO / "scenarios/league/10_paper_nominal.yaml"
+    sc = load_scenario(task)
+    (entry,) = [c for c in sc.controllers if c.name == "policy"]
+    assert entry.information and entry.tune is None
+    ctrl = make_controller("policy", entry.params)
+    pol = ctrl.policy
+    assert (pol.n_obs, pol.n_act, pol.action) == (24, 6, "actuators")
+    assert (REPO / entry.params["path"]).stat().st_size < 64 * 1024
