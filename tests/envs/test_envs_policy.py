@@ -43,8 +43,41 @@ def run_cli(scenario, policy_path, seed, overrides, out):
 ])
 def test_policy_through_the_cli_equals_the_environment(tmp_path, save_policy, scenario,
                                                        action, seed):
-    overrides = ["simulation.duration=0.305"]
+    check_policy_equals_environment(tmp_path, save_policy, scenario, action, seed, [])
+
+
+#: Timed events inside the episode: a known thruster failure between two control steps
+#: (its seam inside a 10 ms period, the allocation reconfigured) and a pose-sensor dropout;
+#: a current step.
+FAILURE = ("events=[{time: 0.1053, thruster: {index: 2, efficiency: 0.0}, known: true}, "
+           "{time: 0.15, sensor: {name: pose, dropout: 0.05}}]")
+CURRENT_STEP = "events=[{time: 0.1, current: {speed: 0.3, direction: 90deg}}]"
+
+
+@pytest.mark.parametrize("scenario, action, seed, extra", [
+    ("bluerov2_heavy_thruster_failure", "wrench", 6,
+     [FAILURE, "simulation.control_period=0.01"]),
+    ("bluerov2_current_step", "actuators", 3, [CURRENT_STEP]),
+    ("bluerov2_navigation", "actuators", 2, []),          # the EKF's estimate is observed
+    ("bluerov2_heavy_navigation", "wrench", 8,            # its updates inside a period
+     ["simulation.control_period=0.01"]),
+])
+def test_events_and_navigation_through_the_cli_equal_the_environment(
+        tmp_path, save_policy, scenario, action, seed, extra):
+    summary = check_policy_equals_environment(tmp_path, save_policy, scenario, action, seed,
+                                              extra)
+    if any(o.startswith("events=") for o in extra):
+        assert summary["events"]  # the events were applied, and reported as in the run
+
+
+def check_policy_equals_environment(tmp_path, save_policy, scenario, action, seed, extra,
+                                    stepping="compiled"):
+    """The rows of the policy's episode in the environment and through ``auv-mj run`` are
+    the same bits; returns the environment's summary entry."""
+    overrides = ["simulation.duration=0.305", *extra]
     env = gym.make(auv_mj.envs.ENV_ID, scenario=scenario, overrides=overrides, action=action)
+    env.reset(seed=seed)
+    assert env.unwrapped.core.episode.compiled == (stepping == "compiled")
     pol = random_policy(env.observation_space.shape[0], env.action_space.shape[0], action)
     path = save_policy(pol)
     observations, _, term, trunc, info = rollout(env, load_policy(path), seed)
@@ -59,7 +92,13 @@ def test_policy_through_the_cli_equals_the_environment(tmp_path, save_policy, sc
         np.testing.assert_array_equal(a, b, err_msg=key)
     every = env.unwrapped.core.every  # the controller's telemetry: its action, held
     np.testing.assert_array_equal(npz["telemetry_action"][::every], observations[1:, 18:])
+    # the observed pose is what the run's controller saw (with navigation: the estimate)
+    np.testing.assert_array_equal(npz["q_meas"][::every], observations[:-1, :6])
     assert info["summary"]["criterion"] is not None
+    assert info["summary"].get("events") == entry.get("events")
+    if "navigation" in entry:
+        assert info["summary"]["navigation"] == entry["navigation"]
+    return info["summary"]
 
 
 def test_a_diverging_policy_diverges_at_the_same_step_for_the_same_reason(tmp_path, save_policy):
@@ -85,3 +124,37 @@ def test_the_committed_policy_fits_its_league_task_and_its_entry():
     pol = ctrl.policy
     assert (pol.n_obs, pol.n_act, pol.action) == (24, 6, "actuators")
     assert (REPO / entry.params["path"]).stat().st_size < 64 * 1024
+
+
+NUMPY_PATH = """
+import sys, tempfile
+from pathlib import Path
+sys.path.insert(0, {here!r})
+from test_envs_policy import FAILURE, check_policy_equals_environment
+tmp = Path(tempfile.mkdtemp())
+def save(policy, name="policy.npz"):
+    policy.save(str(tmp / name))
+    return tmp / name
+for scenario, action, extra in [("bluerov2_heavy_thruster_failure", "wrench",
+                                 [FAILURE, "simulation.control_period=0.01"]),
+                                ("bluerov2_navigation", "actuators", [])]:
+    out = tmp / scenario
+    out.mkdir()
+    check_policy_equals_environment(out, save, scenario, action, 4, extra, stepping="python")
+print("ok")
+"""
+
+
+def test_the_numpy_path_equals_the_run_too(tmp_path):
+    """Under AUV_MJ_NO_JIT=1 the plant steps in Python (Episode.advance_python): events and
+    navigation there too give the run's rows bit for bit."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = str(Path(__file__).parent)
+    env = {**os.environ, "AUV_MJ_NO_JIT": "1"}
+    done = subprocess.run([sys.executable, "-c", NUMPY_PATH.format(here=here)], env=env,
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert done.returncode == 0 and done.stdout.strip().endswith("ok"), done.stderr[-3000:]
