@@ -20,7 +20,11 @@ moments apart on a shared machine:
   the agent's own cost included, a 24-32-32-6 tanh network in numpy).
 
 Prints the medians and the median of the per-repeat ratio env / pid (the target of issue
-27 is >= 0.30 on the paper's vehicle) and the machine's load average.
+27 is >= 0.30 on the paper's vehicle) and the machine's load average. On a shared machine
+wall times move with the load, so it also prints the same ratio in CPU time, both rates
+measured in this process (``time.process_time``): the environment's episode, and the pid
+loop that ``auv-mj run`` runs (:func:`auv_mj.run.loop.simulate` of the prepared run, as the
+command calls it; preparation excluded, as the command's ``wall_time_s`` excludes it).
 """
 
 from __future__ import annotations
@@ -53,11 +57,26 @@ def pid_rate(scenario: str, duration: float) -> float:
     return entry["steps"] / entry["wall_time_s"]
 
 
-def env_rate(env, policy=None) -> float:
-    """Steps per second of one whole episode (seed 0) of ``env``."""
+def pid_cpu_rate(scenario: str, duration: float) -> float:
+    """Steps per CPU second of the loop ``auv-mj run`` runs for ``pid``, in this process."""
+    from auv_mj.run.loop import prepare, simulate
+    from auv_mj.scenario.loader import load_scenario
+
+    sc = load_scenario(scenario, ["controllers=[{name: pid}]",
+                                  f"simulation.duration={duration!r}"])
+    run = prepare(sc, sc.controllers[0], 0)
+    c0 = time.process_time()
+    result = simulate(sc, run)
+    return result.arrays.n / (time.process_time() - c0)
+
+
+def env_rate(env, policy=None, cpu: list[float] | None = None) -> float:
+    """Steps per second of one whole episode (seed 0) of ``env``; its steps per CPU second
+    are appended to ``cpu`` when given."""
     obs, _ = env.reset(seed=0)
     a = np.zeros(env.action_space.shape)
     steps = 0
+    c0 = time.process_time()
     t0 = time.perf_counter()
     if policy is None:
         while True:
@@ -71,7 +90,10 @@ def env_rate(env, policy=None) -> float:
             steps += 1
             if term or trunc:
                 break
-    return steps / (time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    if cpu is not None:
+        cpu.append(steps / (time.process_time() - c0))
+    return steps / wall
 
 
 def random_policy(n_obs: int, n_act: int):
@@ -99,24 +121,30 @@ def main(argv: list[str] | None = None) -> None:
                    overrides=[f"simulation.duration={a.duration!r}"])
     policy = random_policy(env.observation_space.shape[0], env.action_space.shape[0])
     pid_rate(a.scenario, 0.1)  # numba cache and page cache warm
+    pid_cpu_rate(a.scenario, 0.1)
     env_rate(env)
-    pid, envs, pols, ratios = [], [], [], []
+    pid, envs, pols, ratios, cpu_ratios = [], [], [], [], []
     load = os.getloadavg()[0]
     for _ in range(a.repeats):
         p = pid_rate(a.scenario, a.duration)
-        e = env_rate(env)
+        cpu: list[float] = []
+        e = env_rate(env, cpu=cpu)
+        p_cpu = pid_cpu_rate(a.scenario, a.duration)
         q = env_rate(env, policy)
         pid.append(p)
         envs.append(e)
         pols.append(q)
         ratios.append(e / p)
+        cpu_ratios.append(cpu[0] / p_cpu)
     out = {"scenario": a.scenario, "duration_s": a.duration, "repeats": a.repeats,
            "load_average": [load, os.getloadavg()[0]],
            "pid_cli_steps_per_second": statistics.median(pid),
            "env_steps_per_second": statistics.median(envs),
            "policy_steps_per_second": statistics.median(pols),
            "ratio_env_to_pid": statistics.median(ratios),
-           "ratios": ratios}
+           "ratios": ratios,
+           "cpu_ratio_env_to_pid": statistics.median(cpu_ratios),
+           "cpu_ratios": cpu_ratios}
     if a.json:
         print(json.dumps(out, indent=2))
         return
@@ -127,6 +155,8 @@ def main(argv: list[str] | None = None) -> None:
     print(f"  environment + policy:  {out['policy_steps_per_second']:>10,.0f} steps/s")
     print(f"  ratio env / pid: {out['ratio_env_to_pid']:.3f} (per repeat: "
           + ", ".join(f"{r:.3f}" for r in ratios) + ")")
+    print(f"  ratio in CPU time (both in this process): {out['cpu_ratio_env_to_pid']:.3f} "
+          f"(per repeat: " + ", ".join(f"{r:.3f}" for r in cpu_ratios) + ")")
 
 
 if __name__ == "__main__":

@@ -20,7 +20,9 @@ def test_bench_measures_both_rates_on_a_tiny_case():
     spec.loader.exec_module(bench)
     env = gym.make(auv_mj.envs.ENV_ID, scenario=SCENARIO,
                    overrides=["simulation.duration=0.05"])
-    assert bench.env_rate(env) > 0
+    cpu = []
+    assert bench.env_rate(env, cpu=cpu) > 0 and cpu[0] > 0
     policy = bench.random_policy(24, 6)
     assert bench.env_rate(env, policy) > 0
     assert bench.pid_rate(SCENARIO, 0.05) > 0
+    assert bench.pid_cpu_rate(SCENARIO, 0.05) > 0

@@ -49,7 +49,8 @@ def test_every_league_task_lists_every_comparator_tuned_alike():
     for path in sorted(LEAGUE.glob("*.yaml")):
         sc = load_scenario(path)
         paper = sc.vehicle.model == "elhaki2020"
-        assert sc.controller_labels() == (PAPER_LABELS if paper else LABELS), path.name
+        learned = ["policy_cem"] if path.name == NOMINAL else []  # a trained policy, as written
+        assert sc.controller_labels() == (PAPER_LABELS if paper else LABELS) + learned, path.name
         assert sc.simulation.duration == 60.0
         assert sc.randomize, path.name  # every task evaluates randomised instances
         spaces = {c.label: c.tune.space for c in sc.controllers if c.tune is not None}
