@@ -11,6 +11,7 @@ its run through the command line is the environment's episode of the same seed.
 Observation (``n_obs = 18 + n_act`` values, float64, in this order)::
 
     [ q_meas (6): x, y, z (m), phi, theta, psi (rad)   measured pose, NED, angles unwrapped
+                  (with sensors.navigation: the navigation estimate, what q_meas is then)
       q_d    (6): the reference pose at t (m, rad)
       dq_d   (6): its time derivative at t (m/s, rad/s)
       a_prev (n_act): the previous action (0 before the first step) ]

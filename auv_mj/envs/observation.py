@@ -5,7 +5,8 @@ builds, :func:`controllers.policy.build_observation`)::
 
     index        name          unit        what
     0 .. 5       q_meas.x..psi m, rad      the measured pose (NED; ZYX Euler angles, unwrapped),
-                                           with the scenario's sensor noise
+                                           with the scenario's sensor noise; with
+                                           sensors.navigation, the navigation estimate
     6 .. 11      q_d.x..psi    m, rad      the reference pose at t
     12 .. 17     dq_d.x..psi   m/s, rad/s  the reference's time derivative at t
     18 ..        a_prev.<i>    -           the previous action (zeros after reset)
