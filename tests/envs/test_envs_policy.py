@@ -135,19 +135,18 @@ tmp = Path(tempfile.mkdtemp())
 def save(policy, name="policy.npz"):
     policy.save(str(tmp / name))
     return tmp / name
-for scenario, action, extra in [("bluerov2_heavy_thruster_failure", "wrench",
-                                 [FAILURE, "simulation.control_period=0.01"]),
-                                ("bluerov2_navigation", "actuators", [])]:
-    out = tmp / scenario
-    out.mkdir()
-    check_policy_equals_environment(out, save, scenario, action, 4, extra, stepping="python")
+# events and navigation at once: a thruster failure and a pose dropout, the EKF's estimate
+summary = check_policy_equals_environment(tmp, save, "bluerov2_heavy_navigation", "wrench", 4,
+                                          [FAILURE, "simulation.control_period=0.01"],
+                                          stepping="python")
+assert summary["events"] and summary["navigation"]
 print("ok")
 """
 
 
 def test_the_numpy_path_equals_the_run_too(tmp_path):
-    """Under AUV_MJ_NO_JIT=1 the plant steps in Python (Episode.advance_python): events and
-    navigation there too give the run's rows bit for bit."""
+    """Under AUV_MJ_NO_JIT=1 the plant steps in Python (Episode.advance_python): with timed
+    events and navigation there too the environment gives the run's rows bit for bit."""
     import os
     import subprocess
     import sys
