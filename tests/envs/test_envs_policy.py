@@ -59,8 +59,8 @@ CURRENT_STEP = "events=[{time: 0.1, current: {speed: 0.3, direction: 90deg}}]"
      [FAILURE, "simulation.control_period=0.01"]),
     ("bluerov2_current_step", "actuators", 3, [CURRENT_STEP]),
     ("bluerov2_navigation", "actuators", 2, []),          # the EKF's estimate is observed
-    ("bluerov2_heavy_navigation", "wrench", 8,            # its updates inside a period
-     ["simulation.control_period=0.01"]),
+    ("bluerov2_heavy_navigation", "wrench", 8,            # its updates inside a period, and
+     [FAILURE, "simulation.control_period=0.01"]),        # the events with navigation
 ])
 def test_events_and_navigation_through_the_cli_equal_the_environment(
         tmp_path, save_policy, scenario, action, seed, extra):
