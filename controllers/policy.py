@@ -223,7 +223,9 @@ def _error(message: str) -> ControllerParameterError:
 
 def resolve_policy_path(path: Any) -> str:
     """The policy file named by ``path``: as given when absolute or found from the working
-    directory, else relative to the repository (the directory holding ``controllers/``)."""
+    directory, else relative to the repository (the directory holding ``controllers/``), else
+    in the installed package data (a wheel installs the top-level ``policies/`` folder as
+    ``auv_mj/policies/``, beside ``controllers/`` in site-packages)."""
     if isinstance(path, os.PathLike):
         path = os.fspath(path)
     if not isinstance(path, str) or not path.strip():
@@ -231,8 +233,10 @@ def resolve_policy_path(path: Any) -> str:
     if os.path.isabs(path) or os.path.exists(path):
         return path
     repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    candidate = os.path.join(repo, path)
-    return candidate if os.path.exists(candidate) else path
+    for candidate in (os.path.join(repo, path), os.path.join(repo, "auv_mj", path)):
+        if os.path.exists(candidate):
+            return candidate
+    return path
 
 
 def load_policy(path: Any) -> MLP:

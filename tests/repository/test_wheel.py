@@ -29,7 +29,7 @@ from auv_mj import bundled
 ROOT = Path(__file__).resolve().parents[2]
 SETUPTOOLS = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]
 #: Bundled data by folder; the ``.py`` files there only make the folders importable packages.
-DATA = {"models": ROOT / "models", "scenarios": ROOT / "scenarios"}
+DATA = {"models": ROOT / "models", "scenarios": ROOT / "scenarios", "policies": ROOT / "policies"}
 
 
 def _data_files(folder: Path) -> list[Path]:
@@ -37,11 +37,11 @@ def _data_files(folder: Path) -> list[Path]:
 
 
 def test_every_package_of_the_tree_is_listed_for_the_wheel():
-    """pyproject.toml lists its packages (two are mapped from the top level): none forgotten."""
+    """pyproject.toml lists its packages (three are mapped from the top level): none forgotten."""
     on_disk = {".".join(p.parent.relative_to(ROOT).parts)
                for top in ("auv_mj", "controllers") for p in (ROOT / top).rglob("__init__.py")}
     mapped = {name: ROOT / folder for name, folder in SETUPTOOLS["package-dir"].items()}
-    assert mapped == {"auv_mj.models": DATA["models"], "auv_mj.scenarios": DATA["scenarios"]}
+    assert mapped == {f"auv_mj.{name}": folder for name, folder in DATA.items()}
     listed = set(SETUPTOOLS["packages"])
     missing, stale = sorted(on_disk - listed), sorted(listed - on_disk - set(mapped))
     assert not missing, f"add {missing} to [tool.setuptools] packages in pyproject.toml"
@@ -157,4 +157,9 @@ def test_installed_wheel_lists_and_runs_a_bundled_scenario_from_another_folder(i
               "--quiet", "--out", out], cwd, "auv-mj run paper_nominal")
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     assert [r["status"] for r in summary["runs"]] == ["ok", "ok"]
+    # the league task with the shipped policy finds its .npz in the installed package data
+    league = _checked([installed / "python", "-c", "from auv_mj import bundled; "
+                       "print(bundled.LEAGUE_DIR / '10_paper_nominal.yaml')"], cwd, "the league folder")
+    _checked([installed / "auv-mj", "validate", league.stdout.strip()], cwd,
+             "auv-mj validate of the league task with the shipped policy")
     assert list(cwd.iterdir()) == []
