@@ -72,6 +72,15 @@ def check_command(ctrl: Any, label: str, out: Any, t: float) -> np.ndarray:
     return arr
 
 
+def non_finite_command(ctrl: Any, label: str, command: Any, t: float) -> str:
+    """The reason of a run whose controller returned a command with a NaN or an infinity
+    (``command``, the 6 numbers it returned) at ``t`` (s): the run's failure, like a raise."""
+    name = getattr(ctrl, "name", None) or type(ctrl).__name__
+    values = ", ".join(f"{float(v):.6g}" for v in np.asarray(command, dtype=float).ravel())
+    return (f"controller {label!r} ({name}) returned a non-finite command [{values}] from "
+            f"step() at t = {t:.4f} s; expected 6 finite numbers (tau, N and N m)")
+
+
 def telemetry_of(ctrl: Any, label: str) -> dict[str, Any]:
     """The controller's telemetry mapping, guarded; a non-mapping fails the run."""
     tel = guarded(ctrl, label, "telemetry", ctrl.telemetry)
@@ -82,4 +91,5 @@ def telemetry_of(ctrl: Any, label: str) -> dict[str, Any]:
                                f"telemetry(); expected a mapping of name -> array") from exc
 
 
-__all__ = ["FAILED", "ControllerFailed", "check_command", "failure", "guarded", "telemetry_of"]
+__all__ = ["FAILED", "ControllerFailed", "check_command", "failure", "guarded", "non_finite_command",
+           "telemetry_of"]

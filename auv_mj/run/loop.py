@@ -11,7 +11,8 @@ Per physics step ``k`` (period ``dt``, ``t = k dt``):
    (a vehicle with placed thrusters: ``d.ctrl`` = the allocated thrust vector, and the
    applied wrench is ``B d.actuator_force``; per-thruster rows ``thrust_cmd``,
    ``thrust_applied``);
-5. divergence check (non-finite state or command, state beyond the scenario's bounds).
+5. divergence check (non-finite state, state beyond the scenario's bounds); a non-finite
+   command is the controller's failure (status ``failed``, :mod:`auv_mj.run.controller_guard`).
 
 A diverged run stops with ``status="diverged"``, the time and the reason; the rows up to
 that step are kept and recorded. Recording is columnar: the loop hands blocks of rows to
@@ -37,7 +38,14 @@ from auv_mj.compiled.stepper import LoopKernels, builtin_controller
 from auv_mj.physics.vehicle import ENGINE_ERRORS
 from auv_mj.run import startup
 from auv_mj.run.assembly import PreparedRun, make_task, prepare
-from auv_mj.run.controller_guard import FAILED, ControllerFailed, check_command, guarded, telemetry_of
+from auv_mj.run.controller_guard import (
+    FAILED,
+    ControllerFailed,
+    check_command,
+    guarded,
+    non_finite_command,
+    telemetry_of,
+)
 from auv_mj.run.metrics import envelope_bounds
 from auv_mj.run.navigation import Navigation, navigation_of
 from auv_mj.run.results import RunArrays, RunResult
@@ -206,8 +214,8 @@ def _loop(sim, plant, ctrl, label: str, arrays: RunArrays, table: np.ndarray | N
                               ReferenceSample(q_d[k], dq_d[k], ddq_d[k]), t=t)
                 if type(out) is not np.ndarray or out.shape != (6,):
                     out = check_command(ctrl, label, out, t)
-                if not all(map(math.isfinite, out.tolist())):
-                    status, reason = "diverged", f"non-finite command at t = {t:.4f} s"
+                if not all(map(math.isfinite, out.tolist())):  # the controller's failure
+                    status, reason = FAILED, non_finite_command(ctrl, label, out, t)
                     break
                 tau[:] = out
             QM[k] = q_meas
@@ -336,8 +344,8 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                 k, flags, bad = loop_block(cx, cix, q_d, dq_d, ddq_d, mj, mix, pv, table, k, k1,
                                            noise, warnings, tel_src, tel_idx, flags)
                 arrays.n = k
-                if bad:
-                    bad_command = f"non-finite command at t = {k * dt:.4f} s"
+                if bad:  # the kernel left the command in lk.tau
+                    bad_command = non_finite_command(ctrl, label, lk.tau, k * dt)
                     break
                 if nav is not None and not flags and k < n_steps and k >= nav.next_step():
                     if not nav.update_kernel(k, lk.pv, PV):
@@ -354,8 +362,8 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
         if plant.allocator is None:  # B = I: what the Python loop writes row by row
             np.multiply(arrays.tau_cmd[:n], plant.thrusters.gain, out=arrays.thrust_cmd[:n])
             arrays.thrust_applied[:n] = arrays.u_applied[:n]
-    if bad_command:
-        return "diverged", bad_command
+    if bad_command:  # a non-finite command fails the run (the controller's fault)
+        return FAILED, bad_command
     # the checks of the state reached by the last step made (k = arrays.n - 1), in order
     t_next = (arrays.n - 1) * dt + dt if arrays.n else 0.0
     if flags & _kernels.BAD_ENGINE:
@@ -400,8 +408,9 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
                     finite = all(map(math.isfinite, out.tolist()))
                     if finite:
                         tau[:] = out
-                if not finite:
-                    lk.bad_command = f"non-finite command at t = {k * dt:.4f} s"
+                if not finite:  # fast_step left its command in tau, the Python one in out
+                    lk.bad_command = non_finite_command(
+                        ctrl, label, tau if fast_step is not None else out, k * dt)
                     break
             # d.ctrl (control steps), mj_step2, drift, row k, mj_step1, state k + 1
             flags = loop_step(mj, mix, pv, table, k, noise, warnings, tel_src, tel_idx)

@@ -450,10 +450,11 @@ def test_controller_label_that_is_not_a_file_name_is_bad_input(tmp_path, capsys)
 
 # ----------------------------------------------------------------------------- divergence
 
-def assert_diverged_outputs(out: Path, label: str, n_steps: int) -> dict:
+def assert_diverged_outputs(out: Path, label: str, n_steps: int,
+                            status: str = "diverged") -> dict:
     s = summary(out)
     run = next(r for r in s["runs"] if r["controller"] == label)
-    assert run["status"] == "diverged"
+    assert run["status"] == status
     assert run["reason"]
     assert 1 <= run["steps"] < n_steps
     arrays = load_npz(out / f"{label}.npz")
@@ -514,7 +515,7 @@ def test_diverged_run_does_not_stop_the_other_runs(tmp_path, capsys):
     assert runs["openloop"]["status"] == "diverged"
 
 
-def test_non_finite_command_diverges_and_writes_no_nan(tmp_path, capsys):
+def test_non_finite_command_fails_the_run_and_writes_no_nan(tmp_path, capsys):
     # phase + frequency t overflows to inf at t = 0.06 s, so sin() gives a NaN command there
     out = tmp_path / "out"
     rc, _, _ = cli(capsys, "run", QUICK, "--out", out, "--no-rrd", "--duration", "0.2",
@@ -524,9 +525,11 @@ def test_non_finite_command_diverges_and_writes_no_nan(tmp_path, capsys):
                    "--set", "controllers.1.params.phase=1.7e308")
     assert rc == EXIT_DIVERGED
     run = summary(out)["runs"][0]
-    assert run["status"] == "diverged"
-    assert "non-finite command" in run["reason"] and "t = 0.0600 s" in run["reason"]
-    assert_diverged_outputs(out, "openloop", 200)
+    assert run["status"] == "failed"  # the controller's command, not the plant
+    assert run["reason"].startswith("controller 'openloop' (openloop) returned a non-finite "
+                                    "command [nan, nan, nan, nan, nan, nan] from step() at "
+                                    "t = 0.0600 s; expected 6 finite numbers"), run["reason"]
+    assert_diverged_outputs(out, "openloop", 200, status="failed")
 
 
 def test_huge_finite_command_is_saturated_not_called_divergence(tmp_path, capsys):

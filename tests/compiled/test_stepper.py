@@ -385,7 +385,9 @@ def test_compiled_loop_stops_on_a_non_finite_command(monkeypatch):
     a, b = _runs(monkeypatch, "scenarios/paper_nominal.yaml",
                  ["simulation.duration=0.1", "controllers=[{name: pid}]"], Bad)
     _assert_same_rows(a, b, 1e-10)
-    assert a.status == "diverged" and "non-finite command at t = 0.0110 s" in a.reason
+    assert a.status == b.status == "failed" and a.reason == b.reason
+    assert "returned a non-finite command [nan, nan, nan, nan, nan, nan] from step() at " \
+        "t = 0.0110 s" in a.reason, a.reason
 
 
 @pytest.mark.parametrize("scenario, overrides", [
