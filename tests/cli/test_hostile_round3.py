@@ -470,7 +470,8 @@ HOSTILE_CONTROLLER = '''
 import numpy as np
 from controllers.base import ParameterSpec, parse_parameters
 
-PARAMETERS = {"mode": ParameterSpec("step", choices=("step", "reset", "telemetry", "shape"))}
+PARAMETERS = {"mode": ParameterSpec("step", choices=("step", "reset", "telemetry", "shape",
+                                                    "nan"))}
 
 
 class HostileController:
@@ -495,6 +496,8 @@ class HostileController:
             return self.gains @ q_meas  # AttributeError at t = 0
         if self.mode == "shape":
             return np.zeros(3)
+        if self.mode == "nan" and t > 0.02:
+            return np.array([np.nan, 0, 0, 0, np.inf, 0])
         return np.zeros(6)
 '''
 
@@ -519,7 +522,9 @@ def hostile_controller(tmp_path, monkeypatch) -> Path:
                "hostile_controllers.py:")),
     ("telemetry", ("raised in telemetry(): AttributeError", "hostile_controllers.py:")),
     ("shape", ("returned an array of shape (3,) from step() at t = 0.0000 s",
-               "expected 6 finite numbers"))])
+               "expected 6 finite numbers")),
+    ("nan", ("returned a non-finite command [nan, 0, 0, 0, inf, 0] from step() at "
+             "t = 0.0300 s", "expected 6 finite numbers"))])
 def test_a_controller_that_raises_fails_only_its_own_run(mode, expect, hostile_controller,
                                                           cwd, tmp_path, capsys):
     scen = tmp_path / "s.yaml"
@@ -560,6 +565,37 @@ def test_a_run_the_engine_stops_is_diverged_with_its_outputs(cwd, tmp_path, caps
     assert {r["status"] for r in summary["runs"]} == {"diverged"}
     assert all(r["reason"].startswith("MuJoCo stopped the run at t = 0.0000 s: mj_stackAlloc")
                for r in summary["runs"])
+    assert (out / "table.md").is_file()
+
+
+def test_an_engine_error_mid_run_keeps_the_rows_up_to_it(cwd, tmp_path, capsys):
+    """The same arena, the floor 1 cm below the spheres and the open loop pushing down: the
+    run begins, touches the floor at about 76 ms and MuJoCo stops it there; the run is
+    diverged at that time, with every row before it (and no NaN)."""
+    text = model_with('<compiler angle="radian" autolimits="true"/>',
+                      '<compiler angle="radian" autolimits="true"/>\n  <size memory="4K"/>')
+    text = text.replace('<light name="sun"', '<geom name="floor" type="plane" size="5 5 0.1" '
+                        'pos="0 0 0.81" zaxis="0 0 -1"/>\n    <light name="sun"', 1)
+    text = text.replace('<freejoint name="auv"/>', '<freejoint name="auv"/>\n' + "".join(
+        f'      <geom type="sphere" size="0.3" pos="{x} 0 0" mass="0"/>\n' for x in (0, 0.5, -0.5)))
+    scen = scenario_with_model(tmp_path, text)
+    out = tmp_path / "out"
+    status = main(["run", str(scen), "--duration", "0.2", "--quiet", "--no-rrd", "--out", str(out),
+                   "--controller", "openloop",
+                   "--set", "controllers.1.params.offset=[0, 0, 80, 0, 0, 0]"])
+    err = capsys.readouterr().err
+    assert status == EXIT_DIVERGED, err
+    assert "internal error" not in err and "Traceback" not in err
+    (run,) = json.loads((out / "summary.json").read_text())["runs"]
+    assert run["status"] == "diverged"
+    prefix = "MuJoCo stopped the run at t = "
+    assert run["reason"].startswith(prefix) and "mj_stackAlloc" in run["reason"], run["reason"]
+    t_stop = float(run["reason"][len(prefix):].split(" s:")[0])
+    assert 0.02 < t_stop < 0.2  # mid-run, not when the run begins
+    assert run["steps"] == round(t_stop / 1e-3)  # every row before the failing step
+    with np.load(out / "openloop.npz") as npz:
+        assert len(npz["t"]) == run["steps"] and np.isfinite(npz["q"]).all()
+        assert npz["t"][-1] < t_stop
     assert (out / "table.md").is_file()
 
 
