@@ -154,6 +154,7 @@ def _write_sweep(out: Path, points: list, result, interrupted: bool = False,
     summary = {"scenario": result.scenario, "seed": None,
                "points": [{"index": p.index, "seed": p.seed, "overrides": list(p.overrides)}
                           for p in points],
+               "stepping": sweep.stepping_paths(result.runs),
                "runs": result.runs, "statistics": stats}
     if interrupted:
         summary["status"] = "interrupted"

@@ -26,6 +26,13 @@ from auv_mj.scenario.search_space import parse_space
 from auv_mj.scenario.selection import select_controllers
 
 
+def _stepping(trials: list[dict]) -> list[str]:
+    """The stepping paths of the trials' runs (``tune.json``'s ``stepping``)."""
+    from auv_mj.studies.sweep import stepping_paths
+
+    return stepping_paths(r for trial in trials for r in trial["runs"])
+
+
 def _resume_command(args: argparse.Namespace, out: Path) -> str:
     import shlex
 
@@ -107,6 +114,7 @@ def tune_command(args: argparse.Namespace) -> int:
                    "objective": objective.describe(), "space": [d.as_dict() for d in dims],
                    "sampler": {"name": "TPESampler", "seed": args.sampler_seed},
                    "status": "interrupted", "trials_planned": args.trials,
+                   "stepping": _stepping(stop.records),
                    "trials": stop.records,
                    "best": partial.best if partial else None,
                    "best_value": partial.best_value if partial else None,
@@ -121,6 +129,7 @@ def tune_command(args: argparse.Namespace) -> int:
     summary = {"scenario": scenario.name, "controller": label, "seeds": seeds,
                "objective": objective.describe(), "space": [d.as_dict() for d in dims],
                "sampler": {"name": "TPESampler", "seed": args.sampler_seed},
+               "stepping": _stepping(result.trials),
                "trials": result.trials, "best": result.best, "best_value": result.best_value,
                "history": result.history, "tuned_scenario": tuned_name}
     write_summary(out / "tune.json", summary)

@@ -401,6 +401,14 @@ def sweep_entry(entry: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in entry.items() if k not in VOLATILE_KEYS}
 
 
+def stepping_paths(runs: Iterable[Mapping[str, Any]]) -> list[str]:
+    """The distinct stepping paths of ``runs`` (their ``stepping``: ``"compiled"`` or
+    ``"python: <reason>"``), sorted: what ``sweep.json``, ``tune.json`` and ``league.json``
+    say at their top level, since the two paths agree to the last bit only where
+    docs/performance.md says (a result names the path that produced it)."""
+    return sorted({str(r.get("stepping") or "unknown") for r in runs if isinstance(r, Mapping)})
+
+
 def run_sweep(jobs: Sequence[RunJob], backend: Any, *, cache: RunCache | None = None,
               resume: bool = False, npz_dir: Path | None = None,
               on_result: Callable[[dict[str, Any], bool], None] | None = None) -> SweepResult:

@@ -269,7 +269,8 @@ class Tuning:
                 value, status = self.objective.run_value(entry)
                 runs.append({"seed": job.point.seed, "status": status, "value": value,
                              "metric": self.objective.weighted_sum(entry)[0],
-                             "reason": entry.get("reason")})
+                             "reason": entry.get("reason"),
+                             "stepping": entry.get("stepping")})
             value = sum(r["value"] for r in runs) / len(runs)
             self.study.tell(trial, value)
             status = max((r["status"] for r in runs), key=TRIAL_STATUSES.index)

@@ -21,12 +21,15 @@ import pytest
 
 from auv_mj import limits
 from auv_mj.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main
+from controllers.jit import enabled
 
 REPO = Path(__file__).resolve().parents[2]
 QUICK = REPO / "scenarios" / "quick_pid.yaml"
 CURRENT = REPO / "scenarios" / "bluerov2_current.yaml"
 MODEL = REPO / "models" / "elhaki2020" / "elhaki2020.xml"
 SHORT = ["--duration", "0.05", "--no-rrd", "--quiet"]
+#: The stepping path every output must name (``stepping``): compiled unless AUV_MJ_NO_JIT.
+STEPPING = ["compiled"] if enabled() else ["python: AUV_MJ_NO_JIT is set"]
 
 
 def refused(args: list, capsys, *expect: str, cwd: Path | None = None) -> str:
@@ -301,6 +304,12 @@ def test_resume_redoes_foreign_malformed_and_special_records(swept, cwd, tmp_pat
 
 
 # ------------------------------------------------------------------ writes where they must not
+
+def test_sweep_json_names_the_stepping_path(swept):
+    data = json.loads((swept[0] / "sweep.json").read_text())
+    assert data["stepping"] == STEPPING
+    assert {r["stepping"] for r in data["runs"]} == set(STEPPING)
+
 
 def test_links_planted_in_out_are_replaced_never_followed(swept, cwd, tmp_path, capsys):
     victim = tmp_path / "victim"
@@ -618,6 +627,7 @@ def test_interrupted_tune_keeps_its_trials(tmp_path):
     summary = json.loads((out / "tune.json").read_text())
     assert summary["status"] == "interrupted" and summary["trials_planned"] == 500
     assert len(summary["trials"]) >= 2 and summary["best_value"] is not None
+    assert summary["stepping"] == STEPPING
 
 
 def test_resumed_tune_goes_on_trial_for_trial(cwd, tmp_path, capsys):
@@ -638,6 +648,8 @@ def test_resumed_tune_goes_on_trial_for_trial(cwd, tmp_path, capsys):
     whole = json.loads((tmp_path / "whole" / "tune.json").read_text())
     parts = json.loads((tmp_path / "parts" / "tune.json").read_text())
     assert parts["trials"] == whole["trials"] and parts["best"] == whole["best"]
+    assert whole["stepping"] == parts["stepping"] == STEPPING
+    assert {r["stepping"] for t in whole["trials"] for r in t["runs"]} == set(STEPPING)
     for name, stamp in runs_before.items():  # reused, not run again
         assert (tmp_path / "parts" / "runs" / name).stat().st_mtime_ns == stamp
 
@@ -668,3 +680,4 @@ def test_interrupted_league_marks_the_tasks_finished(tmp_path):
     league = json.loads((out / "league.json").read_text())
     assert league["status"] == "interrupted" and league["tasks_not_done"] == ["second"]
     assert [t["name"] for t in league["tasks"]] == ["first"]
+    assert league["stepping"] == STEPPING

@@ -24,6 +24,7 @@ from auv_mj.outputs.atomic import atomic_path, atomic_write
 from auv_mj.run.metrics import to_jsonable
 from auv_mj.studies.criteria import FAILURE_COST
 from auv_mj.studies.league.protocol import COLUMNS, CONFIDENCE, MD_COLUMNS, TUNE_BATCH, LeagueResult, Protocol
+from auv_mj.studies.sweep import stepping_paths
 
 
 def _fmt(value: float | None, digits: int = 3) -> str:
@@ -224,6 +225,7 @@ def league_dict(league: LeagueResult) -> dict[str, Any]:
     comparisons = [c for t in league.tasks for c in t.comparisons] + league.comparisons
     return to_jsonable({
         "directory": str(league.directory), "seeds": league.seeds,
+        "stepping": stepping_paths(r for t in league.tasks for r in t.runs),
         "protocol": protocol_dict(league),
         "tuning": tuning,
         "comparisons": comparisons,
