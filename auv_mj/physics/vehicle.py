@@ -191,6 +191,7 @@ class Vehicle:
         else:
             self._apply_inertia(root, body, coeffs)
         self._apply_actuators(root, overrides)
+        _check_gears(root, self.path)  # before MuJoCo compiles: it would log a warning per NaN first
         if overrides.reference_path is not None:
             add_path_markers(root, overrides.reference_path)
         try:
@@ -452,6 +453,17 @@ class Vehicle:
         if sid < 0 or m.sensor_type[sid] != kind or m.sensor_objid[sid] != self.nav_site_id:
             raise VehicleError(f"{self.path}: sensor {name!r} ({kind.name}) on site 'nav' required")
         return int(m.sensor_adr[sid])
+
+
+def _check_gears(root, path: Path) -> None:
+    """Refuse an actuator whose ``gear`` holds a NaN or an infinity, naming it (MuJoCo would
+    compile it after a warning on stderr, and the allocation would fail on it later)."""
+    for n, act in enumerate(root.find_all("actuator")):
+        gear = getattr(act, "gear", None)
+        if gear is not None and not np.isfinite(np.asarray(gear, dtype=float)).all():
+            name = act.name if act.name else f"number {n}"
+            raise VehicleError(f"{path}: actuator {name!r} has gear "
+                               f"{np.asarray(gear, dtype=float).tolist()}; expected finite values")
 
 
 def _compile_error_field(message: str) -> str | None:

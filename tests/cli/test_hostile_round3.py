@@ -163,10 +163,12 @@ def test_model_with_a_regular_include_still_loads(cwd, tmp_path, capsys):
     assert main(["validate", str(scen), "--quiet"]) == EXIT_OK, capsys.readouterr().err
 
 
-def test_non_finite_actuator_gear_names_the_actuator(cwd, tmp_path, capsys):
+def test_non_finite_actuator_gear_names_the_actuator(cwd, tmp_path, capsys, caplog):
     scen = scenario_with_model(tmp_path, model_with('gear="0 0 1 0 0 0"', 'gear="0 0 nan 0 0 0"'))
     refused(["run", scen, *SHORT, "--out", tmp_path / "out"], capsys,
             "vehicle.model:", "actuator 'heave' has gear", "expected finite values", cwd=cwd)
+    # refused before MuJoCo compiles it: no "XML contains a 'NaN'" warning line on stderr
+    assert not [r for r in caplog.records if "NaN" in r.getMessage()]
 
 
 def _league_dir(tmp_path: Path, second_label_name: str = "pid") -> Path:
@@ -218,6 +220,14 @@ def test_tune_flags_are_bounded(flags, expect, cwd, tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("value", ["inf", "nan", "-1"])
+def test_sweep_run_timeout_must_be_a_finite_positive_time(value, cwd, tmp_path, capsys):
+    refused(["sweep", QUICK, "--seeds", "0:1", "--run-timeout", value, *SHORT,
+             "--out", tmp_path / "out"], capsys,
+            "--run-timeout: expected a positive number of seconds", cwd=cwd)
+    assert not (tmp_path / "out").exists()
+
+
 def test_tune_space_alias_bomb_is_refused_in_a_short_message(cwd, tmp_path, capsys):
     bomb = "&a [" + ",".join(["x"] * 9) + "]"
     nodes = [bomb] + [f"&{chr(98 + i)} [" + ",".join([f"*{chr(97 + i)}"] * 9) + "]"
@@ -236,11 +246,12 @@ def test_tune_space_reads_1e_minus_3_as_a_number(tmp_path):
     assert (dim.low, dim.high, dim.log) == (0.001, 10.0, True)
 
 
-@pytest.mark.parametrize("rate", ["1e-310", "5e-324"])
+@pytest.mark.parametrize("rate", [["--rrd-rate", "1e-310"], ["--rrd-rate", "5e-324"],
+                                  ["--set", "recording.rrd_rate=5e-324"]])
 def test_tiny_recording_rate_records_the_first_row_only(rate, cwd, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(QUICK), "--duration", "0.05", "--quiet", "--controller", "pid",
-                 "--rrd-rate", rate, "--out", str(out)]) == EXIT_OK, capsys.readouterr().err
+                 *rate, "--out", str(out)]) == EXIT_OK, capsys.readouterr().err
     assert (out / "pid.rrd").is_file()
 
 
