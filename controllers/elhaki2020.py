@@ -63,6 +63,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import ordered
 from controllers.base import (
     ControllerParameterError,
     ParameterSpec,
@@ -294,14 +295,15 @@ class PPCNNController(CompiledRowStep):
         J, J_inv = self.J, self.J_inv
         fill_jacobians.py_func(q, J, J_inv)
         obs = self.observer
-        np.dot(J_inv, obs.rate, out=self.nu_hat)  # eq. (10)
+        # products summed and tanh evaluated as the compiled step does (controllers.ordered)
+        ordered.matvec(J_inv, obs.rate, self.nu_hat)  # eq. (10)
 
         # eq. (16): z_d = J^-1 zeta^-1 [-K1 z1 + zeta dq_d + zeta Theta e1
         #             - ||zeta|| gamma_hat tanh(0.2785 ||zeta|| gamma_hat z1 / gamma_d)]
         zeta_norm = max(zeta.tolist())  # induced 2-norm of the positive diagonal zeta
         zg = zeta_norm * self.gamma_hat
         np.multiply(z1, TANH_CONSTANT * zg / self.gamma_d, out=w1)
-        np.tanh(w1, out=w1)
+        ordered.tanh(w1, w1)
         w1 *= zg
         np.multiply(self.k1, z1, out=w2)
         w2 += w1
@@ -309,7 +311,7 @@ class PPCNNController(CompiledRowStep):
         np.multiply(pp.theta_eta, e1, out=w1)
         w1 += ref.dq_d
         w1 -= w2
-        np.dot(J_inv, w1, out=self.z_d)
+        ordered.matvec(J_inv, w1, self.z_d)
 
         # eq. (13): tau_b z_df' + z_df = z_d, z_df(0) = z_d(0)
         self.dsc.derivative(self.z_d)
@@ -325,10 +327,10 @@ class PPCNNController(CompiledRowStep):
         # eq. (25): tau = -K2 z2 - J^T zeta z1 - S^T sigma - k3 h_bar z2 - H_P P_hat
         H_P = self.H_P
         np.divide(z2, self.m, out=H_P)
-        np.tanh(H_P, out=H_P)
+        ordered.tanh(H_P, H_P)
         tau = self.tau
         np.multiply(zeta, z1, out=w1)
-        np.dot(w1, J, out=tau)  # J^T (zeta z1)
+        ordered.vecmat(w1, J, tau)  # J^T (zeta z1)
         tau += net.output
         np.add(self.k2, self.k3 * h_bar, out=w2)  # (K2 + k3 h_bar) z2
         w2 *= z2
@@ -356,7 +358,7 @@ class PPCNNController(CompiledRowStep):
         self.P_hat += w2
         # eq. (17): gamma_hat' = Proj(Gamma_gamma ||z1|| ||zeta||
         #                             - delta_gamma Gamma_gamma gamma_hat)
-        z1_norm = math.sqrt(float(np.dot(z1, z1)))
+        z1_norm = math.sqrt(ordered.sum_squares(z1))
         xi = self.Gamma_gamma * (z1_norm * zeta_norm - self.delta_gamma * self.gamma_hat)
         if self.gamma_hat >= self.gamma_max and xi > 0.0:
             xi = 0.0

@@ -32,6 +32,7 @@ import math
 
 import numpy as np
 
+from controllers import ordered
 from controllers.base import ParameterSpec
 from controllers.state import FlatState, detached, positions
 
@@ -68,7 +69,7 @@ def rescale_into_ball(w: np.ndarray, radius: float) -> float:
 
     Returns the Frobenius norm of ``w`` after the rescale.
     """
-    norm = math.sqrt(float(np.vdot(w, w)))
+    norm = math.sqrt(ordered.sum_squares(w))  # row-major sum, as the compiled twin
     if norm > radius:
         w *= radius / norm
         return radius
@@ -235,24 +236,26 @@ class SigmoidNetwork:
     def forward(self) -> np.ndarray:
         """Evaluate ``s``, ``sigma``, ``sigmoid'``, the output and ``h_bar`` for ``x_hat``."""
         s, g, dg = self.s, self.sigma, self.dsigma
-        np.dot(self.x_hat, self.F_hat, out=s)  # F_hat^T x_hat
+        # sums in the compiled twin's order (controllers.ordered): both agree to the last bit
+        ordered.vecmat(self.x_hat, self.F_hat, s)  # F_hat^T x_hat
         gh = self._g_hidden
         np.multiply(s, 0.5, out=gh)
-        np.tanh(gh, out=gh)
+        ordered.tanh(gh, gh)
         gh += 1.0
         gh *= 0.5  # sigmoid(s) = (1 + tanh(s/2)) / 2
         np.subtract(1.0, gh, out=dg)
         dg *= gh  # sigmoid'(s)
-        np.dot(g, self.S_hat, out=self.output)  # S_hat^T sigma
+        ordered.vecmat(g, self.S_hat, self.output)  # S_hat^T sigma
         # eq. (26). ||sigma' F^T x|| = ||sigmoid'(s) s||;
         # ||S^T sigma'||_F^2 = sum_ij (sigmoid'(s_i) S[1 + i, j])^2
         np.multiply(dg, s, out=self._ds_s)
-        n1 = math.sqrt(float(np.dot(self._ds_s, self._ds_s)))
-        n2 = math.sqrt(float(np.dot(g, g)))
-        xx = float(np.dot(self.x_hat, self.x_hat))
+        n1 = math.sqrt(ordered.sum_squares(self._ds_s))
+        n2 = math.sqrt(ordered.sum_squares(g))
+        xx = ordered.sum_squares(self.x_hat)
         np.multiply(self._S_hidden, self._dg_col, out=self._dS)
-        sf2 = float(np.vdot(self._dS, self._dS))
-        self.h_bar = (n1 + n2) ** 2 + xx * sf2
+        sf2 = ordered.sum_squares(self._dS)
+        n = n1 + n2
+        self.h_bar = n * n + xx * sf2
         return self.output
 
     def update(self, z: np.ndarray, dt: float) -> None:
@@ -272,7 +275,7 @@ class SigmoidNetwork:
         """
         S, F = self.S_hat, self.F_hat
         # (S z), from the weights before this step, enters both laws
-        np.dot(S, z, out=self._Sz)
+        ordered.matvec(S, z, self._Sz)
         # eq. (28): xi_s = Gamma_s [a z^T - delta_s S],  a = sigma - sigma' F^T x
         a = self._a
         a[0] = 1.0
@@ -282,13 +285,13 @@ class SigmoidNetwork:
         c_s = 1.0 - dt * self.Gamma_s * self.delta_s
         s_norm2 = self.S_norm * self.S_norm
         if s_norm2 > 0.0 and s_norm2 >= self.S_radius * self.S_radius:
-            inner = self.Gamma_s * (float(np.dot(a, self._Sz)) - self.delta_s * s_norm2)
+            inner = self.Gamma_s * (ordered.dot(a, self._Sz) - self.delta_s * s_norm2)
             if inner > 0.0:  # Proj: remove the outward normal component
                 c_s -= dt * inner / s_norm2
         c_f = 1.0 - dt * self.Gamma_f * self.delta_f
         f_norm2 = self.F_norm * self.F_norm
         if f_norm2 > 0.0 and f_norm2 >= self.F_radius * self.F_radius:
-            inner = self.Gamma_f * (float(np.dot(self.s, self._w)) - self.delta_f * f_norm2)
+            inner = self.Gamma_f * (ordered.dot(self.s, self._w) - self.delta_f * f_norm2)
             if inner > 0.0:
                 c_f -= dt * inner / f_norm2
         a *= dt * self.Gamma_s

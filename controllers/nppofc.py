@@ -23,6 +23,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import ordered
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
 from controllers.compiled.nppofc import NPP_CONSTANTS, NPP_SLOTS, nppofc_step, nppofc_step_row
 from controllers.compiled.rows import CompiledRowStep
@@ -147,11 +148,12 @@ class NPPOFCController(CompiledRowStep):
         J, J_inv = self.J, self.J_inv
         fill_jacobians.py_func(q, J, J_inv)
         obs = self.observer
-        np.dot(J_inv, obs.rate, out=self.nu_hat)  # eq. (10)
+        # the products summed as the compiled step does (controllers.ordered)
+        ordered.matvec(J_inv, obs.rate, self.nu_hat)  # eq. (10)
         # z_d = J^-1 (-K1 z1 + q_d')
         np.multiply(self.k1, z1, out=w)
         np.subtract(ref.dq_d, w, out=w)
-        np.dot(J_inv, w, out=self.z_d)
+        ordered.matvec(J_inv, w, self.z_d)
         self.dsc.derivative(self.z_d)
         np.subtract(self.nu_hat, self.z_d, out=self.z2_hat)
         z2 = self.z2_hat
@@ -161,7 +163,7 @@ class NPPOFCController(CompiledRowStep):
         h_bar = net.h_bar
         # tau = -K2 z2 - J^T z1 - S^T sigma - k3 h_bar z2
         tau = self.tau
-        np.dot(z1, J, out=tau)  # J^T z1
+        ordered.vecmat(z1, J, tau)  # J^T z1
         tau += net.output
         np.add(self.k2, self.k3 * h_bar, out=w)
         w *= z2

@@ -169,8 +169,13 @@ class HighGainObserver:
     def update(self, q_meas: np.ndarray) -> None:
         """Advance one period with ``q_meas`` (n,) held over it (exact ZOH), in place."""
         self._x[2] = q_meas
-        np.dot(self._aug, self._x, out=self._next)  # [rho1; rho2] <- Phi rho + Gamma q
-        self._x[:2] = self._next
+        # [rho1; rho2] <- Phi rho + Gamma q, the three terms summed left to right as the
+        # compiled update does (a BLAS product would round differently)
+        aug, x, nxt = self._aug, self._x, self._next
+        np.multiply(aug[:, 0:1], x[0], out=nxt)
+        nxt += aug[:, 1:2] * x[1]
+        nxt += aug[:, 2:3] * x[2]
+        self._x[:2] = nxt
         np.multiply(self.rho2, 1.0 / self.o, out=self.rate)
 
 
