@@ -40,6 +40,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import ordered
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
 from controllers.compiled.fbl import FBL_CONSTANTS, FBL_SLOTS, fbl_step, fbl_step_row
 from controllers.compiled.rows import CompiledRowStep
@@ -160,7 +161,7 @@ class FeedbackLinearizationController(CompiledRowStep):
         fill_jacobians.py_func(q, self.J, self.J_inv)
         obs = self.observer
         nu = self.nu_hat
-        np.dot(self.J_inv, obs.rate, out=nu)
+        ordered.matvec(self.J_inv, obs.rate, nu)
         # [E], [PD]: a_q = q_d'' - Kd (J nu_hat - q_d') - Kp (q - q_d); J nu_hat = rho2 / o
         np.subtract(obs.rate, ref.dq_d, out=w)
         np.multiply(self.kd, w, out=a_q)
@@ -172,7 +173,7 @@ class FeedbackLinearizationController(CompiledRowStep):
         jdn = self._jdot_nu
         jacobian_rate_product.py_func(q, nu, jdn)
         np.subtract(a_q, jdn, out=w)
-        np.dot(self.J_inv, w, out=self.a_nu)
+        ordered.matvec(self.J_inv, w, self.a_nu)
         # [FL]: tau = M a_nu + C(nu) nu + D nu + D_q(nu) nu + g(q) - H(nu)
         m = self.mass
         u, v, wz, p, qr, r = nu.tolist()

@@ -67,6 +67,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import ordered
 from controllers.base import (
     ControllerParameterError,
     ParameterSpec,
@@ -223,7 +224,7 @@ class LowComplexityPPCController(CompiledRowStep):
         q[:] = q_meas
         np.subtract(q, ref.q_d, out=e1)
         fill_jacobians.py_func(q, self.J, self.J_inv)
-        np.dot(self.J_inv, self.observer.rate, out=self.nu_hat)
+        ordered.matvec(self.J_inv, self.observer.rate, self.nu_hat)
         # level 1: eta(t), bounds, [T1] with the guard
         lower, upper, eps1, v1 = self.lower, self.upper, self.eps1, self.violated1
         for i in range(6):
@@ -242,7 +243,7 @@ class LowComplexityPPCController(CompiledRowStep):
         # [A1]: q_dot_r = -K1 eps1, nu_r = J^-1 q_dot_r
         np.multiply(self.k1, eps1, out=w)
         np.negative(w, out=w)
-        np.dot(self.J_inv, w, out=self.nu_r)
+        ordered.matvec(self.J_inv, w, self.nu_r)
         np.subtract(self.nu_hat, self.nu_r, out=self.e2)
         e2, rho2 = self.e2, self.rho2
         if self._first:  # rho2(0) > |e2(0)| (project choice, see the module docstring)

@@ -29,6 +29,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import ordered
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
 from controllers.compiled.pid import ANTI_WINDUP, PID_CONSTANTS, PID_SLOTS, pid_step, pid_step_row
 from controllers.compiled.rows import CompiledRowStep
@@ -157,10 +158,10 @@ class PIDController(CompiledRowStep):
         q[:] = q_meas
         fill_jacobians.py_func(q, self.J, self.J_inv)
         obs = self.observer
-        np.dot(self.J_inv, obs.rate, out=self.nu_hat)
+        ordered.matvec(self.J_inv, obs.rate, self.nu_hat)
         np.subtract(q, ref.q_d, out=w)
-        np.dot(self.J_inv, w, out=self.e_b)
-        np.dot(self.J_inv, ref.dq_d, out=w)
+        ordered.matvec(self.J_inv, w, self.e_b)
+        ordered.matvec(self.J_inv, ref.dq_d, w)
         np.subtract(self.nu_hat, w, out=self.de_b)
         tau = self.tau
         np.multiply(self.kp, self.e_b, out=tau)

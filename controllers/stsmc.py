@@ -40,6 +40,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import ordered
 from controllers.base import ParameterSpec, ReferenceSample, Task, parse_parameters
 from controllers.compiled.rows import CompiledRowStep
 from controllers.compiled.stsmc import STSMC_SLOTS, stsmc_step, stsmc_step_row
@@ -139,7 +140,7 @@ class SuperTwistingController(CompiledRowStep):
         q, e, s, u, w = self.q, self.e, self.s, self.u_eta, self.w
         q[:] = q_meas
         fill_jacobians.py_func(q, self.J, self.J_inv)
-        np.dot(self.J_inv, self.observer.rate, out=self.nu_hat)
+        ordered.matvec(self.J_inv, self.observer.rate, self.nu_hat)
         np.subtract(q, ref.q_d, out=e)
         np.subtract(self.observer.rate, ref.dq_d, out=s)  # e_dot: J nu_hat = rho2 / o
         np.multiply(self.slope, e, out=u)
@@ -153,6 +154,6 @@ class SuperTwistingController(CompiledRowStep):
             wi = w[i] - dt * self.k2[i] * sgn  # [ST2], explicit Euler
             lim = self.w_max[i]
             w[i] = lim if wi > lim else (-lim if wi < -lim else wi)
-        np.dot(u, self.J, out=self.tau)  # [J]: J^T u_eta
+        ordered.vecmat(u, self.J, self.tau)  # [J]: J^T u_eta
         self.observer.update(q)
         return self.tau.copy()
