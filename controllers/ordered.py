@@ -52,10 +52,17 @@ def vecmat(b: np.ndarray, A: np.ndarray, out: np.ndarray) -> np.ndarray:
     return out
 
 
+def residual(b: np.ndarray, A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``b - A x`` (a new array): ``r[i] = b[i] - A[i, 0] x[0] - A[i, 1] x[1] - ...``, the
+    products subtracted one by one in column order (as the compiled allocation does)."""
+    terms = np.concatenate([np.asarray(b, dtype=float)[:, None], -(A * x[None, :])], axis=1)
+    return np.add.accumulate(terms, axis=1)[:, -1].copy()
+
+
 def tanh(x: np.ndarray, out: np.ndarray) -> np.ndarray:
     """The C library's ``tanh`` of every entry of ``x`` into ``out`` (same shape)."""
     out[...] = np.reshape([math.tanh(v) for v in np.ravel(x).tolist()], np.shape(x))
     return out
 
 
-__all__ = ["dot", "matvec", "sum_squares", "tanh", "vecmat"]
+__all__ = ["dot", "matvec", "residual", "sum_squares", "tanh", "vecmat"]

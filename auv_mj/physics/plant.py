@@ -41,6 +41,7 @@ from auv_mj.physics.twin import exact_type
 from auv_mj.physics.vehicle import Vehicle
 from auv_mj.physics.water import WaterField, displaced_volume
 from auv_mj.streams import RandomStreams
+from controllers import ordered
 
 #: MuJoCo's warnings that mean the engine refused the state or command (bad qpos, qvel,
 #: qacc, ctrl), in that order: a run stops on them (its compiled twin counts them too).
@@ -266,7 +267,8 @@ class Plant:
         if self.allocator is None:
             out[:] = self.data.actuator_force
         else:
-            np.dot(self.thrusters.B, self.data.actuator_force, out=out)
+            # summed over the thrusters in order, as the compiled loop does (same bits)
+            ordered.matvec(self.thrusters.B, self.data.actuator_force, out)
 
     @property
     def u_min(self) -> np.ndarray:

@@ -44,6 +44,7 @@ import mujoco
 import numpy as np
 
 from auv_mj.physics.twin import exact_type
+from controllers import ordered
 
 #: Names of the six wrench components, in the order of ``tau``.
 WRENCH_NAMES: tuple[str, ...] = ("surge", "sway", "heave", "roll", "pitch", "yaw")
@@ -451,7 +452,9 @@ class Allocator:
         b = self._b
         np.multiply(self.w, tau, out=b)
         f = self.f
-        np.dot(self._pinv, b, out=f)
+        # every product summed in the compiled solver's order (controllers.ordered), so
+        # that both give the same thrusts to the last bit
+        ordered.matvec(self._pinv, b, f)
         if (f >= self.lo).all() and (f <= self.hi).all():
             self._state.fill(0)
             self.iterations, self.saturated = 0, False
@@ -462,7 +465,7 @@ class Allocator:
 
     def _bvls(self, b: np.ndarray) -> None:
         """Bounded-variable least squares from the warm-started active set, in place on f."""
-        A, AT, lo, hi, s, x = self.A, self._AT, self.lo, self.hi, self._state, self.f
+        A, lo, hi, s, x = self.A, self.lo, self.hi, self._state, self.f
         # a feasible start: bound variables at their bound, free ones at 0 clipped
         x[:] = np.where(s < 0, lo, np.where(s > 0, hi, np.clip(0.0, lo, hi)))
         xtol = self._xtol
@@ -473,12 +476,14 @@ class Allocator:
             it += 1
             free = s == 0
             mask = int(self._bits[free].sum())
-            r = b - A[:, ~free] @ x[~free]
-            z = self._sub_pinv(mask) @ r
+            r = ordered.residual(b, A[:, ~free], x[~free])
+            p = self._sub_pinv(mask)
+            z = ordered.matvec(p, r, np.empty(p.shape[0]))
             zlo, zhi = lo[free], hi[free]
             if (z >= zlo - xtol).all() and (z <= zhi + xtol).all():
                 x[free] = np.clip(z, zlo, zhi)
-                w = AT @ (b - A @ x)  # -gradient of 1/2 ||A x - b||^2
+                # -gradient of 1/2 ||A x - b||^2
+                w = ordered.vecmat(ordered.residual(b, A, x), A, np.empty(self.n))
                 viol = np.where(s < 0, w, np.where(s > 0, -w, 0.0))
                 j = int(np.argmax(viol))
                 if viol[j] <= wtol:

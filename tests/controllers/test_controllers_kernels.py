@@ -18,7 +18,8 @@ from controllers.jit import enabled
 
 pytestmark = pytest.mark.skipif(not enabled(), reason="AUV_MJ_NO_JIT is set")
 
-RTOL = 1e-12
+#: The compiled steps and the numpy reference agree to the last bit (controllers.ordered).
+RTOL = 0.0
 Q0 = np.array([10.0, 10.0, 10.0, 0.0, 0.0, math.pi / 4])
 
 CASES = [
