@@ -352,6 +352,23 @@ def _assert_same_rows(a, b, tol):
         np.testing.assert_allclose(x, y, rtol=0, atol=tol * scale, err_msg=key)
 
 
+@pytest.mark.parametrize("scenario, overrides, index", [
+    # held pose noise, both network controllers (the case the published noise tables use)
+    ("scenarios/paper_noise.yaml", ["simulation.duration=0.5"], 0),
+    ("scenarios/paper_noise.yaml", ["simulation.duration=0.5"], 1),
+    # placed thrusters (allocation, often saturated), then moving water
+    ("scenarios/bluerov2_station.yaml", ["simulation.duration=0.5", "controllers=[{name: pid}]"], 0),
+    ("scenarios/bluerov2_current.yaml", ["simulation.duration=0.2"], 0),
+])
+def test_compiled_and_numpy_paths_agree_to_the_last_bit(monkeypatch, scenario, overrides, index):
+    """The numpy reference evaluates every sum in the compiled order (controllers.ordered):
+    the two paths give the same rows, bit for bit, so no published number depends on
+    whether numba is installed (docs/performance.md lists the horizons measured)."""
+    a, b = _runs(monkeypatch, scenario, overrides, index=index)
+    assert a.status == "ok"
+    _assert_same_rows(a, b, 0.0)  # atol 0: equal to the last bit
+
+
 def test_compiled_loop_with_sensor_noise_and_a_plain_python_controller(monkeypatch):
     """Noise held for several steps (paper_noise), a controller the kernels know nothing
     about, telemetry the loop cannot gather in one call: the same rows as the Python loop."""

@@ -73,8 +73,6 @@ def _compare(ref, jit):
             continue
         n = int(np.prod(shape))
         x, y = a[off:off + n], b[off:off + n]
-        # absolute floor at 1e-12: sigmoid'(s) = (1 - g) g of a saturated unit is a
-        # difference of O(1) numbers (numpy's and libm's tanh differ in the last bit)
         scale = max(float(np.abs(y).max()), 1.0) if np.isfinite(y).all() else 1.0
         np.testing.assert_allclose(x, y, rtol=RTOL, atol=RTOL * scale, err_msg=name)
 
@@ -114,7 +112,8 @@ def test_compiled_telemetry_buffers_are_the_same_objects_over_steps(name, params
 
 def test_closed_loop_compiled_equals_numpy_through_the_observer_peaking(monkeypatch):
     """5 s of the paper's nominal case on the MuJoCo plant, everything compiled (controller,
-    plant, loop) against everything in Python: state and command agree to 1e-9."""
+    plant, loop) against everything in Python: every row and every telemetry entry agree
+    to the last bit (the numpy reference sums in the compiled order, controllers.ordered)."""
     from auv_mj.run.loop import prepare, simulate
     from auv_mj.scenario.loader import load_scenario
 
@@ -136,12 +135,10 @@ def test_closed_loop_compiled_equals_numpy_through_the_observer_peaking(monkeypa
         a, b = out[True].arrays, out[False].arrays
         assert a.n == b.n == 5000
         for field in ("q", "nu", "q_meas", "tau_cmd", "u_applied", "nu_hat"):
-            x, y = getattr(a, field), getattr(b, field)
-            dev = np.abs(x - y).max(axis=0) / np.abs(y).max(axis=0).clip(1e-12)
-            assert dev.max() <= 1e-9, (entry.name, field, dev)
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field),
+                                          err_msg=f"{entry.name} {field}")
         for key, y in b.telemetry.items():
-            x = a.telemetry[key]
-            assert np.abs(x - y).max() <= 1e-9 * max(np.abs(y).max(), 1.0), (entry.name, key)
+            np.testing.assert_array_equal(a.telemetry[key], y, err_msg=f"{entry.name} {key}")
 
 
 def test_compiled_openloop_step_equals_the_numpy_step():

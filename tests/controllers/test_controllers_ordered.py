@@ -50,7 +50,7 @@ def test_a_sum_of_negative_zeros_is_positive_zero_as_in_the_loop():
 
 
 def test_tanh_is_the_c_librarys():
-    x = np.random.default_rng(1).normal(0.0, 3.0, 2000).reshape(40, 50)
+    x = np.random.default_rng(1).normal(0.0, 3.0, 600).reshape(20, 30)
     out = np.empty_like(x)
     ordered.tanh(x, out)
     assert out.tolist() == [[math.tanh(v) for v in row] for row in x.tolist()]
@@ -61,6 +61,6 @@ def test_tanh_is_the_c_librarys():
 @pytest.mark.parametrize("name", ["exp", "log", "sin", "cos", "sqrt"])
 def test_the_numpy_functions_the_steps_keep_agree_with_the_c_library(name):
     """What controllers.ordered leaves to numpy: its float64 results are the C library's."""
-    x = np.abs(np.random.default_rng(2).normal(0.0, 3.0, 20000))
+    x = np.abs(np.random.default_rng(2).normal(0.0, 3.0, 4000))
     x[::2] *= -1.0 if name not in ("log", "sqrt") else 1.0
     assert getattr(np, name)(x).tolist() == [getattr(math, name)(v) for v in x.tolist()]

@@ -400,16 +400,23 @@ def test_compiled_allocation_matches_the_numpy_reference():
         jit.use_kernel(_thruster_kernels.allocate)  # the solver reaches it through its seam
         assert jit.compiled and not ref.compiled
         tau = np.zeros(6)
+        saturated = 0
         for _ in range(1000):  # a wandering demand, often saturating: warm starts
             tau = 0.97 * tau + rng.normal(size=6) * 20
             f1 = jit.allocate(tau).copy()
             f2 = ref.allocate_numpy(tau)
             assert jit.saturated == ref.saturated
             assert np.all(f1 >= lo) and np.all(f1 <= hi)
-            # the optimum's wrench is unique (the thrust split need not be, when saturated)
-            np.testing.assert_allclose(B @ f1, B @ f2, atol=1e-9)
-            if not jit.saturated:
-                np.testing.assert_allclose(f1, f2, atol=1e-12)
+            # the same sums in the same order (controllers.ordered): the same thrusts to the
+            # last bit, saturated or not, after the same number of iterations
+            np.testing.assert_array_equal(f1, f2)
+            assert jit.iterations == ref.iterations
+            saturated += jit.saturated
+        assert saturated > 100  # the bounded least squares, warm-started
+        for _ in range(100):  # small demands: the minimum-norm solution
+            tau = rng.normal(size=6) * 0.5
+            np.testing.assert_array_equal(jit.allocate(tau), ref.allocate_numpy(tau))
+            assert not jit.saturated and not ref.saturated
 
 
 # -- scenarios, CLI and bad input ---------------------------------------------------------------------
