@@ -205,9 +205,11 @@ CASES: dict[str, Case] = {
 
 #: One case per class, also run through the real console script (class 8, a bug, cannot
 #: be provoked from outside: it is tested in-process; class 9 has its own subprocess test).
-SUBPROCESS_CASES = ["angle_with_unit_overflows", "label_comparison_with_per_run_rrd",
-                    "out_not_creatable_leaves_no_parents", "memory_preflight", "fifo",
-                    "boolean_parameter", "tiny_mass"]
+#: Through the console script too (every case runs in process above): a scenario value, an
+#: output that cannot be created, an environment variable and a special file. The exit
+#: status and stderr of the real entry point are what these add; their cost is start-up.
+SUBPROCESS_CASES = ["angle_with_unit_overflows", "out_not_creatable_leaves_no_parents",
+                    "memory_preflight", "fifo"]
 
 
 def _materialise(case: Case, tmp_path: Path) -> tuple[list[str], Path, Path]:

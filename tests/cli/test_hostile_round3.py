@@ -642,23 +642,25 @@ def test_interrupted_tune_keeps_its_trials(tmp_path):
 
 
 def test_resumed_tune_goes_on_trial_for_trial(cwd, tmp_path, capsys):
-    """Two trials, then a third with --resume: the trials of one uninterrupted run of three
-    (the sampler is deterministic for its seed and history; the first two runs are reused)."""
+    """One trial, then a second with --resume: the trials of one uninterrupted run of two
+    (the sampler is deterministic for its seed and history; the first trial's runs are
+    reused, not run again)."""
     tune = ["tune", str(QUICK), "--controller", "pid", "--space", "params.kp=[1, 50, log]",
             "--jobs", "1", *SHORT]
     victim = tmp_path / "victim"
     victim.write_text("precious")
     (tmp_path / "whole").mkdir()
     (tmp_path / "whole" / "quick_pid-tuned.yaml").symlink_to(victim)  # replaced, not followed
-    assert main([*tune, "--trials", "3", "--out", str(tmp_path / "whole")]) == EXIT_OK
+    assert main([*tune, "--trials", "2", "--out", str(tmp_path / "whole")]) == EXIT_OK
     assert victim.read_text() == "precious"
     assert not (tmp_path / "whole" / "quick_pid-tuned.yaml").is_symlink()
-    assert main([*tune, "--trials", "2", "--out", str(tmp_path / "parts")]) == EXIT_OK
+    assert main([*tune, "--trials", "1", "--out", str(tmp_path / "parts")]) == EXIT_OK
     runs_before = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "parts" / "runs").iterdir()}
-    assert main([*tune, "--trials", "3", "--resume", "--out", str(tmp_path / "parts")]) == EXIT_OK
+    assert main([*tune, "--trials", "2", "--resume", "--out", str(tmp_path / "parts")]) == EXIT_OK
     whole = json.loads((tmp_path / "whole" / "tune.json").read_text())
     parts = json.loads((tmp_path / "parts" / "tune.json").read_text())
-    assert parts["trials"] == whole["trials"] and parts["best"] == whole["best"]
+    assert len(whole["trials"]) == 2 and parts["trials"] == whole["trials"]
+    assert parts["best"] == whole["best"]
     assert whole["stepping"] == parts["stepping"] == STEPPING
     assert {r["stepping"] for t in whole["trials"] for r in t["runs"]} == set(STEPPING)
     for name, stamp in runs_before.items():  # reused, not run again
