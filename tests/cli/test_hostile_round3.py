@@ -21,12 +21,15 @@ import pytest
 
 from auv_mj import limits
 from auv_mj.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main
+from controllers.jit import enabled
 
 REPO = Path(__file__).resolve().parents[2]
 QUICK = REPO / "scenarios" / "quick_pid.yaml"
 CURRENT = REPO / "scenarios" / "bluerov2_current.yaml"
 MODEL = REPO / "models" / "elhaki2020" / "elhaki2020.xml"
 SHORT = ["--duration", "0.05", "--no-rrd", "--quiet"]
+#: The stepping path every output must name (``stepping``): compiled unless AUV_MJ_NO_JIT.
+STEPPING = ["compiled"] if enabled() else ["python: AUV_MJ_NO_JIT is set"]
 
 
 def refused(args: list, capsys, *expect: str, cwd: Path | None = None) -> str:
@@ -160,10 +163,12 @@ def test_model_with_a_regular_include_still_loads(cwd, tmp_path, capsys):
     assert main(["validate", str(scen), "--quiet"]) == EXIT_OK, capsys.readouterr().err
 
 
-def test_non_finite_actuator_gear_names_the_actuator(cwd, tmp_path, capsys):
+def test_non_finite_actuator_gear_names_the_actuator(cwd, tmp_path, capsys, caplog):
     scen = scenario_with_model(tmp_path, model_with('gear="0 0 1 0 0 0"', 'gear="0 0 nan 0 0 0"'))
     refused(["run", scen, *SHORT, "--out", tmp_path / "out"], capsys,
             "vehicle.model:", "actuator 'heave' has gear", "expected finite values", cwd=cwd)
+    # refused before MuJoCo compiles it: no "XML contains a 'NaN'" warning line on stderr
+    assert not [r for r in caplog.records if "NaN" in r.getMessage()]
 
 
 def _league_dir(tmp_path: Path, second_label_name: str = "pid") -> Path:
@@ -215,6 +220,14 @@ def test_tune_flags_are_bounded(flags, expect, cwd, tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("value", ["inf", "nan", "-1"])
+def test_sweep_run_timeout_must_be_a_finite_positive_time(value, cwd, tmp_path, capsys):
+    refused(["sweep", QUICK, "--seeds", "0:1", "--run-timeout", value, *SHORT,
+             "--out", tmp_path / "out"], capsys,
+            "--run-timeout: expected a positive number of seconds", cwd=cwd)
+    assert not (tmp_path / "out").exists()
+
+
 def test_tune_space_alias_bomb_is_refused_in_a_short_message(cwd, tmp_path, capsys):
     bomb = "&a [" + ",".join(["x"] * 9) + "]"
     nodes = [bomb] + [f"&{chr(98 + i)} [" + ",".join([f"*{chr(97 + i)}"] * 9) + "]"
@@ -233,11 +246,12 @@ def test_tune_space_reads_1e_minus_3_as_a_number(tmp_path):
     assert (dim.low, dim.high, dim.log) == (0.001, 10.0, True)
 
 
-@pytest.mark.parametrize("rate", ["1e-310", "5e-324"])
+@pytest.mark.parametrize("rate", [["--rrd-rate", "1e-310"], ["--rrd-rate", "5e-324"],
+                                  ["--set", "recording.rrd_rate=5e-324"]])
 def test_tiny_recording_rate_records_the_first_row_only(rate, cwd, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(QUICK), "--duration", "0.05", "--quiet", "--controller", "pid",
-                 "--rrd-rate", rate, "--out", str(out)]) == EXIT_OK, capsys.readouterr().err
+                 *rate, "--out", str(out)]) == EXIT_OK, capsys.readouterr().err
     assert (out / "pid.rrd").is_file()
 
 
@@ -301,6 +315,12 @@ def test_resume_redoes_foreign_malformed_and_special_records(swept, cwd, tmp_pat
 
 
 # ------------------------------------------------------------------ writes where they must not
+
+def test_sweep_json_names_the_stepping_path(swept):
+    data = json.loads((swept[0] / "sweep.json").read_text())
+    assert data["stepping"] == STEPPING
+    assert {r["stepping"] for r in data["runs"]} == set(STEPPING)
+
 
 def test_links_planted_in_out_are_replaced_never_followed(swept, cwd, tmp_path, capsys):
     victim = tmp_path / "victim"
@@ -470,7 +490,8 @@ HOSTILE_CONTROLLER = '''
 import numpy as np
 from controllers.base import ParameterSpec, parse_parameters
 
-PARAMETERS = {"mode": ParameterSpec("step", choices=("step", "reset", "telemetry", "shape"))}
+PARAMETERS = {"mode": ParameterSpec("step", choices=("step", "reset", "telemetry", "shape",
+                                                    "nan"))}
 
 
 class HostileController:
@@ -495,6 +516,8 @@ class HostileController:
             return self.gains @ q_meas  # AttributeError at t = 0
         if self.mode == "shape":
             return np.zeros(3)
+        if self.mode == "nan" and t > 0.02:
+            return np.array([np.nan, 0, 0, 0, np.inf, 0])
         return np.zeros(6)
 '''
 
@@ -519,7 +542,9 @@ def hostile_controller(tmp_path, monkeypatch) -> Path:
                "hostile_controllers.py:")),
     ("telemetry", ("raised in telemetry(): AttributeError", "hostile_controllers.py:")),
     ("shape", ("returned an array of shape (3,) from step() at t = 0.0000 s",
-               "expected 6 finite numbers"))])
+               "expected 6 finite numbers")),
+    ("nan", ("returned a non-finite command [nan, 0, 0, 0, inf, 0] from step() at "
+             "t = 0.0300 s", "expected 6 finite numbers"))])
 def test_a_controller_that_raises_fails_only_its_own_run(mode, expect, hostile_controller,
                                                           cwd, tmp_path, capsys):
     scen = tmp_path / "s.yaml"
@@ -563,6 +588,37 @@ def test_a_run_the_engine_stops_is_diverged_with_its_outputs(cwd, tmp_path, caps
     assert (out / "table.md").is_file()
 
 
+def test_an_engine_error_mid_run_keeps_the_rows_up_to_it(cwd, tmp_path, capsys):
+    """The same arena, the floor 1 cm below the spheres and the open loop pushing down: the
+    run begins, touches the floor at about 76 ms and MuJoCo stops it there; the run is
+    diverged at that time, with every row before it (and no NaN)."""
+    text = model_with('<compiler angle="radian" autolimits="true"/>',
+                      '<compiler angle="radian" autolimits="true"/>\n  <size memory="4K"/>')
+    text = text.replace('<light name="sun"', '<geom name="floor" type="plane" size="5 5 0.1" '
+                        'pos="0 0 0.81" zaxis="0 0 -1"/>\n    <light name="sun"', 1)
+    text = text.replace('<freejoint name="auv"/>', '<freejoint name="auv"/>\n' + "".join(
+        f'      <geom type="sphere" size="0.3" pos="{x} 0 0" mass="0"/>\n' for x in (0, 0.5, -0.5)))
+    scen = scenario_with_model(tmp_path, text)
+    out = tmp_path / "out"
+    status = main(["run", str(scen), "--duration", "0.2", "--quiet", "--no-rrd", "--out", str(out),
+                   "--controller", "openloop",
+                   "--set", "controllers.1.params.offset=[0, 0, 80, 0, 0, 0]"])
+    err = capsys.readouterr().err
+    assert status == EXIT_DIVERGED, err
+    assert "internal error" not in err and "Traceback" not in err
+    (run,) = json.loads((out / "summary.json").read_text())["runs"]
+    assert run["status"] == "diverged"
+    prefix = "MuJoCo stopped the run at t = "
+    assert run["reason"].startswith(prefix) and "mj_stackAlloc" in run["reason"], run["reason"]
+    t_stop = float(run["reason"][len(prefix):].split(" s:")[0])
+    assert 0.02 < t_stop < 0.2  # mid-run, not when the run begins
+    assert run["steps"] == round(t_stop / 1e-3)  # every row before the failing step
+    with np.load(out / "openloop.npz") as npz:
+        assert len(npz["t"]) == run["steps"] and np.isfinite(npz["q"]).all()
+        assert npz["t"][-1] < t_stop
+    assert (out / "table.md").is_file()
+
+
 def test_interrupted_tune_keeps_its_trials(tmp_path):
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "auv_mj.cli", "tune", str(QUICK),
@@ -582,26 +638,31 @@ def test_interrupted_tune_keeps_its_trials(tmp_path):
     summary = json.loads((out / "tune.json").read_text())
     assert summary["status"] == "interrupted" and summary["trials_planned"] == 500
     assert len(summary["trials"]) >= 2 and summary["best_value"] is not None
+    assert summary["stepping"] == STEPPING
 
 
 def test_resumed_tune_goes_on_trial_for_trial(cwd, tmp_path, capsys):
-    """Two trials, then a third with --resume: the trials of one uninterrupted run of three
-    (the sampler is deterministic for its seed and history; the first two runs are reused)."""
+    """One trial, then a second with --resume: the trials of one uninterrupted run of two
+    (the sampler is deterministic for its seed and history; the first trial's runs are
+    reused, not run again)."""
     tune = ["tune", str(QUICK), "--controller", "pid", "--space", "params.kp=[1, 50, log]",
             "--jobs", "1", *SHORT]
     victim = tmp_path / "victim"
     victim.write_text("precious")
     (tmp_path / "whole").mkdir()
     (tmp_path / "whole" / "quick_pid-tuned.yaml").symlink_to(victim)  # replaced, not followed
-    assert main([*tune, "--trials", "3", "--out", str(tmp_path / "whole")]) == EXIT_OK
+    assert main([*tune, "--trials", "2", "--out", str(tmp_path / "whole")]) == EXIT_OK
     assert victim.read_text() == "precious"
     assert not (tmp_path / "whole" / "quick_pid-tuned.yaml").is_symlink()
-    assert main([*tune, "--trials", "2", "--out", str(tmp_path / "parts")]) == EXIT_OK
+    assert main([*tune, "--trials", "1", "--out", str(tmp_path / "parts")]) == EXIT_OK
     runs_before = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "parts" / "runs").iterdir()}
-    assert main([*tune, "--trials", "3", "--resume", "--out", str(tmp_path / "parts")]) == EXIT_OK
+    assert main([*tune, "--trials", "2", "--resume", "--out", str(tmp_path / "parts")]) == EXIT_OK
     whole = json.loads((tmp_path / "whole" / "tune.json").read_text())
     parts = json.loads((tmp_path / "parts" / "tune.json").read_text())
-    assert parts["trials"] == whole["trials"] and parts["best"] == whole["best"]
+    assert len(whole["trials"]) == 2 and parts["trials"] == whole["trials"]
+    assert parts["best"] == whole["best"]
+    assert whole["stepping"] == parts["stepping"] == STEPPING
+    assert {r["stepping"] for t in whole["trials"] for r in t["runs"]} == set(STEPPING)
     for name, stamp in runs_before.items():  # reused, not run again
         assert (tmp_path / "parts" / "runs" / name).stat().st_mtime_ns == stamp
 
@@ -632,3 +693,4 @@ def test_interrupted_league_marks_the_tasks_finished(tmp_path):
     league = json.loads((out / "league.json").read_text())
     assert league["status"] == "interrupted" and league["tasks_not_done"] == ["second"]
     assert [t["name"] for t in league["tasks"]] == ["first"]
+    assert league["stepping"] == STEPPING
