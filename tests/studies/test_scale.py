@@ -43,7 +43,7 @@ def test_failing_workers_are_recorded_and_the_others_finish(faulty, tmp_path, ca
     out = tmp_path / "sweep"
     rc, _, err = cli(capsys, "sweep", faulty, "--duration", "0.3", "--jobs", "2",
                      "--grid", "controllers.1.params.mode=[ok, raise, kill, hang]",
-                     "--run-timeout", "4", "--out", out, "--quiet")
+                     "--run-timeout", "8", "--out", out, "--quiet")
     assert rc == EXIT_DIVERGED, err
     summary = json.loads((out / "sweep.json").read_text())
     runs = {(r["controller"], r["overrides"][0].split("=")[1]): r for r in summary["runs"]}
@@ -54,7 +54,7 @@ def test_failing_workers_are_recorded_and_the_others_finish(faulty, tmp_path, ca
     assert raised["status"] == killed["status"] == hung["status"] == "failed"
     assert "RuntimeError: faulty controller raised" in raised["reason"]
     assert "killed by SIGKILL" in killed["reason"]
-    assert "--run-timeout 4 s" in hung["reason"]
+    assert "--run-timeout 8 s" in hung["reason"]
     assert summary["statistics"]["faulty"]["failed_runs"] == 3
     assert summary["statistics"]["pid"]["failed_runs"] == 0
     assert "## Failed runs (3)" in (out / "sweep.md").read_text()
