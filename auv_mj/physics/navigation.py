@@ -38,6 +38,7 @@ import mujoco
 import numpy as np
 
 from auv_mj.physics.frames import quat_to_euler_zyx, unwrap_near
+from auv_mj.physics.sensors import window_steps
 
 #: MJCF sensor names read by each navigation sensor, and their MuJoCo types.
 MJCF_SENSORS: dict[str, tuple[tuple[str, int], ...]] = {
@@ -124,7 +125,7 @@ class NavSensor:
         self._rng, self._drop = rng, drop_rng
         self._j = 0  # index of the next sample
         self.next_step = 0  # the physics step it is taken at
-        self._windows: list[tuple[float, float]] = []
+        self._windows: list[tuple[int, int]] = []  # dropout windows, steps [k0, k1)
         #: the kinematic drift (t -> δ (6,)) and the body quaternion it is felt at, or None
         self.drift = None
         self.quat: np.ndarray | None = None
@@ -133,8 +134,14 @@ class NavSensor:
         self.values: list[np.ndarray] = []
 
     def suspend(self, t_from: float, t_until: float) -> None:
-        """No samples taken at times ``t_from <= t < t_until`` (s): a dropout window."""
-        self._windows.append((float(t_from), float(t_until)))
+        """No samples taken at times ``t_from <= t < t_until`` (s): a dropout window, as the
+        steps ``[k0, k1)`` that begin at or after each time (:func:`window_steps`, the
+        windows of the pose sensor and of the timed events)."""
+        self._windows.append(window_steps(t_from, t_until, self.dt))
+
+    def lost_at(self, k: int) -> bool:
+        """Whether a sample at step ``k`` falls in a dropout window."""
+        return any(a <= k < b for a, b in self._windows)
 
     def _advance(self) -> None:
         self._j += 1
@@ -149,7 +156,7 @@ class NavSensor:
         self._advance()
         value = self._measure(t)
         lost = self._drop.random() < self.dropout if self.dropout > 0 else False
-        if lost or any(a <= t < b for a, b in self._windows):
+        if lost or self.lost_at(k):
             return None
         self.times.append(t)
         self.values.append(value)

@@ -15,7 +15,9 @@ What "applied at step k" means, per kind:
   ``k`` (row ``k`` of ``current``) is the new one, row ``k - 1`` the old;
 * a **sensor** dropout of length ``T`` from ``time``: the measurements of the states
   ``k0 <= k < k1`` (``k0``, ``k1`` the first steps at or after ``time`` and ``time + T``)
-  repeat the last sample before (``PoseSensor.suspend``).
+  repeat the last sample before (``pose``: ``PoseSensor.suspend``); a navigation sensor
+  (``imu``, ``ahrs``, ``dvl``, ``depth``, ``usbl``) loses exactly its samples taken at
+  those steps (``NavSensor.suspend``), and the estimator predicts across them.
 
 The loop calls :meth:`EventSchedule.apply` at the top of its iterations
 (:attr:`EventSchedule.seams`, the iterations where something happens: a thruster event at
@@ -79,12 +81,26 @@ class EventSchedule:
         self._faults = ActuatorFaults(plant.model)
         self.applied = []
         self._holds = 0
+        for s, t_from, t_until in self.dropouts():
+            if s.name == POSE_SENSOR:  # (the navigation sensors: suspend_navigation)
+                sensor_named(plant, s.name).suspend(t_from, t_until)
+        self.apply(-1, plant, None)
+
+    def dropouts(self):
+        """``(sensor event, t_from, t_until)`` of every dropout, in the schedule's order."""
         for actions in self.actions.values():
             for a in actions:
                 if a.kind == "hold_on":
-                    s = a.event.sensor
-                    sensor_named(plant, s.name).suspend(a.event.time, a.event.time + s.dropout)
-        self.apply(-1, plant, None)
+                    yield a.event.sensor, a.event.time, a.event.time + a.event.sensor.dropout
+
+    def suspend_navigation(self, navigation) -> None:
+        """Register the dropout windows of the navigation sensors (``imu``, ``ahrs``,
+        ``dvl``, ``depth``, ``usbl``) with the run's navigation
+        (:class:`auv_mj.run.navigation.Navigation`, made after :meth:`start`): their samples
+        inside a window are lost, and the estimator only predicts across what is lost."""
+        for s, t_from, t_until in self.dropouts():
+            if s.name != POSE_SENSOR:
+                navigation.sensors[s.name].suspend(t_from, t_until)
 
     def finish(self, plant) -> None:
         """After the run: the model's actuators as they were (a plant may be stepped again)."""

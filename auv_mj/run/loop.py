@@ -78,6 +78,8 @@ def simulate(scenario: Scenario, run: PreparedRun, recordings: Sequence[Recordin
             events.start(plant)
         plant.begin_step()
         nav = navigation_of(scenario, plant)  # sensors.navigation: the estimate stands in
+        if nav is not None and events is not None:
+            events.suspend_navigation(nav)
         q_meas = (plant.pose_sensor if nav is None else nav).measure()
     except ENGINE_ERRORS as exc:  # MuJoCo cannot even begin: diverged at t = 0
         stopped = ("diverged", _engine_reason(0.0, exc))

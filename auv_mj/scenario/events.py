@@ -26,27 +26,12 @@ from typing import Annotated, Any
 from pydantic import BeforeValidator, Field, model_validator
 
 from auv_mj.scenario.errors import KeyedValueError
+
+# the names a sensor event may use are the scenario's own list (re-exported here)
+from auv_mj.scenario.navigation import POSE_SENSOR as POSE_SENSOR
+from auv_mj.scenario.navigation import sensor_names
 from auv_mj.scenario.values import Float, NonNegFloat, PosFloat, SpecModel, parse_int, parse_number
 from auv_mj.scenario.world import ConstantCurrentSpec
-
-#: The sensor every scenario has: the pose sensor the controllers read.
-POSE_SENSOR = "pose"
-
-
-def sensor_names(scenario: Any) -> tuple[str, ...]:
-    """The sensors a scenario has, by the names a ``sensor`` event may use.
-
-    ``pose`` always; the navigation sensors (``imu``, ``ahrs``, ``dvl``, ``depth``,
-    ``usbl``) when the scenario's ``sensors`` section has a ``navigation`` part (the one
-    place that list grows as sensors are added).
-    """
-    names = [POSE_SENSOR]
-    navigation = getattr(getattr(scenario, "sensors", None), "navigation", None)
-    if navigation is not None:
-        for name in ("imu", "ahrs", "dvl", "depth", "usbl"):
-            if getattr(navigation, name, None) is not None:
-                names.append(name)
-    return tuple(names)
 
 
 class ThrusterEventSpec(SpecModel, title="ThrusterEvent"):

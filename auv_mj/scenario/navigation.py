@@ -97,11 +97,16 @@ class NavigationSpec(SpecModel, title="Navigation"):
 Estimator = Literal["ekf"]
 
 
+#: The sensor every scenario has: the pose sensor the controllers read without navigation.
+POSE_SENSOR = "pose"
+
+
 def sensor_names(scenario) -> tuple[str, ...]:
-    """The sensors of ``scenario`` (a :class:`~auv_mj.scenario.schema.Scenario`): ``pose``
+    """The sensors of ``scenario`` (a :class:`~auv_mj.scenario.schema.Scenario`), by the
+    names a ``sensor`` event may use (:func:`auv_mj.scenario.events.check_events`): ``pose``
     (the pose sensor, present in every run) then the navigation sensors present."""
     nav = scenario.sensors.navigation
-    return ("pose",) + (nav.present() if nav is not None else ())
+    return (POSE_SENSOR,) + (nav.present() if nav is not None else ())
 
 
 def check_navigation(sensors, dt: float) -> list[tuple[tuple[str, ...], str]]:

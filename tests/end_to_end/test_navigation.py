@@ -146,6 +146,38 @@ def test_a_sensor_suspended_gives_no_samples_and_the_estimate_goes_on():
     assert std[3400, 0] > std[400, 0]  # without fixes the horizontal uncertainty grows
 
 
+DROPOUTS = ("events=[{time: 0.5, sensor: {name: usbl, dropout: 2.0}}, "
+            "{time: 1.0, sensor: {name: dvl, dropout: 1.0}}, "
+            "{time: 1.2, sensor: {name: ahrs, dropout: 0.5}}, "
+            "{time: 2.0, sensor: {name: imu, dropout: 0.05}}, "
+            "{time: 2.25, sensor: {name: depth, dropout: 0.3}}]")
+#: the windows of DROPOUTS, steps [k0, k1) of dt = 1 ms
+WINDOWS = {"usbl": (500, 2500), "dvl": (1000, 2000), "ahrs": (1200, 1700), "imu": (2000, 2050),
+           "depth": (2250, 2550)}
+
+
+def test_a_dropout_event_removes_exactly_the_samples_of_its_window(monkeypatch):
+    base = run(scenario("simulation.duration=3.2"), monkeypatch, True)
+    both = [run(scenario("simulation.duration=3.2", DROPOUTS), monkeypatch, jit)
+            for jit in (True, False)]
+    for res in both:
+        assert res.status == "ok" and [e["sensor"] for e in res.events] == list(WINDOWS)
+        for name, (k0, k1) in WINDOWS.items():
+            t0 = base.arrays.samples[f"sensor_{name}_t"]
+            k = np.round(t0 / 1e-3).astype(int)
+            kept = t0[(k < k0) | (k >= k1)]
+            assert len(kept) < len(t0), name
+            np.testing.assert_array_equal(res.arrays.samples[f"sensor_{name}_t"], kept,
+                                          err_msg=name)
+        # the estimator survives, only predicting: without fixes the uncertainty grows
+        std = res.arrays.navigation["pose_estimate_std"][: res.arrays.n]
+        fixed = base.arrays.navigation["pose_estimate_std"]
+        assert np.isfinite(std).all() and std[2950, 0] > std[450, 0] > fixed[2950, 0]
+        assert std[3050, 0] < std[2950, 0]  # the first fix after the window
+    np.testing.assert_allclose(both[0].arrays.trimmed()["q"], both[1].arrays.trimmed()["q"],
+                               rtol=0, atol=1e-9)
+
+
 # -- the acceptance figures (60 s runs) -------------------------------------------------
 def nav_metrics(res):
     return res.metrics["navigation"]

@@ -67,17 +67,12 @@ def test_events_that_need_the_vehicle_are_refused_when_prepared(events, key):
 def test_the_sensor_names_come_from_the_scenario():
     sc = load_scenario(HEAVY)
     assert sensor_names(sc) == ("pose",)
+    part = load_scenario(HEAVY, ["sensors.navigation={imu: {}, dvl: {}, depth: {}}"])
+    assert sensor_names(part) == ("pose", "imu", "dvl", "depth")
+    # one list: the events' validation asks the navigation's
+    from auv_mj.scenario import navigation
 
-    class Nav:  # what a navigation section looks like to the name list
-        imu, dvl, usbl, ahrs, depth = object(), object(), None, None, object()
-
-    class Sensors:
-        navigation = Nav()
-
-    class Fake:
-        sensors = Sensors()
-
-    assert sensor_names(Fake()) == ("pose", "imu", "dvl", "depth")
+    assert sensor_names is navigation.sensor_names
 
 
 # ---------------------------------------------------------------------------------------
