@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from auv_mj.compiled import navigation as NV
 from auv_mj.compiled import vehicle as V
 from auv_mj.compiled import water as W
 from auv_mj.compiled.frames import quat_to_euler_zyx, unwrap_near
@@ -49,6 +50,11 @@ from auv_mj.compiled.plant import (
 )
 from controllers import compiled as C
 from controllers.jit import njit
+
+#: Whether :func:`_measure` keeps the navigation sensors and the estimator
+#: (:mod:`auv_mj.compiled.navigation`): True here, False in the copies of
+#: :mod:`auv_mj.compiled.variants` for runs without navigation (their code is then never compiled).
+NAVIGATION = True
 
 #: Columns of the loop's row table (:meth:`auv_mj.run.results.RunArrays.allocate_table`):
 #: truth ``q``, ``nu``, the measurement, the command, the applied wrench, then (``TEL``)
@@ -98,8 +104,13 @@ def _measure(mj, mix, pv, noise):
     """PoseSensor.measure into pv[PV.QMEAS]; returns True when it is not finite.
 
     With navigation (pv[PV.NAV]): Navigation.extrapolate, the estimate of the state
-    measured (k = CALL + 1) from its last update instead."""
+    measured (k = CALL + 1) from its last update instead; with pv[PV.NAV] == 2 the
+    navigation sensors and the estimator run here first (Navigation.update,
+    :func:`auv_mj.compiled.navigation.navigation_measure`), ``noise`` then holding their
+    block (rows of 6, :func:`auv_mj.compiled.navigation.navigation_block`)."""
     if pv[PV.NAV] != 0.0:
+        if NAVIGATION and pv[PV.NAV] == 2.0:
+            NV.navigation_measure(mj, mix, pv, noise.reshape(noise.size), int(pv[PV.CALL]) + 1)
         out = pv[PV.QMEAS:PV.QMEAS + 6]
         s = (pv[PV.CALL] + 1.0 - pv[PV.NAV_K]) * pv[PV.DT]
         acc = 0.0

@@ -78,8 +78,11 @@ class PlantKernels:
                  d.sensordata[v.quat_sensor_adr:v.quat_sensor_adr + 4], d.actuator_force,
                  d.ctrl]
         # (the vehicle kernels' arrays inside the span too, at offsets their block holds)
-        self.mj, offsets = _mjdata_span(d, views + V.extra_views(d))
+        # (and sensordata: the navigation sensors' signals, auv_mj.compiled.navigation)
+        self.mj, offsets = _mjdata_span(d, views + V.extra_views(d) + [d.sensordata])
         offsets = offsets[:len(views)]
+        #: where MjData's sensordata begins in the span ``mj``
+        self.sensordata_offset = (d.sensordata.ctypes.data - self.mj.ctypes.data) // 8
         dyn = env.dynamic.kernel_constants() if env.dynamic is not None else None
         waves = dyn["waves"] if dyn is not None else ()
         pv = self.pv = np.zeros(P.PV.SIZE + 3 * len(waves))
@@ -259,13 +262,15 @@ class LoopKernels:
     sensor_angles : (3,) noise-free angles of the last measurement (unwrapping state).
     truth_angles : (3,) true angles of the current state (unwrapping state).
     every : the control period in steps (the command goes to ``d.ctrl`` on those steps).
+    navigation : the measurement runs the navigation sensors and the estimator
+        (:mod:`auv_mj.compiled.navigation`; ``noise`` is then their block, in rows of 6).
     """
 
     def __init__(self, plant_kernels: PlantKernels, table: np.ndarray,
                  telemetry: list[np.ndarray], noise: np.ndarray | None,
                  sensor_angles: np.ndarray, truth_angles: np.ndarray, t: float,
                  q_meas: np.ndarray, pos_bound: float, vel_bound: float,
-                 every: int = 1) -> None:
+                 every: int = 1, navigation: bool = False) -> None:
         pk = plant_kernels
         PV = P.PV  # noqa: N806 -- the layout's name
         self.mj, self.mix, self.pv = pk.mj, pk.mix, pk.pv
@@ -273,8 +278,9 @@ class LoopKernels:
         pv = self.pv
         self.allocation, self.vb = pk.allocation, pk.vb
         #: :func:`auv_mj.compiled.loop.loop_step` compiled for this plant's terms
-        self.loop_step = dispatcher(pk.entries.loop_step)
-        self.entries = pk.entries
+        #: (the navigation's kernels too when the run's measurement is the estimate)
+        self.entries = (plant_entries(*pk.entries.key, True) if navigation else pk.entries)
+        self.loop_step = dispatcher(self.entries.loop_step)
         n_th = 0
         if pk.allocation:  # thrust_cmd and thrust_applied: the table's last 2 N columns
             n = n_th = int(pk.vb[V.VB.N])
@@ -324,7 +330,7 @@ class LoopKernels:
         """:func:`auv_mj.compiled.loop.loop_block` for the built-in law ``controller``
         (``L.CTRL_*``) and this plant's terms, without its first argument
         (:func:`auv_mj.compiled.variants.block_entry`)."""
-        return dispatcher(block_entry(controller, *self.entries.key))
+        return dispatcher(block_entry(controller, *self.entries.key, self.entries.navigation))
 
     @property
     def t(self) -> float:

@@ -9,8 +9,11 @@ kernel (~60 s of CPU). Here each entry is a copy of the same function (its code 
 same source and the same float operations) whose module globals differ:
 
 * :data:`~auv_mj.compiled.plant.VEHICLE_TERMS` and :data:`~auv_mj.compiled.plant.MOVING_WATER`
-  False when the plant has no vehicle block or no moving water: numba drops a branch on a
-  False global before typing it, so the kernels of those terms are never compiled;
+  False when the plant has no vehicle block or no moving water, and
+  :data:`~auv_mj.compiled.loop.NAVIGATION` False for a run without navigation sensors:
+  numba drops a branch on a False global before typing it, so the kernels of those terms
+  (the navigation sensors' and the estimator's, :mod:`auv_mj.compiled.navigation`) are
+  never compiled;
 * the functions a copy calls are the copies of the same combination;
 * :func:`law_block` (the loop of :func:`~auv_mj.compiled.loop.loop_block`) calls the one law's
   ``*_step_row`` (the global ``STEP_ROW``) instead of choosing among all of them.
@@ -44,7 +47,8 @@ LAWS = {L.CTRL_PPC_NN: ("ppc_nn", C.ppc_nn_step_row), L.CTRL_NPPOFC: ("nppofc", 
 #: The functions copied per plant combination, callees before callers: (module, name).
 _PLANT_CHAIN = ((P, "plant_begin"), (P, "apply_command"), (P, "step1"), (P, "_begin"),
                 (P, "plant_begin_step"), (P, "plant_end_step"), (P, "plant_step"),
-                (L, "loop_end_record"), (L, "loop_begin_observe"), (L, "loop_step"))
+                (L, "loop_end_record"), (L, "_measure"), (L, "loop_begin_observe"),
+                (L, "loop_step"))
 
 
 class PlantEntries(NamedTuple):
@@ -57,6 +61,8 @@ class PlantEntries(NamedTuple):
     loop_step: object
     #: ``(vehicle_terms, moving_water)``
     key: tuple[bool, bool]
+    #: whether the loop's measurement runs the navigation sensors and the estimator
+    navigation: bool = False
 
 
 def _compiling() -> bool:
@@ -65,9 +71,9 @@ def _compiling() -> bool:
     return isinstance(L.loop_step, Deferred)
 
 
-def _suffix(vehicle_terms: bool, moving_water: bool) -> str:
-    return "_".join(n for n, on in (("vehicle", vehicle_terms), ("water", moving_water)) if on) \
-        or "still"
+def _suffix(vehicle_terms: bool, moving_water: bool, navigation: bool = False) -> str:
+    return "_".join(n for n, on in (("vehicle", vehicle_terms), ("water", moving_water),
+                                    ("nav", navigation)) if on) or "still"
 
 
 def _copy(kernel, name: str, overrides: dict):
@@ -82,18 +88,22 @@ def _copy(kernel, name: str, overrides: dict):
 
 
 @functools.cache
-def plant_entries(vehicle_terms: bool, moving_water: bool) -> PlantEntries:
+def plant_entries(vehicle_terms: bool, moving_water: bool,
+                  navigation: bool = False) -> PlantEntries:
     """The plant's per-step entries and :func:`~auv_mj.compiled.loop.loop_step` for a plant
-    with (or without) a vehicle block and moving water; with both, the generic ones."""
+    with (or without) a vehicle block and moving water, and a loop with (or without) the
+    navigation sensors; with all three, the generic ones."""
     key = (vehicle_terms, moving_water)
-    if (vehicle_terms and moving_water) or not _compiling():
-        return PlantEntries(P.plant_begin_step, P.plant_end_step, P.plant_step, L.loop_step, key)
-    suffix = _suffix(vehicle_terms, moving_water)
-    overrides: dict = {"VEHICLE_TERMS": vehicle_terms, "MOVING_WATER": moving_water}
+    if (vehicle_terms and moving_water and navigation) or not _compiling():
+        return PlantEntries(P.plant_begin_step, P.plant_end_step, P.plant_step, L.loop_step, key,
+                            navigation)
+    suffix = _suffix(vehicle_terms, moving_water, navigation)
+    overrides: dict = {"VEHICLE_TERMS": vehicle_terms, "MOVING_WATER": moving_water,
+                       "NAVIGATION": navigation}
     for module, name in _PLANT_CHAIN:
         overrides[name] = _copy(getattr(module, name), f"{name}__{suffix}", overrides)
     return PlantEntries(overrides["plant_begin_step"], overrides["plant_end_step"],
-                        overrides["plant_step"], overrides["loop_step"], key)
+                        overrides["plant_step"], overrides["loop_step"], key, navigation)
 
 
 #: The law :func:`law_block` steps (and ``loop_step`` the step after it): globals that each
@@ -121,7 +131,8 @@ def law_block(x, ix, q_d, dq_d, ddq_d, mj, mix, pv, table, k0, k1, noise, warnin
 
 
 @functools.cache
-def block_entry(controller: int, vehicle_terms: bool, moving_water: bool):
+def block_entry(controller: int, vehicle_terms: bool, moving_water: bool,
+                navigation: bool = False):
     """The block kernel of the built-in law ``controller`` (``CTRL_*``) for that plant
     combination: ``f(x, ix, q_d, dq_d, ddq_d, mj, mix, pv, table, k0, k1, noise, warnings,
     tel_src, tel_idx, flags) -> (k, flags, bad)``, i.e. ``loop_block`` without its first
@@ -129,8 +140,8 @@ def block_entry(controller: int, vehicle_terms: bool, moving_water: bool):
     if not _compiling():
         return functools.partial(L.loop_block, controller)
     law, step_row = LAWS[controller]
-    entries = plant_entries(vehicle_terms, moving_water)
-    name = f"law_block__{law}__{_suffix(vehicle_terms, moving_water)}"
+    entries = plant_entries(vehicle_terms, moving_water, navigation)
+    name = f"law_block__{law}__{_suffix(vehicle_terms, moving_water, navigation)}"
     # nogil as loop_block: a recording sends the previous block meanwhile
     g = dict(law_block.__globals__)
     g.update(STEP_ROW=step_row, loop_step=entries.loop_step)

@@ -39,6 +39,7 @@ import numpy as np
 
 from auv_mj.physics.frames import quat_to_euler_zyx, unwrap_near
 from auv_mj.physics.sensors import window_steps
+from auv_mj.physics.twin import exact_type
 
 #: MJCF sensor names read by each navigation sensor, and their MuJoCo types.
 MJCF_SENSORS: dict[str, tuple[tuple[str, int], ...]] = {
@@ -165,6 +166,54 @@ class NavSensor:
     def _measure(self, t: float) -> np.ndarray:
         raise NotImplementedError
 
+    # -- the seam of the compiled twin (auv_mj.compiled.navigation, auv_mj.physics.twin) --
+    def kernel_constants(self) -> dict:
+        """What the twin copies: ``width``, ``rate_dt`` (rate * dt), the MJCF sensors'
+        ``addresses`` in ``sensordata``, ``dropout``, ``std`` (3,), ``drift`` (felt or not),
+        and per kind ``arm`` (DVL), ``walk``, ``accel_std`` (IMU)."""
+        std = np.broadcast_to(np.asarray(getattr(self, "std", getattr(self, "gyro_std", 0.0)),
+                                         dtype=float), (3,)).copy()
+        return {"width": self.width, "rate_dt": self.rate * self.dt,
+                "addresses": list(self._adr), "dropout": self.dropout, "std": std,
+                "drift": self.drift is not None, **self._kernel_extra()}
+
+    def _kernel_extra(self) -> dict:
+        return {}
+
+    def kernel_state(self) -> dict:
+        """The state the twin takes over: ``j`` (the next sample's index), ``next_step``."""
+        return {"j": self._j, "next_step": self.next_step}
+
+    def load_kernel_state(self, state: dict) -> None:
+        """Take back a twin's state (:meth:`kernel_state`'s keys) and the samples it
+        delivered meanwhile (``times`` (M,), ``values`` (M, width))."""
+        self._j, self.next_step = int(state["j"]), int(state["next_step"])
+        self.times.extend(float(t) for t in state["times"])
+        self.values.extend(np.array(v) for v in state["values"])
+
+    def uncovered_term(self) -> str | None:
+        """None: the twin covers the sensor classes of this module exactly."""
+        return exact_type(self, _CLASSES[self.name], f"the {self.name} sensor")
+
+    def kernel_draws(self, n_steps: int) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+        """Everything random of the samples still to come before step ``n_steps``, drawn
+        from this sensor's streams exactly as :meth:`sample` would draw it, sample by
+        sample (the streams are advanced past them): ``(normals (M, n), uniforms (M,) or
+        None without random dropouts, lost (M,) bool: inside a suspended window)``."""
+        steps = []
+        j, k = self._j, self.next_step
+        while k < n_steps:
+            steps.append(k)
+            j += 1
+            k = math.ceil(j / (self.rate * self.dt) - 1e-9)
+        m = len(steps)
+        normals = self._rng.standard_normal((m, self.draws_per_sample))
+        uniforms = self._drop.random(m) if self.dropout > 0 else None
+        return normals, uniforms, np.array([self.lost_at(k) for k in steps], dtype=bool)
+
+    #: normal draws per sample (:meth:`_measure`)
+    draws_per_sample = 3
+
     def samples(self) -> tuple[np.ndarray, np.ndarray]:
         """``(times (M,), values (M, width))`` of the samples delivered."""
         v = np.array(self.values, dtype=float).reshape(-1, self.width)
@@ -208,6 +257,20 @@ class Imu(NavSensor):
         self.bias_log.append(self.bias.copy())
         return out
 
+    draws_per_sample = 9
+
+    def _kernel_extra(self) -> dict:
+        return {"walk": self.bias_walk, "accel_std": self.accel_std}
+
+    def kernel_state(self) -> dict:
+        """Also the gyro's ``bias`` (3,) and the time of its last sample ``t_last``."""
+        return {**super().kernel_state(), "bias": self.bias.copy(), "t_last": self._t_last}
+
+    def load_kernel_state(self, state: dict) -> None:
+        super().load_kernel_state(state)
+        self.bias, self._t_last = np.array(state["bias"], dtype=float), float(state["t_last"])
+        self.bias_log.extend(np.array(b) for b in state["bias_log"])
+
 
 class Ahrs(NavSensor):
     """Roll, pitch, heading of site ``imu`` (3,) ZYX, unwrapped, plus ``N(0, diag(std^2))``."""
@@ -225,6 +288,14 @@ class Ahrs(NavSensor):
         phi, psi = unwrap_near(phi, self._prev[0]), unwrap_near(psi, self._prev[2])
         self._prev = [phi, theta, psi]
         return np.array([phi, theta, psi]) + self._rng.standard_normal(3) * self.std
+
+    def kernel_state(self) -> dict:
+        """Also the last angles ``prev`` (3,) of its unwrapping."""
+        return {**super().kernel_state(), "prev": list(self._prev)}
+
+    def load_kernel_state(self, state: dict) -> None:
+        super().load_kernel_state(state)
+        self._prev = [float(a) for a in state["prev"]]
 
 
 class Dvl(NavSensor):
@@ -246,6 +317,9 @@ class Dvl(NavSensor):
             out += v + cross3(w, self.arm)
         return out
 
+    def _kernel_extra(self) -> dict:
+        return {"arm": self.arm.copy()}
+
 
 class Depth(NavSensor):
     """The depth site's NED ``z`` (1,) plus ``N(0, std^2)``."""
@@ -259,6 +333,8 @@ class Depth(NavSensor):
     def _measure(self, t: float) -> np.ndarray:
         a = self._adr[0]
         return np.array([self._data[a + 2] + self._rng.standard_normal() * self.std])
+
+    draws_per_sample = 1
 
 
 class Usbl(NavSensor):
@@ -289,6 +365,17 @@ class Usbl(NavSensor):
     def next_arrival(self) -> int | None:
         """The step the next pending fix arrives at (None: none pending)."""
         return self._pending[0][0] if self._pending else None
+
+    def uncovered_term(self) -> str | None:
+        """A late fix (``latency > 0``) is re-fused by the Python loop's state history."""
+        if self.latency > 0:
+            return "a USBL latency (re-fusing late fixes) has no compiled twin"
+        return super().uncovered_term()
+
+    def load_kernel_state(self, state: dict) -> None:
+        """Also the fixes' ``arrivals`` (latency 0: each as it is taken)."""
+        super().load_kernel_state(state)
+        self.arrivals.extend(float(t) for t in state["arrivals"])
 
     def deliveries(self, k: int) -> list[tuple[float, np.ndarray]]:
         """The fixes arriving by step ``k``: ``(measurement time, position)`` each, in order."""

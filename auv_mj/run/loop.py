@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from auv_mj.compiled import loop as _kernels
+from auv_mj.compiled.navigation import navigation_block, unload_block
 from auv_mj.compiled.plant import PV
 from auv_mj.compiled.stepper import LoopKernels, builtin_controller
 from auv_mj.physics.vehicle import ENGINE_ERRORS
@@ -307,13 +308,22 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     pb, vb = sim.bounds.position, sim.bounds.velocity
     x, y, z = Q[0, 0], Q[0, 1], Q[0, 2]
     ok0 = abs(x) <= pb and abs(y) <= pb and abs(z) <= pb and nu_max <= vb
-    # with navigation the kernels extrapolate the estimate between its updates (no noise)
+    # with navigation the kernels extrapolate the estimate between its updates (no noise);
+    # its sensors and estimator run inside the kernels too (their block stands in for the
+    # noise table) unless a part of them has no twin: then blocks end at their samples
+    nav_block = None
+    if nav is not None and nav.uncovered_term() is None:
+        nav_block = navigation_block(nav, plant.kernels.sensordata_offset, n_steps, dt)
     sensor_angles, noise = plant.pose_sensor.compiled_inputs(n_steps if nav is None else 0)
-    lk = LoopKernels(plant.kernels, table, telemetry, noise, sensor_angles, Q[0, 3:6].copy(),
-                     plant.t, q_meas, pb, vb, every)
+    lk = LoopKernels(plant.kernels, table, telemetry,
+                     noise if nav_block is None else nav_block.reshape(-1, 6), sensor_angles,
+                     Q[0, 3:6].copy(), plant.t, q_meas, pb, vb, every,
+                     navigation=nav_block is not None)
     if nav is not None:
         nav.load_kernel(lk.pv, PV)
-    lk.nav = nav
+        if nav_block is not None:
+            lk.pv[PV.NAV] = 2.0
+    lk.nav = py_nav = nav if nav_block is None else None  # (None: nothing left for Python)
     flags = 0 if ok0 else _kernels.BAD_STATE
     mj, mix, pv, noise, tel_src, tel_idx = lk.mj, lk.mix, lk.pv, lk.noise, lk.tel_src, lk.tel_idx
     warnings, copies = lk.warnings, lk.copies
@@ -333,16 +343,16 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
                 k1 = next((e for e in early if k < e < k1), k1)
                 if events is not None:
                     k1 = events.next_seam(k, k1)
-                if nav is not None:  # a block ends where the navigation samples or fuses
-                    k1 = max(k + 1, min(k1, nav.next_step()))
+                if py_nav is not None:  # a block ends where the navigation samples or fuses
+                    k1 = max(k + 1, min(k1, py_nav.next_step()))
                 k, flags, bad = loop_block(cx, cix, q_d, dq_d, ddq_d, mj, mix, pv, table, k, k1,
                                            noise, warnings, tel_src, tel_idx, flags)
                 arrays.n = k
                 if bad:
                     bad_command = f"non-finite command at t = {k * dt:.4f} s"
                     break
-                if nav is not None and not flags and k < n_steps and k >= nav.next_step():
-                    if not nav.update_kernel(k, lk.pv, PV):
+                if py_nav is not None and not flags and k < n_steps and k >= py_nav.next_step():
+                    if not py_nav.update_kernel(k, lk.pv, PV):
                         flags |= _kernels.BAD_MEASUREMENT
                 if k % block == 0 or k in early:
                     _block_done(recs, progress, k)
@@ -352,6 +362,8 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
             flags, bad_command = lk.flags, lk.bad_command
     finally:  # also when interrupted: the rows done are complete
         lk.finish(plant)
+        if nav_block is not None:
+            unload_block(nav, nav_block, arrays.n)
         n = arrays.n
         if plant.allocator is None:  # B = I: what the Python loop writes row by row
             np.multiply(arrays.tau_cmd[:n], plant.thrusters.gain, out=arrays.thrust_cmd[:n])

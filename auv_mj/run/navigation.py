@@ -205,6 +205,48 @@ class Navigation:
         q = self.extrapolate(k, pv[slots.QMEAS:slots.QMEAS + 6])
         return math.isfinite(float(q @ q))
 
+    # -- the seam of the compiled twin (auv_mj.compiled.navigation) ----------------------
+    def uncovered_term(self) -> str | None:
+        """None when the kernels can sample the sensors and run the estimator themselves;
+        else why not (the compiled loop then ends its blocks at every sample and runs
+        :meth:`update` here, :meth:`update_kernel`)."""
+        if type(self.ekf) is not Ekf:
+            return f"the estimator is a {type(self.ekf).__name__}, which has no compiled twin"
+        for s in self.sensors.values():
+            reason = s.uncovered_term()
+            if reason is not None:
+                return reason
+        return None
+
+    def kernel_constants(self) -> dict:
+        """``sensors`` (name -> sensor, in the order they are sampled and fused) and the
+        estimator's ``gravity``, ``arms``, ``noise``."""
+        return {"sensors": dict(self.sensors), "gravity": self.ekf.g, "arms": self.ekf.arms,
+                "noise": self.ekf.noise}
+
+    def kernel_state(self) -> dict:
+        """The estimator's state ``ekf_state`` and the held outputs ``prev`` (the last
+        angles), ``std``, ``nu`` (after the update of state 0)."""
+        return {"ekf_state": self.ekf.x, "prev": list(self._prev), "std": self._std.copy(),
+                "nu": self._nu.copy()}
+
+    def load_kernel_state(self, state: dict) -> None:
+        """Take back what the kernels did: ``sensors`` (name -> the sensor's
+        ``load_kernel_state``), ``ekf`` (the EkfState fields), ``prev``, ``std``, ``nu``, and
+        ``rows`` (n, 12), the rows ``pose_estimate_std`` and ``velocity_estimate`` made."""
+        for name, st in state["sensors"].items():
+            self.sensors[name].load_kernel_state(st)
+        x = self.ekf.x
+        for key, value in state["ekf"].items():
+            setattr(x, key, value)
+        self._prev = [float(a) for a in state["prev"]]
+        self._std[:], self._nu[:] = state["std"], state["nu"]
+        rows = state["rows"]
+        n = len(rows)
+        self.rows["pose_estimate_std"][:n] = rows[:, 0:6]
+        self.rows["velocity_estimate"][:n] = rows[:, 6:12]
+        self._filled = max(self._filled, n)
+
     # -- after the run ----------------------------------------------------------------
     def finish(self, n: int) -> None:
         """Fill the held rows up to ``n`` (the rows the run made)."""
