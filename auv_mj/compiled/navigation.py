@@ -45,8 +45,16 @@ NB = layout(
     ("PREV", 3),  # the last estimate's angles (unwrapping)
     ("STD", 6), ("NU", 6),  # the held pose std and body velocity
     "ROWS",  # offset of the rows (NSTEPS, 12): pose_estimate_std then velocity_estimate
+    "HORIZON", "LATENCY",  # the state history's length and the USBL's latency (s; 0: none)
+    "HIST", "HCAP", "HHEAD", "HCOUNT",  # the history: offset, capacity, oldest, entries
+    "PEND", "PCAP", "PHEAD", "PCOUNT",  # the USBL fixes on their way (arrive, t, z (3))
     ("END", 0),
 )
+#: The part of the estimator block a history entry keeps (the state and its time).
+_STATE = E.EK.T + 1
+#: A history entry: time, kind, sample (6), the estimator's state before it.
+_HE = 8 + _STATE
+_PE = 5
 #: A sensor's block.
 SB = layout(
     "SB",
@@ -58,6 +66,7 @@ SB = layout(
     "PDROP", "DROP",  # dropout probability, offset of its uniforms (M; 0: none)
     "LOST",  # offset of (M,) 1 = inside a dropout window
     "COUNT", "LOG_T", "LOG_V",  # samples delivered, offsets of their times and values
+    "ACOUNT",  # USBL: fixes arrived
     "LOG_X",  # IMU: the true bias at every sample (M, 3); USBL: the arrival times (M)
     "DRIFT",  # 1: the kinematic drift is felt (IMU, DVL)
     ("STD", 3), ("ARM", 3),
@@ -127,6 +136,24 @@ def navigation_block(nav, sensordata_offset: int, n_steps: int, dt: float) -> np
     rows = np.full((n_steps, 12), np.nan)
     rows[0, 0:6], rows[0, 6:12] = s["std"], s["nu"]
     head[NB.ROWS] = put(rows)
+    horizon, latency = c["horizon"], c["latency"]
+    head[NB.HORIZON], head[NB.LATENCY] = horizon, latency
+    rates = sum(sensor.rate for sensor in sensors.values())
+    cap = int(math.ceil(horizon * rates)) + 16 if horizon > 0 else 1
+    hist = np.zeros((cap, _HE))
+    for i, (t, name, z, before) in enumerate(s["history"]):
+        hist[i, 0], hist[i, 1] = t, E.KIND_NAMES.index(name)
+        hist[i, 2:2 + len(z)] = z
+        hist[i, 8:] = E.estimator_block(before, c["gravity"], c["arms"], c["noise"])[:_STATE]
+    head[NB.HCAP], head[NB.HCOUNT] = cap, len(s["history"])
+    head[NB.HIST] = put(hist)
+    usbl = sensors.get("usbl")
+    pcap = int(math.ceil(latency * usbl.rate)) + 4 if usbl is not None else 1
+    pend = np.zeros((pcap, _PE))
+    for i, (arrive, t, z) in enumerate(s["pending"]):
+        pend[i, 0], pend[i, 1], pend[i, 2:5] = arrive, t, z
+    head[NB.PCAP], head[NB.PCOUNT] = pcap, len(s["pending"])
+    head[NB.PEND] = put(pend)
     pad = (-size) % 6
     nb = np.concatenate([head, *parts, np.zeros(pad)])
     return nb
@@ -151,7 +178,11 @@ def unload_block(nav, nb: np.ndarray, n: int) -> None:
         if kind == E.AHRS:
             state["prev"] = sb[SB.APREV:SB.APREV + 3].copy()
         if kind == E.USBL:
-            state["arrivals"] = nb[lx:lx + c].copy()
+            state["arrivals"] = nb[lx:lx + int(sb[SB.ACOUNT])].copy()
+            po, pc, ph = int(nb[NB.PEND]), int(nb[NB.PCAP]), int(nb[NB.PHEAD])
+            rows_p = [nb[po + _PE * ((ph + i) % pc):po + _PE * ((ph + i) % pc) + _PE]
+                      for i in range(int(nb[NB.PCOUNT]))]
+            state["pending"] = [(int(r[0]), float(r[1]), r[2:5].copy()) for r in rows_p]
         sensors[E.KIND_NAMES[kind]] = state
     o = int(nb[NB.EKF])
     r = int(nb[NB.ROWS])
@@ -281,10 +312,71 @@ def sample(mj, mix, pv, nb, sb, k, out):
     v = int(nb[sb + SB.LOG_V]) + c * w
     for m in range(w):
         nb[v + m] = out[m]
-    if kind == E.USBL:  # (latency 0: it arrives as it is taken)
-        nb[int(nb[sb + SB.LOG_X]) + c] = k * dt
     nb[sb + SB.COUNT] = c + 1
     return True
+
+
+@njit(cache=True)
+def _arrival(nb, sb, t):
+    """A USBL fix arrives at ``t`` (its ``arrivals``)."""
+    c = int(nb[sb + SB.ACOUNT])
+    nb[int(nb[sb + SB.LOG_X]) + c] = t
+    nb[sb + SB.ACOUNT] = c + 1
+
+
+@njit(cache=True)
+def _entry(nb, i):
+    """Offset of the history's ``i``-th entry (0: the oldest)."""
+    return int(nb[NB.HIST]) + _HE * ((int(nb[NB.HHEAD]) + i) % int(nb[NB.HCAP]))
+
+
+@njit(cache=True)
+def _fuse(nb, e, t, kind, z):
+    """Navigation._apply: keep the event and the state before it for the last ``HORIZON`` s
+    (with a USBL latency), then apply it."""
+    if nb[NB.HORIZON] > 0.0:
+        n, cap = int(nb[NB.HCOUNT]), int(nb[NB.HCAP])
+        if n == cap:  # (sized for the sensors' rates: not reached)
+            nb[NB.HHEAD] = (nb[NB.HHEAD] + 1) % cap
+            n -= 1
+        o = _entry(nb, n)
+        nb[o], nb[o + 1] = t, kind
+        for i in range(6):
+            nb[o + 2 + i] = z[i]
+        for i in range(_STATE):
+            nb[o + 8 + i] = e[i]
+        n += 1
+        # the events older than t - horizon go (bisect_left of the times)
+        while n > 0 and nb[_entry(nb, 0)] < t - nb[NB.HORIZON]:
+            nb[NB.HHEAD] = (nb[NB.HHEAD] + 1) % cap
+            n -= 1
+        nb[NB.HCOUNT] = n
+    E.apply(e, t, kind, z)
+
+
+@njit(cache=True)
+def _late(nb, e, tm, z):
+    """Navigation._late: a USBL fix measured at ``tm`` fused there, the events since run again
+    from the state before the first of them."""
+    n = int(nb[NB.HCOUNT])
+    i = n
+    while i > 0 and nb[_entry(nb, i - 1)] > tm:  # bisect_right of the times
+        i -= 1
+    if i == n:
+        _fuse(nb, e, tm, E.USBL, z)
+        return
+    o = _entry(nb, i)
+    for m in range(_STATE):
+        e[m] = nb[o + 8 + m]
+    later = np.empty((n - i, 8))
+    for j in range(n - i):
+        oj = _entry(nb, i + j)
+        for m in range(8):
+            later[j, m] = nb[oj + m]
+    nb[NB.HCOUNT] = i
+    _fuse(nb, e, tm, E.USBL, z)
+    for j in range(n - i):
+        _fuse(nb, e, later[j, 0], int(later[j, 1]), later[j, 2:8].copy())
 
 
 @njit(cache=True)
@@ -295,10 +387,13 @@ def navigation_measure(mj, mix, pv, nb, k):
     if k >= nb[NB.NSTEPS]:
         return
     e = nb[int(nb[NB.EKF]):int(nb[NB.EKF]) + E.EK.SIZE]
-    t = k * nb[NB.DT]
-    fused = False
-    usbl = False
+    dt = nb[NB.DT]
+    t = k * dt
+    fresh = np.zeros((5, 7))  # kind, sample: the samples taken now, fused in this order
+    n_fresh = 0
     z = np.zeros(6)
+    usbl_sb = int(nb[NB.SENS + E.USBL])
+    usbl = False
     zu = np.zeros(6)
     for i in range(int(nb[NB.NSENS])):
         kind = int(nb[NB.ORDER + i])
@@ -307,11 +402,40 @@ def navigation_measure(mj, mix, pv, nb, k):
             if kind == E.USBL:
                 usbl = sample(mj, mix, pv, nb, sb, k, zu)
             elif sample(mj, mix, pv, nb, sb, k, z):
-                E.apply(e, t, kind, z)
-                fused = True
+                fresh[n_fresh, 0] = kind
+                fresh[n_fresh, 1:7] = z
+                n_fresh += 1
+    late = False
     if usbl:
-        E.apply(e, t, E.USBL, zu)
-        fused = True
+        latency = nb[NB.LATENCY]
+        if latency == 0.0:  # (Usbl.deliveries at once: after the other samples)
+            fresh[n_fresh, 0] = E.USBL
+            fresh[n_fresh, 1:7] = zu
+            n_fresh += 1
+            _arrival(nb, usbl_sb, t)
+        else:  # Usbl.sample: on its way until the first step at or after t + latency
+            pc, n = int(nb[NB.PCAP]), int(nb[NB.PCOUNT])
+            o = int(nb[NB.PEND]) + _PE * ((int(nb[NB.PHEAD]) + n) % pc)
+            nb[o] = math.ceil((t + latency) / dt - 1e-9)
+            nb[o + 1] = t
+            nb[o + 2], nb[o + 3], nb[o + 4] = zu[0], zu[1], zu[2]
+            nb[NB.PCOUNT] = n + 1
+    if nb[NB.LATENCY] > 0.0:  # Usbl.deliveries: the fixes arriving by now, fused where taken
+        pc = int(nb[NB.PCAP])
+        while nb[NB.PCOUNT] > 0:
+            o = int(nb[NB.PEND]) + _PE * int(nb[NB.PHEAD])
+            if nb[o] > k:
+                break
+            nb[NB.PHEAD] = (nb[NB.PHEAD] + 1) % pc
+            nb[NB.PCOUNT] -= 1
+            zl = np.zeros(6)
+            zl[0], zl[1], zl[2] = nb[o + 2], nb[o + 3], nb[o + 4]
+            _late(nb, e, nb[o + 1], zl)
+            _arrival(nb, usbl_sb, t)
+            late = True
+    for j in range(n_fresh):
+        _fuse(nb, e, t, int(fresh[j, 0]), fresh[j, 1:7].copy())
+    fused = n_fresh > 0 or late
     if fused:
         pose, qdot = np.empty(6), np.empty(6)
         E.outputs(e, pose, qdot, nb[NB.STD:NB.STD + 6], nb[NB.NU:NB.NU + 6])

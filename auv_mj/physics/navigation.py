@@ -366,16 +366,15 @@ class Usbl(NavSensor):
         """The step the next pending fix arrives at (None: none pending)."""
         return self._pending[0][0] if self._pending else None
 
-    def uncovered_term(self) -> str | None:
-        """A late fix (``latency > 0``) is re-fused by the Python loop's state history."""
-        if self.latency > 0:
-            return "a USBL latency (re-fusing late fixes) has no compiled twin"
-        return super().uncovered_term()
+    def kernel_state(self) -> dict:
+        """Also the fixes on their way: ``pending``, ``(arrival step, time, position)`` each."""
+        return {**super().kernel_state(), "pending": [(a, t, v.copy()) for a, t, v in self._pending]}
 
     def load_kernel_state(self, state: dict) -> None:
-        """Also the fixes' ``arrivals`` (latency 0: each as it is taken)."""
+        """Also the fixes' ``arrivals`` and those still ``pending``."""
         super().load_kernel_state(state)
         self.arrivals.extend(float(t) for t in state["arrivals"])
+        self._pending = deque((int(a), float(t), np.array(v)) for a, t, v in state["pending"])
 
     def deliveries(self, k: int) -> list[tuple[float, np.ndarray]]:
         """The fixes arriving by step ``k``: ``(measurement time, position)`` each, in order."""

@@ -222,18 +222,26 @@ class Navigation:
         """``sensors`` (name -> sensor, in the order they are sampled and fused) and the
         estimator's ``gravity``, ``arms``, ``noise``."""
         return {"sensors": dict(self.sensors), "gravity": self.ekf.g, "arms": self.ekf.arms,
-                "noise": self.ekf.noise}
+                "noise": self.ekf.noise, "horizon": self._horizon,
+                "latency": self._usbl.latency if self._usbl is not None else 0.0}
 
     def kernel_state(self) -> dict:
-        """The estimator's state ``ekf_state`` and the held outputs ``prev`` (the last
-        angles), ``std``, ``nu`` (after the update of state 0)."""
+        """The estimator's state ``ekf_state``, the held outputs ``prev`` (the last
+        angles), ``std``, ``nu`` (after the update of state 0), the events kept for a late
+        fix, ``history`` (``(time, sensor, sample, EkfState before it)`` each) and the USBL
+        fixes on their way, ``pending`` (``(arrival step, time, position)`` each)."""
+        history = [(e[0], e[2], np.asarray(e[3], float), b)
+                   for e, b in zip(self._events, self._before, strict=True)]
+        pending = self._usbl.kernel_state()["pending"] if self._usbl is not None else []
         return {"ekf_state": self.ekf.x, "prev": list(self._prev), "std": self._std.copy(),
-                "nu": self._nu.copy()}
+                "nu": self._nu.copy(), "history": history, "pending": pending}
 
     def load_kernel_state(self, state: dict) -> None:
         """Take back what the kernels did: ``sensors`` (name -> the sensor's
         ``load_kernel_state``), ``ekf`` (the EkfState fields), ``prev``, ``std``, ``nu``, and
-        ``rows`` (n, 12), the rows ``pose_estimate_std`` and ``velocity_estimate`` made."""
+        ``rows`` (n, 12), the rows ``pose_estimate_std`` and ``velocity_estimate`` made.
+        (The events kept for a late fix are not handed back: the run is over, and the
+        history restarts empty.)"""
         for name, st in state["sensors"].items():
             self.sensors[name].load_kernel_state(st)
         x = self.ekf.x
@@ -246,6 +254,7 @@ class Navigation:
         self.rows["pose_estimate_std"][:n] = rows[:, 0:6]
         self.rows["velocity_estimate"][:n] = rows[:, 6:12]
         self._filled = max(self._filled, n)
+        self._events, self._before = [], []
 
     # -- after the run ----------------------------------------------------------------
     def finish(self, n: int) -> None:

@@ -67,20 +67,23 @@ def test_each_estimator_call_equals_the_numpy_ekf(seed):
         close(a, b, what)
 
 
-def test_the_sensors_twin_takes_the_same_samples_and_fuses_them_as_the_reference():
+@pytest.mark.parametrize("latency", [0.0, 0.35])
+def test_the_sensors_twin_takes_the_same_samples_and_fuses_them_as_the_reference(latency):
     """Two navigations of one plant from the same streams: one updated by the reference,
-    the other by the kernel, on a vehicle moved between the steps (with the drift felt)."""
-    sc = load_scenario(NAV, ["simulation.duration=1", "controllers=[{name: pid}]",
-                             "sensors.navigation.dvl.dropout=0.6"])
+    the other by the kernel, on a vehicle moved between the steps (with the drift felt);
+    with a latency the late fix is fused where it was taken and the events since run again."""
+    sc = load_scenario(NAV, ["simulation.duration=2", "controllers=[{name: pid}]",
+                             "sensors.navigation.dvl.dropout=0.6",
+                             f"sensors.navigation.usbl.latency={latency}"])
     plant = prepare(sc, sc.controllers[0], 0).plant
     plant.reset(sc.initial_pose, sc.initial_velocity)
     plant.begin_step()
     pk = plant.kernels
     ref, twin = navigation_of(sc, plant), navigation_of(sc, plant)
     for nav in (ref, twin):
-        nav.sensors["usbl"].suspend(0.4, 0.7)
+        nav.sensors["usbl"].suspend(0.9, 1.1)
         nav.measure()  # state 0
-    n = 900
+    n = 1500
     nb = NV.navigation_block(twin, pk.sensordata_offset, n, sc.simulation.dt)
     m, d = plant.model, plant.data
     rng = np.random.default_rng(5)
@@ -102,7 +105,8 @@ def test_the_sensors_twin_takes_the_same_samples_and_fuses_them_as_the_reference
     assert a.keys() == b.keys()
     for key in a:
         close(b[key], a[key], key)
-    assert len(a["sensor_dvl_t"]) < 5 and np.array_equal(a["sensor_usbl_t"], [0.0])
+    assert len(a["sensor_dvl_t"]) < 8 and np.array_equal(a["sensor_usbl_t"], [0.0])
+    np.testing.assert_allclose(a["sensor_usbl_arrival_t"], [latency], rtol=0, atol=1e-12)
     for key in ref.rows:
         close(twin.rows[key][:n], ref.rows[key][:n], key)
     close(twin.sensors["imu"].bias_log, ref.sensors["imu"].bias_log, "bias_log")
@@ -146,8 +150,9 @@ def test_the_compiled_loop_runs_navigation_in_its_kernel(monkeypatch):
     res = simulate(sc, prepare(sc, sc.controllers[0], 0))
     assert (res.status, res.stepping) == ("ok", "compiled") and not calls
     assert len(res.arrays.samples["sensor_imu_t"]) == 50
-    # a late USBL fix is re-fused from Python's state history: blocks end at the samples
+    # a late USBL fix too (re-fused from the kernel's own state history)
     sc = load_scenario(NAV, ["simulation.duration=0.5", "controllers=[{name: pid}]",
                              "sensors.navigation.usbl.latency=0.2"])
-    simulate(sc, prepare(sc, sc.controllers[0], 0))
-    assert calls
+    res = simulate(sc, prepare(sc, sc.controllers[0], 0))
+    assert res.stepping == "compiled" and not calls
+    np.testing.assert_allclose(res.arrays.samples["sensor_usbl_arrival_t"], [0.2], rtol=0, atol=1e-12)

@@ -41,9 +41,11 @@ def test_a_plant_combination_is_the_generic_code_with_its_terms_switched(vehicle
 
 
 def test_with_every_term_the_generic_entries_are_used():
-    e = variants.plant_entries(True, True)
+    e = variants.plant_entries(True, True, True)
     assert (e.plant_begin_step, e.plant_step, e.loop_step) == (P.plant_begin_step, P.plant_step,
                                                                L.loop_step)
+    # without navigation, a copy with its kernels dropped
+    assert variants.plant_entries(True, True).loop_step is not L.loop_step
 
 
 @pytest.mark.parametrize("cid", sorted(variants.LAWS))
