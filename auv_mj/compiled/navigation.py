@@ -129,7 +129,9 @@ def navigation_block(nav, sensordata_offset: int, n_steps: int, dt: float) -> np
         sbv[SB.LOST] = put(np.asarray(lost, dtype=float))
         sbv[SB.LOG_T] = put(np.zeros(m))
         sbv[SB.LOG_V] = put(np.zeros(m * int(sc["width"])))
-        sbv[SB.LOG_X] = put(np.zeros(m * (3 if kind == E.IMU else 1)))
+        # (the USBL's arrivals: its fixes to come and those already on their way)
+        extra = len(ss.get("pending", ())) if kind == E.USBL else 0
+        sbv[SB.LOG_X] = put(np.zeros(m * (3 if kind == E.IMU else 1) + extra))
     head[NB.EKF] = put(E.estimator_block(s["ekf_state"], c["gravity"], c["arms"], c["noise"]))
     head[NB.PREV:NB.PREV + 3] = s["prev"]
     head[NB.STD:NB.STD + 6], head[NB.NU:NB.NU + 6] = s["std"], s["nu"]
@@ -148,7 +150,7 @@ def navigation_block(nav, sensordata_offset: int, n_steps: int, dt: float) -> np
     head[NB.HCAP], head[NB.HCOUNT] = cap, len(s["history"])
     head[NB.HIST] = put(hist)
     usbl = sensors.get("usbl")
-    pcap = int(math.ceil(latency * usbl.rate)) + 4 if usbl is not None else 1
+    pcap = int(math.ceil(latency * usbl.rate)) + 4 + len(s["pending"]) if usbl is not None else 1
     pend = np.zeros((pcap, _PE))
     for i, (arrive, t, z) in enumerate(s["pending"]):
         pend[i, 0], pend[i, 1], pend[i, 2:5] = arrive, t, z

@@ -330,7 +330,8 @@ class LoopKernels:
         """:func:`auv_mj.compiled.loop.loop_block` for the built-in law ``controller``
         (``L.CTRL_*``) and this plant's terms, without its first argument
         (:func:`auv_mj.compiled.variants.block_entry`)."""
-        return dispatcher(block_entry(controller, *self.entries.key, self.entries.navigation))
+        nav = (True,) if self.entries.navigation else ()  # (a 2-flag block_entry may stand in)
+        return dispatcher(block_entry(controller, *self.entries.key, *nav))
 
     @property
     def t(self) -> float:

@@ -87,9 +87,14 @@ def _copy(kernel, name: str, overrides: dict):
     return njit(cache=True, nogil=bool(kernel.options.get("nogil", False)))(new)
 
 
-@functools.cache
 def plant_entries(vehicle_terms: bool, moving_water: bool,
                   navigation: bool = False) -> PlantEntries:
+    """:func:`_plant_entries` (one object per combination, however the flags are passed)."""
+    return _plant_entries(bool(vehicle_terms), bool(moving_water), bool(navigation))
+
+
+@functools.cache
+def _plant_entries(vehicle_terms: bool, moving_water: bool, navigation: bool) -> PlantEntries:
     """The plant's per-step entries and :func:`~auv_mj.compiled.loop.loop_step` for a plant
     with (or without) a vehicle block and moving water, and a loop with (or without) the
     navigation sensors; with all three, the generic ones."""
@@ -130,9 +135,15 @@ def law_block(x, ix, q_d, dq_d, ddq_d, mj, mix, pv, table, k0, k1, noise, warnin
     return k1, flags, False
 
 
-@functools.cache
 def block_entry(controller: int, vehicle_terms: bool, moving_water: bool,
                 navigation: bool = False):
+    """:func:`_block_entry` (one kernel per combination, however the flags are passed)."""
+    return _block_entry(int(controller), bool(vehicle_terms), bool(moving_water),
+                        bool(navigation))
+
+
+@functools.cache
+def _block_entry(controller: int, vehicle_terms: bool, moving_water: bool, navigation: bool):
     """The block kernel of the built-in law ``controller`` (``CTRL_*``) for that plant
     combination: ``f(x, ix, q_d, dq_d, ddq_d, mj, mix, pv, table, k0, k1, noise, warnings,
     tel_src, tel_idx, flags) -> (k, flags, bad)``, i.e. ``loop_block`` without its first

@@ -3,10 +3,14 @@ steps and fused by the estimator (:mod:`auv_mj.run.estimator`); the controller r
 its pose, one per control step, instead of the pose sensor's.
 
 :class:`Navigation` stands in for :class:`~auv_mj.physics.sensors.PoseSensor` in the
-Python loop (``measure()`` once per step) and feeds the compiled loop at the steps where
-something happens (:meth:`Navigation.next_step`, :meth:`Navigation.update_kernel`): in
-between, the kernel extrapolates the last estimate itself, with the very formula of
-:meth:`Navigation.extrapolate`, so both loops hand the controller the same bits.
+Python loop (``measure()`` once per step). The compiled loop runs its twin
+(:mod:`auv_mj.compiled.navigation`: the sensors and the estimator inside the kernel,
+handed over through :meth:`Navigation.kernel_constants`, :meth:`Navigation.kernel_state`
+and taken back by :meth:`Navigation.load_kernel_state`); when a part has no twin
+(:meth:`Navigation.uncovered_term`), it is fed at the steps where something happens
+instead (:meth:`Navigation.next_step`, :meth:`Navigation.update_kernel`). Between updates
+the kernel extrapolates the last estimate with the formula of
+:meth:`Navigation.extrapolate`.
 """
 
 from __future__ import annotations
