@@ -3,10 +3,14 @@ steps and fused by the estimator (:mod:`auv_mj.run.estimator`); the controller r
 its pose, one per control step, instead of the pose sensor's.
 
 :class:`Navigation` stands in for :class:`~auv_mj.physics.sensors.PoseSensor` in the
-Python loop (``measure()`` once per step) and feeds the compiled loop at the steps where
-something happens (:meth:`Navigation.next_step`, :meth:`Navigation.update_kernel`): in
-between, the kernel extrapolates the last estimate itself, with the very formula of
-:meth:`Navigation.extrapolate`, so both loops hand the controller the same bits.
+Python loop (``measure()`` once per step). The compiled loop runs its twin
+(:mod:`auv_mj.compiled.navigation`: the sensors and the estimator inside the kernel,
+handed over through :meth:`Navigation.kernel_constants`, :meth:`Navigation.kernel_state`
+and taken back by :meth:`Navigation.load_kernel_state`); when a part has no twin
+(:meth:`Navigation.uncovered_term`), it is fed at the steps where something happens
+instead (:meth:`Navigation.next_step`, :meth:`Navigation.update_kernel`). Between updates
+the kernel extrapolates the last estimate with the formula of
+:meth:`Navigation.extrapolate`.
 """
 
 from __future__ import annotations
@@ -204,6 +208,57 @@ class Navigation:
             self.load_kernel(pv, slots)
         q = self.extrapolate(k, pv[slots.QMEAS:slots.QMEAS + 6])
         return math.isfinite(float(q @ q))
+
+    # -- the seam of the compiled twin (auv_mj.compiled.navigation) ----------------------
+    def uncovered_term(self) -> str | None:
+        """None when the kernels can sample the sensors and run the estimator themselves;
+        else why not (the compiled loop then ends its blocks at every sample and runs
+        :meth:`update` here, :meth:`update_kernel`)."""
+        if type(self.ekf) is not Ekf:
+            return f"the estimator is a {type(self.ekf).__name__}, which has no compiled twin"
+        for s in self.sensors.values():
+            reason = s.uncovered_term()
+            if reason is not None:
+                return reason
+        return None
+
+    def kernel_constants(self) -> dict:
+        """``sensors`` (name -> sensor, in the order they are sampled and fused) and the
+        estimator's ``gravity``, ``arms``, ``noise``."""
+        return {"sensors": dict(self.sensors), "gravity": self.ekf.g, "arms": self.ekf.arms,
+                "noise": self.ekf.noise, "horizon": self._horizon,
+                "latency": self._usbl.latency if self._usbl is not None else 0.0}
+
+    def kernel_state(self) -> dict:
+        """The estimator's state ``ekf_state``, the held outputs ``prev`` (the last
+        angles), ``std``, ``nu`` (after the update of state 0), the events kept for a late
+        fix, ``history`` (``(time, sensor, sample, EkfState before it)`` each) and the USBL
+        fixes on their way, ``pending`` (``(arrival step, time, position)`` each)."""
+        history = [(e[0], e[2], np.asarray(e[3], float), b)
+                   for e, b in zip(self._events, self._before, strict=True)]
+        pending = self._usbl.kernel_state()["pending"] if self._usbl is not None else []
+        return {"ekf_state": self.ekf.x, "prev": list(self._prev), "std": self._std.copy(),
+                "nu": self._nu.copy(), "history": history, "pending": pending}
+
+    def load_kernel_state(self, state: dict) -> None:
+        """Take back what the kernels did: ``sensors`` (name -> the sensor's
+        ``load_kernel_state``), ``ekf`` (the EkfState fields), ``prev``, ``std``, ``nu``, and
+        ``rows`` (n, 12), the rows ``pose_estimate_std`` and ``velocity_estimate`` made.
+        (The events kept for a late fix are not handed back: the run is over, and the
+        history restarts empty.)"""
+        for name, st in state["sensors"].items():
+            self.sensors[name].load_kernel_state(st)
+        x = self.ekf.x
+        for key, value in state["ekf"].items():
+            setattr(x, key, value)
+        self._prev = [float(a) for a in state["prev"]]
+        self._std[:], self._nu[:] = state["std"], state["nu"]
+        rows = state["rows"]
+        n = len(rows)
+        self.rows["pose_estimate_std"][:n] = rows[:, 0:6]
+        self.rows["velocity_estimate"][:n] = rows[:, 6:12]
+        self._filled = max(self._filled, n)
+        self._events, self._before = [], []
 
     # -- after the run ----------------------------------------------------------------
     def finish(self, n: int) -> None:
