@@ -5,8 +5,10 @@ plant's and the loop's in ``auv_mj.compiled``) is decorated with this :func:`nji
 environment variable turns all of them off. ``AUV_MJ_NO_JIT=1`` keeps numba unimported and
 every decorated function the plain Python it was written as: the numpy path, the readable
 reference the tests compare the compiled code with. Compiled code is cached on disk
-(``cache=True``; numba's ``NUMBA_CACHE_DIR`` applies). numba is imported at the first
-kernel's first use, not before (:class:`Deferred`).
+(``cache=True``) in a folder keyed by the sources of all compiled code and the libraries'
+versions (:mod:`controllers.numba_cache`; under ``NUMBA_CACHE_DIR`` if set), so an edited
+callee in another file is never served stale. numba is imported at the first kernel's
+first use, not before (:class:`Deferred`).
 
 A scalar helper both paths need (``controllers.kinematics.fill_jacobians``) is written once,
 decorated here; the numpy path calls its ``.py_func`` (the plain function, in both modes), the
@@ -78,6 +80,12 @@ def _load_numba() -> None:
     global _loaded
     if _loaded:
         return
+    import numba  # noqa: F401  (its version, for the cache key, without a metadata scan)
+
+    from controllers.numba_cache import use_keyed_cache
+
+    # before any kernel is made: its cache folder is keyed by every compiled source
+    use_keyed_cache()
     from numba.core.registry import cpu_target
     from numba.extending import typeof_impl
 
