@@ -23,10 +23,12 @@ Every shipped scenario (key ``scenarios``, one row per closed loop; ``scenario_s
 each controller of ``scenarios/*.yaml`` and ``scenarios/league/*.yaml``, and of the storm
 case (``storm``: ``scenarios/bluerov2_heavy_helix.yaml`` with :data:`STORM_OVERRIDES`, a
 Gauss-Markov current, JONSWAP waves and pose noise), each run ``S`` steps (default 3000: 3 s
-at the shipped 1 ms) after a warm-up round, with its ratio to bare ``mj_step`` on a copy of
-its own plant's model (same MJCF, fluid model on) timed just before it, and the path it ran
-on: ``not_compiled_reason`` is why the run stepped on the Python loop (its ``stepping``
-without ``python: ``; None: the compiled loop), ``controller_in_block`` whether
+at the shipped 1 ms; a scenario with ``events`` later than that runs through its last event
+and ``S`` steps after it, its row's ``steps`` says how many) after a warm-up round, with
+its ratio to bare ``mj_step`` on a copy of its own plant's model (same MJCF, fluid model
+on) timed just before it, and the path it ran on: ``not_compiled_reason`` is why the run
+stepped on the Python loop (its ``stepping`` without ``python: ``; None: the compiled
+loop), ``controller_in_block`` whether
 :func:`auv_mj.compiled.stepper.builtin_controller` knows the controller's compiled step,
 i.e. ``loop_block`` steps it (False: the loop calls the controller from Python every
 control period). The loop's rate is over all of
@@ -202,8 +204,14 @@ class ScenarioLoops:
     def __init__(self, case: Case, steps: int) -> None:
         base = load_scenario(case.path, case.overrides)
         self.case = case
+        duration = steps * base.simulation.dt
+        # a run shortened to S steps would end before an event (the loader refuses an event
+        # outside the run): such a case runs through its last event and S steps after it
+        last_event = max((e.time for e in base.events), default=-1.0)
+        if last_event >= duration:
+            duration += last_event
         self.scenario = load_scenario(
-            case.path, [*case.overrides, f"simulation.duration={steps * base.simulation.dt!r}"])
+            case.path, [*case.overrides, f"simulation.duration={duration!r}"])
         self.labels = [lab for lab in self.scenario.controller_labels()
                        if any(fnmatch(lab, p) for p in case.controllers)]
         self.tables = reference_table(self.scenario)
