@@ -116,3 +116,30 @@ def make_backend(args: argparse.Namespace):
         return make_backend(args.backend, args.jobs, args.run_timeout, args.address)
     except BackendError as exc:
         raise ScenarioError(args.scenario, exc.flag, str(exc)) from None
+
+
+def check_jobs(source, jobs: int) -> None:
+    """``--jobs`` in 1..:data:`MAX_JOBS`, else :class:`ScenarioError` at ``source``."""
+    if not 1 <= jobs <= MAX_JOBS:
+        raise ScenarioError(source, "--jobs", f"expected a count in 1..{MAX_JOBS}, got {jobs}")
+
+
+def check_resume_has_out(args: argparse.Namespace, what: str) -> None:
+    """``--resume`` needs ``--out`` (the directory of the ``what`` to resume)."""
+    if args.resume and args.out is None:
+        raise ScenarioError(args.scenario, "--resume",
+                            f"expected --out DIR too: the directory of the {what} to resume")
+
+
+def resume_command(args: argparse.Namespace, out: Path) -> str:
+    """The command line that resumes an interrupted command writing to ``out``: this one's
+    arguments with ``--out out`` and ``--resume`` added if missing, shell-quoted."""
+    import shlex
+    import sys
+
+    argv = list(getattr(args, "argv", None) or sys.argv[1:])
+    if args.out is None:
+        argv += ["--out", str(out)]
+    if "--resume" not in argv:
+        argv.append("--resume")
+    return "auv-mj " + " ".join(shlex.quote(a) for a in argv)

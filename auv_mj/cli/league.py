@@ -18,8 +18,8 @@ from auv_mj.cli.common import (
     EXIT_DIVERGED,
     EXIT_INTERRUPTED,
     EXIT_OK,
-    MAX_JOBS,
     base_overrides,
+    check_jobs,
     labels_of,
     printer,
 )
@@ -65,8 +65,7 @@ def league_command(args: argparse.Namespace) -> int:
         raise sweep.scenario_error(directory, "--seeds", exc) from None
     protocol = _protocol(args, directory, seeds)
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
-    if not 1 <= jobs <= MAX_JOBS:
-        raise ScenarioError(directory, "--jobs", f"expected a count in 1..{MAX_JOBS}, got {jobs}")
+    check_jobs(directory, jobs)
     base = base_overrides(args)
     wanted = labels_of(args.controllers)
     planned = plan_tasks(directory, seeds, base, wanted, args.all_seeds,

@@ -10,19 +10,20 @@ from auv_mj.cli.common import (
     EXIT_DIVERGED,
     EXIT_INTERRUPTED,
     EXIT_OK,
-    MAX_JOBS,
     base_overrides,
+    check_jobs,
+    check_resume_has_out,
     labels_of,
     load,
     make_backend,
     make_out_dir,
     printer,
     progress_bar,
+    resume_command,
     seeds_of,
 )
 from auv_mj.outputs.atomic import atomic_write
 from auv_mj.outputs.report import write_summary, write_table
-from auv_mj.scenario.errors import ScenarioError
 from auv_mj.scenario.schema import Scenario
 from auv_mj.scenario.selection import select_controllers
 
@@ -40,9 +41,7 @@ def sweep_command(args: argparse.Namespace) -> int:
         grid = sweep.parse_grid(args.grid)
     except ValueError as exc:
         raise sweep.scenario_error(args.scenario, "--grid", exc) from None
-    if not 1 <= args.jobs <= MAX_JOBS:
-        raise ScenarioError(args.scenario, "--jobs",
-                            f"expected a count in 1..{MAX_JOBS}, got {args.jobs}")
+    check_jobs(args.scenario, args.jobs)
     indices = select_controllers(scenario, labels_of(args.controllers), "--controllers")
     try:
         points = sweep.expand_points(seeds, grid)
@@ -54,9 +53,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     try:
         # all bad input before writing
         sweep.check_points(args.scenario, base, points, indices, jobs=min(args.jobs, n_runs))
-        if args.resume and args.out is None:
-            raise ScenarioError(args.scenario, "--resume",
-                                "expected --out DIR too: the directory of the sweep to resume")
+        check_resume_has_out(args, "sweep")
         jobs = sweep.plan_runs(args.scenario, base, points, indices, keep_arrays=args.npz)
         if backend is None:
             backend = make_backend(args)
@@ -81,17 +78,6 @@ def _early_process_backend(args: argparse.Namespace, n_runs: int):
     backend = make_backend(args)
     backend.prestart(sweep.execute_run, n_runs)
     return backend
-
-
-def _resume_command(args: argparse.Namespace, out: Path) -> str:
-    import shlex
-
-    argv = list(getattr(args, "argv", None) or sys.argv[1:])
-    if args.out is None:
-        argv += ["--out", str(out)]
-    if "--resume" not in argv:
-        argv.append("--resume")
-    return "auv-mj " + " ".join(shlex.quote(a) for a in argv)
 
 
 def _run_sweep(args: argparse.Namespace, scenario: Scenario, points: list, jobs: list,
@@ -129,7 +115,7 @@ def _run_sweep(args: argparse.Namespace, scenario: Scenario, points: list, jobs:
                                 "seed": j.point.seed} for j in stop.not_done])
         print(f"interrupted: {finished[0]} of {len(jobs)} runs finished, kept in "
               f"{out / 'sweep.json'} and {out / 'runs'}; resume with:\n  "
-              f"{_resume_command(args, out)}", file=sys.stderr, flush=True)
+              f"{resume_command(args, out)}", file=sys.stderr, flush=True)
         return EXIT_INTERRUPTED
     finally:
         if bar is not None:

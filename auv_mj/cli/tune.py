@@ -10,13 +10,15 @@ from auv_mj import limits
 from auv_mj.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_OK,
-    MAX_JOBS,
     base_overrides,
+    check_jobs,
+    check_resume_has_out,
     load,
     make_backend,
     make_out_dir,
     printer,
     progress_bar,
+    resume_command,
     seeds_of,
 )
 from auv_mj.outputs.atomic import atomic_write
@@ -24,17 +26,6 @@ from auv_mj.outputs.report import write_summary
 from auv_mj.scenario.errors import ScenarioError
 from auv_mj.scenario.search_space import parse_space
 from auv_mj.scenario.selection import select_controllers
-
-
-def _resume_command(args: argparse.Namespace, out: Path) -> str:
-    import shlex
-
-    argv = list(getattr(args, "argv", None) or sys.argv[1:])
-    if args.out is None:
-        argv += ["--out", str(out)]
-    if "--resume" not in argv:
-        argv.append("--resume")
-    return "auv-mj " + " ".join(shlex.quote(a) for a in argv)
 
 
 def tune_command(args: argparse.Namespace) -> int:
@@ -60,12 +51,10 @@ def tune_command(args: argparse.Namespace) -> int:
             raise sweep.scenario_error(args.scenario, flag, exc) from None
     dims = tune.bind_scales(args.scenario, base, index, parsed["--space"])
     objective = tune.Objective(args.objective, parsed["--weights"], penalty)
-    for flag, value in (("--trials", args.trials), ("--jobs", args.jobs)):
-        if value < 1:
-            raise ScenarioError(args.scenario, flag, f"expected a positive count, got {value}")
-    if args.jobs > MAX_JOBS:
-        raise ScenarioError(args.scenario, "--jobs", f"expected a count in 1..{MAX_JOBS}, got "
-                            f"{args.jobs}")
+    if args.trials < 1:
+        raise ScenarioError(args.scenario, "--trials",
+                            f"expected a positive count, got {args.trials}")
+    check_jobs(args.scenario, args.jobs)
     if args.trials > limits.MAX_SWEEP_RUNS:
         raise ScenarioError(args.scenario, "--trials", f"expected at most "
                             f"{limits.MAX_SWEEP_RUNS:,} trials, got {args.trials:,}")
@@ -76,9 +65,7 @@ def tune_command(args: argparse.Namespace) -> int:
     tuned_name = f"{Path(args.scenario).stem.removesuffix('-tuned')}-tuned.yaml"  # chainable
     backend = make_backend(args)
     try:
-        if args.resume and args.out is None:
-            raise ScenarioError(args.scenario, "--resume",
-                                "expected --out DIR too: the directory of the tuning to resume")
+        check_resume_has_out(args, "tuning")
         out = make_out_dir(args, scenario, files=["tune.json", tuned_name], folders=["runs"])
         say = printer(args.quiet)
         bar = None if args.quiet else progress_bar(args.trials, f"tune {label}")
@@ -114,7 +101,7 @@ def tune_command(args: argparse.Namespace) -> int:
         write_summary(out / "tune.json", summary)
         print(f"interrupted: {len(stop.records)} of {args.trials} trials finished, kept in "
               f"{out / 'tune.json'} and {out / 'runs'}; resume with:\n  "
-              f"{_resume_command(args, out)}", file=sys.stderr, flush=True)
+              f"{resume_command(args, out)}", file=sys.stderr, flush=True)
         return EXIT_INTERRUPTED
     finally:
         backend.close()
