@@ -109,7 +109,7 @@ def integrate_pos(mix, qpos, qvel, dt):
                           qvel.ctypes.data, dt)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def vehicle_block(pv):
     """Offset in ``pv`` of the vehicle block of :mod:`auv_mj.compiled.vehicle` (after the
     waves), or -1 when the plant has none (the paper vehicle: B = I, no fluid-vehicle terms)."""
@@ -117,7 +117,7 @@ def vehicle_block(pv):
     return o if o > 0 else -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def allocation(pv):
     """Offset of the vehicle block when it allocates thrust (placed thrusters), else -1."""
     o = vehicle_block(pv)
@@ -258,7 +258,7 @@ def plant_end(mj, mix, pv):
 
 
 # --- whole steps, MuJoCo's C functions called from here (auv_mj.compiled.mujoco_c) ----------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mj_call(mix, fn):
     """MuJoCo's step function in slot ``fn`` of ``mix`` on this plant's model and data."""
     call_mj(mix[fn], mix[MJ.MODEL], mix[MJ.DATA])
@@ -277,7 +277,7 @@ def apply_command(mj, mix, pv, tau):
         mj[c + i] = tau[i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def step1(mj, mix, pv):
     """mj_step1, after the water at the vehicle (opt.wind) when the plant has moving water."""
     if MOVING_WATER and pv[PV.WATER] > 0.0:
@@ -285,7 +285,7 @@ def step1(mj, mix, pv):
     mj_call(mix, MJ.FN_STEP1)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _begin(mj, mix, pv):
     """Plant.begin_step: mj_step1, added mass and custom wrench, mj_factorM."""
     step1(mj, mix, pv)
@@ -293,14 +293,14 @@ def _begin(mj, mix, pv):
     mj_call(mix, MJ.FN_FACTOR_M)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _end(mj, mix, pv):
     """Plant.end_step after the command: mj_step2, the drift, t += dt."""
     mj_call(mix, MJ.FN_STEP2)
     plant_end(mj, mix, pv)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _thrust_command(mj, mix, pv, out):
     """Plant.thrust_command: gain * ctrl for B = I, the allocated thrust otherwise."""
     o = allocation(pv)

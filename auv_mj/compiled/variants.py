@@ -78,7 +78,7 @@ def _copy(kernel, name: str, overrides: dict):
     g.update(overrides)
     new = types.FunctionType(f.__code__, g, name, f.__defaults__, f.__closure__)
     new.__qualname__, new.__module__, new.__doc__ = name, f.__module__, f.__doc__
-    return njit(cache=True, nogil=bool(kernel.options.get("nogil", False)))(new)
+    return njit(**{**kernel.options, "cache": True})(new)  # nogil, inline kept
 
 
 @functools.cache

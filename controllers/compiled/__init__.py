@@ -20,6 +20,12 @@ argument would cost ~0.1 µs). No slot is numbered by hand: every number comes f
 names through :func:`controllers.state.positions` (a law's own slots and constants here, a
 building block's from the ``SLOTS`` and ``CONSTANTS`` of its reference class).
 
+Copies between arrays are loops (``for i in range(6): a[i] = b[i]``), never slice
+assignments (``a[:] = b``): numba compiles, for the first slice assignment of a process, the
+formatting of its shape-mismatch message (string joins and reprs, ~3 s of the first run's
+compile time); a test (``tests/compiled/test_compile_cost.py``) keeps kernels free
+of them.
+
 ``AUV_MJ_NO_JIT=1`` turns compilation off (:mod:`controllers.jit`): numba is not imported,
 the controllers run their numpy code, and the functions here stay plain (slow) Python.
 

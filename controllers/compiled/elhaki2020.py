@@ -102,7 +102,8 @@ def ppc_nn_step(x, ix, t, q_meas, q_d, dq_d):
     x[ix[_S.tel_F_norm]] = net_c[_R.F_norm]
     x[ix[_S.tel_gamma_hat]] = gamma_hat
     x[ix[_S.tel_h_bar]] = h_bar
-    tel_P[:] = P_hat
+    for i in range(6):  # loops, not slice copies: see controllers/compiled/__init__.py
+        tel_P[i] = P_hat[i]
 
     net_update(x, ix, _NET, z2, dt)  # eqs. (28)-(29)
     for i in range(6):  # eq. (27), Euler

@@ -21,7 +21,8 @@ def dsc_derivative(x, ix, base, z_d):
     dz_f = vector(x, ix, base + _S.dz_f, 6)
     c = vector(x, ix, base + _S.c, len(_C))
     if c[_C.first] != 0.0:
-        z_f[:] = z_d
+        for i in range(6):
+            z_f[i] = z_d[i]
         c[_C.first] = 0.0
     for i in range(6):
         dz_f[i] = (z_d[i] - z_f[i]) * c[_C.inv_tau]

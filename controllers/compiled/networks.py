@@ -178,7 +178,8 @@ def tau_input_store(x, ix, base, tau):
     c = vector(x, ix, base + _T.c, len(_TC))
     mode = int(c[_TC.mode])
     if mode == _MODE_COMMAND:
-        value[:] = tau
+        for i in range(6):
+            value[i] = tau[i]
     elif mode == _MODE_APPLIED:
         for i in range(6):
             value[i] = min(max(tau[i] * c[_TC.gain], u_min[i]), u_max[i])
