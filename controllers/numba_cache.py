@@ -74,11 +74,14 @@ def _version(name: str) -> str:
 
 def cache_key(base: Path = BASE, dirs: tuple[str, ...] = SOURCE_DIRS) -> str:
     """16 hex digits of a SHA-256 over the sources (path relative to ``base`` and bytes of
-    each of :func:`source_files`), the Python version and :data:`LIBRARIES`' versions."""
+    each of :func:`source_files`), the Python version, :data:`LIBRARIES`' versions and
+    ``NUMBA_OPT``."""
     h = hashlib.sha256()
     h.update(sys.version.encode())
     for lib in LIBRARIES:
         h.update(f"\0{lib}={_version(lib)}".encode())
+    # numba's optimisation level changes the machine code, and its index does not record it
+    h.update(f"\0NUMBA_OPT={os.environ.get('NUMBA_OPT', '')}".encode())
     for path in source_files(base, dirs):
         h.update(b"\0" + path.relative_to(base).as_posix().encode() + b"\0")
         h.update(path.read_bytes())

@@ -41,7 +41,7 @@ _NET, _TIN = block_start(PPC_SLOTS, NET_SLOTS), block_start(PPC_SLOTS, TIN_SLOTS
 _PP = block_start(PPC_SLOTS, PP_SLOTS)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ppc_nn_step(x, ix, t, q_meas, q_d, dq_d):
     """PPCNNController.step (Table 1); the command is left in slot ``tau``."""
     q, e1 = vector(x, ix, _S.q, 6), vector(x, ix, _S.e1, 6)
@@ -120,7 +120,7 @@ def ppc_nn_step(x, ix, t, q_meas, q_d, dq_d):
     tau_input_store(x, ix, _TIN, tau)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ppc_nn_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
     """ppc_nn_step with the reference at row ``k`` of the tables ``q_d``, ``dq_d`` (N, 6)
     (``ddq_d`` is not read); copies the command to ``out`` and returns True when it is

@@ -24,7 +24,7 @@ _C = FBL_CONSTANTS
 _OBS = block_start(FBL_SLOTS, OBS_SLOTS)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fbl_step(x, ix, t, q_meas, q_d, dq_d, ddq_d):
     """FeedbackLinearizationController.step ([E], [PD], [K], [FL]); the command is left in
     slot ``tau``."""
@@ -68,7 +68,7 @@ def fbl_step(x, ix, t, q_meas, q_d, dq_d, ddq_d):
     observer_update(x, ix, _OBS, q)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fbl_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
     """fbl_step with the reference at row ``k`` of the tables ``q_d``, ``dq_d``, ``ddq_d``
     (N, 6) (see :mod:`controllers.compiled.rows`)."""

@@ -25,7 +25,7 @@ _C = LCPPC_CONSTANTS
 _OBS = block_start(LCPPC_SLOTS, OBS_SLOTS)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lcppc_step(x, ix, t, q_meas, q_d):
     """LowComplexityPPCController.step ([T1], [A1], [T2], [U]); the command is left in slot
     ``tau`` (the law uses no reference derivative)."""
@@ -90,7 +90,7 @@ def lcppc_step(x, ix, t, q_meas, q_d):
     observer_update(x, ix, _OBS, q)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lcppc_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
     """lcppc_step with the reference at row ``k`` (see :mod:`controllers.compiled.rows`)."""
     lcppc_step(x, ix, t, q_meas, q_d[k])

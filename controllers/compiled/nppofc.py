@@ -33,7 +33,7 @@ _OBS, _DSC = block_start(NPP_SLOTS, OBS_SLOTS), block_start(NPP_SLOTS, DSC_SLOTS
 _NET, _TIN = block_start(NPP_SLOTS, NET_SLOTS), block_start(NPP_SLOTS, TIN_SLOTS)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def nppofc_step(x, ix, t, q_meas, q_d, dq_d):
     """NPPOFCController.step; the command is left in slot ``tau``."""
     q, z1 = vector(x, ix, _S.q, 6), vector(x, ix, _S.z1, 6)
@@ -73,7 +73,7 @@ def nppofc_step(x, ix, t, q_meas, q_d, dq_d):
     tau_input_store(x, ix, _TIN, tau)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def nppofc_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
     """nppofc_step with the reference at row ``k`` (see :mod:`controllers.compiled.rows`)."""
     nppofc_step(x, ix, t, q_meas, q_d[k], dq_d[k])

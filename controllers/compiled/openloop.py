@@ -13,7 +13,7 @@ OPENLOOP_SLOTS = ("offset", "amplitude", "frequency", "phase", "tau")
 _S = positions("OpenLoopSlots", OPENLOOP_SLOTS)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def openloop_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
     """OpenLoopController.step: tau = offset + amplitude sin(frequency t + phase), copied to
     ``out``; returns True when it is finite (the reference tables are not read)."""

@@ -26,7 +26,7 @@ _CONDITIONAL = ANTI_WINDUP.index("conditional")
 _BACK_CALCULATION = ANTI_WINDUP.index("back_calculation")
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pid_step(x, ix, t, q_meas, q_d, dq_d):
     """PIDController.step; the command is left in slot ``tau``."""
     q = vector(x, ix, _S.q, 6)
@@ -66,7 +66,7 @@ def pid_step(x, ix, t, q_meas, q_d, dq_d):
     observer_update(x, ix, _OBS, q)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pid_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
     """pid_step with the reference at row ``k`` (see :mod:`controllers.compiled.rows`)."""
     pid_step(x, ix, t, q_meas, q_d[k], dq_d[k])

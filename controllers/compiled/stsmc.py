@@ -21,7 +21,7 @@ _S = positions("SuperTwistingSlots", STSMC_SLOTS)
 _OBS = block_start(STSMC_SLOTS, OBS_SLOTS)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stsmc_step(x, ix, t, q_meas, q_d, dq_d):
     """SuperTwistingController.step ([S], [ST1], [ST2], [J]); the command is left in slot
     ``tau``."""
@@ -50,7 +50,7 @@ def stsmc_step(x, ix, t, q_meas, q_d, dq_d):
     observer_update(x, ix, _OBS, q)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stsmc_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, out):
     """stsmc_step with the reference at row ``k`` (see :mod:`controllers.compiled.rows`)."""
     stsmc_step(x, ix, t, q_meas, q_d[k], dq_d[k])
