@@ -16,10 +16,11 @@ same source and the same float operations) whose module globals differ:
   ``*_step_row`` (the global ``STEP_ROW``) instead of choosing among all of them.
 
 Each copy has a name of its own (``loop_step__still``, ``law_block__ppc_nn__water``), which
-names its entry in numba's disk cache beside the module of its source (``cache=True``: the
-copies are module-level functions of that file, whose changes invalidate them as for any
-kernel). The combinations are built on first use, once per process (:func:`plant_entries`,
-:func:`block_entry`). ``AUV_MJ_NO_JIT=1``: the plain Python functions, unchanged.
+names its entry in numba's disk cache (``cache=True``, in the keyed folder of
+:mod:`controllers.numba_cache`, which any change of a compiled source replaces). A copy
+keeps its kernel's ``njit`` options (``nogil``, ``inline``). The combinations are built on
+first use, once per process (:func:`plant_entries`, :func:`block_entry`).
+``AUV_MJ_NO_JIT=1``: the plain Python functions, unchanged.
 """
 
 from __future__ import annotations
