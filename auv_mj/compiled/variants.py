@@ -19,10 +19,11 @@ same source and the same float operations) whose module globals differ:
   ``*_step_row`` (the global ``STEP_ROW``) instead of choosing among all of them.
 
 Each copy has a name of its own (``loop_step__still``, ``law_block__ppc_nn__water``), which
-names its entry in numba's disk cache beside the module of its source (``cache=True``: the
-copies are module-level functions of that file, whose changes invalidate them as for any
-kernel). The combinations are built on first use, once per process (:func:`plant_entries`,
-:func:`block_entry`). ``AUV_MJ_NO_JIT=1``: the plain Python functions, unchanged.
+names its entry in numba's disk cache (``cache=True``, in the keyed folder of
+:mod:`controllers.numba_cache`, which any change of a compiled source replaces). A copy
+keeps its kernel's ``njit`` options (``nogil``, ``inline``). The combinations are built on
+first use, once per process (:func:`plant_entries`, :func:`block_entry`).
+``AUV_MJ_NO_JIT=1``: the plain Python functions, unchanged.
 """
 
 from __future__ import annotations
@@ -84,7 +85,7 @@ def _copy(kernel, name: str, overrides: dict):
     g.update(overrides)
     new = types.FunctionType(f.__code__, g, name, f.__defaults__, f.__closure__)
     new.__qualname__, new.__module__, new.__doc__ = name, f.__module__, f.__doc__
-    return njit(cache=True, nogil=bool(kernel.options.get("nogil", False)))(new)
+    return njit(**{**kernel.options, "cache": True})(new)  # nogil, inline kept
 
 
 def plant_entries(vehicle_terms: bool, moving_water: bool,
