@@ -11,6 +11,12 @@ Not part of the tests. Needs Chromium (Debian: ``apt-get install -y chromium``) 
 
     .venv/bin/python bench/screenshot.py runs/paper_nominal/comparison.rrd \\
         --out /tmp/shots [--wait 40] [--size 1600x1000] [--click 1010,62 --click 1130,62]
+        [--until-loaded [--poll 2] [--stable 20] [--max-wait 600]]
+
+``--until-loaded`` measures the time to usable: it screenshots every ``--poll`` seconds
+from the moment the page is opened until the view has not changed for ``--stable``
+seconds, and prints the time of the first screenshot of the final view (``loaded: T s``,
+to within ``--poll``); ``--wait`` then counts from there.
 
 Prints the screenshot files. Every process it starts is stopped at the end.
 """
@@ -109,8 +115,33 @@ class DevTools:
             await asyncio.sleep(0.15)
 
 
+async def until_loaded(cdp: DevTools, t0: float, poll: float, stable: float,
+                       max_wait: float) -> tuple[float | None, int]:
+    """Screenshot every ``poll`` s until the view has not changed for ``stable`` s (or
+    ``max_wait`` s have passed since ``t0``); returns the time (s after ``t0``) of the first
+    screenshot showing the final view, None if it was still changing, and the number taken.
+
+    The viewer draws the data as it decodes it (the vehicles move to the latest time, the
+    run card's lines fill, the panels grow), so the last change is when the file's contents
+    are shown: the time a user can use the recording.
+    """
+    last, changed_at, shots = b"", None, 0
+    while True:
+        shot = await cdp.call("Page.captureScreenshot", format="png")
+        now, shots = time.monotonic() - t0, shots + 1
+        data = base64.b64decode(shot["data"])
+        if data != last:
+            last, changed_at = data, now
+        elif now - changed_at >= stable:
+            return changed_at, shots
+        if now >= max_wait:
+            return None, shots
+        await asyncio.sleep(poll)
+
+
 async def capture(devtools_port: int, url: str, out: Path, size: tuple[int, int], wait: float,
-                  clicks: list[tuple[int, int]], settle: float) -> list[Path]:
+                  clicks: list[tuple[int, int]], settle: float,
+                  loaded: tuple[float, float, float] | None = None) -> list[Path]:
     with urllib.request.urlopen(f"http://127.0.0.1:{devtools_port}/json/list") as r:
         pages = [t for t in json.load(r) if t.get("type") == "page"]
     async with websockets.connect(pages[0]["webSocketDebuggerUrl"], max_size=2**28) as ws:
@@ -118,8 +149,17 @@ async def capture(devtools_port: int, url: str, out: Path, size: tuple[int, int]
         await cdp.call("Page.enable")
         await cdp.call("Emulation.setDeviceMetricsOverride", width=size[0], height=size[1],
                        deviceScaleFactor=1, mobile=False)
+        t0 = time.monotonic()
         await cdp.call("Page.navigate", url=url)
         shots = []
+        if loaded is not None:
+            at, n = await until_loaded(cdp, t0, *loaded)
+            took = time.monotonic() - t0
+            when = f"not within {loaded[2]:g} s" if at is None else f"{at:.1f} s"
+            print(f"loaded: {when} "
+                  f"after opening (last change of the view; {n} screenshots every "
+                  f"{loaded[0]:g} s, stable for {loaded[1]:g} s; {took:.0f} s in all)",
+                  flush=True)
         await asyncio.sleep(wait)
         shots.append(await cdp.screenshot(out / "shot-0-default.png"))
         for i, (x, y) in enumerate(clicks, start=1):
@@ -174,6 +214,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--size", default="1600x1000", help="viewport WIDTHxHEIGHT (px)")
     p.add_argument("--click", action="append", default=[], metavar="X,Y",
                    help="click at pixel (X, Y) then take a screenshot (repeatable)")
+    p.add_argument("--until-loaded", action="store_true",
+                   help="first wait until the view stops changing and print when it last "
+                        "changed (the time to usable), then --wait and the screenshots")
+    p.add_argument("--poll", type=float, default=2.0,
+                   help="seconds between the screenshots of --until-loaded")
+    p.add_argument("--stable", type=float, default=20.0,
+                   help="--until-loaded: the view is loaded once unchanged for this long (s)")
+    p.add_argument("--max-wait", type=float, default=600.0,
+                   help="--until-loaded: give up after this long (s)")
     p.add_argument("--verbose", action="store_true", help="log the file server's requests")
     args = p.parse_args(argv)
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
@@ -206,8 +255,9 @@ def main(argv: list[str] | None = None) -> int:
              "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
             start_new_session=True))
         wait_http(f"http://127.0.0.1:{devtools}/json/version", 60)
+        loaded = (args.poll, args.stable, args.max_wait) if args.until_loaded else None
         shots = asyncio.run(capture(devtools, url, args.out, (width, height), args.wait, clicks,
-                                    args.settle))
+                                    args.settle, loaded))
         for s in shots:
             print(s)
     finally:
