@@ -11,12 +11,12 @@ Not part of the tests. Needs Chromium (Debian: ``apt-get install -y chromium``) 
 
     .venv/bin/python bench/screenshot.py runs/paper_nominal/comparison.rrd \\
         --out /tmp/shots [--wait 40] [--size 1600x1000] [--click 1010,62 --click 1130,62]
-        [--until-loaded [--poll 2] [--stable 20] [--max-wait 600]]
+        [--until-loaded [--poll 0.5] [--max-wait 600]]
 
-``--until-loaded`` measures the time to usable: it screenshots every ``--poll`` seconds
-from the moment the page is opened until the view has not changed for ``--stable``
-seconds, and prints the time of the first screenshot of the final view (``loaded: T s``,
-to within ``--poll``); ``--wait`` then counts from there.
+``--until-loaded`` measures the time to usable, from the moment the page is opened: until
+the viewer logs that it has decoded the whole file (it shows each part as it decodes it),
+and until the frame it draws next (``loaded: decoded T1 s, drawn T2 s``); ``--wait``
+then counts from there.
 
 Prints the screenshot files. Every process it starts is stopped at the end.
 """
@@ -91,6 +91,16 @@ class DevTools:
 
     def __init__(self, ws) -> None:
         self.ws, self.next_id = ws, 0
+        #: (time.monotonic(), text) of the page's console messages seen so far
+        self.console: list[tuple[float, str]] = []
+
+    def _event(self, msg: dict) -> None:
+        if msg.get("method") == "Runtime.consoleAPICalled":
+            args = msg["params"].get("args", [])
+            text = " ".join(str(a.get("value", a.get("description", ""))) for a in args)
+            self.console.append((time.monotonic(), text))
+            if VERBOSE:
+                print(f"console: {text[:300]}", flush=True)
 
     async def call(self, method: str, **params):
         self.next_id += 1
@@ -98,6 +108,8 @@ class DevTools:
         await self.ws.send(json.dumps({"id": my_id, "method": method, "params": params}))
         while True:
             msg = json.loads(await self.ws.recv())
+            if "method" in msg:
+                self._event(msg)
             if msg.get("id") == my_id:
                 if "error" in msg:
                     raise RuntimeError(f"{method}: {msg['error']}")
@@ -115,28 +127,28 @@ class DevTools:
             await asyncio.sleep(0.15)
 
 
-async def until_loaded(cdp: DevTools, t0: float, poll: float, stable: float,
-                       max_wait: float) -> tuple[float | None, int]:
-    """Screenshot every ``poll`` s until the view has not changed for ``stable`` s (or
-    ``max_wait`` s have passed since ``t0``); returns the time (s after ``t0``) of the first
-    screenshot showing the final view, None if it was still changing, and the number taken.
+#: What Rerun's web viewer logs to the console when it has decoded the whole file.
+DECODED_MARK = "Finished decoding .rrd file"
 
-    The viewer draws the data as it decodes it (the vehicles move to the latest time, the
-    run card's lines fill, the panels grow), so the last change is when the file's contents
-    are shown: the time a user can use the recording.
+
+async def until_loaded(cdp: DevTools, t0: float, poll: float,
+                       max_wait: float) -> tuple[float | None, float | None]:
+    """Wait until the viewer says it has decoded the whole file (:data:`DECODED_MARK` on its
+    console), then until it has drawn a frame after that (a screenshot returns with the
+    next frame). Returns both times, in s after ``t0`` (None: not within ``max_wait``).
+
+    The viewer decodes the file as it arrives and shows each part as it is decoded, so the
+    frame after the last part is the first view of the whole file: the time to usable.
     """
-    last, changed_at, shots = b"", None, 0
-    while True:
-        shot = await cdp.call("Page.captureScreenshot", format="png")
-        now, shots = time.monotonic() - t0, shots + 1
-        data = base64.b64decode(shot["data"])
-        if data != last:
-            last, changed_at = data, now
-        elif now - changed_at >= stable:
-            return changed_at, shots
-        if now >= max_wait:
-            return None, shots
+    while time.monotonic() - t0 < max_wait:
+        await cdp.call("Runtime.evaluate", expression="0")  # reads the console events
+        done = [t for t, text in cdp.console if DECODED_MARK in text]
+        if done:
+            decoded = done[0] - t0
+            await cdp.call("Page.captureScreenshot", format="png")
+            return decoded, time.monotonic() - t0
         await asyncio.sleep(poll)
+    return None, None
 
 
 async def capture(devtools_port: int, url: str, out: Path, size: tuple[int, int], wait: float,
@@ -147,19 +159,19 @@ async def capture(devtools_port: int, url: str, out: Path, size: tuple[int, int]
     async with websockets.connect(pages[0]["webSocketDebuggerUrl"], max_size=2**28) as ws:
         cdp = DevTools(ws)
         await cdp.call("Page.enable")
+        await cdp.call("Runtime.enable")
         await cdp.call("Emulation.setDeviceMetricsOverride", width=size[0], height=size[1],
                        deviceScaleFactor=1, mobile=False)
         t0 = time.monotonic()
         await cdp.call("Page.navigate", url=url)
         shots = []
         if loaded is not None:
-            at, n = await until_loaded(cdp, t0, *loaded)
-            took = time.monotonic() - t0
-            when = f"not within {loaded[2]:g} s" if at is None else f"{at:.1f} s"
-            print(f"loaded: {when} "
-                  f"after opening (last change of the view; {n} screenshots every "
-                  f"{loaded[0]:g} s, stable for {loaded[1]:g} s; {took:.0f} s in all)",
-                  flush=True)
+            decoded, drawn = await until_loaded(cdp, t0, *loaded)
+            if decoded is None:
+                print(f"loaded: not within {loaded[1]:g} s", flush=True)
+            else:
+                print(f"loaded: decoded {decoded:.1f} s, drawn {drawn:.1f} s after opening "
+                      "(the viewer's 'finished decoding', then its next frame)", flush=True)
         await asyncio.sleep(wait)
         shots.append(await cdp.screenshot(out / "shot-0-default.png"))
         for i, (x, y) in enumerate(clicks, start=1):
@@ -215,12 +227,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--click", action="append", default=[], metavar="X,Y",
                    help="click at pixel (X, Y) then take a screenshot (repeatable)")
     p.add_argument("--until-loaded", action="store_true",
-                   help="first wait until the view stops changing and print when it last "
-                        "changed (the time to usable), then --wait and the screenshots")
-    p.add_argument("--poll", type=float, default=2.0,
-                   help="seconds between the screenshots of --until-loaded")
-    p.add_argument("--stable", type=float, default=20.0,
-                   help="--until-loaded: the view is loaded once unchanged for this long (s)")
+                   help="first wait until the viewer has decoded the file and drawn it, print "
+                        "when (the time to usable), then --wait and the screenshots")
+    p.add_argument("--poll", type=float, default=0.5,
+                   help="seconds between the looks at the viewer's console (--until-loaded)")
     p.add_argument("--max-wait", type=float, default=600.0,
                    help="--until-loaded: give up after this long (s)")
     p.add_argument("--verbose", action="store_true", help="log the file server's requests")
@@ -255,7 +265,7 @@ def main(argv: list[str] | None = None) -> int:
              "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
             start_new_session=True))
         wait_http(f"http://127.0.0.1:{devtools}/json/version", 60)
-        loaded = (args.poll, args.stable, args.max_wait) if args.until_loaded else None
+        loaded = (args.poll, args.max_wait) if args.until_loaded else None
         shots = asyncio.run(capture(devtools, url, args.out, (width, height), args.wait, clicks,
                                     args.settle, loaded))
         for s in shots:

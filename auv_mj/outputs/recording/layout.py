@@ -175,6 +175,8 @@ class RunPlan:
     has_current : the run is in moving water (``/<root>/water/current``).
     telemetry_widths : number of components of each telemetry key (by key; 1 if absent).
     duration : the planned run's length (s), for the telemetry panels' time range; 0: all.
+    navigation : the navigation sensors of the run (``sensors.navigation``, e.g. ``("imu",
+        "ahrs", "dvl", "depth", "usbl")``): its ``navigation <root>`` tab; () without.
     """
 
     root: str
@@ -191,6 +193,7 @@ class RunPlan:
     has_current: bool = False
     telemetry_widths: dict[str, int] = field(default_factory=dict)
     duration: float = 0.0
+    navigation: tuple[str, ...] = ()
 
     @property
     def rgb(self) -> tuple[int, int, int]:
@@ -246,6 +249,7 @@ def plan_of(scenario: Scenario, run: PreparedRun, index: int) -> RunPlan:
         has_current=getattr(plant, "water", None) is not None,
         telemetry_widths={k: int(np.prod(np.shape(v), dtype=np.int64)) for k, v in tel.items()},
         duration=float(scenario.simulation.duration),
+        navigation=nav.present() if (nav := scenario.sensors.navigation) is not None else (),
     )
 
 
@@ -452,10 +456,18 @@ def telemetry_tabs(plans: Sequence[RunPlan]) -> list[rrb.Container]:
     return tabs
 
 
+def navigation_tabs(plans: Sequence[RunPlan]) -> list[rrb.Container]:
+    """A ``navigation <root>`` tab per run with navigation sensors
+    (:func:`auv_mj.outputs.recording.navigation.navigation_tabs`)."""
+    from auv_mj.outputs.recording import navigation  # it plans with RunPlan, defined here
+
+    return navigation.navigation_tabs(plans)
+
+
 #: The right-hand tabs, in order; each function returns zero or more tabs.
 TAB_GROUPS: list[Callable[[Sequence[RunPlan]], list[rrb.Container]]] = [
     normalised_tab, tracking_tab, thrust_tab, thrusters_tab, velocity_tab, water_tab,
-    telemetry_tabs,
+    navigation_tabs, telemetry_tabs,
 ]
 
 
@@ -508,6 +520,9 @@ def legend_markdown(plans: Sequence[RunPlan]) -> str:
         "Velocity: thick = true nu, thin light = estimate nu_hat.\n\n"
         "The error panels open on the steady state: zoom out (double-click) for the "
         "initial errors. Units: m, rad, s, N, N m.\n"
+        + ("\nNavigation tabs: dark grey = true, colour = estimate, grey = +-1 sigma, dots "
+           "= the sensors' fixes; in 3-D the faint line is the estimated path.\n"
+           if any(p.navigation for p in plans) else "")
     )
 
 

@@ -41,6 +41,11 @@ one of `u v w p q r`.
   - `/world/<root>/path/travelled`: LineStrips3D (static, at finish, the controller's
     colour); `q[:n, :3]`, 2.5 ui points wide (wider than the reference: it stays visible
     on it).
+  - `/world/<root>/path/estimated` (runs with `sensors.navigation`): LineStrips3D (static,
+    at finish, the controller's colour made faint); the navigation estimate's positions
+    `pose_estimate[:n, :3]`, 1.5 ui points wide, beside the travelled path.
+  - `/world/<root>/navigation/usbl_fixes` (runs with a USBL): Points3D (static, at finish,
+    orange); every USBL fix delivered (`sensor_usbl`, NED, m).
 - `/legend`: TextDocument (static, Markdown); which colour is which controller.
 - `/card`: TextDocument (static, Markdown, logged again as each run's metrics are known);
   the run card, a table with a line per run: status, inside every envelope (yes / first
@@ -91,6 +96,21 @@ one of `u v w p q r`.
   1/`WATER_ARROW_SCALE` m/s.
 - `/<root>/telemetry/<key>`: Scalars per recorded row, one per controller telemetry
   array; an `(N, k, ...)` array is one k-wide entity with series named `<key>[i]`.
+- `/<root>/navigation/` (runs with `sensors.navigation`, sent at finish: the loop has the
+  estimate's rows then; see `auv_mj.outputs.recording.navigation`)
+  - `pose/<dof>/truth_estimate`: Scalars per recorded row, 2 wide: `[q, pose_estimate]`,
+    the true pose and the navigation estimate the controller saw (m, rad).
+  - `pose/<dof>/fix/<sensor>`: Scalars (drawn as points) at the sample times of each sensor
+    that measures `<dof>` (`usbl`: x, y, z; `depth`: z; `ahrs`: phi, theta, psi): the
+    sample `sensor_<sensor>` at its site (a sensor sampled faster than the recorded rows
+    keeps every k-th sample, at most the recorded rate).
+  - `error/<dof>/error_sigma`: Scalars per recorded row, 3 wide: `[pose_estimate - q,
+    -pose_estimate_std, +pose_estimate_std]`, the estimation error and the filter's
+    +-1 sigma band (m, rad).
+  - `velocity/<nu>/truth_estimate` (`<nu>` one of `u v w`): Scalars per recorded row, 2
+    wide: `[nu, velocity_estimate]` (m/s).
+  - `velocity/<nu>/fix/dvl`: Scalars (points) at the DVL's sample times: its body velocity
+    at the DVL site (m/s).
 - `/<root>/events`: TextLog at the event's exact step time; saturation entered (WARN) or
   left (INFO) per actuator, envelope violated (ERROR) or re-entered (INFO) per DOF, run
   diverged or aborted with its reason (ERROR), run finished (INFO), a timed event of the
@@ -309,6 +329,49 @@ def thruster_event(root: str, name: str) -> str:
 def velocity_event(root: str, nu: str) -> str:
     """The timed events' markers on the velocity panel of ``nu``."""
     return f"{velocity(root, nu)}/event"
+
+
+def navigation_pose(root: str, dof: str) -> str:
+    """The group of one DOF's true pose, estimate and fixes (a panel's origin)."""
+    return f"/{root}/navigation/pose/{dof}"
+
+
+def navigation_truth_estimate(root: str, dof: str) -> str:
+    return f"{navigation_pose(root, dof)}/truth_estimate"
+
+
+def navigation_error_group(root: str, dof: str) -> str:
+    """The group of one DOF's estimation error and 1-sigma band (a panel's origin)."""
+    return f"/{root}/navigation/error/{dof}"
+
+
+def navigation_error(root: str, dof: str) -> str:
+    return f"{navigation_error_group(root, dof)}/error_sigma"
+
+
+def navigation_velocity_group(root: str, nu: str) -> str:
+    """The group of one body velocity's truth, estimate and DVL fixes (a panel's origin)."""
+    return f"/{root}/navigation/velocity/{nu}"
+
+
+def navigation_velocity(root: str, nu: str) -> str:
+    return f"{navigation_velocity_group(root, nu)}/truth_estimate"
+
+
+def navigation_fix(root: str, dof: str, sensor: str) -> str:
+    """The samples of ``sensor`` measuring ``dof`` (a pose DOF, or a body velocity u v w)."""
+    group = navigation_velocity_group if dof in NU_NAMES else navigation_pose
+    return f"{group(root, dof)}/fix/{sensor}"
+
+
+def estimated_path(root: str) -> str:
+    """The navigation estimate's path (static line strip, NED, at the end of the run)."""
+    return f"{WORLD}/{root}/path/estimated"
+
+
+def usbl_fixes(root: str) -> str:
+    """The USBL's fixes in 3-D (static points, NED)."""
+    return f"{WORLD}/{root}/navigation/usbl_fixes"
 
 
 def water_event(root: str) -> str:

@@ -19,7 +19,7 @@ import rerun as rr
 
 from auv_mj.outputs.background import WorkerThread, run_in_order
 from auv_mj.outputs.palette import BOUND_RGB, REFERENCE_RGB, faint_rgb
-from auv_mj.outputs.recording import events, paths, run_events
+from auv_mj.outputs.recording import events, navigation, paths, run_events
 from auv_mj.outputs.recording.columns import (
     ARROWS,
     QUATERNION,
@@ -561,6 +561,12 @@ class RunRecorder:
                     [path_strip(a.q[:n, :3], all_finite=self._path_finite)],
                     colors=[self.color], radii=rr.Radius.ui_points(TRAVELLED_WIDTH)),
                     static=True)
+                if a.navigation:  # sensors.navigation: the loop filled the estimate's rows
+                    rows = self._recorded_rows(0, n)
+                    rows = rows if rows[-1] == n - 1 else np.append(rows, n - 1)
+                    dt = float(a.t[1] - a.t[0])
+                    navigation.send_navigation(self._rec, self.root, a, rows, self.color,
+                                               1.0 / (self.stride * dt) if dt > 0 else None)
                 times, texts = self._startup_peaks(n)
                 if texts:
                     self._send_text(np.asarray(times), texts, ["INFO"] * len(texts))
