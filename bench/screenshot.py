@@ -14,9 +14,8 @@ Not part of the tests. Needs Chromium (Debian: ``apt-get install -y chromium``) 
         [--until-loaded [--poll 0.5] [--max-wait 600]]
 
 ``--until-loaded`` measures the time to usable, from the moment the page is opened: until
-the viewer logs that it has decoded the whole file (it shows each part as it decodes it),
-and until the frame it draws next (``loaded: decoded T1 s, drawn T2 s``); ``--wait``
-then counts from there.
+the viewer's run card and tabs stop changing (two equal screenshots in a row of the right
+column: ``loaded: T s``); ``--wait`` then counts from there.
 
 Prints the screenshot files. Every process it starts is stopped at the end.
 """
@@ -127,28 +126,32 @@ class DevTools:
             await asyncio.sleep(0.15)
 
 
-#: What Rerun's web viewer logs to the console when it has decoded the whole file.
-DECODED_MARK = "Finished decoding .rrd file"
+async def until_loaded(cdp: DevTools, t0: float, poll: float, max_wait: float,
+                       clip: dict) -> float | None:
+    """Screenshot the viewer's panels (``clip``: the run card and the tabs) every
+    ``poll`` s until two in a row are the same; returns the time of the first of the two, in
+    s after ``t0`` (None: not within ``max_wait``).
 
-
-async def until_loaded(cdp: DevTools, t0: float, poll: float,
-                       max_wait: float) -> tuple[float | None, float | None]:
-    """Wait until the viewer says it has decoded the whole file (:data:`DECODED_MARK` on its
-    console), then until it has drawn a frame after that (a screenshot returns with the
-    next frame). Returns both times, in s after ``t0`` (None: not within ``max_wait``).
-
-    The viewer decodes the file as it arrives and shows each part as it is decoded, so the
-    frame after the last part is the first view of the whole file: the time to usable.
+    While the viewer loads, its panels change from one screenshot to the next (the "Loading
+    data source" screen's spinner moves, the series grow, the time follows the latest data),
+    so the first of two equal screenshots is the first view of the whole file: the time to
+    usable, to within one screenshot (some seconds on a loaded machine). (The viewer's
+    console says when it has decoded the file, but listening to it floods the DevTools
+    connection with its debug log and slows the viewer down.)
     """
+    last, last_at = b"", 0.0
     while time.monotonic() - t0 < max_wait:
-        await cdp.call("Runtime.evaluate", expression="0")  # reads the console events
-        done = [t for t, text in cdp.console if DECODED_MARK in text]
-        if done:
-            decoded = done[0] - t0
-            await cdp.call("Page.captureScreenshot", format="png")
-            return decoded, time.monotonic() - t0
+        try:
+            shot = await cdp.call("Page.captureScreenshot", format="png", clip=clip)
+        except RuntimeError:  # the page is not attached yet, right after the navigation
+            await asyncio.sleep(poll)
+            continue
+        data = base64.b64decode(shot["data"])
+        if data == last:
+            return last_at
+        last, last_at = data, time.monotonic() - t0
         await asyncio.sleep(poll)
-    return None, None
+    return None
 
 
 async def capture(devtools_port: int, url: str, out: Path, size: tuple[int, int], wait: float,
@@ -159,19 +162,20 @@ async def capture(devtools_port: int, url: str, out: Path, size: tuple[int, int]
     async with websockets.connect(pages[0]["webSocketDebuggerUrl"], max_size=2**28) as ws:
         cdp = DevTools(ws)
         await cdp.call("Page.enable")
-        await cdp.call("Runtime.enable")
         await cdp.call("Emulation.setDeviceMetricsOverride", width=size[0], height=size[1],
                        deviceScaleFactor=1, mobile=False)
         t0 = time.monotonic()
         await cdp.call("Page.navigate", url=url)
         shots = []
         if loaded is not None:
-            decoded, drawn = await until_loaded(cdp, t0, *loaded)
-            if decoded is None:
-                print(f"loaded: not within {loaded[1]:g} s", flush=True)
-            else:
-                print(f"loaded: decoded {decoded:.1f} s, drawn {drawn:.1f} s after opening "
-                      "(the viewer's 'finished decoding', then its next frame)", flush=True)
+            # the layout's right column (the run card and the tabs: 3/5 of the width), not
+            # the 3-D view, whose software rendering differs a little from frame to frame
+            clip = {"x": int(0.4 * size[0]) + 4, "y": 34, "width": int(0.6 * size[0]) - 8,
+                    "height": size[1] - 34 - 60, "scale": 1}
+            shown = await until_loaded(cdp, t0, *loaded, clip)
+            print(f"loaded: not within {loaded[1]:g} s" if shown is None else
+                  f"loaded: {shown:.1f} s after opening (the first of two equal screenshots "
+                  f"{loaded[0]:g} s apart)", flush=True)
         await asyncio.sleep(wait)
         shots.append(await cdp.screenshot(out / "shot-0-default.png"))
         for i, (x, y) in enumerate(clicks, start=1):
@@ -230,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="first wait until the viewer has decoded the file and drawn it, print "
                         "when (the time to usable), then --wait and the screenshots")
     p.add_argument("--poll", type=float, default=0.5,
-                   help="seconds between the looks at the viewer's console (--until-loaded)")
+                   help="seconds between the screenshots of --until-loaded")
     p.add_argument("--max-wait", type=float, default=600.0,
                    help="--until-loaded: give up after this long (s)")
     p.add_argument("--verbose", action="store_true", help="log the file server's requests")

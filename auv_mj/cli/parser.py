@@ -28,7 +28,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-rrd", action="store_true", help="do not write Rerun recordings")
     p.add_argument("--rrd-rate", default=None, metavar="HZ",
                    help="rate of the recorded series in Hz, or 'full' for every step (default: "
-                        "the scenario's recording.rrd_rate, 100); the .npz keep every step")
+                        "the scenario's recording.rrd_rate, 20); the .npz keep every step")
     p.add_argument("--seed", type=int, default=None, help="override simulation.seed")
     p.add_argument("--duration", type=float, default=None,
                    help="override simulation.duration (s)")

@@ -235,7 +235,7 @@ ReferenceSpec = Annotated[
 
 
 #: Default rate of the recorded series (Hz).
-DEFAULT_RRD_RATE = 100.0
+DEFAULT_RRD_RATE = 20.0
 
 
 class RecordingSpec(SpecModel, title="RecordingOptions"):

@@ -490,6 +490,12 @@ def test_entity_tree_documents_every_logged_entity(tmp_path, model):
     record_run(tmp_path / "thrusters.rrd", model, synthetic_arrays(1100),
                thrusters=two_thruster_layout(), events=event)
     logged |= {e for e in Contents(tmp_path / "thrusters.rrd").entities if e != "/__properties"}
+    # a run with sensors.navigation adds /<root>/navigation/... (test_recording_navigation.py)
+    from test_recording_navigation import navigation_plan, with_navigation
+
+    record_run(tmp_path / "nav.rrd", model, with_navigation(synthetic_arrays(1100)),
+               plans=[navigation_plan()])
+    logged |= {e for e in Contents(tmp_path / "nav.rrd").entities if e != "/__properties"}
     undocumented = sorted(e for e in logged if not any(p.match(e) for p in patterns))
     assert not undocumented
     unused = sorted(d for d, p in zip(documented, patterns, strict=True)
@@ -498,7 +504,7 @@ def test_entity_tree_documents_every_logged_entity(tmp_path, model):
 
 
 _PLACEHOLDERS = {"root": "<root>", "dof": "<dof>", "act": "<act>", "nu": "<nu>",
-                 "name": "<thruster>", "geom": "<geom>", "key": "<key>"}
+                 "name": "<thruster>", "geom": "<geom>", "key": "<key>", "sensor": "<sensor>"}
 
 
 def test_every_path_function_names_a_documented_entity():

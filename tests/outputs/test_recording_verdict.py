@@ -47,7 +47,7 @@ def test_every_run_has_its_e_over_eta_series_and_panels(heavy_out):
     for dof in DOF_NAMES:
         for root in roots:  # pid and nppofc leave the envelope: they are judged all the same
             t, r = c.scalars(paths.normalised_ratio(root, dof))
-            assert len(t) > 10 and np.isfinite(r).all()
+            assert len(t) >= 8 and np.isfinite(r).all()  # 0.4 s at the default 20 Hz
         panel = views[f"e_{dof}/eta_{dof} [-] vs -alpha, beta"]
         assert {paths.normalised_ratio(root, dof) for root in roots} <= set(panel.contents)
     # e/eta = e beta / upper, from the run's own arrays

@@ -4,7 +4,7 @@ What each entity holds is the entity tree of :mod:`auv_mj.outputs.recording.path
 :class:`Recording` is one ``.rrd`` file: one ``rr.RecordingStream`` with an explicit
 recording id (see :func:`make_recording_id`), saved to the file, with a blueprint (the
 viewer layout) written first (from the runs' plans; see Blueprint below).
-The series are recorded at ``rrd_rate`` (default 100 Hz: every 10th step of a 1 ms run;
+The series are recorded at ``rrd_rate`` (default 20 Hz: every 50th step of a 1 ms run;
 ``None`` = every step); the ``.npz`` files keep every step. A single run adds one
 :class:`RunRecorder` under the root ``<root>`` (e.g. the controller's name); ``compare``
 adds one per controller to the same recording, so their series overlay in the same panels
@@ -80,7 +80,7 @@ __all__ = ["DEFAULT_RRD_RATE", "Recording", "RunPlan", "RunRecorder", "make_reco
            "record_stride"]
 
 #: Default rate of the recorded series (Hz); ``None`` records every physics step.
-DEFAULT_RRD_RATE: float | None = 100.0
+DEFAULT_RRD_RATE: float | None = 20.0
 _ROOT_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
 

@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     import mujoco
 
 #: Most points drawn in one path strip (longer paths are decimated evenly).
-MAX_PATH_POINTS = 20_000
+MAX_PATH_POINTS = 5_000
 #: Share of a controller's colour in its vehicle's hull colour (the rest is the MJCF's).
 HULL_TINT = 0.75
 

@@ -13,7 +13,7 @@ Entity tree
 
 All time series are on the `sim_time` timeline (a duration, rounded to the nanosecond).
 "Recorded rows" are every `stride`-th physics step `k` (`k % stride == 0`, with
-`stride = round(1 / (rrd_rate dt))`, 10 at the default 100 Hz and dt = 1 ms; 1 for
+`stride = round(1 / (rrd_rate dt))`, 50 at the default 20 Hz and dt = 1 ms; 1 for
 `--rrd-rate full`) and the run's last step, at `t[k]`; their values are the `.npz`
 arrays' at those rows, not averages. Events are detected on every step. "Static"
 entities have no time. `<root>` is the run's root (the controller entry's label), `<dof>`
@@ -96,21 +96,22 @@ one of `u v w p q r`.
   1/`WATER_ARROW_SCALE` m/s.
 - `/<root>/telemetry/<key>`: Scalars per recorded row, one per controller telemetry
   array; an `(N, k, ...)` array is one k-wide entity with series named `<key>[i]`.
-- `/<root>/navigation/` (runs with `sensors.navigation`, sent at finish: the loop has the
-  estimate's rows then; see `auv_mj.outputs.recording.navigation`)
-  - `pose/<dof>/truth_estimate`: Scalars per recorded row, 2 wide: `[q, pose_estimate]`,
-    the true pose and the navigation estimate the controller saw (m, rad).
-  - `pose/<dof>/fix/<sensor>`: Scalars (drawn as points) at the sample times of each sensor
-    that measures `<dof>` (`usbl`: x, y, z; `depth`: z; `ahrs`: phi, theta, psi): the
-    sample `sensor_<sensor>` at its site (a sensor sampled faster than the recorded rows
-    keeps every k-th sample, at most the recorded rate).
-  - `error/<dof>/error_sigma`: Scalars per recorded row, 3 wide: `[pose_estimate - q,
+- `/<root>/navigation/pose/<dof>/` (runs with `sensors.navigation`, sent at finish: the
+  loop has the estimate's rows then; see `auv_mj.outputs.recording.navigation`)
+  - `truth_estimate`: Scalars per recorded row, 2 wide: `[q, pose_estimate]`, the true
+    pose and the navigation estimate the controller saw (m, rad).
+- `/<root>/navigation/pose/<dof>/fix/<sensor>`: Scalars (drawn as points) at the sample
+  times of each sensor that measures `<dof>` (`usbl`: x, y, z; `depth`: z; `ahrs`: phi,
+  theta, psi): the sample `sensor_<sensor>` at the sensor's site (a sensor sampled faster
+  than the recorded rows keeps every k-th sample: at most the recorded rate).
+- `/<root>/navigation/error/<dof>/` (same runs)
+  - `error_sigma`: Scalars per recorded row, 3 wide: `[pose_estimate - q,
     -pose_estimate_std, +pose_estimate_std]`, the estimation error and the filter's
     +-1 sigma band (m, rad).
-  - `velocity/<nu>/truth_estimate` (`<nu>` one of `u v w`): Scalars per recorded row, 2
-    wide: `[nu, velocity_estimate]` (m/s).
-  - `velocity/<nu>/fix/dvl`: Scalars (points) at the DVL's sample times: its body velocity
-    at the DVL site (m/s).
+- `/<root>/navigation/velocity/<nu>/` (same runs; `<nu>` one of `u v w`)
+  - `truth_estimate`: Scalars per recorded row, 2 wide: `[nu, velocity_estimate]` (m/s).
+- `/<root>/navigation/velocity/<nu>/fix/dvl`: Scalars (points) at the DVL's sample times:
+  its body velocity at the DVL site (m/s).
 - `/<root>/events`: TextLog at the event's exact step time; saturation entered (WARN) or
   left (INFO) per actuator, envelope violated (ERROR) or re-entered (INFO) per DOF, run
   diverged or aborted with its reason (ERROR), run finished (INFO), a timed event of the

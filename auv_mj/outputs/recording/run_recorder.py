@@ -94,7 +94,7 @@ class RunRecorder:
         self.u_max = np.broadcast_to(np.asarray(u_max, dtype=np.float64), (6,)).copy()
         self.stride = max(1, int(stride))
         # Each send_columns call is one chunk with ~2 kB of metadata whatever its rows, so
-        # a block is DEFAULT_BLOCK *recorded* rows: at 100 Hz of a 1 ms step, 10 s per block.
+        # a block is DEFAULT_BLOCK *recorded* rows: at 20 Hz of a 1 ms step, 50 s per block.
         self.block = DEFAULT_BLOCK * self.stride
         # (alpha, beta) of the envelope controllers: their e/eta series (eta = upper / beta)
         self.normalised = None if normalised is None else (
