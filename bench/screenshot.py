@@ -11,11 +11,15 @@ Not part of the tests. Needs Chromium (Debian: ``apt-get install -y chromium``) 
 
     .venv/bin/python bench/screenshot.py runs/paper_nominal/comparison.rrd \\
         --out /tmp/shots [--wait 40] [--size 1600x1000] [--click 1010,62 --click 1130,62]
-        [--until-loaded [--poll 0.5] [--max-wait 600]]
+        [--every 30 --count 6]
 
-``--until-loaded`` measures the time to usable, from the moment the page is opened: until
-the viewer's run card and tabs stop changing (two equal screenshots in a row of the right
-column: ``loaded: T s``); ``--wait`` then counts from there.
+``--every S --count N`` measures the time to usable: N screenshots of the default view, the
+first ``--wait`` seconds after the page is opened and then every S seconds
+(``shot-at-<T>s.png``, T the seconds since the page was opened, printed with each file);
+the first on which the run card has every run's line filled and the panels are drawn to
+the end of the runs is when the whole file is shown. (Rerun's web viewer says on its
+console when it has decoded the file, but it ingests what it decoded frame by frame after
+that, and its frames never settle to equal screenshots: so the screenshots are looked at.)
 
 Prints the screenshot files. Every process it starts is stopped at the end.
 """
@@ -90,16 +94,6 @@ class DevTools:
 
     def __init__(self, ws) -> None:
         self.ws, self.next_id = ws, 0
-        #: (time.monotonic(), text) of the page's console messages seen so far
-        self.console: list[tuple[float, str]] = []
-
-    def _event(self, msg: dict) -> None:
-        if msg.get("method") == "Runtime.consoleAPICalled":
-            args = msg["params"].get("args", [])
-            text = " ".join(str(a.get("value", a.get("description", ""))) for a in args)
-            self.console.append((time.monotonic(), text))
-            if VERBOSE:
-                print(f"console: {text[:300]}", flush=True)
 
     async def call(self, method: str, **params):
         self.next_id += 1
@@ -107,8 +101,6 @@ class DevTools:
         await self.ws.send(json.dumps({"id": my_id, "method": method, "params": params}))
         while True:
             msg = json.loads(await self.ws.recv())
-            if "method" in msg:
-                self._event(msg)
             if msg.get("id") == my_id:
                 if "error" in msg:
                     raise RuntimeError(f"{method}: {msg['error']}")
@@ -126,37 +118,9 @@ class DevTools:
             await asyncio.sleep(0.15)
 
 
-async def until_loaded(cdp: DevTools, t0: float, poll: float, max_wait: float,
-                       clip: dict) -> float | None:
-    """Screenshot the viewer's panels (``clip``: the run card and the tabs) every
-    ``poll`` s until two in a row are the same; returns the time of the first of the two, in
-    s after ``t0`` (None: not within ``max_wait``).
-
-    While the viewer loads, its panels change from one screenshot to the next (the "Loading
-    data source" screen's spinner moves, the series grow, the time follows the latest data),
-    so the first of two equal screenshots is the first view of the whole file: the time to
-    usable, to within one screenshot (some seconds on a loaded machine). (The viewer's
-    console says when it has decoded the file, but listening to it floods the DevTools
-    connection with its debug log and slows the viewer down.)
-    """
-    last, last_at = b"", 0.0
-    while time.monotonic() - t0 < max_wait:
-        try:
-            shot = await cdp.call("Page.captureScreenshot", format="png", clip=clip)
-        except RuntimeError:  # the page is not attached yet, right after the navigation
-            await asyncio.sleep(poll)
-            continue
-        data = base64.b64decode(shot["data"])
-        if data == last:
-            return last_at
-        last, last_at = data, time.monotonic() - t0
-        await asyncio.sleep(poll)
-    return None
-
-
 async def capture(devtools_port: int, url: str, out: Path, size: tuple[int, int], wait: float,
                   clicks: list[tuple[int, int]], settle: float,
-                  loaded: tuple[float, float, float] | None = None) -> list[Path]:
+                  every: tuple[float, int] | None = None) -> list[Path]:
     with urllib.request.urlopen(f"http://127.0.0.1:{devtools_port}/json/list") as r:
         pages = [t for t in json.load(r) if t.get("type") == "page"]
     async with websockets.connect(pages[0]["webSocketDebuggerUrl"], max_size=2**28) as ws:
@@ -167,17 +131,16 @@ async def capture(devtools_port: int, url: str, out: Path, size: tuple[int, int]
         t0 = time.monotonic()
         await cdp.call("Page.navigate", url=url)
         shots = []
-        if loaded is not None:
-            # the layout's right column (the run card and the tabs: 3/5 of the width), not
-            # the 3-D view, whose software rendering differs a little from frame to frame
-            clip = {"x": int(0.4 * size[0]) + 4, "y": 34, "width": int(0.6 * size[0]) - 8,
-                    "height": size[1] - 34 - 60, "scale": 1}
-            shown = await until_loaded(cdp, t0, *loaded, clip)
-            print(f"loaded: not within {loaded[1]:g} s" if shown is None else
-                  f"loaded: {shown:.1f} s after opening (the first of two equal screenshots "
-                  f"{loaded[0]:g} s apart)", flush=True)
         await asyncio.sleep(wait)
         shots.append(await cdp.screenshot(out / "shot-0-default.png"))
+        if every is not None:  # timed screenshots: when is the whole file shown?
+            for i in range(every[1]):
+                if i:
+                    await asyncio.sleep(max(0.0, t0 + wait + i * every[0] - time.monotonic()))
+                t = time.monotonic() - t0
+                shot = await cdp.screenshot(out / f"shot-at-{t:04.0f}s.png")
+                print(f"{shot}  ({time.monotonic() - t0:.1f} s after opening, asked at "
+                      f"{t:.1f} s)", flush=True)
         for i, (x, y) in enumerate(clicks, start=1):
             await cdp.click(x, y)
             await asyncio.sleep(settle)
@@ -230,13 +193,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--size", default="1600x1000", help="viewport WIDTHxHEIGHT (px)")
     p.add_argument("--click", action="append", default=[], metavar="X,Y",
                    help="click at pixel (X, Y) then take a screenshot (repeatable)")
-    p.add_argument("--until-loaded", action="store_true",
-                   help="first wait until the viewer has decoded the file and drawn it, print "
-                        "when (the time to usable), then --wait and the screenshots")
-    p.add_argument("--poll", type=float, default=0.5,
-                   help="seconds between the screenshots of --until-loaded")
-    p.add_argument("--max-wait", type=float, default=600.0,
-                   help="--until-loaded: give up after this long (s)")
+    p.add_argument("--every", type=float, default=None, metavar="S",
+                   help="also take --count screenshots S seconds apart from --wait on")
+    p.add_argument("--count", type=int, default=6, help="number of the --every screenshots")
     p.add_argument("--verbose", action="store_true", help="log the file server's requests")
     args = p.parse_args(argv)
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
@@ -269,9 +228,9 @@ def main(argv: list[str] | None = None) -> int:
              "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
             start_new_session=True))
         wait_http(f"http://127.0.0.1:{devtools}/json/version", 60)
-        loaded = (args.poll, args.max_wait) if args.until_loaded else None
+        every = None if args.every is None else (args.every, args.count)
         shots = asyncio.run(capture(devtools, url, args.out, (width, height), args.wait, clicks,
-                                    args.settle, loaded))
+                                    args.settle, every))
         for s in shots:
             print(s)
     finally:
