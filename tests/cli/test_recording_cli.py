@@ -40,11 +40,11 @@ def compare_out(tmp_path_factory) -> Path:
     return out
 
 
-def test_default_rate_records_every_tenth_step_equal_to_the_npz(compare_out):
+def test_default_rate_records_every_fiftieth_step_equal_to_the_npz(compare_out):
     with np.load(compare_out / "ppc_nn.npz") as z:
         t, q, q_ref, tau = z["t"], z["q"], z["q_ref"], z["tau_cmd"]
     assert len(t) == 500, "the npz keeps every step"
-    rows = np.r_[np.arange(0, 500, 10), 499]
+    rows = np.r_[np.arange(0, 500, 50), 499]  # the default 20 Hz of a 1 ms step
     path = compare_out / "comparison.rrd"
     t_rec, e = scalars(path, paths.tracking_error("ppc_nn", "x"))
     np.testing.assert_array_equal(t_rec, np.rint(t[rows] * 1e9).astype(np.int64))

@@ -464,10 +464,12 @@ def navigation_tabs(plans: Sequence[RunPlan]) -> list[rrb.Container]:
     return navigation.navigation_tabs(plans)
 
 
-#: The right-hand tabs, in order; each function returns zero or more tabs.
+#: The right-hand tabs, in order; each function returns zero or more tabs. The navigation
+#: tabs come right after the verdict: with navigation sensors, the next question is how far
+#: the pose the controller saw was from the truth.
 TAB_GROUPS: list[Callable[[Sequence[RunPlan]], list[rrb.Container]]] = [
-    normalised_tab, tracking_tab, thrust_tab, thrusters_tab, velocity_tab, water_tab,
-    navigation_tabs, telemetry_tabs,
+    normalised_tab, navigation_tabs, tracking_tab, thrust_tab, thrusters_tab, velocity_tab,
+    water_tab, telemetry_tabs,
 ]
 
 
