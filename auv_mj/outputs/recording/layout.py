@@ -522,10 +522,14 @@ def legend_markdown(plans: Sequence[RunPlan]) -> str:
         "Velocity: thick = true nu, thin light = estimate nu_hat.\n\n"
         "The error panels open on the steady state: zoom out (double-click) for the "
         "initial errors. Units: m, rad, s, N, N m.\n"
-        + ("\nNavigation tabs: dark grey = true, colour = estimate, grey = +-1 sigma, dots "
-           "= the sensors' fixes; in 3-D the faint line is the estimated path.\n"
-           if any(p.navigation for p in plans) else "")
+        + (f"\n{_navigation_legend()}\n" if any(p.navigation for p in plans) else "")
     )
+
+
+def _navigation_legend() -> str:
+    from auv_mj.outputs.recording import navigation  # it plans with RunPlan, defined here
+
+    return navigation.legend_markdown()
 
 
 def left_column(plans: Sequence[RunPlan]) -> rrb.Container:

@@ -154,8 +154,9 @@ def _view(name: str, origin: str, contents: list[str]) -> rrb.TimeSeriesView:
 
 
 def _fix_note(sensors: Sequence[str], dof: str) -> str:
-    fixes = fixes_of(sensors, dof)
-    return ", ".join(f"{s} {FIX_COLOR_NAMES[s]} dots" for s in fixes) if fixes else "no fixes"
+    # short: four panels side by side leave ~30 characters of title (the legend panel
+    # says the colours, FIX_COLOR_NAMES)
+    return "".join(f", {s}" for s in fixes_of(sensors, dof))
 
 
 def navigation_tab(plan: RunPlan) -> rrb.Container:
@@ -166,19 +167,25 @@ def navigation_tab(plan: RunPlan) -> rrb.Container:
         u = DOF_UNITS[i]
         contents = [paths.navigation_truth_estimate(r, dof)]
         contents += [paths.navigation_fix(r, dof, s) for s in fixes_of(sensors, dof)]
-        views.append(_view(f"{r}: {dof} true (grey), {dof}_hat (colour), "
-                           f"{_fix_note(sensors, dof)} [{u}]",
+        views.append(_view(f"{r}: {dof} [{u}]: true, {dof}_hat{_fix_note(sensors, dof)}",
                            paths.navigation_pose(r, dof), contents))
-        views.append(_view(f"{r}: {dof}_hat - {dof} and +-1 sigma (grey) [{u}]",
+        views.append(_view(f"{r}: {dof}_hat - {dof} [{u}], +-1 sigma",
                            paths.navigation_error_group(r, dof),
                            [paths.navigation_error(r, dof)]))
     for i, nu in enumerate(NU_NAMES[:3]):
         contents = [paths.navigation_velocity(r, nu)]
         contents += [paths.navigation_fix(r, nu, s) for s in fixes_of(sensors, nu)]
-        views.append(_view(f"{r}: {nu} true (grey), {nu}_hat (colour), "
-                           f"{_fix_note(sensors, nu)} [{NU_UNITS[i]}]",
+        views.append(_view(f"{r}: {nu} [{NU_UNITS[i]}]: true, {nu}_hat{_fix_note(sensors, nu)}",
                            paths.navigation_velocity_group(r, nu), contents))
     return rrb.Grid(*views, grid_columns=4, name=f"navigation {r}")
+
+
+def legend_markdown() -> str:
+    """The legend panel's paragraph on the navigation tabs (their colours)."""
+    dots = ", ".join(f"{s.upper()} {FIX_COLOR_NAMES[s]}" for s in FIX_DOFS)
+    return ("Navigation tabs: thick dark grey = true, colour = estimate (`_hat`), grey = "
+            f"+-1 sigma of the filter, dots = the sensors' fixes ({dots}); in 3-D the faint "
+            "line is the estimated path, the orange dots the USBL fixes.")
 
 
 def navigation_tabs(plans: Sequence[RunPlan]) -> list[rrb.Container]:
