@@ -11,6 +11,15 @@ Not part of the tests. Needs Chromium (Debian: ``apt-get install -y chromium``) 
 
     .venv/bin/python bench/screenshot.py runs/paper_nominal/comparison.rrd \\
         --out /tmp/shots [--wait 40] [--size 1600x1000] [--click 1010,62 --click 1130,62]
+        [--every 30 --count 6]
+
+``--every S --count N`` measures the time to usable: N screenshots of the default view, the
+first ``--wait`` seconds after the page is opened and then every S seconds
+(``shot-at-<T>s.png``, T the seconds since the page was opened, printed with each file);
+the first on which the run card has every run's line filled and the panels are drawn to
+the end of the runs is when the whole file is shown. (Rerun's web viewer says on its
+console when it has decoded the file, but it ingests what it decoded frame by frame after
+that, and its frames never settle to equal screenshots: so the screenshots are looked at.)
 
 Prints the screenshot files. Every process it starts is stopped at the end.
 """
@@ -110,7 +119,8 @@ class DevTools:
 
 
 async def capture(devtools_port: int, url: str, out: Path, size: tuple[int, int], wait: float,
-                  clicks: list[tuple[int, int]], settle: float) -> list[Path]:
+                  clicks: list[tuple[int, int]], settle: float,
+                  every: tuple[float, int] | None = None) -> list[Path]:
     with urllib.request.urlopen(f"http://127.0.0.1:{devtools_port}/json/list") as r:
         pages = [t for t in json.load(r) if t.get("type") == "page"]
     async with websockets.connect(pages[0]["webSocketDebuggerUrl"], max_size=2**28) as ws:
@@ -118,10 +128,19 @@ async def capture(devtools_port: int, url: str, out: Path, size: tuple[int, int]
         await cdp.call("Page.enable")
         await cdp.call("Emulation.setDeviceMetricsOverride", width=size[0], height=size[1],
                        deviceScaleFactor=1, mobile=False)
+        t0 = time.monotonic()
         await cdp.call("Page.navigate", url=url)
         shots = []
         await asyncio.sleep(wait)
         shots.append(await cdp.screenshot(out / "shot-0-default.png"))
+        if every is not None:  # timed screenshots: when is the whole file shown?
+            for i in range(every[1]):
+                if i:
+                    await asyncio.sleep(max(0.0, t0 + wait + i * every[0] - time.monotonic()))
+                t = time.monotonic() - t0
+                shot = await cdp.screenshot(out / f"shot-at-{t:04.0f}s.png")
+                print(f"{shot}  ({time.monotonic() - t0:.1f} s after opening, asked at "
+                      f"{t:.1f} s)", flush=True)
         for i, (x, y) in enumerate(clicks, start=1):
             await cdp.click(x, y)
             await asyncio.sleep(settle)
@@ -174,6 +193,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--size", default="1600x1000", help="viewport WIDTHxHEIGHT (px)")
     p.add_argument("--click", action="append", default=[], metavar="X,Y",
                    help="click at pixel (X, Y) then take a screenshot (repeatable)")
+    p.add_argument("--every", type=float, default=None, metavar="S",
+                   help="also take --count screenshots S seconds apart from --wait on")
+    p.add_argument("--count", type=int, default=6, help="number of the --every screenshots")
     p.add_argument("--verbose", action="store_true", help="log the file server's requests")
     args = p.parse_args(argv)
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
@@ -206,8 +228,9 @@ def main(argv: list[str] | None = None) -> int:
              "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
             start_new_session=True))
         wait_http(f"http://127.0.0.1:{devtools}/json/version", 60)
+        every = None if args.every is None else (args.every, args.count)
         shots = asyncio.run(capture(devtools, url, args.out, (width, height), args.wait, clicks,
-                                    args.settle))
+                                    args.settle, every))
         for s in shots:
             print(s)
     finally:
