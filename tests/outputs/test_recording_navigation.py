@@ -15,7 +15,7 @@ from test_recording import Contents, envelope_plan, ns, record_run, synthetic_ar
 
 from auv_mj.cli.dispatch import main
 from auv_mj.outputs.recording import paths
-from auv_mj.outputs.recording.navigation import FIX_DOFS
+from auv_mj.outputs.recording.navigation import FIX_DOFS, velocity_over_ground
 from auv_mj.run.results import DOF_NAMES, RunArrays
 
 REPO = Path(__file__).resolve().parents[2]
@@ -84,8 +84,24 @@ def test_truth_estimate_and_sigma_are_the_arrays_at_the_recorded_rows(written):
         np.testing.assert_array_equal(v[:, 1:], np.column_stack([-std[rows, i], std[rows, i]]))
     for i, nu in enumerate(("u", "v", "w")):
         t, v = c.scalars(paths.navigation_velocity("ppc_nn", nu))
-        np.testing.assert_array_equal(
-            v, np.column_stack([a.nu[rows, i], a.navigation["velocity_estimate"][rows, i]]))
+        np.testing.assert_array_equal(v, np.column_stack(
+            [velocity_over_ground(a.t, a.q)[rows, i], a.navigation["velocity_estimate"][rows, i]]))
+
+
+def test_the_true_velocity_is_over_ground_in_the_body_frame():
+    """``R(Θ)ᵀ ṗ`` of a circling, climbing, tilted vehicle against the closed form, the rotation
+    from scipy (Fossen's ZYX: ``from_euler('ZYX', [ψ, θ, φ])`` is body to NED)."""
+    from scipy.spatial.transform import Rotation
+
+    t = np.linspace(0.0, 6.0, 6001)
+    q = np.column_stack([2 * np.cos(0.5 * t), 2 * np.sin(0.5 * t), 0.1 * t,
+                         0.1 * np.sin(t), -0.2 + 0.05 * t, 0.5 * t + 0.3])
+    p_dot = np.column_stack([-np.sin(0.5 * t), np.cos(0.5 * t), np.full_like(t, 0.1)])
+    rot = Rotation.from_euler("ZYX", q[:, [5, 4, 3]]).as_matrix()
+    expected = np.einsum("nji,nj->ni", rot, p_dot)
+    got = velocity_over_ground(t, q)
+    np.testing.assert_allclose(got[1:-1], expected[1:-1], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(got[[0, -1]], expected[[0, -1]], rtol=0, atol=1e-3)
 
 
 def test_fixes_are_the_samples_at_their_times(written):

@@ -12,8 +12,9 @@ The tab ``navigation <root>``: for each pose DOF a panel of the truth, the estim
 fixes of the sensors that measure it (USBL x, y, z; depth z; AHRS phi, theta, psi), beside
 a panel of the estimation error ``q_hat - q`` with the filter's +-1 sigma (the band a
 consistent filter's error stays in about two thirds of the time); for u, v, w the true and
-estimated body velocity with the DVL's samples. In 3-D, the estimated path is drawn beside
-the travelled one and the USBL fixes as points.
+estimated body velocity over ground (what the DVL measures: :func:`velocity_over_ground`,
+not ``nu``, which is the velocity through the water) with the DVL's samples. In 3-D, the
+estimated path is drawn beside the travelled one and the USBL fixes as points.
 """
 
 from __future__ import annotations
@@ -95,6 +96,31 @@ def log_styles(rec: rr.RecordingStream, root: str, color: np.ndarray,
     points.send(rec)
 
 
+def velocity_over_ground(t: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """The true body linear velocity over ground, ``R(Θ)ᵀ ṗ`` (N, 3; m/s, FRD), from the
+    recorded pose ``q`` (N, 6; NED m, ZYX Euler rad) at times ``t`` (N,; s).
+
+    This, not ``nu``, is what the DVL measures and the filter estimates: ``nu`` is MuJoCo's
+    velocity through the water, and a scenario with the kinematic drift ``δ``
+    (``q̇ = J(η) ν + δ``) moves the vehicle over ground by ``J(η)⁻¹ δ`` more. ``ṗ`` is the
+    central difference of the recorded positions (second-order accurate; one-sided at the
+    ends); without drift the result equals ``nu[:, :3]`` to that accuracy.
+    """
+    t, q = np.asarray(t, dtype=np.float64), np.asarray(q, dtype=np.float64)
+    if len(t) < 2:
+        return np.zeros((len(t), 3))
+    p_dot = np.gradient(q[:, 0:3], t, axis=0)
+    cf, sf = np.cos(q[:, 3]), np.sin(q[:, 3])
+    ct, st = np.cos(q[:, 4]), np.sin(q[:, 4])
+    cp, sp = np.cos(q[:, 5]), np.sin(q[:, 5])
+    # rows of R (body to NED, Fossen's ZYX) are the columns of R^T: v_b = R^T p_dot
+    r = np.empty((len(t), 3, 3))
+    r[:, 0] = np.stack([cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st], axis=1)
+    r[:, 1] = np.stack([sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf], axis=1)
+    r[:, 2] = np.stack([-st, ct * sf, ct * cf], axis=1)
+    return np.einsum("nij,ni->nj", r, p_dot)
+
+
 def send_navigation(rec: rr.RecordingStream, root: str, arrays: RunArrays, rows: np.ndarray,
                     color: np.ndarray, rate_hz: float | None) -> None:
     """Send the run's navigation series at ``rows`` (the recorded rows of ``[0, n)``), its
@@ -114,7 +140,7 @@ def send_navigation(rec: rr.RecordingStream, root: str, arrays: RunArrays, rows:
              columns=[scalars(np.stack([q[:, i], est[:, i]], axis=1))])
         send(paths.navigation_error(root, dof), indexes=T,
              columns=[scalars(np.stack([est[:, i] - q[:, i], -std[:, i], std[:, i]], axis=1))])
-    nu, nu_est = arrays.nu[rows], np.asarray(nav["velocity_estimate"])[rows]
+    nu, nu_est = velocity_over_ground(arrays.t, arrays.q)[rows], np.asarray(nav["velocity_estimate"])[rows]
     for i, name in enumerate(NU_NAMES[:3]):
         send(paths.navigation_velocity(root, name), indexes=T,
              columns=[scalars(np.stack([nu[:, i], nu_est[:, i]], axis=1))])
