@@ -265,7 +265,7 @@ def correct(e, t, kind, z):
         update(e, y, H, I3 * e[EK.POS_STD] ** 2)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # (into its C entry, auv_mj.compiled.estimator_entry)
 def apply(e, t, kind, z):
     """Ekf.apply: an IMU input or a measurement of ``kind`` at ``t``."""
     if kind == IMU:

@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from auv_mj.compiled import navigation as NV
+from auv_mj.compiled import navigation_entry as NE
 from auv_mj.compiled import vehicle as V
 from auv_mj.compiled import water as W
 from auv_mj.compiled.frames import quat_to_euler_zyx, unwrap_near
@@ -109,8 +109,10 @@ def _measure(mj, mix, pv, noise):
     :func:`auv_mj.compiled.navigation.navigation_measure`), ``noise`` then holding their
     block (rows of 6, :func:`auv_mj.compiled.navigation.navigation_block`)."""
     if pv[PV.NAV] != 0.0:
-        if NAVIGATION and pv[PV.NAV] == 2.0:
-            NV.navigation_measure(mj, mix, pv, noise.reshape(noise.size), int(pv[PV.CALL]) + 1)
+        failed = False
+        if NAVIGATION and pv[PV.NAV] == 2.0:  # (one call to code compiled once, not inlined)
+            failed = NE.navigation_call(mj, mix, pv, noise.reshape(noise.size),
+                                        int(pv[PV.CALL]) + 1) != 0
         out = pv[PV.QMEAS:PV.QMEAS + 6]
         s = (pv[PV.CALL] + 1.0 - pv[PV.NAV_K]) * pv[PV.DT]
         acc = 0.0
@@ -118,7 +120,7 @@ def _measure(mj, mix, pv, noise):
             out[i] = pv[PV.NAV_Q + i] + s * pv[PV.NAV_QD + i]
             acc += out[i] * out[i]
         pv[PV.CALL] += 1.0
-        return not math.isfinite(acc)
+        return failed or not math.isfinite(acc)
     o, a = mix[MJ.SPOS], mix[MJ.SQUAT]
     phi, theta, psi = quat_to_euler_zyx(mj[a], mj[a + 1], mj[a + 2], mj[a + 3])
     phi = unwrap_near(phi, pv[PV.SENS_PREV])

@@ -29,6 +29,8 @@ import math
 import numpy as np
 
 from auv_mj.compiled import estimator as E
+from auv_mj.compiled.estimator_entry import entry_address as estimator_address
+from auv_mj.compiled.estimator_entry import estimator_call
 from auv_mj.compiled.frames import quat_to_euler_zyx, unwrap_near
 from auv_mj.compiled.layout import layout
 from auv_mj.compiled.plant import MJ, PV, quat_to_mat
@@ -48,6 +50,8 @@ NB = layout(
     "HORIZON", "LATENCY",  # the state history's length and the USBL's latency (s; 0: none)
     "HIST", "HCAP", "HHEAD", "HCOUNT",  # the history: offset, capacity, oldest, entries
     "PEND", "PCAP", "PHEAD", "PCOUNT",  # the USBL fixes on their way (arrive, t, z (3))
+    "ENTRY",  # the address of the compiled entry (auv_mj.compiled.navigation_entry; 0: none)
+    "EKF_ENTRY",  # the estimator's (auv_mj.compiled.estimator_entry; 0: none)
     ("END", 0),
 )
 #: The part of the estimator block a history entry keeps (the state and its time).
@@ -96,7 +100,11 @@ def navigation_block(nav, sensordata_offset: int, n_steps: int, dt: float) -> np
         size += a.size
         return o
 
+    from auv_mj.compiled.navigation_entry import entry_address  # (it imports this module)
+
     head[NB.NSTEPS], head[NB.DT] = n_steps, dt
+    head[NB.ENTRY] = entry_address()
+    head[NB.EKF_ENTRY] = estimator_address()
     head[NB.ORDER:NB.ORDER + 5] = -1.0
     sensors = c["sensors"]
     head[NB.NSENS] = len(sensors)
@@ -353,7 +361,7 @@ def _fuse(nb, e, t, kind, z):
             nb[NB.HHEAD] = (nb[NB.HHEAD] + 1) % cap
             n -= 1
         nb[NB.HCOUNT] = n
-    E.apply(e, t, kind, z)
+    estimator_call(nb[NB.EKF_ENTRY], e, t, kind, z)  # (compiled once, not inlined here)
 
 
 @njit(cache=True)
@@ -381,7 +389,7 @@ def _late(nb, e, tm, z):
         _fuse(nb, e, later[j, 0], int(later[j, 1]), later[j, 2:8].copy())
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # (into its C entry, auv_mj.compiled.navigation_entry)
 def navigation_measure(mj, mix, pv, nb, k):
     """Navigation.update at state ``k`` (its sensors due sample, what they deliver is fused:
     the USBL last), then its row ``k``; the estimate's new origin into ``pv`` when anything

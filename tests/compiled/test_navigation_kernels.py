@@ -156,3 +156,41 @@ def test_the_compiled_loop_runs_navigation_in_its_kernel(monkeypatch):
     res = simulate(sc, prepare(sc, sc.controllers[0], 0))
     assert res.stepping == "compiled" and not calls
     np.testing.assert_allclose(res.arrays.samples["sensor_usbl_arrival_t"], [0.2], rtol=0, atol=1e-12)
+
+
+def test_the_entry_called_through_its_address_is_the_direct_call_to_the_bit():
+    """navigation_entry (compiled once, called by address from the loop's kernels) does what
+    navigation_measure called directly does, bit for bit; a NaN filter state, on which
+    numba's solve raises, is reported (FAILED) instead of raising in the C entry."""
+    from auv_mj.compiled import navigation_entry as NE
+
+    sc = load_scenario(NAV, ["simulation.duration=1", "controllers=[{name: pid}]"])
+    plant = prepare(sc, sc.controllers[0], 0).plant
+    plant.reset(sc.initial_pose, sc.initial_velocity)
+    plant.begin_step()
+    pk = plant.kernels
+    navs = navigation_of(sc, plant), navigation_of(sc, plant)
+    for nav in navs:
+        nav.measure()
+    n = 400
+    blocks = [NV.navigation_block(nav, pk.sensordata_offset, n, sc.simulation.dt) for nav in navs]
+    pvs = [pk.pv.copy(), pk.pv.copy()]
+    for nav, pv in zip(navs, pvs, strict=True):
+        nav.load_kernel(pv, PV)
+    if variants._compiling():
+        assert blocks[1][NV.NB.ENTRY] == float(NE.navigation_entry.address) > 0
+    m, d = plant.model, plant.data
+    rng = np.random.default_rng(3)
+    for k in range(1, n // 2):
+        d.qvel[:] = 0.9 * d.qvel + rng.standard_normal(6) * [0.05, 0.05, 0.05, 0.2, 0.2, 0.2]
+        mujoco.mj_integratePos(m, d.qpos, d.qvel, 1e-3)
+        mujoco.mj_forward(m, d)
+        NV.navigation_measure(pk.mj, pk.mix, pvs[0], blocks[0], k)
+        assert NE.navigation_call(pk.mj, pk.mix, pvs[1], blocks[1], k) == 0
+        assert np.array_equal(blocks[0], blocks[1]) and np.array_equal(pvs[0], pvs[1]), k
+    if not variants._compiling():
+        return  # (the Python call raises or returns NaN as numpy does)
+    nb = blocks[1]
+    nb[int(nb[NV.NB.EKF]) + E.EK.P] = np.nan
+    got = [NE.navigation_call(pk.mj, pk.mix, pvs[1], nb, k) for k in range(n // 2, n)]
+    assert NE.FAILED in got
