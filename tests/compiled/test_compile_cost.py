@@ -53,3 +53,26 @@ def test_no_kernel_assigns_an_array_to_a_slice():
     found = [f"{p.relative_to(REPO)}: {s}" for p in KERNEL_FILES
              for s in slice_assignments(p.read_text())]
     assert not found, "copy with a loop instead (see this test's docstring):\n" + "\n".join(found)
+
+
+def _calls(path: Path) -> set[str]:
+    """The names called (``f(...)``, ``m.f(...)``) anywhere in the file."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Call):
+            f = node.func
+            out.add(f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", ""))
+    return out
+
+
+def test_the_navigation_and_estimator_steps_are_called_only_through_their_entries():
+    """numba re-optimises a callee's code in every caller's module: the navigation step and
+    the EKF step (most of the navigation code) are reached through their C entries
+    (auv_mj/compiled/navigation_entry.py, estimator_entry.py), compiled once, never called
+    directly by the kernels that nest them (a direct call tripled a first run's compile)."""
+    compiled = REPO / "auv_mj" / "compiled"
+    for name in ("loop.py", "variants.py", "plant.py", "stepper.py"):
+        assert "navigation_measure" not in _calls(compiled / name), name
+        assert "navigation_call" in _calls(compiled / "loop.py")
+    assert "apply" not in _calls(compiled / "navigation.py")
+    assert "estimator_call" in _calls(compiled / "navigation.py")

@@ -187,10 +187,11 @@ def test_the_entry_called_through_its_address_is_the_direct_call_to_the_bit():
         mujoco.mj_forward(m, d)
         NV.navigation_measure(pk.mj, pk.mix, pvs[0], blocks[0], k)
         assert NE.navigation_call(pk.mj, pk.mix, pvs[1], blocks[1], k) == 0
-        assert np.array_equal(blocks[0], blocks[1]) and np.array_equal(pvs[0], pvs[1]), k
+        assert np.array_equal(blocks[0], blocks[1], equal_nan=True), k  # (NaN: rows not yet written)
+        assert np.array_equal(pvs[0], pvs[1]), k
     if not variants._compiling():
         return  # (the Python call raises or returns NaN as numpy does)
     nb = blocks[1]
-    nb[int(nb[NV.NB.EKF]) + E.EK.P] = np.nan
+    nb[int(nb[NV.NB.EKF]) + E.EK.COV] = np.nan  # (S of the next update NaN: numba's solve raises)
     got = [NE.navigation_call(pk.mj, pk.mix, pvs[1], nb, k) for k in range(n // 2, n)]
     assert NE.FAILED in got
