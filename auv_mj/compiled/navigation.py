@@ -50,7 +50,7 @@ NB = layout(
     "HORIZON", "LATENCY",  # the state history's length and the USBL's latency (s; 0: none)
     "HIST", "HCAP", "HHEAD", "HCOUNT",  # the history: offset, capacity, oldest, entries
     "PEND", "PCAP", "PHEAD", "PCOUNT",  # the USBL fixes on their way (arrive, t, z (3))
-    "ENTRY",  # the address of the compiled entry (auv_mj.compiled.navigation_entry; 0: none)
+    "ENTRY",  # the address of the compiled entry (set by auv_mj.compiled.navigation_entry.navigation_block; 0: none)
     "EKF_ENTRY",  # the estimator's (auv_mj.compiled.estimator_entry; 0: none)
     ("END", 0),
 )
@@ -100,10 +100,7 @@ def navigation_block(nav, sensordata_offset: int, n_steps: int, dt: float) -> np
         size += a.size
         return o
 
-    from auv_mj.compiled.navigation_entry import entry_address  # (it imports this module)
-
     head[NB.NSTEPS], head[NB.DT] = n_steps, dt
-    head[NB.ENTRY] = entry_address()
     head[NB.EKF_ENTRY] = estimator_address()
     head[NB.ORDER:NB.ORDER + 5] = -1.0
     sensors = c["sensors"]

@@ -11,8 +11,8 @@ holds one indirect call, made once per state measured. Same source, no fast-math
 float operations as a direct call, to the last bit.
 
 The address is an argument, never a constant of the compiled code (it changes with every
-process; numba's disk cache stays valid): :func:`auv_mj.compiled.navigation.navigation_block`
-writes it into the navigation block's header (``NB.ENTRY``).
+process; numba's disk cache stays valid): :func:`navigation_block` (the loop's) writes it
+into the navigation block's header (``NB.ENTRY``).
 
 ``AUV_MJ_NO_JIT=1``: :func:`navigation_call` is the Python ``navigation_measure`` itself.
 """
@@ -93,7 +93,11 @@ if enabled():
         """:func:`auv_mj.compiled.navigation.navigation_measure` through the entry whose
         address is ``nb[NB.ENTRY]``; returns 0 or :data:`FAILED`. The arrays are
         contiguous (``nb`` flat)."""
-        return _call_entry(int(nb[NV.NB.ENTRY]), mj.ctypes.data, mj.size, mix.ctypes.data,
+        fn = int(nb[NV.NB.ENTRY])
+        if fn == 0:
+            raise ValueError("navigation block without its entry: build it with "
+                             "auv_mj.compiled.navigation_entry.navigation_block")
+        return _call_entry(fn, mj.ctypes.data, mj.size, mix.ctypes.data,
                            mix.size, pv.ctypes.data, pv.size, nb.ctypes.data, nb.size, k)
 else:
 
@@ -105,3 +109,11 @@ else:
         """The Python :func:`auv_mj.compiled.navigation.navigation_measure` (errors raise)."""
         NV.navigation_measure(mj, mix, pv, nb, k)
         return 0
+
+
+def navigation_block(nav, sensordata_offset: int, n_steps: int, dt: float):
+    """:func:`auv_mj.compiled.navigation.navigation_block` with the address of the compiled
+    entry in its header (``NB.ENTRY``), as :func:`navigation_call` needs it."""
+    nb = NV.navigation_block(nav, sensordata_offset, n_steps, dt)
+    nb[NV.NB.ENTRY] = entry_address()
+    return nb

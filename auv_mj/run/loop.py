@@ -33,7 +33,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from auv_mj.compiled import loop as _kernels
-from auv_mj.compiled.navigation import navigation_block, unload_block
+from auv_mj.compiled.navigation import unload_block
+from auv_mj.compiled.navigation_entry import navigation_block
 from auv_mj.compiled.plant import PV
 from auv_mj.compiled.stepper import LoopKernels, builtin_controller
 from auv_mj.physics.vehicle import ENGINE_ERRORS

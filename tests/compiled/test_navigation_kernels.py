@@ -173,7 +173,7 @@ def test_the_entry_called_through_its_address_is_the_direct_call_to_the_bit():
     for nav in navs:
         nav.measure()
     n = 400
-    blocks = [NV.navigation_block(nav, pk.sensordata_offset, n, sc.simulation.dt) for nav in navs]
+    blocks = [NE.navigation_block(nav, pk.sensordata_offset, n, sc.simulation.dt) for nav in navs]
     pvs = [pk.pv.copy(), pk.pv.copy()]
     for nav, pv in zip(navs, pvs, strict=True):
         nav.load_kernel(pv, PV)
