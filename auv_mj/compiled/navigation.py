@@ -50,7 +50,7 @@ NB = layout(
     "HORIZON", "LATENCY",  # the state history's length and the USBL's latency (s; 0: none)
     "HIST", "HCAP", "HHEAD", "HCOUNT",  # the history: offset, capacity, oldest, entries
     "PEND", "PCAP", "PHEAD", "PCOUNT",  # the USBL fixes on their way (arrive, t, z (3))
-    "ENTRY",  # the address of the compiled entry (set by auv_mj.compiled.navigation_entry.navigation_block; 0: none)
+    "ENTRY",  # the compiled entry's address (navigation_entry.navigation_block; 0: none)
     "EKF_ENTRY",  # the estimator's (auv_mj.compiled.estimator_entry; 0: none)
     ("END", 0),
 )
