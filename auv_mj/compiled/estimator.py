@@ -144,6 +144,31 @@ def _store(e, o, a):
         e[o + i] = flat[i]
 
 
+# Blocks are copied element by element: an array assigned to a slice makes numba compile its
+# shape-mismatch message, seconds of a first run (tests/compiled/test_compile_cost.py).
+@njit(cache=True)
+def put(dst, r0, c0, src):
+    """``dst[r0:r0+m, c0:c0+n] = src`` for a 2-D ``src`` (m, n)."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            dst[r0 + i, c0 + j] = src[i, j]
+
+
+@njit(cache=True)
+def add(dst, r0, c0, src):
+    """``dst[r0:r0+m, c0:c0+n] += src`` for a 2-D ``src`` (m, n)."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            dst[r0 + i, c0 + j] = dst[r0 + i, c0 + j] + src[i, j]
+
+
+@njit(cache=True)
+def put_row(dst, r, c0, src):
+    """``dst[r, c0:c0+n] = src`` for a 1-D ``src`` (n,)."""
+    for j in range(src.shape[0]):
+        dst[r, c0 + j] = src[j]
+
+
 # -- propagation ---------------------------------------------------------------------------
 @njit(cache=True)
 def predict(e, t, has_z, z):
@@ -176,23 +201,23 @@ def predict(e, t, has_z, z):
     S = skew(Rf)
     Rm = 0.5 * (R0 + R1)
     J = np.outer(w, r) + float(w @ r) * I3 - 2.0 * np.outer(r, w)
-    F[0:3, 3:6] = I3 * h
-    F[0:3, 6:9] = -0.5 * h * h * S
-    F[0:3, 9:12] = h ** 3 / 6 * (S @ Rm) + 0.5 * h * h * (Rm @ J)
-    F[3:6, 6:9] = -S * h
-    F[3:6, 9:12] = 0.5 * h * h * (S @ Rm) + h * (Rm @ J)
-    F[6:9, 9:12] = -Rm * h
+    put(F, 0, 3, I3 * h)
+    put(F, 0, 6, -0.5 * h * h * S)
+    put(F, 0, 9, h ** 3 / 6 * (S @ Rm) + 0.5 * h * h * (Rm @ J))
+    put(F, 3, 6, -S * h)
+    put(F, 3, 9, 0.5 * h * h * (S @ Rm) + h * (Rm @ J))
+    put(F, 6, 9, -Rm * h)
     _store(e, EK.R, R1)
     Q = np.zeros((12, 12))
     sa2 = e[EK.ACCEL_STD] ** 2
-    Q[0:3, 0:3] = I3 * (sa2 * h ** 4 / 4)
-    Q[0:3, 3:6] = I3 * (sa2 * h ** 3 / 2)
-    Q[3:6, 0:3] = I3 * (sa2 * h ** 3 / 2)
-    Q[3:6, 3:6] = I3 * (sa2 * h * h)
+    put(Q, 0, 0, I3 * (sa2 * h ** 4 / 4))
+    put(Q, 0, 3, I3 * (sa2 * h ** 3 / 2))
+    put(Q, 3, 0, I3 * (sa2 * h ** 3 / 2))
+    put(Q, 3, 3, I3 * (sa2 * h * h))
     if has_z:
-        Q[3:6, 3:6] += I3 * (2.0 * e[EK.GYRO_STD] ** 2 * float(r @ r))
-    Q[6:9, 6:9] = I3 * (e[EK.GYRO_STD] ** 2 * h * h)
-    Q[9:12, 9:12] = I3 * (e[EK.WALK] ** 2 * h)
+        add(Q, 3, 3, I3 * (2.0 * e[EK.GYRO_STD] ** 2 * float(r @ r)))
+    put(Q, 6, 6, I3 * (e[EK.GYRO_STD] ** 2 * h * h))
+    put(Q, 9, 9, I3 * (e[EK.WALK] ** 2 * h))
     _store(e, EK.COV, F @ _cov(e) @ F.T + Q)
     e[EK.T] = t
 
@@ -236,7 +261,7 @@ def correct(e, t, kind, z):
         phi, theta, psi = euler_of(R)
         y = z[0:3] - np.array([phi, theta, psi])
         y = (y + math.pi) % (2 * math.pi) - math.pi
-        H[:, 6:9] = euler_rate_matrix(phi, theta) @ R.T
+        put(H, 0, 6, euler_rate_matrix(phi, theta) @ R.T)
         std = _vec(e, EK.ATT_STD)
         update(e, y, H, np.diag(std ** 2))
     elif kind == DVL:
@@ -244,9 +269,9 @@ def correct(e, t, kind, z):
         w = _vec(e, EK.WM) - _vec(e, EK.B)
         v = _vec(e, EK.V)
         y = z[0:3] - (R.T @ v + cross3(w, r))
-        H[:, 3:6] = R.T
-        H[:, 6:9] = R.T @ skew(v)
-        H[:, 9:12] = skew(r)
+        put(H, 0, 3, R.T)
+        put(H, 0, 6, R.T @ skew(v))
+        put(H, 0, 9, skew(r))
         Sr = skew(r)
         Rm = I3 * e[EK.VEL_STD] ** 2 + (e[EK.GYRO_STD] ** 2) * (Sr @ Sr.T)
         update(e, y, H, Rm)
@@ -255,13 +280,13 @@ def correct(e, t, kind, z):
         y = z[0:1] - np.array([e[EK.P + 2] + Rr[2]])
         H1 = np.zeros((1, 12))
         H1[0, 2] = 1.0
-        H1[0, 6:9] = -skew(Rr)[2]
+        put_row(H1, 0, 6, -skew(Rr)[2])
         update(e, y, H1, np.array([[e[EK.DEPTH_STD] ** 2]]))
     else:
         Rr = R @ _vec(e, EK.ARM_USBL)
         y = z[0:3] - (_vec(e, EK.P) + Rr)
-        H[:, 0:3] = I3
-        H[:, 6:9] = -skew(Rr)
+        put(H, 0, 0, I3)
+        put(H, 0, 6, -skew(Rr))
         update(e, y, H, I3 * e[EK.POS_STD] ** 2)
 
 

@@ -410,14 +410,14 @@ def navigation_measure(mj, mix, pv, nb, k):
                 usbl = sample(mj, mix, pv, nb, sb, k, zu)
             elif sample(mj, mix, pv, nb, sb, k, z):
                 fresh[n_fresh, 0] = kind
-                fresh[n_fresh, 1:7] = z
+                E.put_row(fresh, n_fresh, 1, z)
                 n_fresh += 1
     late = False
     if usbl:
         latency = nb[NB.LATENCY]
         if latency == 0.0:  # (Usbl.deliveries at once: after the other samples)
             fresh[n_fresh, 0] = E.USBL
-            fresh[n_fresh, 1:7] = zu
+            E.put_row(fresh, n_fresh, 1, zu)
             n_fresh += 1
             _arrival(nb, usbl_sb, t)
         else:  # Usbl.sample: on its way until the first step at or after t + latency
