@@ -176,6 +176,8 @@ def test_controllers_package_source_never_imports_the_simulator():
                    "numpy", "os", "functools", "sys", "controllers"}
         if path.name == "jit.py":  # numba only through the one switch
             allowed.add("numba")
+        if path.name == "numba_cache.py":  # the switch's cache folder: hashes and prunes files
+            allowed |= {"hashlib", "numba", "pathlib", "re", "shutil", "tempfile"}
         assert _imported_names(path) <= allowed, name
 
 

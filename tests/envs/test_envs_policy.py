@@ -86,18 +86,30 @@ def check_policy_equals_environment(tmp_path, save_policy, scenario, action, see
     assert code == EXIT_OK and (term, trunc) == (False, True)
     n = npz["q"].shape[0]
     assert n == arrays.n == entry["steps"]
+    # With navigation the run fuses the samples in the compiled EKF inside its block, the
+    # environment in the numpy reference filter between its compiled calls: the two sum
+    # their matrix products in different orders (~1e-16 apart), so the 1e-12 bound
+    # is checked there; everything else is the same bits.
+    same = (lambda a, b, err_msg="": np.testing.assert_allclose(a, b, rtol=0, atol=1e-12,
+                                                                 err_msg=err_msg)) \
+        if "navigation" in entry else np.testing.assert_array_equal
     for key in COLUMNS:
         a, b = getattr(arrays, key)[:n], npz[key]
         assert np.max(np.abs(a - b)) <= 1e-12
-        np.testing.assert_array_equal(a, b, err_msg=key)
+        same(a, b, err_msg=key)
     every = env.unwrapped.core.every  # the controller's telemetry: its action, held
-    np.testing.assert_array_equal(npz["telemetry_action"][::every], observations[1:, 18:])
+    same(npz["telemetry_action"][::every], observations[1:, 18:])
     # the observed pose is what the run's controller saw (with navigation: the estimate)
-    np.testing.assert_array_equal(npz["q_meas"][::every], observations[:-1, :6])
+    same(npz["q_meas"][::every], observations[:-1, :6])
     assert info["summary"]["criterion"] is not None
     assert info["summary"].get("events") == entry.get("events")
     if "navigation" in entry:
-        assert info["summary"]["navigation"] == entry["navigation"]
+        for key, value in entry["navigation"].items():
+            if isinstance(value, dict):
+                for dof, x in value.items():
+                    assert info["summary"]["navigation"][key][dof] == pytest.approx(x, rel=1e-9)
+            else:
+                assert info["summary"]["navigation"][key] == value
     return info["summary"]
 
 
