@@ -35,6 +35,7 @@ from auv_mj.compiled.plant import MJ, PV
 from auv_mj.compiled.stepper import LoopKernels
 from auv_mj.physics.vehicle import ENGINE_ERRORS
 from auv_mj.run.assembly import make_task, prepare
+from auv_mj.run.loop import state_reason
 from auv_mj.run.metrics import envelope_bounds, run_metrics, to_jsonable
 from auv_mj.run.navigation import navigation_of
 from auv_mj.run.results import ACTUATOR_NAMES, DOF_NAMES, RunArrays, RunResult
@@ -99,19 +100,6 @@ def scenario_for_seed(data: dict[str, Any], path: Path, seed: int | None = None)
     file's own seed when ``seed`` is None."""
     overrides = [] if seed is None else [f"simulation.seed={int(seed)}"]
     return scenario_from_dict(data, source=path, overrides=overrides, base_dir=path.parent)
-
-
-def _state_reason(t: float, q: np.ndarray, nu: np.ndarray, sim) -> str:
-    """The run's divergence reason for a state beyond the bounds (auv_mj.run.loop)."""
-    if not (np.isfinite(q).all() and np.isfinite(nu).all()):
-        return f"non-finite state at t = {t:.4f} s"
-    i = int(np.argmax(np.abs(q[:3])))
-    if abs(q[i]) > sim.bounds.position:
-        return (f"position |{'xyz'[i]}| = {abs(q[i]):.6g} m exceeds simulation.bounds.position = "
-                f"{sim.bounds.position:g} m at t = {t:.4f} s")
-    i = int(np.argmax(np.abs(nu)))
-    return (f"velocity |{'uvwpqr'[i]}| = {abs(nu[i]):.6g} exceeds simulation.bounds.velocity = "
-            f"{sim.bounds.velocity:g} at t = {t:.4f} s")
 
 
 def _engine_reason(t: float, exc: BaseException) -> str:
@@ -184,7 +172,7 @@ class Episode:
         pb, vb = sim.bounds.position, sim.bounds.velocity
         if self.status == "ok" and not (abs(x) <= pb and abs(y) <= pb and abs(z) <= pb
                                         and nu_max <= vb):
-            self._diverge(_state_reason(0.0, arrays.q[0], arrays.nu[0], sim))
+            self._diverge(state_reason(0.0, arrays.q[0], arrays.nu[0], sim))
         if self.compiled:
             # with navigation the kernels extrapolate the estimate between its updates
             sensor_angles, noise = plant.pose_sensor.compiled_inputs(n if self.nav is None else 0)
@@ -269,7 +257,7 @@ class Episode:
         if flags & BAD_MEASUREMENT:
             return f"non-finite measured pose at t = {t:.4f} s"
         a = self.arrays
-        return _state_reason(t, a.q[self.k], a.nu[self.k], self.scenario.simulation)
+        return state_reason(t, a.q[self.k], a.nu[self.k], self.scenario.simulation)
 
     def settle(self, k: int, flags: int) -> None:
         """Record where a compiled control period stopped: ``k`` steps done, ``flags`` of
@@ -327,7 +315,7 @@ class Episode:
                 if k + 1 < self.n_steps and not (
                         abs(q[0]) <= pb and abs(q[1]) <= pb and abs(q[2]) <= pb
                         and nu_max <= vb):
-                    self._diverge(_state_reason(self.t, q, nu, sim))
+                    self._diverge(state_reason(self.t, q, nu, sim))
                     return
 
     # -- the run's outcome ---------------------------------------------------------------

@@ -209,7 +209,7 @@ def _loop(sim, plant, ctrl, label: str, arrays: RunArrays, table: np.ndarray | N
             # cheap divergence test: a NaN makes every comparison False
             if not (abs(x) <= pos_bound and abs(y) <= pos_bound and abs(z) <= pos_bound
                     and nu_max <= vel_bound):
-                status, reason = "diverged", _state_reason(t, q_row, nu_row, sim)
+                status, reason = "diverged", state_reason(t, q_row, nu_row, sim)
                 break
             if k in seams:
                 events.apply(k, plant, ctrl)
@@ -386,7 +386,7 @@ def _run_compiled(sim, plant, ctrl, arrays: RunArrays, table: np.ndarray,
     if flags & _kernels.BAD_MEASUREMENT:
         return "diverged", f"non-finite measured pose at t = {t_next:.4f} s"
     if flags & _kernels.BAD_STATE and arrays.n < n_steps:
-        return "diverged", _state_reason(arrays.n * dt, Q[arrays.n], NU[arrays.n], sim)
+        return "diverged", state_reason(arrays.n * dt, Q[arrays.n], NU[arrays.n], sim)
     return "ok", ""
 
 
@@ -441,7 +441,8 @@ def _python_steps(ctrl, fast_step, reference, lk: LoopKernels, table: np.ndarray
                 _block_done(recs, progress, arrays.n)
 
 
-def _state_reason(t: float, q: np.ndarray, nu: np.ndarray, sim) -> str:
+def state_reason(t: float, q: np.ndarray, nu: np.ndarray, sim) -> str:
+    """The divergence reason of a state beyond ``sim.bounds`` (or not finite) at ``t`` (s)."""
     if not (np.isfinite(q).all() and np.isfinite(nu).all()):
         return f"non-finite state at t = {t:.4f} s"
     i = int(np.argmax(np.abs(q[:3])))
