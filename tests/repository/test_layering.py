@@ -195,8 +195,10 @@ def _graph(key) -> dict[str, set[str]]:
     for name, imports in IMPORTS.items():
         node = key(name)
         graph.setdefault(node, set())
-        for target, _, typing_only in imports:
-            if typing_only or target not in MODULES or key(target) == node:
+        for target, _, _typing_only in imports:
+            # a type named under TYPE_CHECKING is a dependency too: two modules naming each
+            # other's types are one room (move the shared type to a module of its own)
+            if target not in MODULES or key(target) == node:
                 continue
             graph[node].add(key(target))
     return graph

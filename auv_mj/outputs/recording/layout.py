@@ -38,15 +38,15 @@ the functions the recorder logs with.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import rerun.blueprint as rrb
 
-from auv_mj.outputs.palette import BOUND_RGB, REFERENCE_RGB, controller_color_name, controller_rgb
-from auv_mj.outputs.recording import paths
+from auv_mj.outputs.palette import BOUND_RGB, REFERENCE_RGB, controller_color_name
+from auv_mj.outputs.recording import navigation, paths
 from auv_mj.outputs.recording.paths import NU_NAMES, TIMELINE
+from auv_mj.outputs.recording.plan import RunPlan
 from auv_mj.run.results import ACTUATOR_NAMES, DOF_NAMES
 from auv_mj.run.task import performance_spec
 
@@ -152,52 +152,6 @@ TELEMETRY_GROUPS: dict[str, str] = {
     "envelope_violated": "envelope guard active per DOF [0/1]",
     "integral": "PID integral of the body-frame error [m s, rad s]",
 }
-
-
-@dataclass
-class RunPlan:
-    """What the layout needs to know about one run, before the run starts.
-
-    Attributes
-    ----------
-    root : the run's root entity (the controller entry's label).
-    index : the run's position among the runs of the output; fixes its colour
-        (:func:`auv_mj.outputs.palette.controller_rgb`).
-    u_min, u_max : (6,) saturation limits of the thrust channels (N, N m).
-    normalised : ``(alpha, beta)``, each (6,), of the scenario's prescribed envelope (the
-        run's ``e/eta`` series and panels); None when unknown (a run added without a plan).
-    has_nu_hat : the controller estimates the body velocity.
-    telemetry : the controller's telemetry keys (without ``nu_hat``).
-    error_range : (6, 2) initial y-range of each raw error panel (m, rad), or None (auto).
-    reference_box : (2, 3) NED min and max of the reference path and the start (m), or None.
-    thrusters : names of the vehicle's placed thrusters (``/<root>/thrusters/<name>``), if
-        its allocation is not the identity; ``thruster_limits`` their (f_min, f_max) (N).
-    has_current : the run is in moving water (``/<root>/water/current``).
-    telemetry_widths : number of components of each telemetry key (by key; 1 if absent).
-    duration : the planned run's length (s), for the telemetry panels' time range; 0: all.
-    navigation : the navigation sensors of the run (``sensors.navigation``, e.g. ``("imu",
-        "ahrs", "dvl", "depth", "usbl")``): its ``navigation <root>`` tab; () without.
-    """
-
-    root: str
-    index: int
-    u_min: np.ndarray
-    u_max: np.ndarray
-    normalised: tuple[np.ndarray, np.ndarray] | None = None
-    has_nu_hat: bool = False
-    telemetry: tuple[str, ...] = ()
-    error_range: np.ndarray | None = None
-    reference_box: np.ndarray | None = None
-    thrusters: tuple[str, ...] = ()
-    thruster_limits: tuple[np.ndarray, np.ndarray] | None = None
-    has_current: bool = False
-    telemetry_widths: dict[str, int] = field(default_factory=dict)
-    duration: float = 0.0
-    navigation: tuple[str, ...] = ()
-
-    @property
-    def rgb(self) -> tuple[int, int, int]:
-        return controller_rgb(self.index)
 
 
 def error_range_of(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -459,7 +413,6 @@ def telemetry_tabs(plans: Sequence[RunPlan]) -> list[rrb.Container]:
 def navigation_tabs(plans: Sequence[RunPlan]) -> list[rrb.Container]:
     """A ``navigation <root>`` tab per run with navigation sensors
     (:func:`auv_mj.outputs.recording.navigation.navigation_tabs`)."""
-    from auv_mj.outputs.recording import navigation  # it plans with RunPlan, defined here
 
     return navigation.navigation_tabs(plans)
 
@@ -527,7 +480,6 @@ def legend_markdown(plans: Sequence[RunPlan]) -> str:
 
 
 def _navigation_legend() -> str:
-    from auv_mj.outputs.recording import navigation  # it plans with RunPlan, defined here
 
     return navigation.legend_markdown()
 

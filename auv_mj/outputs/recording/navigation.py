@@ -34,7 +34,7 @@ from auv_mj.outputs.recording.paths import NU_NAMES
 from auv_mj.run.results import DOF_NAMES
 
 if TYPE_CHECKING:
-    from auv_mj.outputs.recording.layout import RunPlan
+    from auv_mj.outputs.recording.plan import RunPlan
     from auv_mj.run.results import RunArrays
 
 DOF_UNITS: tuple[str, ...] = ("m", "m", "m", "rad", "rad", "rad")
