@@ -47,8 +47,21 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers import ordered
 from controllers.base import ControllerParameterError, ParameterSpec, ReferenceSample, Task
-from controllers.jit import njit
+from controllers.compiled.policy import (
+    MAX_LAYERS,
+    MLP_CONSTANTS,
+    POLICY_CONSTANTS,
+    POLICY_SLOTS,
+    action_command,
+    mlp_constants_size,
+    policy_step,
+    policy_step_row,
+)
+from controllers.compiled.rows import CompiledRowStep
+from controllers.jit import enabled
+from controllers.state import FlatState, detached
 
 #: The action modes: per actuator (default) or per DOF of the body wrench.
 ACTION_MODES = ("actuators", "wrench")
@@ -58,8 +71,10 @@ OBSERVATION_BLOCKS = (("q_meas", 6), ("q_d", 6), ("dq_d", 6), ("a_prev", None))
 FILE_FORMAT = "auv_mj.policy/1"
 #: Refusals of hostile files: the file's size, the number of layers and of parameters.
 MAX_FILE_BYTES = 64 << 20
-MAX_LAYERS = 32
 MAX_PARAMETERS = 4_000_000
+
+_MC = MLP_CONSTANTS
+_C = POLICY_CONSTANTS
 
 PARAMETERS: dict[str, ParameterSpec] = {
     "path": ParameterSpec(
@@ -82,30 +97,6 @@ def build_observation(q_meas: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray,
     out[12:18] = dq_d
     out[18:] = a_prev
     return out
-
-
-@njit(cache=True)
-def action_command(action, B, lo, hi, gain, f, tau):
-    """The map of :class:`ActionMap`: ``f`` (n,) the commanded components of ``action``
-    (n,) and ``tau`` (6,) the loop's command, ``B`` (6, n) the actuator layout or an empty
-    (0, 0) array for the identity. One function for the controller and the environments'
-    compiled step, so that both compute the same floats."""
-    n = action.shape[0]
-    for j in range(n):
-        x = action[j]
-        f[j] = x * hi[j] if x >= 0.0 else (-x) * lo[j]
-    if B.shape[0] == 0:
-        for i in range(6):
-            tau[i] = f[i]
-    else:
-        for i in range(6):
-            s = 0.0
-            for j in range(n):
-                s += B[i, j] * f[j]
-            tau[i] = s
-    if gain != 1.0:
-        for i in range(6):
-            tau[i] = tau[i] / gain
 
 
 class ActionMap:
@@ -163,19 +154,67 @@ class ActionMap:
 
 class MLP:
     """The network of a policy file (:func:`load_policy`): tanh layers, optional input
-    normalisation. ``act(obs)`` returns a new (n_act,) array in ``[-1, 1]``."""
+    normalisation. ``act(obs)`` returns a new (n_act,) array in ``[-1, 1]``.
+
+    Parameters
+    ----------
+    weights, biases : every layer's (out, in) weight and (out,) bias, layer 0 first.
+    obs_mean, obs_std : (n_obs,) input normalisation, or None (the file has none).
+    action : the action mode the policy was trained in (:data:`ACTION_MODES`).
+    source : the file it was read from (for messages).
+    state : the :class:`~controllers.state.FlatState` it lives in (slots
+        :data:`~controllers.compiled.policy.MLP_SLOTS`: a copy of the arrays, the input and
+        hidden buffers, the sizes), for the compiled step; None: arrays of its own.
+
+    Notes
+    -----
+    :meth:`act` computes the floats of the compiled step
+    (:func:`controllers.compiled.policy.mlp_forward`) bit for bit: the products summed in
+    its order (:func:`controllers.ordered.matvec`), the C library's ``tanh``
+    (:func:`controllers.ordered.tanh`), and without a normalisation ``x - 0.0`` and
+    ``x / 1.0``, which are exact.
+    """
 
     def __init__(self, weights: list[np.ndarray], biases: list[np.ndarray],
                  obs_mean: np.ndarray | None = None, obs_std: np.ndarray | None = None,
-                 action: str = "actuators", source: str = "<arrays>") -> None:
-        self.weights = [np.ascontiguousarray(w, dtype=float) for w in weights]
-        self.biases = [np.ascontiguousarray(b, dtype=float) for b in biases]
-        self.obs_mean = None if obs_mean is None else np.asarray(obs_mean, dtype=float)
-        self.obs_std = None if obs_std is None else np.asarray(obs_std, dtype=float)
+                 action: str = "actuators", source: str = "<arrays>",
+                 state: FlatState | None = None) -> None:
+        state = state or detached()
+        weights = [np.asarray(w, dtype=float) for w in weights]
+        biases = [np.asarray(b, dtype=float) for b in biases]
+        n_obs = weights[0].shape[1]
+        flat_w = state.take("mlp.weights", sum(w.size for w in weights))
+        flat_b = state.take("mlp.biases", sum(b.size for b in biases))
+        hidden = state.take("mlp.hidden", sum(w.shape[0] for w in weights))
+        self.weights, self.biases, self._h = [], [], []
+        ow = ob = 0
+        for w, b in zip(weights, biases, strict=True):
+            view = flat_w[ow:ow + w.size].reshape(w.shape)
+            view[...] = w
+            self.weights.append(view)
+            self.biases.append(flat_b[ob:ob + b.size])
+            self.biases[-1][...] = b
+            self._h.append(hidden[ob:ob + b.size])
+            ow += w.size
+            ob += b.size
+        #: the normalisation applied: the file's, or 0 and 1 (exact)
+        self._mean = state.take("mlp.mean", n_obs)
+        self._std = state.take("mlp.std", n_obs)
+        self._std.fill(1.0)
+        self.obs_mean = None if obs_mean is None else self._mean
+        self.obs_std = None if obs_std is None else self._std
+        if obs_mean is not None:
+            self._mean[:] = obs_mean
+        if obs_std is not None:
+            self._std[:] = obs_std
+        self._x = state.take("mlp.x", n_obs)
+        c = state.take("mlp.c", mlp_constants_size(len(weights)))
+        c[_MC.n_layers] = len(weights)
+        c[_MC.sizes] = n_obs
+        for i, w in enumerate(weights):
+            c[_MC.sizes + 1 + i] = w.shape[0]
         self.action = action
         self.source = source
-        self._h = [np.zeros(w.shape[0]) for w in self.weights]
-        self._x = np.zeros(self.n_obs)
 
     @property
     def n_obs(self) -> int:
@@ -188,17 +227,13 @@ class MLP:
     def act(self, obs: np.ndarray) -> np.ndarray:
         """The action of ``obs`` (n_obs,): a new array."""
         x = self._x
-        if self.obs_mean is not None:
-            np.subtract(obs, self.obs_mean, out=x)
-        else:
-            x[:] = obs
-        if self.obs_std is not None:
-            np.divide(x, self.obs_std, out=x)
+        np.subtract(obs, self._mean, out=x)
+        np.divide(x, self._std, out=x)
         h = x
         for w, b, out in zip(self.weights, self.biases, self._h, strict=True):
-            np.dot(w, h, out=out)
+            ordered.matvec(w, h, out)
             out += b
-            np.tanh(out, out=out)
+            ordered.tanh(out, out)
             h = out
         return h.copy()
 
@@ -367,7 +402,17 @@ def check_fits(policy: MLP, n_act: int, what: str) -> None:
                      f"{policy.n_act} actions, but {what} needs {n_act}")
 
 
-class PolicyController:
+def state_size(policy: MLP) -> int:
+    """Float64 entries of the flat state of a :class:`PolicyController` running ``policy``."""
+    n_obs, n_act = policy.n_obs, policy.n_act
+    n_params = sum(w.size + b.size for w, b in zip(policy.weights, policy.biases, strict=True))
+    hidden = sum(b.size for b in policy.biases)
+    mlp = 3 * n_obs + n_params + hidden + mlp_constants_size(len(policy.weights))
+    own = n_obs + n_act + 6 * n_act + 3 * n_act + 6 + len(_C)
+    return mlp + own
+
+
+class PolicyController(CompiledRowStep):
     """A trained MLP policy (``policy``): observation, network, action map (module docs).
 
     Parameters
@@ -377,13 +422,20 @@ class PolicyController:
 
     Notes
     -----
-    Telemetry: ``action`` (n_act,) the network's output of this step.
+    Telemetry: ``action`` (n_act,) the network's output of this step. The network, its
+    buffers, the previous action and the action map live in one
+    :class:`~controllers.state.FlatState` (:data:`~controllers.compiled.policy.POLICY_SLOTS`):
+    :meth:`step` runs the compiled :func:`controllers.compiled.policy.policy_step` when
+    :attr:`compiled` is True (the default unless ``AUV_MJ_NO_JIT=1``), else the numpy code
+    below, its reference, which computes the same floats; the compiled loop steps it inside
+    its block (:meth:`compiled_step`).
     """
 
     name: ClassVar[str] = "policy"
     requires_envelope: ClassVar[bool] = False
     estimates_velocity: ClassVar[bool] = False
     INFORMATION: ClassVar[str] = "learned: trained in simulation"
+    STEP_ROW = staticmethod(policy_step_row)
 
     def __init__(self, **params: Any) -> None:
         unknown = sorted(set(params) - set(PARAMETERS))
@@ -394,12 +446,27 @@ class PolicyController:
         if "path" not in params:
             raise _error("missing: name the policy's .npz file")
         self.params = dict(params)
-        self.policy = load_policy(params["path"])
+        read = load_policy(params["path"])
+        #: Run the compiled step (True unless ``AUV_MJ_NO_JIT=1``); False: the numpy code.
+        self.compiled = enabled()
+        st = self._state = FlatState(state_size(read))
+        #: the network, its arrays copied into the flat state
+        self.policy = MLP(read.weights, read.biases, read.obs_mean, read.obs_std, read.action,
+                          read.source, state=st)
         self.action_map: ActionMap | None = None
         n = self.policy.n_act
-        self._obs = np.zeros(observation_size(n))
-        self._a = np.zeros(n)
+        self._obs = st.take("obs", observation_size(n))
+        self._a = st.take("action", n)
+        self._B = st.take("B", (6, n))
+        self._lo = st.take("lo", n)
+        self._hi = st.take("hi", n)
+        self._f = st.take("f", n)
+        self._tau = st.take("tau", 6)
+        self._c = st.take("policy.c", len(_C))
+        #: the layout as the map takes it: ``B`` or, for the identity, an empty (0, n) view
+        self._layout = self._B[:0]
         self._tel = {"action": self._a}
+        self._ix = st.index(POLICY_SLOTS)
 
     def reset(self, task: Task) -> None:
         """Fit the policy to the task's actuators (refusing a file of the wrong sizes)."""
@@ -413,6 +480,14 @@ class PolicyController:
             what = f"this vehicle's {amap.n} thrusters"
         check_fits(self.policy, amap.n, what)
         self.action_map = amap
+        self._lo[:] = amap.lo
+        self._hi[:] = amap.hi
+        self._c[_C.identity] = 1.0 if amap.identity else 0.0
+        self._c[_C.gain] = amap.gain
+        self._B.fill(0.0)
+        if not amap.identity:
+            self._B[:] = amap.B
+        self._layout = self._B[:0] if amap.identity else self._B
         self._a.fill(0.0)
 
     def telemetry(self) -> dict[str, np.ndarray]:
@@ -420,7 +495,12 @@ class PolicyController:
 
     def step(self, t: float, q_meas: np.ndarray, ref: ReferenceSample) -> np.ndarray:
         """The command of the policy's action for this observation (6,), N and N m."""
+        if self.compiled:
+            policy_step(self._state.flat, self._ix, float(t), q_meas, ref.q_d, ref.dq_d)
+            return self._tau.copy()
         obs = build_observation(q_meas, ref.q_d, ref.dq_d, self._a, self._obs)
         a = self.policy.act(obs)
         self._a[:] = a
-        return self.action_map(a)
+        action_command(a, self._layout, self._lo, self._hi, float(self._c[_C.gain]), self._f,
+                       self._tau)
+        return self._tau.copy()

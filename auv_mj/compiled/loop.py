@@ -210,6 +210,7 @@ def loop_step(mj, mix, pv, table, k, noise, warnings, tel_src, tel_idx):
 
 #: Built-in controllers whose compiled step :func:`loop_block` calls (their ids).
 CTRL_PPC_NN, CTRL_NPPOFC, CTRL_PID, CTRL_OPENLOOP, CTRL_LCPPC, CTRL_STSMC, CTRL_FBL = range(1, 8)
+CTRL_POLICY = 8
 
 
 # nogil: a block runs without the GIL, so a recording sends the previous block on its worker
@@ -247,6 +248,8 @@ def loop_block(controller, x, ix, q_d, dq_d, ddq_d, mj, mix, pv, table, k0, k1, 
                 finite = C.stsmc_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, tau)
             elif controller == CTRL_FBL:
                 finite = C.fbl_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, tau)
+            elif controller == CTRL_POLICY:
+                finite = C.policy_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, tau)
             else:
                 finite = C.openloop_step_row(x, ix, t, q_meas, q_d, dq_d, ddq_d, k, tau)
             if not finite:

@@ -357,7 +357,8 @@ class LoopKernels:
 _BUILTIN = {C.ppc_nn_step_row: L.CTRL_PPC_NN, C.nppofc_step_row: L.CTRL_NPPOFC,
             C.pid_step_row: L.CTRL_PID, C.openloop_step_row: L.CTRL_OPENLOOP,
             C.lcppc_step_row: L.CTRL_LCPPC, C.stsmc_step_row: L.CTRL_STSMC,
-            C.fbl_step_row: L.CTRL_FBL}
+            C.fbl_step_row: L.CTRL_FBL,
+            C.policy_step_row: L.CTRL_POLICY}
 
 
 def builtin_controller(fast_step) -> tuple[int, np.ndarray, np.ndarray] | None:

@@ -43,7 +43,8 @@ from controllers.jit import Deferred, njit
 LAWS = {L.CTRL_PPC_NN: ("ppc_nn", C.ppc_nn_step_row), L.CTRL_NPPOFC: ("nppofc", C.nppofc_step_row),
         L.CTRL_PID: ("pid", C.pid_step_row), L.CTRL_OPENLOOP: ("openloop", C.openloop_step_row),
         L.CTRL_LCPPC: ("lcppc", C.lcppc_step_row), L.CTRL_STSMC: ("stsmc", C.stsmc_step_row),
-        L.CTRL_FBL: ("fbl", C.fbl_step_row)}
+        L.CTRL_FBL: ("fbl", C.fbl_step_row),
+        L.CTRL_POLICY: ("policy", C.policy_step_row)}
 
 #: The functions copied per plant combination, callees before callers: (module, name).
 _PLANT_CHAIN = ((P, "plant_begin"), (P, "apply_command"), (P, "step1"), (P, "_begin"),

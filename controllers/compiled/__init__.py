@@ -8,7 +8,8 @@ compares the two):
   filter), :mod:`.networks` (sigmoid network and its thrust input), :mod:`.performance`
   (prescribed performance);
 * the laws, each a ``*_step`` and its ``*_step_row`` entry: :mod:`.elhaki2020` (``ppc_nn``),
-  :mod:`.nppofc`, :mod:`.pid`, :mod:`.openloop`, :mod:`.lcppc`, :mod:`.stsmc`, :mod:`.fbl`;
+  :mod:`.nppofc`, :mod:`.pid`, :mod:`.openloop`, :mod:`.lcppc`, :mod:`.stsmc`, :mod:`.fbl`,
+  :mod:`.policy` (a learned policy's MLP and its action map);
 * :mod:`.rows` (the row entries' shared tail, :func:`~.rows.row_stepper` and the
   controllers' ``compiled_step``, :class:`~.rows.CompiledRowStep`) and :mod:`.views` (a
   slot's view, the 6x6 products, every law's first step :func:`~.views.take_pose`).
@@ -39,6 +40,7 @@ from controllers.compiled.lcppc import lcppc_step_row
 from controllers.compiled.nppofc import nppofc_step_row
 from controllers.compiled.openloop import openloop_step_row
 from controllers.compiled.pid import pid_step_row
+from controllers.compiled.policy import policy_step_row
 from controllers.compiled.stsmc import stsmc_step_row
 
 __all__ = [
@@ -47,6 +49,7 @@ __all__ = [
     "nppofc_step_row",
     "openloop_step_row",
     "pid_step_row",
+    "policy_step_row",
     "ppc_nn_step_row",
     "stsmc_step_row",
 ]
