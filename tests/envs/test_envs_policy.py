@@ -71,15 +71,17 @@ def test_events_and_navigation_through_the_cli_equal_the_environment(
 
 
 def check_policy_equals_environment(tmp_path, save_policy, scenario, action, seed, extra,
-                                    stepping="compiled"):
+                                    stepping="compiled", path=None):
     """The rows of the policy's episode in the environment and through ``auv-mj run`` are
-    the same bits; returns the environment's summary entry."""
+    the same bits; returns the environment's summary entry. ``path``: the policy file (a
+    small random one when None)."""
     overrides = ["simulation.duration=0.305", *extra]
     env = gym.make(auv_mj.envs.ENV_ID, scenario=scenario, overrides=overrides, action=action)
     env.reset(seed=seed)
     assert env.unwrapped.core.episode.compiled == (stepping == "compiled")
-    pol = random_policy(env.observation_space.shape[0], env.action_space.shape[0], action)
-    path = save_policy(pol)
+    if path is None:
+        pol = random_policy(env.observation_space.shape[0], env.action_space.shape[0], action)
+        path = save_policy(pol)
     observations, _, term, trunc, info = rollout(env, load_policy(path), seed)
     arrays = env.unwrapped.episode_arrays()
     code, npz, entry = run_cli(scenario, path, seed, overrides, tmp_path / "out")
@@ -125,6 +127,15 @@ def test_a_diverging_policy_diverges_at_the_same_step_for_the_same_reason(tmp_pa
     assert entry["reason"] == info["reason"]
     assert entry["steps"] == npz["q"].shape[0] == len(rewards)
     np.testing.assert_array_equal(env.unwrapped.episode_arrays().q[:len(rewards)], npz["q"])
+
+
+def test_the_committed_policy_through_the_cli_equals_the_environment(tmp_path, save_policy):
+    """The shipped policy (normalised inputs, 24-12-6) on its league task: ``auv-mj run``
+    steps it inside the compiled block (its compiled step), the environment's episode calls
+    the numpy network (MLP.act), and the two give the same bits."""
+    check_policy_equals_environment(tmp_path, save_policy, "league/10_paper_nominal",
+                                    "actuators", 3, [],
+                                    path=REPO / "policies/paper_nominal_cem.npz")
 
 
 def test_the_committed_policy_fits_its_league_task_and_its_entry():
