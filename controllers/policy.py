@@ -38,6 +38,10 @@ zero kept at zero (``f_j = a_j hi_j`` for ``a_j >= 0``, ``f_j = -a_j lo_j`` belo
 
 ``tau`` goes through the vehicle's allocation as every controller's command does (with
 placed thrusters a per-actuator action is applied as the wrench ``B f`` it produces).
+
+Compiled step: :mod:`controllers.compiled.policy` (the network, its buffers, the previous
+action and the map in one flat state; the compiled loop steps it inside its block). The
+numpy code here is its reference and computes the same floats (:class:`MLP`).
 """
 
 from __future__ import annotations

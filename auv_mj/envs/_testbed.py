@@ -11,7 +11,7 @@ layout by editing one file. What it provides:
 * :class:`Episode`: one run of that scenario and seed, the prepared run of
   :func:`auv_mj.run.assembly.prepare` stepped one control period at a time from outside.
   It is :func:`auv_mj.run.loop.simulate` with the controller call cut out, for a
-  controller stepped from Python (as the ``policy`` controller is): the same reset, the
+  controller stepped from Python (an agent's policy): the same reset, the
   same timed events applied at the same iterations (:mod:`auv_mj.run.events`), the same
   navigation estimate in place of the pose sensor (:mod:`auv_mj.run.navigation`), the
   same kernels (the plant combination's :func:`auv_mj.compiled.loop.loop_step`, or the
