@@ -56,16 +56,19 @@ from controllers.base import ControllerParameterError, ParameterSpec, ReferenceS
 from controllers.compiled.policy import (
     MAX_LAYERS,
     MLP_CONSTANTS,
+    MLP_SLOTS,
     POLICY_CONSTANTS,
     POLICY_SLOTS,
     action_command,
+    mlp_act,
     mlp_constants_size,
+    mlp_state_size,
     policy_step,
     policy_step_row,
 )
 from controllers.compiled.rows import CompiledRowStep
 from controllers.jit import enabled
-from controllers.state import FlatState, detached
+from controllers.state import FlatState
 
 #: The action modes: per actuator (default) or per DOF of the body wrench.
 ACTION_MODES = ("actuators", "wrench")
@@ -168,13 +171,14 @@ class MLP:
     source : the file it was read from (for messages).
     state : the :class:`~controllers.state.FlatState` it lives in (slots
         :data:`~controllers.compiled.policy.MLP_SLOTS`: a copy of the arrays, the input and
-        hidden buffers, the sizes), for the compiled step; None: arrays of its own.
+        hidden buffers, the sizes), a controller's; None: a state of its own.
 
     Notes
     -----
-    :meth:`act` computes the floats of the compiled step
-    (:func:`controllers.compiled.policy.mlp_forward`) bit for bit: the products summed in
-    its order (:func:`controllers.ordered.matvec`), the C library's ``tanh``
+    :meth:`act` runs the compiled :func:`controllers.compiled.policy.mlp_act` when
+    :attr:`compiled` is True (the default unless ``AUV_MJ_NO_JIT=1``), else the numpy code
+    below, its reference, which computes the same floats bit for bit: the products summed
+    in the kernel's order (:func:`controllers.ordered.matvec`), the C library's ``tanh``
     (:func:`controllers.ordered.tanh`), and without a normalisation ``x - 0.0`` and
     ``x / 1.0``, which are exact.
     """
@@ -183,10 +187,11 @@ class MLP:
                  obs_mean: np.ndarray | None = None, obs_std: np.ndarray | None = None,
                  action: str = "actuators", source: str = "<arrays>",
                  state: FlatState | None = None) -> None:
-        state = state or detached()
         weights = [np.asarray(w, dtype=float) for w in weights]
         biases = [np.asarray(b, dtype=float) for b in biases]
         n_obs = weights[0].shape[1]
+        if state is None:
+            state = FlatState(mlp_state_size([n_obs] + [w.shape[0] for w in weights]))
         flat_w = state.take("mlp.weights", sum(w.size for w in weights))
         flat_b = state.take("mlp.biases", sum(b.size for b in biases))
         hidden = state.take("mlp.hidden", sum(w.shape[0] for w in weights))
@@ -219,6 +224,10 @@ class MLP:
             c[_MC.sizes + 1 + i] = w.shape[0]
         self.action = action
         self.source = source
+        #: Run the compiled forward pass (True unless ``AUV_MJ_NO_JIT=1``); False: numpy.
+        self.compiled = enabled()
+        self._flat = state.flat
+        self._ix = state.index(MLP_SLOTS)
 
     @property
     def n_obs(self) -> int:
@@ -230,6 +239,13 @@ class MLP:
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """The action of ``obs`` (n_obs,): a new array."""
+        obs = np.asarray(obs, dtype=float)
+        if obs.shape != self._x.shape:  # (the kernel would read past it)
+            raise ValueError(f"observation of shape {obs.shape}, expected {self._x.shape}")
+        if self.compiled:
+            out = np.empty(self.n_act)
+            mlp_act(self._flat, self._ix, obs, out)
+            return out
         x = self._x
         np.subtract(obs, self._mean, out=x)
         np.divide(x, self._std, out=x)
@@ -409,9 +425,7 @@ def check_fits(policy: MLP, n_act: int, what: str) -> None:
 def state_size(policy: MLP) -> int:
     """Float64 entries of the flat state of a :class:`PolicyController` running ``policy``."""
     n_obs, n_act = policy.n_obs, policy.n_act
-    n_params = sum(w.size + b.size for w, b in zip(policy.weights, policy.biases, strict=True))
-    hidden = sum(b.size for b in policy.biases)
-    mlp = 3 * n_obs + n_params + hidden + mlp_constants_size(len(policy.weights))
+    mlp = mlp_state_size([n_obs] + [w.shape[0] for w in policy.weights])
     own = n_obs + n_act + 6 * n_act + 3 * n_act + 6 + len(_C)
     return mlp + own
 
@@ -457,6 +471,9 @@ class PolicyController(CompiledRowStep):
         #: the network, its arrays copied into the flat state
         self.policy = MLP(read.weights, read.biases, read.obs_mean, read.obs_std, read.action,
                           read.source, state=st)
+        # the compiled step runs the whole step (policy_step); the numpy step, its
+        # reference, runs the network's numpy code
+        self.policy.compiled = False
         self.action_map: ActionMap | None = None
         n = self.policy.n_act
         self._obs = st.take("obs", observation_size(n))

@@ -27,7 +27,8 @@ from controllers.state import positions
 #: The most layers a policy may have (a file with more is refused).
 MAX_LAYERS = 32
 
-#: The network's slots (:class:`controllers.policy.MLP` with a state), in kernel order.
+#: The network's slots (:class:`controllers.policy.MLP`), in kernel order: the first of
+#: :data:`POLICY_SLOTS`, so that an index of either serves :func:`mlp_forward`.
 MLP_SLOTS = ("mlp.x", "mlp.mean", "mlp.std", "mlp.weights", "mlp.biases", "mlp.hidden", "mlp.c")
 #: The entries of ``mlp.c``: the number of layers L, then the L + 1 sizes from ``sizes`` on
 #: (the inputs, then every layer's outputs).
@@ -50,6 +51,14 @@ _C = POLICY_CONSTANTS
 def mlp_constants_size(n_layers: int) -> int:
     """Length of the slot ``mlp.c`` for ``n_layers`` layers."""
     return len(_MC) + int(n_layers)
+
+
+def mlp_state_size(sizes: list[int]) -> int:
+    """Float64 entries of the slots :data:`MLP_SLOTS` of a network of layer sizes ``sizes``
+    (the inputs, then every layer's outputs)."""
+    n_obs, outs = int(sizes[0]), [int(n) for n in sizes[1:]]
+    weights = sum(o * i for i, o in zip(sizes[:-1], outs, strict=True))
+    return 3 * n_obs + weights + 2 * sum(outs) + mlp_constants_size(len(outs))
 
 
 @njit(cache=True)
@@ -102,6 +111,18 @@ def mlp_forward(x, ix):
         h_out += n_out
         n_in = n_out
     return h_in, n_in
+
+
+@njit(cache=True)
+def mlp_act(x, ix, obs, out):
+    """MLP.act on its own flat state (``ix`` the index of :data:`MLP_SLOTS`): the action of
+    ``obs`` (n_obs,) into ``out`` (n_act,)."""
+    xin = ix[_S.mlp_x]
+    for j in range(obs.shape[0]):
+        x[xin + j] = obs[j]
+    a, n = mlp_forward(x, ix)
+    for j in range(n):
+        out[j] = x[a + j]
 
 
 @njit(cache=True, inline="always")

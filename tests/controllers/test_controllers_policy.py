@@ -73,11 +73,16 @@ def _observation(rng, n_act: int) -> np.ndarray:
     return obs
 
 
+@pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=pytest.mark.skipif(
+    not enabled(), reason="AUV_MJ_NO_JIT is set"))])
 @pytest.mark.parametrize("hidden", [(), (9,), (7, 5)])
 @pytest.mark.parametrize("normalised", [False, True])
-def test_the_network_is_the_plain_loop_and_numpy_to_rounding(hidden, normalised):
+def test_the_network_is_the_plain_loop_and_numpy_to_rounding(hidden, normalised, compiled):
+    """MLP.act, its numpy code and its compiled one (mlp_act), against a plain loop."""
     rng = np.random.default_rng(len(hidden) + 3 * normalised)
     pol = _random_mlp((24, *hidden, 6), normalised, "actuators", seed=len(hidden))
+    assert pol.compiled is enabled()
+    pol.compiled = compiled
     for _ in range(20):
         obs = _observation(rng, 6)
         a = pol.act(obs)
@@ -86,6 +91,8 @@ def test_the_network_is_the_plain_loop_and_numpy_to_rounding(hidden, normalised)
         for w, b in zip(pol.weights, pol.biases, strict=True):
             h = np.tanh(w @ h + b)
         np.testing.assert_allclose(a, h, rtol=0, atol=1e-14)
+    with pytest.raises(ValueError, match=r"shape \(23,\), expected \(24,\)"):
+        pol.act(np.zeros(23))
 
 
 #: (hidden sizes, normalised, action mode, thrusters: None for the paper's B = I)
