@@ -40,6 +40,8 @@ COEFFICIENT_SIZES = {"mass_matrix": 6, "linear_damping": 6, "unmodeled": 3, "res
 
 #: Optional ``<custom><numeric>`` entries (any vehicle), with their sizes.
 OPTIONAL_SIZES = {"quadratic_damping": 6, "added_mass": 6, "displaced_volume": 1}
+#: How a message names a coefficient read from the vehicle file (``.format(name)``).
+FILE_NUMERIC = '<custom><numeric name="{}">'
 
 #: Name of the centre-of-buoyancy site a vehicle with ``displaced_volume`` needs.
 BUOYANCY_SITE = "cb"
@@ -298,13 +300,23 @@ class Vehicle:
         values["added_mass"] = self._numeric(root, "added_mass", 6, None)
         vol = self._numeric(root, "displaced_volume", 1, None)
         c = HydroCoefficients(**values, displaced_volume=None if vol is None else float(vol[0]))
-        self._check_values(c, "<custom><numeric name=\"{}\">")
+        self._check_values(c, FILE_NUMERIC)
         return c
 
-    def _check_values(self, c: HydroCoefficients, where: str) -> None:
+    def _check_values(self, c: HydroCoefficients, where: str,
+                      from_file: frozenset[str] = frozenset()) -> None:
+        """Refuse inconsistent coefficients; ``where`` names a coefficient (``.format(name)``),
+        except those of ``from_file``, named as the vehicle file's ``<numeric>``."""
+
+        def named(name: str) -> str:
+            return (FILE_NUMERIC.format(name) + " of the vehicle file" if name in from_file
+                    else where.format(name))
+
         if c.mass_matrix is not None and c.added_mass is not None:
-            raise VehicleError(f"{self.path}: {where.format('added_mass')} cannot be combined with "
-                               f"{where.format('mass_matrix')} (which already holds the added mass)")
+            hint = (" (this coefficient vehicle's added mass is part of its mass matrix: "
+                    "override 'mass_matrix' instead)" if "mass_matrix" in from_file else "")
+            raise VehicleError(f"{self.path}: {named('added_mass')} cannot be combined with "
+                               f"{named('mass_matrix')}, which already holds the added mass{hint}")
         if c.added_mass is not None and np.any(c.added_mass < 0):
             raise VehicleError(f"{self.path}: {where.format('added_mass')} entries must be >= 0")
         if np.any(c.quadratic_damping < 0):
@@ -330,7 +342,7 @@ class Vehicle:
                                "(override 'added_mass' instead)")
         out = c.replaced(**changes)
         try:
-            self._check_values(out, "override {!r}")
+            self._check_values(out, "override {!r}", frozenset(n for n in sizes if n not in changes))
         except VehicleError as exc:  # blame the override the message names, not the file
             named = [n for n in changes if f"override {n!r}" in str(exc)]
             raise VehicleError(str(exc), field=f"hydrodynamics.{named[0]}" if named else None

@@ -135,6 +135,23 @@ def test_hydrodynamic_overrides_reach_the_compiled_model():
     assert np.allclose(v.added_mass_linear, [10, 0, 20])
 
 
+def test_added_mass_override_on_a_coefficient_vehicle_names_the_files_mass_matrix():
+    # the mass matrix is the vehicle file's, not an override: the message says so and what to do
+    with pytest.raises(VehicleError) as err:
+        Vehicle(resolve_model("elhaki2020"),
+                VehicleOverrides(hydrodynamics={"added_mass": [1, 1, 1, 1, 1, 1]}))
+    text = str(err.value)
+    assert "override 'added_mass' cannot be combined with <custom><numeric name=\"mass_matrix\"> " \
+           "of the vehicle file" in text
+    assert "override 'mass_matrix' instead" in text and "override 'mass_matrix' cannot" not in text
+    # both overridden: both named as overrides, no hint
+    with pytest.raises(VehicleError) as err:
+        Vehicle(resolve_model("elhaki2020"), VehicleOverrides(hydrodynamics={
+            "added_mass": [1, 1, 1, 1, 1, 1], "mass_matrix": [40, 30, 50, 10, 11, 12]}))
+    assert "override 'added_mass' cannot be combined with override 'mass_matrix'" in str(err.value)
+    assert "instead" not in str(err.value)
+
+
 def test_thruster_lag_override_filters_the_applied_thrust():
     plant = make_plant(overrides=VehicleOverrides(thruster_time_constant=0.1))
     for _ in range(100):
