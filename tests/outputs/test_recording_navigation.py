@@ -144,13 +144,15 @@ def test_the_navigation_tab_is_in_the_first_layout(written):
     views = read_views(path, which=0)
     nav = {name: v for name, v in views.items() if ": true, " in name or "sigma" in name}
     assert len(nav) == 6 + 6 + 3
-    x = next(v for n, v in nav.items() if n.startswith("ppc_nn: x [m]: true"))
+    # the tab names the run; the titles fit four panels side by side at 1600 px
+    assert all("ppc_nn" not in n and len(n) <= 34 for n in nav), sorted(nav)
+    x = next(v for n, v in nav.items() if n.startswith("x [m]: true"))
     assert set(x.contents) == {paths.navigation_truth_estimate("ppc_nn", "x"),
                                paths.navigation_fix("ppc_nn", "x", "usbl")}
-    z = next(v for n, v in nav.items() if n.startswith("ppc_nn: z [m]: true"))
+    z = next(v for n, v in nav.items() if n.startswith("z [m]: true"))
     assert paths.navigation_fix("ppc_nn", "z", "depth") in z.contents
-    assert "ppc_nn: z [m]: true, z_hat, usbl, depth" in nav
-    u = next(v for n, v in nav.items() if n.startswith("ppc_nn: u [m/s]: true"))
+    assert "z [m]: true, z_hat, usbl, depth" in nav
+    u = next(v for n, v in nav.items() if n.startswith("u [m/s]: true"))
     assert paths.navigation_fix("ppc_nn", "u", "dvl") in u.contents
 
 
@@ -176,4 +178,4 @@ def test_a_navigation_scenario_records_its_tab_end_to_end(tmp_path):
     np.testing.assert_array_equal(v, np.column_stack([a["q"][k, 5], a["pose_estimate"][k, 5]]))
     t, v = c.scalars(paths.navigation_fix("pid", "x", "usbl"))
     np.testing.assert_array_equal(t, ns(a["sensor_usbl_t"]))
-    assert any(n.startswith("pid: x [m]: true") for n in read_views(out / "comparison.rrd", which=0))
+    assert any(n.startswith("x [m]: true") for n in read_views(out / "comparison.rrd", which=0))

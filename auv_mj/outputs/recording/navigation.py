@@ -180,28 +180,29 @@ def _view(name: str, origin: str, contents: list[str]) -> rrb.TimeSeriesView:
 
 
 def _fix_note(sensors: Sequence[str], dof: str) -> str:
-    # short: four panels side by side leave ~30 characters of title (the legend panel
-    # says the colours, FIX_COLOR_NAMES)
+    # short: four panels side by side leave ~30 characters of title at 1600 px (the legend
+    # panel says the colours, FIX_COLOR_NAMES; the tab's name says the run)
     return "".join(f", {s}" for s in fixes_of(sensors, dof))
 
 
 def navigation_tab(plan: RunPlan) -> rrb.Container:
-    """The tab ``navigation <root>`` of one run with navigation sensors (``plan.navigation``)."""
+    """The tab ``navigation <root>`` of one run with navigation sensors (``plan.navigation``);
+    its panels' titles leave the run out (the tab names it), so that four fit side by side."""
     r, sensors = plan.root, plan.navigation
     views = []
     for i, dof in enumerate(DOF_NAMES):
         u = DOF_UNITS[i]
         contents = [paths.navigation_truth_estimate(r, dof)]
         contents += [paths.navigation_fix(r, dof, s) for s in fixes_of(sensors, dof)]
-        views.append(_view(f"{r}: {dof} [{u}]: true, {dof}_hat{_fix_note(sensors, dof)}",
+        views.append(_view(f"{dof} [{u}]: true, {dof}_hat{_fix_note(sensors, dof)}",
                            paths.navigation_pose(r, dof), contents))
-        views.append(_view(f"{r}: {dof}_hat - {dof} [{u}], +-1 sigma",
+        views.append(_view(f"{dof}_hat - {dof} [{u}], +-1 sigma",
                            paths.navigation_error_group(r, dof),
                            [paths.navigation_error(r, dof)]))
     for i, nu in enumerate(NU_NAMES[:3]):
         contents = [paths.navigation_velocity(r, nu)]
         contents += [paths.navigation_fix(r, nu, s) for s in fixes_of(sensors, nu)]
-        views.append(_view(f"{r}: {nu} [{NU_UNITS[i]}]: true, {nu}_hat{_fix_note(sensors, nu)}",
+        views.append(_view(f"{nu} [{NU_UNITS[i]}]: true, {nu}_hat{_fix_note(sensors, nu)}",
                            paths.navigation_velocity_group(r, nu), contents))
     return rrb.Grid(*views, grid_columns=4, name=f"navigation {r}")
 
