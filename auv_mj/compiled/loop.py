@@ -143,7 +143,7 @@ def _measure(mj, mix, pv, noise):
     return not math.isfinite(acc)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def loop_begin_observe(mj, mix, pv, table, k, noise, warnings):
     """After mj_step1 of state ``k``: plant_begin, truth into row k, measurement.
 
@@ -167,7 +167,7 @@ def loop_begin_observe(mj, mix, pv, table, k, noise, warnings):
     return flags
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def loop_end_record(mj, mix, pv, table, k, tel_src, tel_idx):
     """After mj_step2 of step ``k``: the drift, then row k's measurement, command,
     applied thrust and telemetry (``tel_src[tel_idx]``)."""
@@ -192,7 +192,7 @@ def loop_end_record(mj, mix, pv, table, k, tel_src, tel_idx):
             row[c + i] = pv[ow + W.WB.V + i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def loop_step(mj, mix, pv, table, k, noise, warnings, tel_src, tel_idx):
     """Step ``k`` of the compiled loop once the controller has put its command in
     pv[PV.TAU] (control steps only; held otherwise): d.ctrl, mj_step2, the drift, row k

@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 from controllers.jit import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def finite_copy(tau, out):
     """Copy the command ``tau`` (6,) to ``out``; True when every entry is finite."""
     acc = 0.0

@@ -13,21 +13,21 @@ from controllers.jit import njit
 from controllers.kinematics import fill_jacobians
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def vector(x, ix, slot, n):
     """The (n,) view of slot number ``slot``."""
     o = ix[slot]
     return x[o:o + n]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def matrix(x, ix, slot, rows, cols):
     """The (rows, cols) view of slot number ``slot``."""
     o = ix[slot]
     return x[o:o + rows * cols].reshape((rows, cols))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def matvec(A, b, out):
     """out = A b for a 6x6 ``A`` (rows summed left to right)."""
     for i in range(6):
@@ -37,7 +37,7 @@ def matvec(A, b, out):
         out[i] = acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def vecmat(b, A, out):
     """out = b^T A = A^T b for a 6x6 ``A``."""
     for j in range(6):
