@@ -142,18 +142,22 @@ def test_estimated_path_and_usbl_fixes_are_drawn_in_3d(written):
 def test_the_navigation_tab_is_in_the_first_layout(written):
     path, _ = written
     views = read_views(path, which=0)
-    nav = {name: v for name, v in views.items() if ": true, " in name or "sigma" in name}
+    nav = {v.origin: v for v in views.values() if "/navigation/" in (v.origin or "")}
     assert len(nav) == 6 + 6 + 3
-    # the tab names the run; the titles fit four panels side by side at 1600 px
-    assert all("ppc_nn" not in n and len(n) <= 34 for n in nav), sorted(nav)
-    x = next(v for n, v in nav.items() if n.startswith("x [m]: true"))
+    # titles: the DOF and unit only (four panels side by side at 1600 px leave ~15
+    # characters beside the buttons; the tab names the run, the legend the colours)
+    assert all(len(v.name) <= 17 and "ppc_nn" not in v.name for v in nav.values())
+    x = nav[paths.navigation_pose("ppc_nn", "x")]
+    assert x.name == "x [m]"
     assert set(x.contents) == {paths.navigation_truth_estimate("ppc_nn", "x"),
                                paths.navigation_fix("ppc_nn", "x", "usbl")}
-    z = next(v for n, v in nav.items() if n.startswith("z [m]: true"))
-    assert paths.navigation_fix("ppc_nn", "z", "depth") in z.contents
-    assert "z [m]: true, z_hat, usbl, depth" in nav
-    u = next(v for n, v in nav.items() if n.startswith("u [m/s]: true"))
-    assert paths.navigation_fix("ppc_nn", "u", "dvl") in u.contents
+    z = nav[paths.navigation_pose("ppc_nn", "z")]
+    assert set(z.contents) == {paths.navigation_truth_estimate("ppc_nn", "z"),
+                               paths.navigation_fix("ppc_nn", "z", "usbl"),
+                               paths.navigation_fix("ppc_nn", "z", "depth")}
+    assert nav[paths.navigation_error_group("ppc_nn", "theta")].name == "theta error [rad]"
+    u = nav[paths.navigation_velocity_group("ppc_nn", "u")]
+    assert u.name == "u [m/s]" and paths.navigation_fix("ppc_nn", "u", "dvl") in u.contents
 
 
 def test_a_run_without_navigation_has_no_navigation_entities_or_tab(tmp_path, model):
@@ -161,7 +165,7 @@ def test_a_run_without_navigation_has_no_navigation_entities_or_tab(tmp_path, mo
                plans=[envelope_plan()])
     c = Contents(tmp_path / "r.rrd")
     assert not [e for e in c.entities if "/navigation" in e or e.endswith("/estimated")]
-    assert not [n for n in read_views(tmp_path / "r.rrd") if "sigma" in n]
+    assert not [v for v in read_views(tmp_path / "r.rrd").values() if "/navigation/" in (v.origin or "")]
 
 
 def test_a_navigation_scenario_records_its_tab_end_to_end(tmp_path):
@@ -178,4 +182,5 @@ def test_a_navigation_scenario_records_its_tab_end_to_end(tmp_path):
     np.testing.assert_array_equal(v, np.column_stack([a["q"][k, 5], a["pose_estimate"][k, 5]]))
     t, v = c.scalars(paths.navigation_fix("pid", "x", "usbl"))
     np.testing.assert_array_equal(t, ns(a["sensor_usbl_t"]))
-    assert any(n.startswith("x [m]: true") for n in read_views(out / "comparison.rrd", which=0))
+    assert any(v.origin == paths.navigation_pose("pid", "x") and v.name == "x [m]"
+               for v in read_views(out / "comparison.rrd", which=0).values())

@@ -179,40 +179,37 @@ def _view(name: str, origin: str, contents: list[str]) -> rrb.TimeSeriesView:
                               plot_legend=rrb.PlotLegend(visible=False))
 
 
-def _fix_note(sensors: Sequence[str], dof: str) -> str:
-    # short: four panels side by side leave ~30 characters of title at 1600 px (the legend
-    # panel says the colours, FIX_COLOR_NAMES; the tab's name says the run)
-    return "".join(f", {s}" for s in fixes_of(sensors, dof))
-
-
 def navigation_tab(plan: RunPlan) -> rrb.Container:
     """The tab ``navigation <root>`` of one run with navigation sensors (``plan.navigation``);
-    its panels' titles leave the run out (the tab names it), so that four fit side by side."""
+    its panels' titles are the DOF and unit only: four panels side by side at 1600 px leave
+    ~15 characters of title beside the panel's buttons; the tab names the run and the legend
+    panel what the lines and dots are (:func:`legend_markdown`)."""
     r, sensors = plan.root, plan.navigation
     views = []
     for i, dof in enumerate(DOF_NAMES):
         u = DOF_UNITS[i]
         contents = [paths.navigation_truth_estimate(r, dof)]
         contents += [paths.navigation_fix(r, dof, s) for s in fixes_of(sensors, dof)]
-        views.append(_view(f"{dof} [{u}]: true, {dof}_hat{_fix_note(sensors, dof)}",
+        views.append(_view(f"{dof} [{u}]",
                            paths.navigation_pose(r, dof), contents))
-        views.append(_view(f"{dof}_hat - {dof} [{u}], +-1 sigma",
+        views.append(_view(f"{dof} error [{u}]",
                            paths.navigation_error_group(r, dof),
                            [paths.navigation_error(r, dof)]))
     for i, nu in enumerate(NU_NAMES[:3]):
         contents = [paths.navigation_velocity(r, nu)]
         contents += [paths.navigation_fix(r, nu, s) for s in fixes_of(sensors, nu)]
-        views.append(_view(f"{nu} [{NU_UNITS[i]}]: true, {nu}_hat{_fix_note(sensors, nu)}",
+        views.append(_view(f"{nu} [{NU_UNITS[i]}]",
                            paths.navigation_velocity_group(r, nu), contents))
     return rrb.Grid(*views, grid_columns=4, name=f"navigation {r}")
 
 
 def legend_markdown() -> str:
-    """The legend panel's paragraph on the navigation tabs (their colours)."""
+    """The legend panel's paragraph on the navigation tabs (their panels and colours)."""
     dots = ", ".join(f"{s.upper()} {FIX_COLOR_NAMES[s]}" for s in FIX_DOFS)
-    return ("Navigation tabs: thick dark grey = true, colour = estimate (`_hat`), grey = "
-            f"+-1 sigma of the filter, dots = the sensors' fixes ({dots}); in 3-D the faint "
-            "line is the estimated path, the orange dots the USBL fixes.")
+    return ("Navigation tabs (one per run): panel `x [m]` (every pose DOF, and u, v, w): thick "
+            "dark grey = true, colour = the filter's estimate (`x_hat`), dots = the sensors' "
+            f"fixes ({dots}); panel `x error [m]`: `x_hat - x` with the filter's +-1 sigma in "
+            "grey. In 3-D the faint line is the estimated path, the orange dots the USBL fixes.")
 
 
 def navigation_tabs(plans: Sequence[RunPlan]) -> list[rrb.Container]:
