@@ -4,7 +4,8 @@ The error-state EKF of :mod:`auv_mj.run.estimator` (its docstring holds the equa
 written again over a flat float64 block ``e`` (the layout :data:`EK`) so that the compiled
 loop propagates and updates it inside its kernel (:mod:`auv_mj.compiled.navigation`). Each
 function here mirrors the method of the same name with the same operations in the same
-order; the matrix products go through BLAS in both (numpy's, and numba's through SciPy), so
+order (Ekf.imu and Ekf.correct are :func:`apply`'s two branches: :func:`predict`, then
+:func:`hold` or :func:`correct`); the matrix products go through BLAS in both (numpy's, and numba's through SciPy), so
 the two agree to round-off (tested to 1e-12 per call, tests/compiled/test_navigation_kernels.py),
 not bit for bit.
 
@@ -223,9 +224,8 @@ def predict(e, t, has_z, z):
 
 
 @njit(cache=True)
-def imu(e, t, z):
-    """Ekf.imu: propagate to the IMU sample ``z`` (6,) at ``t``, then hold it."""
-    predict(e, t, True, z)
+def hold(e, z):
+    """Ekf.imu once propagated (:func:`apply`): hold the IMU sample ``z`` (6,) as the input."""
     for i in range(3):
         e[EK.WM + i] = z[i]
         e[EK.FM + i] = z[3 + i]
@@ -250,10 +250,9 @@ def update(e, y, H, Rm):
 
 
 @njit(cache=True)
-def correct(e, t, kind, z):
-    """Ekf.correct: a sample ``z`` of sensor ``kind`` (AHRS, DVL, DEPTH, USBL) taken at
-    ``t``: propagate to ``t`` with the held input, then update (Ekf.measurement's models)."""
-    predict(e, t, False, z)
+def correct(e, kind, z):
+    """Ekf.correct once propagated (:func:`apply`): update with the sample ``z`` of sensor
+    ``kind`` (AHRS, DVL, DEPTH, USBL) by Ekf.measurement's models."""
     R = _rot(e)
     H = np.zeros((3, 12))
     I3 = np.eye(3)
@@ -292,11 +291,17 @@ def correct(e, t, kind, z):
 
 @njit(cache=True, inline="always")  # (into its C entry, auv_mj.compiled.estimator_entry)
 def apply(e, t, kind, z):
-    """Ekf.apply: an IMU input or a measurement of ``kind`` at ``t``."""
+    """Ekf.apply: an IMU input or a measurement of ``kind`` at ``t``: Ekf.imu (propagate to
+    ``t`` with the sample ``z``, then hold it) or Ekf.correct (propagate to ``t`` with the
+    held input, then update with ``z``)."""
+    # has_z is a run-time bool here: a literal True in one caller and False in another made
+    # numba compile predict twice (once per value), ~5 s of CPU of a first run; the same
+    # float operations either way
+    predict(e, t, kind == IMU, z)
     if kind == IMU:
-        imu(e, t, z)
+        hold(e, z)
     else:
-        correct(e, t, kind, z)
+        correct(e, kind, z)
 
 
 # -- what the controller sees ----------------------------------------------------------------
