@@ -4,6 +4,7 @@ generic kernels' rows bit for bit."""
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -61,17 +62,25 @@ def test_a_block_calls_its_one_law(cid):
     assert variants.LAWS[L.CTRL_PID][1] is C.pid_step_row
 
 
-def _rows(scenario: str, label: str, generic: bool) -> dict:
+def _rows(scenario: str, label: str, generic: bool, monkeypatch) -> dict:
     import sys
 
     sys.path.insert(0, str(REPO / "bench"))
     import bench_variants
 
+    # The generic block's own code (every law, chosen at run time) driven from Python: each
+    # step calls the generic compiled kernels (the law's row step, the generic loop_step
+    # with every plant term), so the float operations are the generic kernels'. Compiling
+    # loop_block itself, every law inlined, cost ~27 s of CPU of a first run for this test
+    # alone (bench/bench_variants.py compares with it, bit for bit, as it measures).
+    monkeypatch.setattr(bench_variants, "_generic",
+                        lambda controller, vt, mw: functools.partial(L.loop_block.py_func, controller))
     return bench_variants.run_once(scenario, label, 400, generic)[1]
 
 
 @pytest.mark.parametrize("scenario, label", [("quick_pid", "pid"), ("bluerov2_current", "pid")])
-def test_the_blocks_give_the_generic_rows_bit_for_bit(scenario, label):
-    per, gen = _rows(scenario, label, False), _rows(scenario, label, True)
+def test_the_blocks_give_the_generic_rows_bit_for_bit(scenario, label, monkeypatch):
+    per, gen = _rows(scenario, label, False, monkeypatch), _rows(scenario, label, True, monkeypatch)
+    assert len(per["q"]) == 400
     for key in per:
         assert np.array_equal(per[key], gen[key]), key
