@@ -292,12 +292,17 @@ def _league_entries(path, names, duration):
     return sc, [(i, e) for i, e in enumerate(sc.controllers) if e.label in names]
 
 
-@pytest.mark.parametrize("path", ["scenarios/league/10_paper_nominal.yaml",
-                                  "scenarios/league/40_bluerov2_heavy_helix.yaml"])
+#: The paper's vehicle in its current (moving water) rather than the nominal task: the league
+#: compiles the comparators' blocks for this plant anyway (its test_league runs every
+#: controller on it), so a cold test run compiles them for one plant fewer.
+PAPER_TASK = "scenarios/league/60_paper_current.yaml"
+
+
+@pytest.mark.parametrize("path", [PAPER_TASK, "scenarios/league/40_bluerov2_heavy_helix.yaml"])
 def test_closed_loop_compiled_comparators_equal_numpy(monkeypatch, path):
-    """3 s of two league tasks (the paper's vehicle, the BlueROV2 Heavy with its thrusters)
-    for lcppc, stsmc and fbl, everything compiled against everything in Python: the logged
-    arrays agree to 1e-9."""
+    """3 s of two league tasks (the paper's vehicle in a current, the BlueROV2 Heavy with its
+    thrusters) for lcppc, stsmc and fbl, everything compiled against everything in Python:
+    the logged arrays agree to 1e-9."""
     from auv_mj.run.loop import prepare, simulate
 
     sc, entries = _league_entries(path, ("lcppc", "stsmc", "fbl"), 3)
@@ -335,7 +340,7 @@ def test_comparator_blocks_equal_compiled_steps_one_at_a_time(monkeypatch, name)
     called from Python every control period, bit for bit."""
     import auv_mj.run.loop as S
 
-    sc, entries = _league_entries("scenarios/league/10_paper_nominal.yaml", (name,), 1.5)
+    sc, entries = _league_entries(PAPER_TASK, (name,), 1.5)
     (i, entry), = entries
     results = {}
     for blocks in (True, False):

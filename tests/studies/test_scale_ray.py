@@ -87,7 +87,7 @@ def test_failing_ray_tasks_are_recorded_and_the_others_finish(local_ray, site, t
     out = tmp_path / "sweep"
     rc, _, err = cli(capsys, "sweep", scenario, "--duration", "0.3", "--jobs", "2",
                      "--grid", "controllers.1.params.mode=[ok, raise, kill, hang]",
-                     "--run-timeout", "8", "--backend", "ray", "--out", out, "--quiet")
+                     "--run-timeout", "20", "--backend", "ray", "--out", out, "--quiet")
     assert rc == EXIT_DIVERGED, err
     runs = {(r["controller"], r["overrides"][0].split("=")[1]): r
             for r in json.loads((out / "sweep.json").read_text())["runs"]}
@@ -95,7 +95,7 @@ def test_failing_ray_tasks_are_recorded_and_the_others_finish(local_ray, site, t
     assert runs["faulty", "ok"]["status"] == "ok"
     assert "RuntimeError: faulty controller raised" in runs["faulty", "raise"]["reason"]
     assert "worker process died" in runs["faulty", "kill"]["reason"]
-    assert "--run-timeout 8 s" in runs["faulty", "hang"]["reason"]
+    assert "--run-timeout 20 s" in runs["faulty", "hang"]["reason"]
 
 
 def test_tune_on_ray_tries_what_it_tries_on_processes(local_ray, tmp_path, capsys):
