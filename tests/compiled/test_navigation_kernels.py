@@ -14,6 +14,7 @@ import pytest
 from test_estimator import ARMS, NOISE, G, random_state
 
 from auv_mj.compiled import estimator as E
+from auv_mj.compiled import estimator_entry as EE
 from auv_mj.compiled import navigation as NV
 from auv_mj.compiled import variants
 from auv_mj.compiled.plant import PV
@@ -42,6 +43,7 @@ def test_each_estimator_call_equals_the_numpy_ekf(seed):
     ref = Ekf(random_state(seed), G, dict(ARMS), dict(NOISE))
     e = E.estimator_block(ref.x.copy(), G, ARMS, NOISE)
     rng = np.random.default_rng(100 + seed)
+    entry = EE.entry_address()  # (0.0 without compilation: estimator_call is apply itself)
     t = 0.0
     for i in range(40):
         t += 0.001 * (1 + i % 7)
@@ -58,7 +60,9 @@ def test_each_estimator_call_equals_the_numpy_ekf(seed):
             if name == "ahrs":
                 z[:3] = (z[:3] + np.pi) % (2 * np.pi) - np.pi
             ref.correct(t, name, z[:width].copy())
-        E.apply(e, t, kind, z)
+        # through the C entry the navigation kernels call (apply inlined there): the same
+        # code as E.apply, without compiling apply a second time for this test (~5 s CPU)
+        EE.estimator_call(entry, e, t, kind, z)
         same_state(e, ref.x, f"call {i} ({E.KIND_NAMES[kind]})")
     pose, qdot, std, nu = (np.empty(6) for _ in range(4))
     E.outputs(e, pose, qdot, std, nu)
