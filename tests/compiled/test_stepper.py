@@ -224,12 +224,10 @@ def test_every_run_reports_how_it_stepped(monkeypatch):
     from auv_mj.run.metrics import run_metrics
 
     sc = load_scenario(ROOT / "scenarios/bluerov2_current.yaml", ["simulation.duration=0.05"])
-    # pid: its block for this plant is compiled by other tests too (tests/compiled/test_variants.py)
-    i = sc.controller_labels().index("pid")
     for jit_off, expected in ((False, "compiled"), (True, "python: AUV_MJ_NO_JIT is set")):
         if jit_off:
             monkeypatch.setenv("AUV_MJ_NO_JIT", "1")
-        run = prepare(sc, sc.controllers[i], i)
+        run = prepare(sc, sc.controllers[0], 0)
         result = simulate(sc, run)
         entry = run_metrics(result, None, run.plant.u_min, run.plant.u_max)
         assert result.stepping == entry["stepping"] == expected
