@@ -5,9 +5,9 @@ written again over a flat float64 block ``e`` (the layout :data:`EK`) so that th
 loop propagates and updates it inside its kernel (:mod:`auv_mj.compiled.navigation`). Each
 function here mirrors the method of the same name with the same operations in the same
 order (Ekf.imu and Ekf.correct are :func:`apply`'s two branches: :func:`predict`, then
-:func:`hold` or :func:`correct`); the matrix products go through BLAS in both (numpy's, and numba's through SciPy), so
-the two agree to round-off (tested to 1e-12 per call, tests/compiled/test_navigation_kernels.py),
-not bit for bit.
+:func:`hold` or :func:`correct`); the matrix products go through BLAS in both (numpy's,
+and numba's through SciPy), so the two agree to round-off (tested to 1e-12 per call,
+tests/compiled/test_navigation_kernels.py), not bit for bit.
 
 Nominal state: NED position ``P`` (m), NED velocity ``V`` (m/s), attitude ``R`` (body -> NED,
 row-major 9), gyro bias ``B`` (rad/s, body); the error covariance ``COV`` (12 x 12,

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import math
 import sys
@@ -56,11 +57,18 @@ def test_scenario_row_of_a_tiny_storm(bench):
         assert isinstance(row["controller_in_block"], bool) and row["path"]
 
 
-def test_bench_variants_compares_the_two_kernels_on_a_tiny_case(capsys):
+def test_bench_variants_compares_the_two_kernels_on_a_tiny_case(capsys, monkeypatch):
     path = BENCH.with_name("bench_variants.py")
     spec = importlib.util.spec_from_file_location("bench_variants", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
+    # the generic block's code driven from Python over the generic compiled kernels (as in
+    # tests/compiled/test_variants.py): compiling loop_block with every law inlined, which
+    # nothing but this bench runs, cost ~30 s of CPU of a first run
+    from auv_mj.compiled import loop as L
+
+    monkeypatch.setattr(module, "_generic", lambda controller, vt, mw: functools.partial(
+        L.loop_block.py_func, controller))
     module.main(["--steps", "300", "--repeats", "1", "--cases", "quick_pid:pid"])
     (line,) = capsys.readouterr().out.splitlines()
     assert line.startswith("quick_pid:pid: per combination ") and "rows bit-identical" in line
