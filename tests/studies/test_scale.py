@@ -61,9 +61,16 @@ def test_failing_workers_are_recorded_and_the_others_finish(faulty, tmp_path, ca
     assert len(list((out / "runs").glob("*.json"))) == 8  # failed runs are recorded too
 
 
+#: Runs of the interrupted sweep (2 controllers x 20 seeds): enough that the signal, sent
+#: once two have finished, arrives while runs are left (with 6 the last four could finish
+#: before it on a fast or briefly idle core, and the signal then hit the writing of the
+#: finished sweep instead)
+N_RESUME_RUNS = 40
+
+
 def _sweep_cmd(out: Path) -> list[str]:
-    return ["sweep", str(QUICK), "--duration", "0.5", "--seeds", "0:3", "--jobs", "1",
-            "--out", str(out)]
+    return ["sweep", str(QUICK), "--duration", "0.5", "--seeds", f"0:{N_RESUME_RUNS // 2}",
+            "--jobs", "1", "--out", str(out)]
 
 
 def test_an_interrupted_sweep_resumes_without_running_a_finished_run_again(tmp_path, capsys):
@@ -85,16 +92,17 @@ def test_an_interrupted_sweep_resumes_without_running_a_finished_run_again(tmp_p
     partial = json.loads((out / "sweep.json").read_text())
     assert partial["status"] == "interrupted" and partial["runs_not_done"]
     kept = {p.name: p.read_bytes() for p in runs.glob("*.json")}
-    assert 2 <= len(kept) < 6
+    assert 2 <= len(kept) < N_RESUME_RUNS
     rc, stdout, err = cli(capsys, *_sweep_cmd(out), "--resume")
     assert rc == EXIT_OK, err
-    assert f"{len(kept)} of 6 runs were already finished, {6 - len(kept)} run now" in stdout
+    assert (f"{len(kept)} of {N_RESUME_RUNS} runs were already finished, "
+            f"{N_RESUME_RUNS - len(kept)} run now") in stdout
     assert {p.name: p.read_bytes() for p in runs.glob("*.json") if p.name in kept} == kept
     whole = tmp_path / "whole"
     rc, _, err = cli(capsys, *_sweep_cmd(whole), "--quiet")
     assert rc == EXIT_OK, err
     assert (out / "sweep.json").read_bytes() == (whole / "sweep.json").read_bytes()
-    assert len(list(runs.glob("*.json"))) == 6
+    assert len(list(runs.glob("*.json"))) == N_RESUME_RUNS
 
 
 def test_resume_needs_the_output_directory(capsys):
