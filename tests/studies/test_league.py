@@ -313,3 +313,42 @@ def test_an_unactuated_dof_is_left_out_of_the_ranked_figures():
     assert run_scalars(entry)["e_f_ang"] == 0.7
     entry["saturation_fraction"] = {k: None for k in entry["saturation_fraction"]}  # no limits
     assert run_scalars(entry)["iae_ang"] == 22.0
+
+
+def _row(label: str, criteria: list[float], rank: float) -> dict:
+    return {"controller": label, "controller_name": label, "information": "model: none",
+            "criterion_by_seed": criteria, "rank": rank, "runs": len(criteria),
+            "ok": len(criteria), "inside_fraction": 1.0, "rank_group": None,
+            "stats": {"energy": {"mean": 1.0}}}
+
+
+def test_an_entrant_of_some_tasks_only_is_listed_but_not_placed():
+    from scipy import stats as st
+
+    # c enters the first task only, with the best criterion there: its mean is over another
+    # task set than a's and b's, so it must not stand first; a and b are placed over both
+    rng = np.random.default_rng(3)
+
+    class Task:
+        def __init__(self, rows):
+            self.table = rows
+
+    a1, a2 = list(0.1 + 0.01 * rng.random(8)), list(0.2 + 0.01 * rng.random(8))
+    b1, b2 = list(0.5 + 0.01 * rng.random(8)), list(0.9 + 0.01 * rng.random(8))
+    c1 = list(0.01 + 0.001 * rng.random(8))
+    t1 = Task([_row("a", a1, 2.0), _row("b", b1, 3.0), _row("c", c1, 1.0)])
+    t2 = Task([_row("a", a2, 1.0), _row("b", b2, 2.0)])
+    ranking, comparisons = overall_ranking([t1, t2])
+    by = {r["controller"]: r for r in ranking}
+    assert [r["controller"] for r in ranking] == ["a", "b", "c"]
+    assert (by["a"]["place"], by["b"]["place"], by["c"]["place"]) == (1, 2, None)
+    assert by["c"]["partial"] and not by["a"]["partial"] and by["c"]["rank_group"] is None
+    assert by["c"]["tasks"] == 1 and by["c"]["mean_log10_criterion"] == pytest.approx(
+        float(np.mean(np.log10(c1))), rel=1e-12)
+    assert all("c" not in (cmp["a"], cmp["b"]) for cmp in comparisons)
+    # a and b: the paired t-test of log10 criteria over the 16 (task, seed) pairs (scipy)
+    p = st.ttest_rel(np.log10(a1 + a2), np.log10(b1 + b2)).pvalue
+    assert p < 0.05 and (by["a"]["rank_group"], by["b"]["rank_group"]) == ("1", "2")
+    # without any complete entrant, everyone is placed over the pairs they share
+    only, _ = overall_ranking([Task([_row("a", a1, 1.0)]), Task([_row("b", b2, 1.0)])])
+    assert [r["place"] for r in only] == [1, 2] and not any(r["partial"] for r in only)

@@ -182,9 +182,16 @@ def judge_task(task: TaskResult, protocol: Protocol) -> None:
 def overall_ranking(tasks: Sequence[TaskResult],
                     alpha: float = DEFAULT_ALPHA) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Entrants over every task: rank groups from paired t-tests of the log10 criterion
-    over every (task, seed) pair they share (Holm-corrected), ordered by group then mean
-    log10 criterion; also the counts of tasks run, all ok, inside every envelope and won
-    (rank group starting at 1), and the mean task rank. Returns ``(ranking, comparisons)``.
+    over every (task, seed) pair (Holm-corrected), ordered by group then mean log10
+    criterion; also the counts of tasks run, all ok, inside every envelope and won (rank
+    group starting at 1), and the mean task rank. Returns ``(ranking, comparisons)``.
+
+    Only the entrants of every task are placed (``place`` 1, 2, ...; ``partial`` False):
+    the mean of an entrant of some tasks only is over other tasks than the rest's (a
+    learned policy of the easiest task would stand second on it), so it is listed after
+    them with ``place``, ``rank_group`` None and ``partial`` True, its counts and mean over
+    its own tasks (its per-task ranks are in the task tables). When no entrant ran every
+    task, all are placed over the pairs they share, as before.
     """
     labels: list[str] = []
     names: dict[str, str] = {}
@@ -221,15 +228,20 @@ def overall_ranking(tasks: Sequence[TaskResult],
             if e is not None:
                 a["energies"].append(e)
     has_criterion = any("criterion_by_seed" in r for t in tasks for r in t.table)
+    complete = [label for label in labels if agg[label]["tasks"] == len(tasks)]
+    placed = set(complete) if complete else set(labels)
     comparisons: list[dict[str, Any]] = []
     groups: dict[str, str] = {}
     score = {label: math.inf for label in labels}
     if has_criterion and labels:
         comparisons = [{"task": "overall", "metric": "log10_criterion", **c}
-                       for c in statistics.pairwise(samples, alpha=alpha, level=CONFIDENCE)]
+                       for c in statistics.pairwise({k: v for k, v in samples.items()
+                                                     if k in placed},
+                                                    alpha=alpha, level=CONFIDENCE)]
         score = {label: (float(np.nanmean(v)) if np.isfinite(v).any() else math.inf)
                  for label, v in ((k, np.array(s, dtype=float)) for k, s in samples.items())}
-        groups = ranking.rank_groups(score, ranking.better_from_pairwise(comparisons))
+        groups = ranking.rank_groups({k: v for k, v in score.items() if k in placed},
+                                     ranking.better_from_pairwise(comparisons))
     out = []
     for label in labels:
         a = agg[label]
@@ -241,13 +253,15 @@ def overall_ranking(tasks: Sequence[TaskResult],
             "tasks": a["tasks"], "tasks_ok": a["tasks_ok"], "tasks_inside": a["tasks_inside"],
             "wins": a["wins"],
             "mean_energy": float(np.mean(a["energies"])) if a["energies"] else None,
+            "partial": label not in placed,
         })
     if has_criterion:
-        out.sort(key=lambda r: (ranking.group_sort_key(r["rank_group"]),
+        out.sort(key=lambda r: (r["partial"], (0, 0) if r["partial"]
+                                else ranking.group_sort_key(r["rank_group"]),
                                 score[r["controller"]]))
     else:
-        out.sort(key=lambda r: (r["mean_rank"], math.inf if r["mean_energy"] is None
-                                else r["mean_energy"]))
+        out.sort(key=lambda r: (r["partial"], r["mean_rank"],
+                                math.inf if r["mean_energy"] is None else r["mean_energy"]))
     for i, r in enumerate(out):
-        r["place"] = i + 1
+        r["place"] = None if r["partial"] else i + 1
     return out, comparisons

@@ -115,10 +115,16 @@ def markdown_report(league: LeagueResult) -> str:
              "| tasks all ok | tasks inside every envelope | mean energy |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in league.ranking:
-        lines.append(f"| {r['place']} | {r['rank_group'] or '—'} | {r['controller']} "
+        lines.append(f"| {r['place'] or '—'} | {r['rank_group'] or '—'} | {r['controller']} "
                      f"| {r['information'] or '—'} | {_fmt(r['mean_log10_criterion'])} "
                      f"| {r['wins']} | {r['tasks_ok']}/{r['tasks']} "
                      f"| {r['tasks_inside']}/{r['tasks']} | {_fmt(r['mean_energy'], 4)} |")
+    partial = [r["controller"] for r in league.ranking if r.get("partial")]
+    if partial:
+        lines += ["", f"Not placed: {', '.join(partial)}, entrants of some tasks only (their "
+                  "mean is over other tasks than the rest's; each one's rank on its tasks is in "
+                  "the task tables below). The places and rank groups above are over the "
+                  "entrants of every task."]
     if any(t.pareto for t in league.tasks):
         lines += ["", "## Accuracy against effort", "",
                   "Mean accuracy A (e_f / eta_inf) and effort E (thrust ranges swept per "
@@ -213,7 +219,7 @@ def csv_table(league: LeagueResult) -> str:
                         "" if row["inside_fraction"] is None else repr(row["inside_fraction"]),
                         "" if row["failed"]["share"] is None else repr(row["failed"]["share"]),
                         *cells, repr(row["rank"]), row.get("rank_group") or "",
-                        row.get("pareto", ""), overall.get("place", ""),
+                        row.get("pareto", ""), overall.get("place") or "",
                         overall.get("rank_group") or ""])
     return buf.getvalue()
 
