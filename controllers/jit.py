@@ -109,12 +109,18 @@ if enabled():
 
     def njit(*args, **kwargs):
         """``numba.njit``, made on first use (:class:`Deferred`): the decorated object has
-        the function's ``py_func``, name and docstring, and ``options`` (the keywords)."""
+        the function's ``py_func``, name and docstring, and ``options`` (the keywords).
+        ``njit(signature, ...)``: a signature string, compiled for those types only (numba
+        then converts the arguments, literal constants included, instead of compiling one
+        specialisation per literal)."""
+        signature = args[0] if args and isinstance(args[0], str) else None
 
         def deferred(f):
             def make():
                 import numba
 
+                if signature is not None:
+                    return numba.njit(signature, **kwargs)(f)
                 return numba.njit(**kwargs)(f)
 
             d = Deferred(make)

@@ -13,14 +13,16 @@ from controllers.jit import njit
 from controllers.kinematics import fill_jacobians
 
 
-@njit(cache=True)
+# one signature each: the laws take their views with literal sizes (6, (6, 6)), which numba
+# would otherwise compile as specialisations of their own (~0.3 s each of a first run)
+@njit("float64[::1](float64[::1], int64[::1], int64, int64)", cache=True)
 def vector(x, ix, slot, n):
     """The (n,) view of slot number ``slot``."""
     o = ix[slot]
     return x[o:o + n]
 
 
-@njit(cache=True)
+@njit("float64[:, ::1](float64[::1], int64[::1], int64, int64, int64)", cache=True)
 def matrix(x, ix, slot, rows, cols):
     """The (rows, cols) view of slot number ``slot``."""
     o = ix[slot]
