@@ -121,21 +121,14 @@ def _vec(e, o):
 
 
 @njit(cache=True)
-def _rot(e):
-    R = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            R[i, j] = e[EK.R + 3 * i + j]
-    return R
-
-
-@njit(cache=True)
-def _cov(e):
-    P = np.empty((12, 12))
-    for i in range(12):
-        for j in range(12):
-            P[i, j] = e[EK.COV + 12 * i + j]
-    return P
+def _square(e, o, n):
+    """A copy of the (n, n) matrix stored row-major from ``e[o]`` (the attitude ``R``,
+    n = 3 at ``EK.R``; the covariance ``P``, n = 12 at ``EK.COV``)."""
+    M = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = e[o + n * i + j]
+    return M
 
 
 @njit(cache=True)
@@ -191,7 +184,7 @@ def predict(e, t, has_z, z):
         w = 0.5 * (w0 + w1)
         wd = cross3((w1 - w0) / h, r)
         f0, f1 = f0 - wd, f1 - wd
-    R0 = _rot(e)
+    R0 = _square(e, EK.R, 3)
     R1 = R0 @ exp_so3(w * h)
     Rf = 0.5 * (R0 @ f0 + R1 @ f1)
     a = Rf + _vec(e, EK.G)
@@ -219,7 +212,7 @@ def predict(e, t, has_z, z):
         add(Q, 3, 3, I3 * (2.0 * e[EK.GYRO_STD] ** 2 * float(r @ r)))
     put(Q, 6, 6, I3 * (e[EK.GYRO_STD] ** 2 * h * h))
     put(Q, 9, 9, I3 * (e[EK.WALK] ** 2 * h))
-    _store(e, EK.COV, F @ _cov(e) @ F.T + Q)
+    _store(e, EK.COV, F @ _square(e, EK.COV, 12) @ F.T + Q)
     e[EK.T] = t
 
 
@@ -236,7 +229,7 @@ def hold(e, z):
 def update(e, y, H, Rm):
     """Ekf.update: Kalman update (Joseph form) with innovation ``y``, Jacobian ``H`` (m, 12),
     noise ``Rm`` (m, m), then the injection into the nominal state."""
-    P = _cov(e)
+    P = _square(e, EK.COV, 12)
     PHt = P @ H.T
     S = H @ PHt + Rm
     K = np.linalg.solve(S, np.ascontiguousarray(PHt.T)).T
@@ -245,7 +238,7 @@ def update(e, y, H, Rm):
     _store(e, EK.COV, IKH @ P @ IKH.T + K @ Rm @ K.T)
     _store(e, EK.P, _vec(e, EK.P) + dx[0:3])
     _store(e, EK.V, _vec(e, EK.V) + dx[3:6])
-    _store(e, EK.R, exp_so3(dx[6:9].copy()) @ _rot(e))
+    _store(e, EK.R, exp_so3(dx[6:9].copy()) @ _square(e, EK.R, 3))
     _store(e, EK.B, _vec(e, EK.B) + dx[9:12])
 
 
@@ -253,7 +246,7 @@ def update(e, y, H, Rm):
 def correct(e, kind, z):
     """Ekf.correct once propagated (:func:`apply`): update with the sample ``z`` of sensor
     ``kind`` (AHRS, DVL, DEPTH, USBL) by Ekf.measurement's models."""
-    R = _rot(e)
+    R = _square(e, EK.R, 3)
     H = np.zeros((3, 12))
     I3 = np.eye(3)
     if kind == AHRS:
@@ -308,12 +301,12 @@ def apply(e, t, kind, z):
 @njit(cache=True)
 def outputs(e, pose, qdot, std, nu):
     """Ekf.outputs into ``pose`` (6,) wrapped, ``qdot`` (6,), ``std`` (6,), ``nu`` (6,)."""
-    R = _rot(e)
+    R = _square(e, EK.R, 3)
     phi, theta, psi = euler_of(R)
     w = _vec(e, EK.WM) - _vec(e, EK.B)
     T = euler_rate_matrix(phi, theta)
     v = _vec(e, EK.V)
-    P = _cov(e)
+    P = _square(e, EK.COV, 12)
     pose[0], pose[1], pose[2] = e[EK.P], e[EK.P + 1], e[EK.P + 2]
     pose[3], pose[4], pose[5] = phi, theta, psi
     Tw = T @ w
