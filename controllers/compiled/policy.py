@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 
 from controllers.compiled.rows import finite_copy
-from controllers.compiled.views import vector
+from controllers.compiled.views import matrix, vector
 from controllers.jit import njit
 from controllers.state import positions
 
@@ -144,10 +144,8 @@ def policy_step(x, ix, t, q_meas, q_d, dq_d):
         x[prev + j] = x[a + j]
     c = vector(x, ix, _S.policy_c, len(_C))
     rows = 0 if c[_C.identity] != 0.0 else 6
-    o = ix[_S.B]
-    B = x[o:o + rows * n].reshape((rows, n))
-    action_command(vector(x, ix, _S.action, n), B, vector(x, ix, _S.lo, n),
-                   vector(x, ix, _S.hi, n), c[_C.gain], vector(x, ix, _S.f, n),
+    action_command(vector(x, ix, _S.action, n), matrix(x, ix, _S.B, rows, n),
+                   vector(x, ix, _S.lo, n), vector(x, ix, _S.hi, n), c[_C.gain], vector(x, ix, _S.f, n),
                    vector(x, ix, _S.tau, 6))
 
 
