@@ -16,6 +16,7 @@ trained policy enters the league: docs/learning.md.
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 from auv_mj.envs.action import ActionError
@@ -35,20 +36,17 @@ else:
         register(id=ENV_ID, entry_point="auv_mj.envs.gym_env:TrackEnv")
 
 
+#: The environments imported on first use: name -> (module, the library it needs).
+_LAZY = {"TrackEnv": ("auv_mj.envs.gym_env", "gymnasium"), "DmEnv": ("auv_mj.envs.dm", "dm_env")}
+
+
 def __getattr__(name: str) -> Any:
     # each environment imports its library only when asked for
-    if name == "TrackEnv":
-        try:
-            from auv_mj.envs.gym_env import TrackEnv
-        except ImportError as exc:  # pragma: no cover
-            raise ImportError(f"auv_mj.envs.TrackEnv needs gymnasium ({exc}); install the "
-                              f"rl extra: pip install -e '.[rl]'") from exc
-        return TrackEnv
-    if name == "DmEnv":
-        try:
-            from auv_mj.envs.dm import DmEnv
-        except ImportError as exc:  # pragma: no cover
-            raise ImportError(f"auv_mj.envs.DmEnv needs dm_env ({exc}); install the rl "
-                              f"extra: pip install -e '.[rl]'") from exc
-        return DmEnv
-    raise AttributeError(f"module 'auv_mj.envs' has no attribute {name!r}")
+    if name not in _LAZY:
+        raise AttributeError(f"module 'auv_mj.envs' has no attribute {name!r}")
+    module, library = _LAZY[name]
+    try:
+        return getattr(importlib.import_module(module), name)
+    except ImportError as exc:  # pragma: no cover
+        raise ImportError(f"auv_mj.envs.{name} needs {library} ({exc}); install the rl "
+                          f"extra: pip install -e '.[rl]'") from exc
